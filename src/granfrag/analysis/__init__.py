@@ -1,0 +1,1 @@
+"""Measures read off a simulation: energies, fragments, breakage."""

@@ -1,0 +1,140 @@
+"""Velocity Verlet for translation and rotation, and the compiled chunk of steps.
+
+One step (Allen & Tildesley 2017, 3.2.1; rotation of spheres needs no orientation):
+
+    half_kick -> drift -> [refresh neighbours if an element moved > skin/2] ->
+    bond_forces -> contact_forces -> walls + gather -> piston reaction -> half_kick
+
+Velocity-dependent forces (dashpots, spring increments v_t dt) use the half-step velocity, which is
+the centred difference (x(t+dt) - x(t))/dt.  Many steps run inside one compiled call; it returns to
+Python only when the neighbour list must be rebuilt or the chunk is done.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .forces import bond_forces, contact_forces, gather
+from .neighbours import max_displacement_squared
+
+PISTON_FORCE = 0
+PISTON_VELOCITY = 1
+
+
+@njit(cache=True, parallel=True)
+def half_kick(v, w, f, t, mass, inertia, h):
+    """v += h f/m, w += h T/I for every element (h = dt/2)."""
+    for k in prange(v.shape[0]):
+        a = h / mass[k]
+        b = h / inertia[k]
+        for c in range(3):
+            v[k, c] += a * f[k, c]
+            w[k, c] += b * t[k, c]
+
+
+@njit(cache=True, parallel=True)
+def drift(x, v, dt):
+    """x += dt v."""
+    for k in prange(x.shape[0]):
+        for c in range(3):
+            x[k, c] += dt * v[k, c]
+
+
+@njit(cache=True)
+def interpolate(times, values, t):
+    """Piecewise-linear table lookup, held constant outside [times[0], times[-1]]."""
+    if t <= times[0]:
+        return values[0]
+    if t >= times[-1]:
+        return values[-1]
+    k = np.searchsorted(times, t) - 1
+    s = (t - times[k]) / (times[k + 1] - times[k])
+    return values[k] + s * (values[k + 1] - values[k])
+
+
+@njit(cache=True)
+def evaluate_forces(time, dt, elements, bonds, bond_incidence, pairs, walls, piston, piston_io,
+                    gravity, local_damping, contact):
+    """All forces and torques at the current positions; returns the number of bonds that broke.
+
+    ``piston_io`` receives [reaction along the piston normal [N], net force on the piston [N]].
+    """
+    x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
+    pair_i, pair_j, pair_bond, history, pforce, pnxf, inc_start, inc_index, inc_sign = pairs
+    e_star, g_star, alpha, mu, kt_model, kt_const = contact
+    broken, bond_power = bond_forces(x, v, w, radius, bonds, time, dt)
+    pair_power = contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, pair_bond,
+                                bonds[14], history, pforce, pnxf, e_star, g_star, alpha, mu,
+                                kt_model, kt_const, dt)
+    gather(elements, (inc_start, inc_index, inc_sign, pforce, pnxf), pair_power, bond_incidence,
+           bonds[19], bonds[20], bond_power, walls, gravity, local_damping, kt_model, kt_const, dt)
+    wall, p_mass, mode, times, values = piston
+    if wall >= 0:
+        normal = walls[2]
+        wforce = walls[10]
+        reaction = 0.0
+        for k in range(x.shape[0]):  # serial sum: the same bits for any thread count
+            reaction -= (wforce[k, wall, 0] * normal[wall, 0] + wforce[k, wall, 1] * normal[wall, 1]
+                         + wforce[k, wall, 2] * normal[wall, 2])
+        weight = p_mass * (gravity[0] * normal[wall, 0] + gravity[1] * normal[wall, 1]
+                           + gravity[2] * normal[wall, 2])
+        load = interpolate(times, values, time) if mode == PISTON_FORCE else 0.0
+        piston_io[0] = reaction
+        piston_io[1] = load + reaction + weight
+    return broken
+
+
+@njit(cache=True)
+def _piston_half_kick(walls, piston, piston_io, h):
+    wall, p_mass, mode, times, values = piston
+    if wall >= 0 and mode == PISTON_FORCE:
+        normal = walls[2]
+        velocity = walls[4]
+        dv = h * piston_io[1] / p_mass
+        for c in range(3):
+            velocity[wall, c] += dv * normal[wall, c]
+
+
+@njit(cache=True)
+def _move_walls(walls, piston, time, dt):
+    point, normal, velocity = walls[1], walls[2], walls[4]
+    wall, p_mass, mode, times, values = piston
+    if wall >= 0 and mode == PISTON_VELOCITY:
+        speed = interpolate(times, values, time + 0.5 * dt)
+        for c in range(3):
+            velocity[wall, c] = speed * normal[wall, c]
+    for wi in range(point.shape[0]):
+        if walls[0][wi] == 0:
+            for c in range(3):
+                point[wi, c] += dt * velocity[wi, c]
+
+
+@njit(cache=True)
+def advance(n_steps, resume, time, dt, half_skin2, elements, bonds, bond_incidence, pairs,
+            reference_x, walls, piston, piston_io, gravity, local_damping, contact, counters):
+    """Run up to ``n_steps`` velocity Verlet steps.
+
+    ``resume`` finishes a step left after its drift (forces and second half-kick).  Returns
+    (steps completed or started, time [s], True if the neighbour list must be rebuilt first).
+    ``counters[0]`` accumulates broken bonds.
+    """
+    x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
+    h = 0.5 * dt
+    if resume:
+        counters[0] += evaluate_forces(time, dt, elements, bonds, bond_incidence, pairs, walls,
+                                       piston, piston_io, gravity, local_damping, contact)
+        half_kick(v, w, f, t, mass, inertia, h)
+        _piston_half_kick(walls, piston, piston_io, h)
+    for s in range(n_steps):
+        half_kick(v, w, f, t, mass, inertia, h)
+        _piston_half_kick(walls, piston, piston_io, h)
+        drift(x, v, dt)
+        _move_walls(walls, piston, time, dt)
+        time += dt
+        if max_displacement_squared(x, reference_x) > half_skin2:
+            return s + 1, time, True
+        counters[0] += evaluate_forces(time, dt, elements, bonds, bond_incidence, pairs, walls,
+                                       piston, piston_io, gravity, local_damping, contact)
+        half_kick(v, w, f, t, mass, inertia, h)
+        _piston_half_kick(walls, piston, piston_io, h)
+    return n_steps, time, False

@@ -1,0 +1,190 @@
+"""The Simulation: the step loop around the compiled kernels, and read-back of the state.
+
+``Simulation`` only sequences: it owns the state arrays, hands them to the compiled chunk
+(:func:`~granfrag.engine.integrator.advance`), rebuilds the neighbour list when asked, and calls
+observers between chunks.  Physics lives in the kernels, output in observers.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..physics.bonds import MODE_NAMES, BondLaw
+from ..physics.contact import ContactLaw
+from ..physics.materials import Material, pair_tables
+from .integrator import advance, evaluate_forces
+from .neighbours import PairList, bond_partners, build_pair_list, incidence
+from .state import Bonds, Elements, Piston, Walls
+from .timestep import TimeStepLimits, resolve_time_step, time_step_limits
+
+
+class SimulationError(RuntimeError):
+    """The run became unphysical (NaN, an element lost, an overlap beyond bounds)."""
+
+
+class Simulation:
+    """A DEM system and its time integration.  Build one with
+    :class:`~granfrag.engine.builder.SystemBuilder` or from a scenario.
+
+    Attributes
+    ----------
+    elements, bonds, walls, pairs, piston
+        The state arrays (see :mod:`granfrag.engine.state`).
+    time : float
+        Simulated time [s].
+    dt : float
+        Time step [s].
+    step_count : int
+        Steps taken.
+    """
+
+    def __init__(self, elements: Elements, bonds: Bonds, walls: Walls, piston: Piston,
+                 materials: list[Material], contact_law: ContactLaw, gravity: np.ndarray, dt,
+                 skin: float, local_damping: float = 0.0, bond_laws: Sequence[BondLaw] = ()):
+        self.elements = elements
+        self.bonds = bonds
+        self.walls = walls
+        self.piston = piston
+        self.materials = materials
+        self.contact_law = contact_law
+        self.bond_laws = list(bond_laws)
+        self.gravity = np.asarray(gravity, dtype=float)
+        self.local_damping = float(local_damping)
+        self.contact_tables = pair_tables(materials)
+        self.limits: TimeStepLimits = time_step_limits(
+            elements.radius, elements.mass,
+            [materials[m].young_modulus for m in elements.material],
+            [materials[m].poisson_ratio for m in elements.material],
+            bonds.i, bonds.j, bonds.kn)
+        self.dt = resolve_time_step(dt, self.limits)
+        self.time = 0.0
+        self.step_count = 0
+        self.skin = skin
+        self.broken_bond_count = 0
+        self._counters = np.zeros(1, dtype=np.int64)
+        self._piston_io = np.zeros(2)
+        n = elements.count
+        self._bond_lookup = bond_partners(n, bonds.i, bonds.j)
+        self._bond_incidence = incidence(n, bonds.i, bonds.j)
+        self.pairs: PairList = build_pair_list(elements.x, elements.radius, skin, self._bond_lookup)
+        self._pending = False  # a step stopped after its drift for a neighbour rebuild
+        self._evaluate(dt_spring=0.0)  # forces at t = 0 for the first half-kick
+
+    # --- the loop -------------------------------------------------------------------------------
+    def _contact_args(self):
+        e_star, g_star = self.contact_tables
+        law = self.contact_law
+        return (e_star, g_star, law.alpha, law.friction, law.tangential_model,
+                float(law.tangential_stiffness))
+
+    def _pair_args(self):
+        p = self.pairs
+        return (p.i, p.j, p.bond, p.history, p.force, p.nxf, p.incidence_start, p.incidence_pair,
+                p.incidence_sign)
+
+    def _evaluate(self, dt_spring: float) -> None:
+        broken = evaluate_forces(self.time, dt_spring, self.elements.kernel_args(),
+                                 self.bonds.kernel_args(), self._bond_incidence, self._pair_args(),
+                                 self.walls.kernel_args(), self.piston.kernel_args(),
+                                 self._piston_io, self.gravity, self.local_damping,
+                                 self._contact_args())
+        self.broken_bond_count += int(broken)
+        self.piston.reaction = float(self._piston_io[0])
+
+    def _rebuild(self) -> None:
+        self.pairs = build_pair_list(self.elements.x, self.elements.radius, self.skin,
+                                     self._bond_lookup, previous=self.pairs)
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` time steps (compiled chunks between neighbour rebuilds)."""
+        remaining = int(n)
+        half_skin2 = (0.5 * self.skin) ** 2
+        while remaining > 0 or self._pending:
+            self._counters[0] = 0
+            done, self.time, rebuild = advance(
+                remaining, self._pending, self.time, self.dt, half_skin2,
+                self.elements.kernel_args(), self.bonds.kernel_args(), self._bond_incidence,
+                self._pair_args(), self.pairs.reference_x, self.walls.kernel_args(),
+                self.piston.kernel_args(), self._piston_io, self.gravity, self.local_damping,
+                self._contact_args(), self._counters)
+            self.broken_bond_count += int(self._counters[0])
+            self.step_count += done
+            remaining -= done
+            self._pending = rebuild
+            if rebuild:
+                self._check_sane()
+                self._rebuild()
+        self.piston.reaction = float(self._piston_io[0])
+        self._check_sane()
+
+    def run(self, steps: int | None = None, until: float | None = None,
+            observers: Sequence[Callable[["Simulation"], None]] = (), every: int = 0) -> None:
+        """Run ``steps`` steps or until time ``until`` [s]; call each observer every ``every`` steps."""
+        if (steps is None) == (until is None):
+            raise ValueError("give exactly one of steps= or until=")
+        if steps is None:
+            steps = max(0, int(math.ceil((until - self.time) / self.dt - 1e-9)))
+        chunk = every if every > 0 else steps
+        done = 0
+        while done < steps:
+            k = min(chunk, steps - done)
+            self.step(k)
+            done += k
+            for observe in observers:
+                observe(self)
+
+    def _check_sane(self) -> None:
+        x = self.elements.x
+        if not np.all(np.isfinite(x)) or not np.all(np.isfinite(self.elements.v)):
+            raise SimulationError(f"non-finite positions or velocities at t = {self.time:.6g} s "
+                                  f"(step {self.step_count}); the time step may be too large")
+
+    # --- read-back ------------------------------------------------------------------------------
+    @property
+    def forces(self) -> np.ndarray:
+        """(n, 3) total force on each element [N] at the last evaluation."""
+        return self.elements.f
+
+    @property
+    def torques(self) -> np.ndarray:
+        """(n, 3) total torque on each element [N m] at the last evaluation."""
+        return self.elements.t
+
+    def contact_forces(self):
+        """Active element-element contacts: (i, j, force on j [N]), i < j."""
+        p = self.pairs
+        active = np.any(p.force != 0.0, axis=1)
+        return p.i[active], p.j[active], p.force[active].copy()
+
+    def wall_forces(self) -> np.ndarray:
+        """(walls, 3) total force of each wall on the elements [N]."""
+        return self.walls.force.sum(axis=0)
+
+    def energies(self) -> dict[str, float]:
+        """Energy terms [J]; see :func:`granfrag.analysis.energies.energies`."""
+        from ..analysis.energies import energies
+
+        return energies(self)
+
+    def broken_bonds(self) -> dict[str, np.ndarray]:
+        """Every bond failure so far, ordered by time: bond, i, j, grain, time, mode, fn, fs."""
+        b = self.bonds
+        idx = np.flatnonzero(b.intact == 0)
+        idx = idx[np.argsort(b.break_time[idx], kind="stable")]
+        return {"bond": idx, "i": b.i[idx], "j": b.j[idx],
+                "grain": self.elements.grain[b.i[idx]], "time": b.break_time[idx],
+                "mode": np.array([MODE_NAMES[int(m)] for m in b.break_mode[idx]], dtype=object),
+                "fn": b.break_fn[idx], "fs": b.break_fs[idx]}
+
+    @property
+    def momentum(self) -> np.ndarray:
+        """Total linear momentum sum m v [kg m/s]."""
+        return (self.elements.mass[:, None] * self.elements.v).sum(axis=0)
+
+    def angular_momentum(self, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Total angular momentum about ``origin``: sum (x - o) x m v + I w [kg m^2/s]."""
+        el = self.elements
+        r = el.x - np.asarray(origin, dtype=float)
+        return (np.cross(r, el.mass[:, None] * el.v) + el.inertia[:, None] * el.w).sum(axis=0)

@@ -1,0 +1,226 @@
+"""The live state of a simulation: plain numpy arrays, struct-of-arrays, SI units, no physics.
+
+Each dataclass has a ``kernel_args()`` giving the tuple the compiled kernels unpack, in the order
+documented there; that is the only place the order is written.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+WALL_PLANE = 0
+WALL_CYLINDER = 1
+
+
+@dataclass
+class Elements:
+    """Rigid sphere elements.
+
+    Attributes
+    ----------
+    x, v, w : (n, 3) float64
+        Centre [m], velocity [m/s], angular velocity [rad/s].
+    f, t : (n, 3) float64
+        Total force [N] and torque [N m] of the last force evaluation.
+    radius, mass, inertia : (n,) float64
+        r [m], m [kg], I = 2/5 m r^2 [kg m^2].
+    grain, material : (n,) int64
+        Grain id (-1 for a free element) and material id.
+    dissipated : (n,) float64
+        Energy dissipated in this element's contacts and bonds since the start [J] (half of each pair's).
+    """
+
+    x: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    radius: np.ndarray
+    mass: np.ndarray
+    inertia: np.ndarray
+    grain: np.ndarray
+    material: np.ndarray
+    f: np.ndarray = field(default=None)
+    t: np.ndarray = field(default=None)
+    dissipated: np.ndarray = field(default=None)
+
+    def __post_init__(self) -> None:
+        n = len(self.radius)
+        if self.f is None:
+            self.f = np.zeros((n, 3))
+        if self.t is None:
+            self.t = np.zeros((n, 3))
+        if self.dissipated is None:
+            self.dissipated = np.zeros(n)
+
+    @property
+    def count(self) -> int:
+        return len(self.radius)
+
+    def kernel_args(self):
+        """(x, v, w, f, t, radius, mass, inertia, material, dissipated)."""
+        return (self.x, self.v, self.w, self.f, self.t, self.radius, self.mass, self.inertia,
+                self.material, self.dissipated)
+
+
+@dataclass
+class Bonds:
+    """Spring bonds: topology (i, j), constants, history (shear spring) and failure records.
+
+    Attributes
+    ----------
+    i, j : (b,) int64
+        Bonded elements, i < j.
+    rest_length : (b,) float64
+        d0 [m].
+    kn, ks : (b,) float64
+        Normal and shear stiffness [N/m].
+    cn, cs : (b,) float64
+        Normal and shear dashpot coefficients [N s/m] (0 without bond damping).
+    tensile, compressive, cohesion, tan_phi : (b,) float64
+        Static strengths F_t0, F_c0, F_coh0 [N] and tan(phi_b).
+    law : (b,) int64
+        Row of ``rate_table`` (rate law of the bond's material).
+    rate_table : (l, 10) float64
+        [rate_dependent, rate_unit, ct0, ct1, ct2, cc0, cc1, cc2, x_min_t, x_min_c].
+    shear : (b, 3) float64
+        Shear spring force F_s [N], the force j feels, in the plane normal to n.
+    intact : (b,) uint8
+        1 while the bond holds.
+    break_time, break_fn, break_fs : (b,) float64
+        Time [s], normal force [N, tension > 0] and shear force magnitude [N] at failure (nan if intact).
+    break_mode : (b,) int8
+        bonds.MODE_* code of the failure.
+    force, nxf : (b, 3) float64
+        Force on j [N] and n x force of the last evaluation (gathered into torques).
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    rest_length: np.ndarray
+    kn: np.ndarray
+    ks: np.ndarray
+    cn: np.ndarray
+    cs: np.ndarray
+    tensile: np.ndarray
+    compressive: np.ndarray
+    cohesion: np.ndarray
+    tan_phi: np.ndarray
+    law: np.ndarray
+    rate_table: np.ndarray
+    shear: np.ndarray = field(default=None)
+    intact: np.ndarray = field(default=None)
+    break_time: np.ndarray = field(default=None)
+    break_mode: np.ndarray = field(default=None)
+    break_fn: np.ndarray = field(default=None)
+    break_fs: np.ndarray = field(default=None)
+    force: np.ndarray = field(default=None)
+    nxf: np.ndarray = field(default=None)
+
+    def __post_init__(self) -> None:
+        b = len(self.i)
+        for name, shape, dtype, fill in (
+                ("shear", (b, 3), np.float64, 0.0), ("intact", (b,), np.uint8, 1),
+                ("break_time", (b,), np.float64, np.nan), ("break_mode", (b,), np.int8, 0),
+                ("break_fn", (b,), np.float64, np.nan), ("break_fs", (b,), np.float64, np.nan),
+                ("force", (b, 3), np.float64, 0.0), ("nxf", (b, 3), np.float64, 0.0)):
+            if getattr(self, name) is None:
+                setattr(self, name, np.full(shape, fill, dtype=dtype))
+
+    @classmethod
+    def empty(cls) -> "Bonds":
+        z = np.zeros(0)
+        zi = np.zeros(0, dtype=np.int64)
+        return cls(zi, zi.copy(), z, z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(),
+                   z.copy(), z.copy(), zi.copy(), np.zeros((1, 10)))
+
+    @property
+    def count(self) -> int:
+        return len(self.i)
+
+    def kernel_args(self):
+        """(i, j, rest_length, kn, ks, cn, cs, tensile, compressive, cohesion, tan_phi, law,
+        rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force, nxf)."""
+        return (self.i, self.j, self.rest_length, self.kn, self.ks, self.cn, self.cs, self.tensile,
+                self.compressive, self.cohesion, self.tan_phi, self.law, self.rate_table, self.shear,
+                self.intact, self.break_time, self.break_mode, self.break_fn, self.break_fs,
+                self.force, self.nxf)
+
+
+@dataclass
+class Walls:
+    """Rigid walls: planes (point, inward normal) and inner surfaces of vertical cylinders.
+
+    Attributes
+    ----------
+    kind : (k,) int64
+        WALL_PLANE or WALL_CYLINDER.
+    point : (k, 3) float64
+        A point of the plane, or a point of the cylinder's axis [m].
+    normal : (k, 3) float64
+        Unit normal pointing into the domain (plane), or the axis direction (cylinder).
+    radius : (k,) float64
+        Inner radius of a cylinder [m] (unused for planes).
+    velocity : (k, 3) float64
+        Velocity of a plane [m/s]; its point moves with it.
+    e_star, g_star : (k, m) float64
+        E* and G* [Pa] between the wall and each element material.
+    friction, alpha : (k,) float64
+        Coulomb coefficient and Tsuji dashpot coefficient alpha(e) of each wall.
+    history : (n, k, 3) float64
+        Tangential spring of each element-wall contact [m].
+    force : (n, k, 3) float64
+        Force of each wall on each element [N] at the last evaluation.
+    """
+
+    kind: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    radius: np.ndarray
+    velocity: np.ndarray
+    e_star: np.ndarray
+    g_star: np.ndarray
+    friction: np.ndarray
+    alpha: np.ndarray
+    history: np.ndarray
+    force: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.kind)
+
+    def kernel_args(self):
+        """(kind, point, normal, radius, velocity, e_star, g_star, friction, alpha, history, force)."""
+        return (self.kind, self.point, self.normal, self.radius, self.velocity, self.e_star,
+                self.g_star, self.friction, self.alpha, self.history, self.force)
+
+
+@dataclass
+class Piston:
+    """A rigid plate with one degree of freedom (vertical), acting as wall ``wall``.
+
+    m_p z'' = -F_load(t) + R_z + m_p g_z, R_z the bed's reaction on the plate (PHYSICS.md section 5).
+    In velocity mode the plate's vertical velocity follows ``values`` instead.
+
+    Attributes
+    ----------
+    wall : int
+        Index of the plane wall that the piston is.
+    mass : float
+        m_p [kg].
+    mode : int
+        0: force-driven (``values`` are the downward load [N]); 1: prescribed velocity [m/s].
+    times, values : (p,) float64
+        Piecewise-linear table of the load or velocity, held constant outside.
+    reaction : float
+        R_z of the last evaluation [N].
+    """
+
+    wall: int
+    mass: float
+    mode: int
+    times: np.ndarray
+    values: np.ndarray
+    reaction: float = 0.0
+
+    def kernel_args(self):
+        return (self.wall, self.mass, self.mode, self.times, self.values)

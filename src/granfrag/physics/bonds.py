@@ -1,0 +1,164 @@
+"""Breakable spring bonds between the elements of a grain (PHYSICS.md sections 2 and 3).
+
+A bond joins elements i and j (n from i to j, d = |x_j - x_i|, rest length d0) with
+
+    normal   F_n = k_n (d - d0), positive in tension                         (Jiang 2014 eq. 3)
+    shear    F_s <- rot(F_s) - k_s v_t dt, a 3-vector in the plane normal to n: the force j feels
+    torques  M_i = r_i n x F_on_i,  M_j = -r_j n x F_on_j
+
+and fails by the Mohr-Coulomb rule with a tension cut-off and a compression cap (section 3):
+
+    tension      F_n >= F_t,    compression  -F_n >= F_c,    shear  |F_s| >= F_coh + tan(phi_b) max(-F_n, 0)
+
+with the strain-rate factors of Jiang 2014 eq. 8 (after Meguro & Hakuno 1991), x = log10(rate/unit):
+
+    phi_t = 0.8743 - 0.02987 x + 0.04379 x^2,   phi_c = 1.021 - 0.05076 x + 0.02583 x^2,
+    F_t = phi_t F_t0,   F_c = phi_c F_c0,   F_coh = sqrt(phi_t phi_c) F_coh0,
+
+x held at each polynomial's minimum below it.  Stiffness from (E, nu) by energy equivalence for a
+close-packed lattice (12 bonds per element):
+
+    k_n = E r / (sqrt(2) (1 - 2 nu)),   k_s = k_n (1 - 4 nu) / (1 + nu)          ("elastic", nu <= 1/4)
+    k_n = E r (4 + a) / (sqrt(2) (2 + 3 a)),  k_s = a k_n,  nu_eff = (1 - a)/(4 + a)   ("ratio")
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from numba import njit
+
+MODE_INTACT = 0
+MODE_TENSION = 1
+MODE_COMPRESSION = 2
+MODE_SHEAR = 3
+MODE_NAMES = {MODE_INTACT: "intact", MODE_TENSION: "tension",
+              MODE_COMPRESSION: "compression", MODE_SHEAR: "shear"}
+
+#: Coefficients (c0, c1, c2) of the rate factors phi = c0 + c1 x + c2 x^2 (Jiang 2014 eq. 8).
+PHI_TENSION = (0.8743, -0.02987, 0.04379)
+PHI_COMPRESSION = (1.021, -0.05076, 0.02583)
+
+
+@dataclass(frozen=True)
+class BondLaw:
+    """Stiffness, strength and rate dependence of the bonds of one material.
+
+    Parameters
+    ----------
+    stiffness : str
+        ``"elastic"`` (k from E, nu), ``"ratio"`` (k_n from E and a = k_s/k_n) or ``"explicit"``.
+    young_modulus, poisson_ratio : float
+        E [Pa] and nu [-] of the bonded solid (modes "elastic" and "ratio").
+    shear_ratio : float
+        a = k_s / k_n > 0 (mode "ratio").
+    normal_stiffness, shear_stiffness : float
+        k_n, k_s [N/m] (mode "explicit").
+    tensile_strength, compressive_strength, cohesion : float
+        Static bond strengths F_t0, F_c0, F_coh0 [N] (the paper: 1.2, 3.6, 1.8 kN).
+    friction_angle : float or None
+        phi_b [rad]; None derives sin(phi_b) = (F_c0 - F_t0)/(F_c0 + F_t0) (DECISION, section 3).
+    rate_dependent : bool
+        Apply the strain-rate factors of eq. 8; False sets phi = 1.
+    rate_unit : float
+        Strain rate [1/s] at which x = 0 (DECISION: 1e-6 1/s).
+    phi_tension, phi_compression : tuple of 3 floats
+        Polynomial coefficients of phi_t(x), phi_c(x).
+    damping_ratio : float
+        Bond dashpot as a fraction of critical damping (default 0), never stored in the springs.
+    """
+
+    stiffness: str = "elastic"
+    young_modulus: float = 1.0e9
+    poisson_ratio: float = 0.2
+    shear_ratio: float = 0.1
+    normal_stiffness: float = 0.0
+    shear_stiffness: float = 0.0
+    tensile_strength: float = 1.2e3
+    compressive_strength: float = 3.6e3
+    cohesion: float = 1.8e3
+    friction_angle: float | None = None
+    rate_dependent: bool = True
+    rate_unit: float = 1.0e-6
+    phi_tension: tuple[float, float, float] = PHI_TENSION
+    phi_compression: tuple[float, float, float] = PHI_COMPRESSION
+    damping_ratio: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.stiffness not in ("elastic", "ratio", "explicit"):
+            raise ValueError(f"stiffness = {self.stiffness!r}: must be 'elastic', 'ratio' or 'explicit'")
+        if self.stiffness == "elastic" and self.poisson_ratio > 0.25:
+            raise ValueError(
+                f"poisson_ratio = {self.poisson_ratio!r} with stiffness = 'elastic': a lattice of "
+                "normal and shear springs cannot exceed nu = 0.25 (k_s = k_n (1 - 4 nu)/(1 + nu) "
+                "turns negative); use stiffness = 'ratio' with a shear_ratio > 0")
+        if self.stiffness in ("elastic", "ratio") and not self.young_modulus > 0:
+            raise ValueError(f"young_modulus = {self.young_modulus!r}: must be > 0 Pa")
+        if self.stiffness == "ratio" and not self.shear_ratio > 0:
+            raise ValueError(f"shear_ratio = {self.shear_ratio!r}: must be > 0")
+        if self.stiffness == "explicit" and not (self.normal_stiffness > 0 and self.shear_stiffness > 0):
+            raise ValueError("normal_stiffness and shear_stiffness must be > 0 N/m with stiffness = 'explicit'")
+        for name in ("tensile_strength", "compressive_strength", "cohesion"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} = {getattr(self, name)!r}: must be > 0 N")
+        if not self.rate_unit > 0:
+            raise ValueError(f"rate_unit = {self.rate_unit!r}: must be > 0 1/s")
+        if not 0 <= self.damping_ratio < 1:
+            raise ValueError(f"damping_ratio = {self.damping_ratio!r}: must lie in [0, 1)")
+        if self.friction_angle is not None and not 0 <= self.friction_angle < math.pi / 2:
+            raise ValueError(f"friction_angle = {self.friction_angle!r}: must lie in [0, pi/2) rad")
+
+    def stiffnesses(self, element_radius: float) -> tuple[float, float]:
+        """(k_n, k_s) [N/m] for elements of radius ``element_radius`` [m]."""
+        r = element_radius
+        if self.stiffness == "explicit":
+            return self.normal_stiffness, self.shear_stiffness
+        if self.stiffness == "elastic":
+            nu = self.poisson_ratio
+            kn = self.young_modulus * r / (math.sqrt(2.0) * (1.0 - 2.0 * nu))
+            return kn, kn * (1.0 - 4.0 * nu) / (1.0 + nu)
+        a = self.shear_ratio
+        kn = self.young_modulus * r * (4.0 + a) / (math.sqrt(2.0) * (2.0 + 3.0 * a))
+        return kn, a * kn
+
+    def effective_elasticity(self, element_radius: float) -> tuple[float, float]:
+        """(E_eff [Pa], nu_eff) of a close-packed lattice with these springs (energy equivalence)."""
+        kn, ks = self.stiffnesses(element_radius)
+        a = ks / kn
+        e_eff = kn * math.sqrt(2.0) * (2.0 + 3.0 * a) / (element_radius * (4.0 + a))
+        return e_eff, (1.0 - a) / (4.0 + a)
+
+    @property
+    def tan_friction_angle(self) -> float:
+        """tan(phi_b); by default sin(phi_b) = (F_c0 - F_t0) / (F_c0 + F_t0)."""
+        if self.friction_angle is not None:
+            return math.tan(self.friction_angle)
+        s = (self.compressive_strength - self.tensile_strength) / (
+            self.compressive_strength + self.tensile_strength)
+        s = max(s, 0.0)
+        return s / math.sqrt(1.0 - s * s)
+
+
+def polynomial_minimum(c: tuple[float, float, float]) -> float:
+    """x at which c0 + c1 x + c2 x^2 is smallest (-inf when it has no minimum)."""
+    return -c[1] / (2.0 * c[2]) if c[2] > 0 else -math.inf
+
+
+@njit(cache=True, inline="always")
+def rate_factor(x, c0, c1, c2, x_min):
+    """phi(x) = c0 + c1 x + c2 x^2 with x held at x_min below it (strength never grows as rate falls)."""
+    if x < x_min:
+        x = x_min
+    return c0 + c1 * x + c2 * x * x
+
+
+@njit(cache=True, inline="always")
+def failure_mode(fn, fs, f_t, f_c, f_coh, tan_phi):
+    """Mohr-Coulomb failure with tension cut-off and compression cap; returns a MODE_* code."""
+    if fn >= f_t:
+        return MODE_TENSION
+    if -fn >= f_c:
+        return MODE_COMPRESSION
+    if fs >= f_coh + tan_phi * max(-fn, 0.0):
+        return MODE_SHEAR
+    return MODE_INTACT

@@ -1,0 +1,161 @@
+"""Hertz-Mindlin contact with a Tsuji dashpot and Coulomb friction (PHYSICS.md section 4).
+
+For overlap delta = r_i + r_j - d > 0 along the unit normal n (from i to j):
+
+    normal      F_n = max(K delta^1.5 + c_n d(delta)/dt, 0),  K = 4/3 E* sqrt(R*),
+                c_n = alpha(e) sqrt(m* K) delta^0.25                 (Jiang 2014 eq. 4; Tsuji 1992)
+    tangential  xi <- rot(xi) + v_t dt,  F_t = -k_t xi - c_t v_t,  k_t = 8 G* sqrt(R* delta),
+                c_t = alpha(e) sqrt(m* k_t)                          (Jiang 2014 eq. 6, dashpot fresh)
+    Coulomb     |F_t| <= mu F_n; when capped, F_t is scaled and xi reset to -F_t / k_t   (eq. 7)
+
+xi is the stored elastic tangential displacement [m]; rot() turns it into the current tangent plane
+keeping its length.  The dashpot term is never stored (eq. 6 read literally accumulates it).
+A wall is the body i with r_i = 0, w_i = 0, and R* = r_j, m* = m_j.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from numba import njit
+
+from .restitution import alpha_from_restitution
+
+TANGENTIAL_MINDLIN = 0
+TANGENTIAL_CONSTANT = 1
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """Parameters of the element-element contact law.
+
+    Parameters
+    ----------
+    restitution : float
+        Normal coefficient of restitution e in (0, 1] (PHYSICS.md default 0.5).
+    friction : float
+        Coulomb friction coefficient mu >= 0 between elements (the paper: 0.1).
+    tangential : str
+        ``"mindlin"`` (k_t = 8 G* sqrt(R* delta)) or ``"constant"`` (k_t = ``tangential_stiffness``).
+    tangential_stiffness : float
+        k_t [N/m] for the constant model.
+    """
+
+    restitution: float = 0.5
+    friction: float = 0.1
+    tangential: str = "mindlin"
+    tangential_stiffness: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.restitution <= 1.0:
+            raise ValueError(f"restitution = {self.restitution!r}: must lie in (0, 1]")
+        if not self.friction >= 0.0:
+            raise ValueError(f"friction = {self.friction!r}: must be >= 0")
+        if self.tangential not in ("mindlin", "constant"):
+            raise ValueError(f"tangential = {self.tangential!r}: must be 'mindlin' or 'constant'")
+        if self.tangential == "constant" and not self.tangential_stiffness > 0.0:
+            raise ValueError("tangential_stiffness must be > 0 N/m with tangential = 'constant'")
+
+    @property
+    def alpha(self) -> float:
+        """Dimensionless damping coefficient alpha(e) of the Tsuji dashpot."""
+        return alpha_from_restitution(self.restitution)
+
+    @property
+    def tangential_model(self) -> int:
+        return TANGENTIAL_MINDLIN if self.tangential == "mindlin" else TANGENTIAL_CONSTANT
+
+
+@njit(cache=True, inline="always")
+def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
+                  alpha, mu, kt_model, kt_const, xi, dt):
+    """Force on body j of one Hertz-Mindlin contact; updates the tangential spring ``xi`` in place.
+
+    Parameters
+    ----------
+    nx, ny, nz : float
+        Unit normal from i to j.
+    delta : float
+        Overlap [m], > 0.
+    vx, vy, vz : float
+        Velocity of j's contact point relative to i's [m/s].
+    e_star, g_star, r_star, m_star : float
+        Effective modulus [Pa], shear modulus [Pa], radius [m] and mass [kg].
+    alpha, mu : float
+        Dashpot coefficient alpha(e) and friction coefficient.
+    kt_model, kt_const : int, float
+        Tangential stiffness model id and the constant k_t [N/m].
+    xi : float64[3]
+        Stored tangential displacement [m], rotated and incremented here.
+    dt : float
+        Time step [s].
+
+    Returns
+    -------
+    fx, fy, fz : float
+        Force on j [N] (i feels the opposite).
+    fn : float
+        Normal force magnitude [N] (>= 0).
+    power : float
+        Power dissipated by the dashpots, the clipping and sliding [W].
+    """
+    vn = vx * nx + vy * ny + vz * nz
+    ddelta = -vn
+    sqrt_rd = math.sqrt(r_star * delta)
+    # normal: Hertz spring + Tsuji dashpot, no attraction
+    k_hertz = 4.0 / 3.0 * e_star * math.sqrt(r_star)
+    f_elastic = k_hertz * delta * math.sqrt(delta)
+    c_n = alpha * math.sqrt(m_star * k_hertz) * math.sqrt(math.sqrt(delta))
+    fn = f_elastic + c_n * ddelta
+    if fn < 0.0:
+        fn = 0.0
+    power = (fn - f_elastic) * ddelta
+    # tangential relative velocity
+    tx = vx - vn * nx
+    ty = vy - vn * ny
+    tz = vz - vn * nz
+    # rotate the stored spring into the current tangent plane, keeping its length
+    old2 = xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]
+    if old2 > 0.0:
+        proj = xi[0] * nx + xi[1] * ny + xi[2] * nz
+        ax = xi[0] - proj * nx
+        ay = xi[1] - proj * ny
+        az = xi[2] - proj * nz
+        new2 = ax * ax + ay * ay + az * az
+        scale = math.sqrt(old2 / new2) if new2 > 0.0 else 0.0
+        xi[0] = ax * scale
+        xi[1] = ay * scale
+        xi[2] = az * scale
+    if kt_model == TANGENTIAL_MINDLIN:
+        k_t = 8.0 * g_star * sqrt_rd
+    else:
+        k_t = kt_const
+    u_before = 0.5 * k_t * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2])
+    xi[0] += tx * dt
+    xi[1] += ty * dt
+    xi[2] += tz * dt
+    c_t = alpha * math.sqrt(m_star * k_t)
+    ftx = -k_t * xi[0] - c_t * tx
+    fty = -k_t * xi[1] - c_t * ty
+    ftz = -k_t * xi[2] - c_t * tz
+    ft = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
+    cap = mu * fn
+    if ft > cap:
+        scale = cap / ft if ft > 0.0 else 0.0
+        ftx *= scale
+        fty *= scale
+        ftz *= scale
+        xi[0] = -ftx / k_t
+        xi[1] = -fty / k_t
+        xi[2] = -ftz / k_t
+    u_after = 0.5 * k_t * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2])
+    # tangential work rate on j is F_t . v_t; what the spring did not store was dissipated
+    if dt > 0.0:
+        power += -(ftx * tx + fty * ty + ftz * tz) - (u_after - u_before) / dt
+    return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, fn, power
+
+
+@njit(cache=True)
+def hertz_elastic_energy(delta, e_star, r_star):
+    """Elastic energy of a Hertz contact, 2/5 K delta^2.5 [J], K = 4/3 E* sqrt(R*)."""
+    return 0.4 * (4.0 / 3.0) * e_star * math.sqrt(r_star) * delta**2.5
