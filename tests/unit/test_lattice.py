@@ -1,0 +1,89 @@
+"""Grain lattices: element counts from shell geometry, touching pairs, rotations."""
+import math
+
+import numpy as np
+import pytest
+
+from granfrag.geometry.lattice import (random_rotation, random_rotations, sphere_lattice,
+                                       touching_pairs)
+
+
+@pytest.mark.parametrize("kind, count, bonds, coordination", [
+    ("hcp", 57, 228, 12),    # shells 1+12+6+2+18+12+6 within |c| <= 2a
+    ("fcc", 55, 216, 12),    # shells 1+12+6+24+12
+    ("cubic", 33, 60, 6),    # integer points with i^2+j^2+k^2 <= 4: 1+6+12+8+6
+])
+def test_counts_at_R_over_r_5(kind, count, bonds, coordination):
+    """R/r = 5: |c| <= 4 r = 2 a; the counts follow from the lattice shells (module docstring).
+
+    Bonds counted exactly: hcp 228 per grain (96,672 for the paper's 424 grains), fcc 216, cubic 60;
+    the centre element has its full coordination (12, 12, 6)."""
+    c = sphere_lattice(5e-3, 1e-3, kind)
+    assert len(c) == count
+    assert np.all(np.linalg.norm(c, axis=1) + 1e-3 <= 5e-3 * (1 + 1e-9))
+    assert np.allclose(c[0], 0.0)
+    pairs = touching_pairs(c, 1e-3)
+    assert len(pairs) == bonds
+    assert np.bincount(pairs.ravel(), minlength=count)[0] == coordination
+    d = np.linalg.norm(c[pairs[:, 1]] - c[pairs[:, 0]], axis=1)
+    assert np.allclose(d, 2e-3, rtol=1e-9)
+
+
+def test_paper_bed_bond_count():
+    """424 hcp grains x 228 bonds = 96,672 bonds (the issue's 'about 97,000')."""
+    assert 424 * len(touching_pairs(sphere_lattice(5.0, 1.0), 1.0)) == 96672
+
+
+def test_hcp_nearest_neighbour_spacing_and_layers():
+    """hcp: min spacing exactly 2 r; layers at z = 2 r sqrt(2/3) k."""
+    c = sphere_lattice(9.0, 1.0, "hcp")
+    z = np.unique(np.round(c[:, 2] / (2 * math.sqrt(2 / 3)), 9))
+    assert np.allclose(z, np.round(z))
+    diff = c[:, None, :] - c[None, :, :]
+    d = np.linalg.norm(diff, axis=2) + np.eye(len(c)) * 1e9
+    assert d.min() == pytest.approx(2.0, rel=1e-12)
+
+
+def test_single_element_and_errors():
+    """R = r: a single element at the centre; bad arguments are refused."""
+    assert sphere_lattice(1.0, 1.0).shape == (1, 3)
+    with pytest.raises(ValueError):
+        sphere_lattice(1.0, 2.0)
+    with pytest.raises(ValueError):
+        sphere_lattice(5.0, 1.0, "bcc")
+    with pytest.raises(ValueError):
+        sphere_lattice(5.0, 1.0, rotation=np.diag([1.0, 1.0, -1.0]))
+
+
+def test_rotation_keeps_pairs():
+    """A rotated lattice has the same distances: same bond count, rotated offsets."""
+    rot = random_rotation(3)
+    c0 = sphere_lattice(5.0, 1.0)
+    c = sphere_lattice(5.0, 1.0, rotation=rot)
+    assert np.allclose(c, c0 @ rot.T)
+    assert np.array_equal(touching_pairs(c, 1.0), touching_pairs(c0, 1.0))
+
+
+def test_random_rotations_uniform():
+    """Uniform on SO(3): orthogonal, det +1; E[R] = 0 and E[R_zz^2] = 1/3 (5 sigma on 20,000)."""
+    m = random_rotations(np.random.default_rng(1), 20000)
+    assert np.allclose(np.einsum("nij,nkj->nik", m, m), np.eye(3), atol=1e-12)
+    assert np.allclose(np.linalg.det(m), 1.0)
+    sigma = 1 / math.sqrt(3 * 20000)
+    assert np.all(np.abs(m.mean(axis=0)) < 5 * sigma)
+    # Var(R_zz^2) = E[z^4] - 1/9 = 1/5 - 1/9 = 4/45 for a uniform unit vector
+    assert abs((m[:, 2, 2] ** 2).mean() - 1 / 3) < 5 * math.sqrt(4 / 45 / 20000)
+    assert np.allclose(random_rotation(7), random_rotation(7))
+
+
+def test_touching_pairs_matches_brute_force():
+    """Cell search == all-pairs search on 600 random points (cutoff 2 r (1 + 1e-6))."""
+    rng = np.random.default_rng(0)
+    x = rng.random((600, 3)) * 0.02
+    r = 1e-3
+    pairs = touching_pairs(x, r)
+    d = np.linalg.norm(x[:, None] - x[None, :], axis=2)
+    i, j = np.nonzero(np.triu(d <= 2 * r * (1 + 1e-6), k=1))
+    assert len(i) > 50
+    assert np.array_equal(pairs, np.column_stack([i, j]))
+    assert touching_pairs(x[:1], r).shape == (0, 2)
