@@ -1,0 +1,236 @@
+"""Packings of equal spherical grains in a vertical cylinder (axis z through the origin, floor z = 0).
+
+Three kinds, each reproducible from a seed:
+
+* ``lattice``: ordered layers.  Each layer is a triangular lattice of spacing s = 2R + gap inside the
+  disc of radius R_c - R; alternate layers are shifted by (s/2, s/(2 sqrt 3)) as in close packing,
+  and each layer sits as low as the one below allows (dz = sqrt(s^2 - h_min^2), h_min the least
+  horizontal distance between the two layers' sites).  The lowest layers are filled first, each
+  from its centre outwards.
+* ``random``: random sequential addition (Widom 1966; Feder 1980): uniform trial centres in the
+  cylinder of height H are accepted when they keep a clearance ``gap`` to every grain placed; it jams
+  near a fraction of 0.38 in bulk, less against walls.  H is ``packing.height`` or, by default, the
+  height at which the grains fill ``packing.fraction`` of the cylinder.
+* ``poured``: a loose random packing (fraction 0.15) dropped under gravity as single spheres of the
+  grain's radius, material and contact law, settled by the engine with Cundall local damping until
+  every speed is below ``settle_speed``; the grains are then filled with elements by the caller.
+
+The packing fraction reported is N (4/3 pi R^3) / (pi R_c^2 z_top), z_top the top of the highest
+grain.  A packing that cannot hold the grains raises :class:`PackingError` naming the key to change.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+POURED_FRACTION = 0.15      # fraction of the loose column the grains are dropped from
+RSA_TRIALS_PER_GRAIN = 4000  # random sequential addition gives up after count x this many trials
+
+
+class PackingError(ValueError):
+    """The requested grains do not fit; ``key``, ``value`` and ``rule`` say which setting to change."""
+
+    def __init__(self, key: str, value, rule: str):
+        self.key, self.value, self.rule = key, value, rule
+        super().__init__(f"{key} = {value!r}: {rule}")
+
+
+@dataclass(frozen=True)
+class Packing:
+    """Grain centres in the cylinder.
+
+    Attributes
+    ----------
+    centres : (g, 3) float64
+        Grain centres [m], floor at z = 0.
+    radius : float
+        Grain radius R [m].
+    cylinder_radius : float
+        R_c [m].
+    kind : str
+        "lattice", "random" or "poured".
+    seed : int
+    fraction : float
+        Packing fraction of the bed up to the top of its highest grain.
+    height : float
+        z of the top of the highest grain [m].
+    note : str
+        How it was made (trials, settling time).
+    """
+
+    centres: np.ndarray
+    radius: float
+    cylinder_radius: float
+    kind: str
+    seed: int
+    fraction: float
+    height: float
+    note: str = ""
+
+    @property
+    def count(self) -> int:
+        return len(self.centres)
+
+    def min_clearance(self) -> float:
+        """Least gap between two grains and between a grain and the walls [m] (< 0: overlap)."""
+        c = self.centres
+        walls = min(float(np.min(self.cylinder_radius - np.hypot(c[:, 0], c[:, 1]) - self.radius)),
+                    float(np.min(c[:, 2] - self.radius)))
+        if len(c) < 2:
+            return walls
+        d = np.sqrt(((c[:, None, :] - c[None, :, :]) ** 2).sum(-1))
+        d[np.diag_indices(len(c))] = np.inf
+        return min(walls, float(d.min() - 2.0 * self.radius))
+
+
+def packing_fraction(centres, radius: float, cylinder_radius: float) -> tuple[float, float]:
+    """(fraction, top height [m]) of grains of ``radius`` [m] at ``centres`` in the cylinder."""
+    top = float(np.max(centres[:, 2])) + radius
+    solid = len(centres) * 4.0 / 3.0 * math.pi * radius ** 3
+    return solid / (math.pi * cylinder_radius ** 2 * top), top
+
+
+def _disc_sites(reach: float, spacing: float, shift: tuple[float, float]) -> np.ndarray:
+    """Triangular-lattice sites within ``reach`` of the axis, sorted from the centre out."""
+    n = int(math.ceil(reach / spacing)) + 2
+    i, j = np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1), indexing="ij")
+    x = (i + 0.5 * j).ravel() * spacing + shift[0]
+    y = (j * math.sqrt(3.0) / 2.0).ravel() * spacing + shift[1]
+    rr = np.hypot(x, y)
+    keep = rr <= reach * (1.0 + 1e-12)
+    order = np.lexsort((np.arctan2(y[keep], x[keep]), np.round(rr[keep], 12)))
+    return np.column_stack([x[keep], y[keep]])[order]
+
+
+def lattice_packing(count: int, radius: float, cylinder_radius: float, gap: float = 0.0) -> Packing:
+    """Ordered layers of ``count`` grains (see the module docstring)."""
+    s = 2.0 * radius + gap
+    reach = cylinder_radius - radius - 1e-9 * radius
+    if reach < 0:
+        raise PackingError("container.diameter", 2 * cylinder_radius,
+                           f"must exceed a grain's diameter {2 * radius:g} m")
+    layer_a = _disc_sites(reach, s, (0.0, 0.0))
+    layer_b = _disc_sites(reach, s, (s / 2.0, s / (2.0 * math.sqrt(3.0))))
+    if len(layer_b) == 0:
+        layer_b = layer_a
+    centres, z, prev, k = [], radius, None, 0
+    while sum(len(c) for c in centres) < count:
+        layer = layer_a if k % 2 == 0 else layer_b
+        if prev is not None:
+            h2 = ((layer[:, None, :] - prev[None, :, :]) ** 2).sum(-1).min()
+            z += math.sqrt(max(s * s - h2, 0.0))
+        take = layer[: count - sum(len(c) for c in centres)]
+        centres.append(np.column_stack([take, np.full(len(take), z)]))
+        prev, k = layer, k + 1
+    c = np.concatenate(centres)
+    frac, top = packing_fraction(c, radius, cylinder_radius)
+    return Packing(c, radius, cylinder_radius, "lattice", 0, frac, top, f"{k} layers")
+
+
+def default_height(count: int, radius: float, cylinder_radius: float, fraction: float) -> float:
+    """Height [m] of the cylinder that ``count`` grains fill to ``fraction``."""
+    solid = count * 4.0 / 3.0 * math.pi * radius ** 3
+    return max(solid / (fraction * math.pi * cylinder_radius ** 2), 2.0 * radius)
+
+
+def random_packing(count: int, radius: float, cylinder_radius: float, height: float,
+                   gap: float = 0.0, seed: int = 0, key: str = "packing.height") -> Packing:
+    """Random sequential addition of ``count`` grains in a cylinder of ``height`` [m]."""
+    reach = cylinder_radius - radius
+    if reach < 0:
+        raise PackingError("container.diameter", 2 * cylinder_radius,
+                           f"must exceed a grain's diameter {2 * radius:g} m")
+    if height < 2.0 * radius:
+        raise PackingError(key, height, f"must be at least a grain's diameter {2 * radius:g} m")
+    rng = np.random.default_rng(seed)
+    s2 = (2.0 * radius + gap) ** 2
+    placed = np.empty((count, 3))
+    n, trials, limit = 0, 0, RSA_TRIALS_PER_GRAIN * count
+    while n < count and trials < limit:
+        batch = 512
+        rr = reach * np.sqrt(rng.random(batch))
+        th = 2.0 * math.pi * rng.random(batch)
+        zz = radius + (height - 2.0 * radius) * rng.random(batch)
+        cand = np.column_stack([rr * np.cos(th), rr * np.sin(th), zz])
+        for c in cand:
+            trials += 1
+            if n == 0 or np.min(((placed[:n] - c) ** 2).sum(1)) >= s2:
+                placed[n] = c
+                n += 1
+                if n == count:
+                    break
+    if n < count:
+        frac = n * 4.0 / 3.0 * math.pi * radius ** 3 / (math.pi * cylinder_radius ** 2 * height)
+        raise PackingError(key, height, (
+            f"random sequential addition fits only {n} of grains.count = {count} grains in a "
+            f"cylinder {height:g} m high after {trials} trials (a fraction of {frac:.3f}); raise "
+            "packing.height (or lower packing.fraction), widen container.diameter or use fewer "
+            "grains"))
+    frac, top = packing_fraction(placed, radius, cylinder_radius)
+    return Packing(placed, radius, cylinder_radius, "random", int(seed), frac, top,
+                   f"{trials} trials in a region {height:g} m high")
+
+
+def settle(centres: np.ndarray, radius: float, cylinder_radius: float, scn,
+           max_time: float, damping: float, speed: float) -> tuple[np.ndarray, str]:
+    """Drop single spheres of ``radius`` [m] from ``centres`` under gravity and settle them.
+
+    Uses the engine with the scenario's material, contact law and walls, Cundall local damping
+    ``damping`` and dt = "auto"; stops when every speed is below ``speed`` [m/s] (after the
+    grains had time to fall) or at ``max_time`` [s].  Returns the centres and a note."""
+    from ..engine.builder import SystemBuilder
+
+    b = SystemBuilder(gravity=tuple(scn.run.gravity), contact=scn.contact_law())
+    mat = b.add_material(scn.material_record())
+    b.add_elements(centres, radius, material=mat)
+    cb, cc = scn.container.bottom, scn.container.cylinder
+    b.add_plane((0, 0, 0), (0, 0, 1), scn.wall_material("bottom"), cb.friction, cb.restitution)
+    b.add_cylinder(cylinder_radius, scn.wall_material("cylinder"), friction=cc.friction,
+                   restitution=cc.restitution)
+    sim = b.build(dt="auto", local_damping=damping)
+    g = float(np.linalg.norm(scn.run.gravity))
+    fall = math.sqrt(2.0 * float(np.max(centres[:, 2])) / g)
+    chunk = max(1, int(0.005 / sim.dt))
+    while sim.time < max_time:
+        sim.step(chunk)
+        vmax = float(np.max(np.linalg.norm(sim.elements.v, axis=1)))
+        if sim.time > 0.5 * fall and vmax < speed:
+            break
+    else:
+        raise PackingError("packing.settle_time", max_time,
+                           f"the poured grains still move at {vmax:.3g} m/s > packing.settle_speed "
+                           f"= {speed:g} m/s; raise packing.settle_time or packing.settle_damping")
+    return sim.elements.x.copy(), f"settled in {sim.time:.4g} s ({sim.step_count} steps), max speed {vmax:.2g} m/s"
+
+
+def grain_centres(scn, dry: bool = False) -> Packing:
+    """The packing a scenario asks for.
+
+    ``dry=True`` only checks that it can be made (for ``poured``: the loose column it is dropped
+    from), without running the engine."""
+    p, g = scn.packing, scn.grains
+    rc = scn.container.diameter / 2.0
+    seed = scn.packing_seed
+    if p.kind == "lattice":
+        return lattice_packing(g.count, g.radius, rc, p.gap)
+    if p.kind == "random":
+        height = p.height or default_height(g.count, g.radius, rc, p.fraction)
+        key = "packing.height" if p.height else "packing.fraction"
+        try:
+            return random_packing(g.count, g.radius, rc, height, p.gap, seed, key)
+        except PackingError as exc:
+            if key == "packing.fraction":
+                raise PackingError(key, p.fraction, exc.rule) from None
+            raise
+    # poured: a loose column (its height is never the limit), then settle
+    height = default_height(g.count, g.radius, rc, POURED_FRACTION)
+    loose = random_packing(g.count, g.radius, rc, height, max(p.gap, 0.05 * g.radius), seed,
+                           "packing.kind")
+    if dry:
+        return loose
+    x, note = settle(loose.centres, g.radius, rc, scn, p.settle_time, p.settle_damping,
+                     p.settle_speed)
+    frac, top = packing_fraction(x, g.radius, rc)
+    return Packing(x, g.radius, rc, "poured", int(seed), frac, top, note)
