@@ -1,0 +1,303 @@
+"""The observer that writes a run's outputs, and :func:`run_with_outputs` around ``Simulation.run``.
+
+A :class:`Recorder` is called between compiled chunks.  At each sample (``output.interval``) it
+analyses the fragments and appends a row to timeseries.csv and results.h5 and rewrites grains.csv;
+at each frame (``output.frame_interval``) it writes frames/bed_<k>.vtp, frames/piston_<k>.vtp and
+the frame into results.h5, and rewrites bed.pvd and container.pvd; at each snapshot time it draws
+figures/snapshot_<t>.png.  :meth:`Recorder.finish` writes the bond failures, the summary figures and
+run.json, and is called even when the run stops early (Ctrl-C, an unstable run), so every output
+written before the stop stays readable.
+"""
+from __future__ import annotations
+
+import json
+import math
+import platform
+import sys
+import time as wallclock
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.fragments import analyse_fragments
+from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
+from . import vtk
+from .csv import SeriesCSV, write_table
+from .hdf5 import HDF5Writer
+
+SERIES = [("time", "s"), ("load", "N"), ("piston_velocity", "m/s"), ("piston_z", "m"),
+          ("piston_displacement", "m"), ("reaction", "N"), ("broken_bonds", ""),
+          ("broken_tension", ""), ("broken_compression", ""), ("broken_shear", ""),
+          ("broken_grains", ""), ("fragments", ""), ("intact_fraction", ""),
+          ("kinetic_energy", "J")]
+GRAIN_COLUMNS = ["grain", "x0_m", "y0_m", "z0_m", "layer", "elements", "bonds", "intact_fraction",
+                 "fragments", "largest_fraction", "detached", "first_break_s", "broken_s"]
+
+
+def versions() -> dict:
+    import h5py
+    import numba
+    import pydantic
+
+    from .. import __version__
+
+    return {"granfrag": __version__, "python": platform.python_version(), "numpy": np.__version__,
+            "numba": numba.__version__, "h5py": h5py.__version__, "pydantic": pydantic.VERSION,
+            "platform": platform.platform()}
+
+
+@dataclass
+class RunResult:
+    """How a run ended: ``status`` is "finished", "interrupted" or "failed"; ``message`` says why."""
+
+    status: str
+    message: str
+    out_dir: Path
+    wall_time: float
+    steps: int
+    sim_time: float
+    files: list[str] = field(default_factory=list)
+
+
+class Recorder:
+    """Writes the outputs of a :class:`~granfrag.scenario.Setup` into ``out_dir`` (see module doc)."""
+
+    def __init__(self, setup, out_dir, on_sample=None):
+        from .. import __version__
+
+        self.setup = setup
+        self.scn = scn = setup.scenario
+        self.sim = setup.simulation
+        self.out = Path(out_dir)
+        self.kinds = set(scn.output.outputs)
+        self.on_sample = on_sample
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.started = wallclock.time()
+        self.steps0 = self.sim.step_count
+        if "figures" in self.kinds:
+            (self.out / "figures").mkdir(exist_ok=True)
+        if "vtk" in self.kinds:
+            (self.out / "frames").mkdir(exist_ok=True)
+        self.series: dict[str, list] = {k: [] for k, _ in SERIES}
+        self.grain_times: list[float] = []
+        self.grain_intact: list[np.ndarray] = []
+        self.grain_fragments: list[np.ndarray] = []
+        self.next_sample = 0.0
+        self.next_frame = 0.0
+        self.snapshots = sorted(scn.snapshot_times)
+        self.frames: list[tuple[float, int]] = []
+        self.report = None
+        el = self.sim.elements
+        b = self.sim.bonds
+        self.bonds_per_element = np.bincount(b.i, minlength=el.count) + np.bincount(b.j, minlength=el.count)
+        g = setup.grains
+        self.first_break = np.full(g.count, np.nan)
+        self.broken_at = np.full(g.count, np.nan)
+        self.h5 = HDF5Writer(self.out / "results.h5", setup, __version__) if "hdf5" in self.kinds else None
+        self.csv = SeriesCSV(self.out / "timeseries.csv", [f"{k}_{u.replace('/', '_')}" if u else k
+                                                           for k, u in SERIES]) if "csv" in self.kinds else None
+        self.write_run_json("running", "")
+        if "vtk" in self.kinds:
+            z1 = setup.piston_start * 1.2
+            pts, quads = vtk.cylinder_surface(scn.container.diameter / 2.0, 0.0, z1)
+            vtk.write_vtp(self.out / "frames" / "cylinder.vtp", pts, polys=quads)
+
+    # --- what is due ------------------------------------------------------------------------
+    def _due(self, t_next: float) -> bool:
+        return self.sim.time >= t_next - 0.5 * self.sim.dt
+
+    def __call__(self, sim) -> None:
+        take_sample = self._due(self.next_sample)
+        take_frame = "vtk" in self.kinds or "hdf5" in self.kinds
+        take_frame = take_frame and self._due(self.next_frame)
+        take_snap = "figures" in self.kinds and self.snapshots and self._due(self.snapshots[0])
+        if not (take_sample or take_frame or take_snap):
+            return
+        self.report = analyse_fragments(sim)
+        if take_sample:
+            self._sample()
+            while self._due(self.next_sample):
+                self.next_sample += self.scn.series_interval
+        if take_frame:
+            self._frame()
+            while self._due(self.next_frame):
+                self.next_frame += self.scn.frame_interval
+        while take_snap and self.snapshots and self._due(self.snapshots[0]):
+            self.snapshots.pop(0)
+            self._snapshot()
+        if self.on_sample is not None and take_sample:
+            self.on_sample(self)
+
+    # --- writers ----------------------------------------------------------------------------
+    def intact_bonds_per_element(self) -> np.ndarray:
+        b = self.sim.bonds
+        n = self.sim.elements.count
+        ok = b.intact.astype(bool)
+        return np.bincount(b.i[ok], minlength=n) + np.bincount(b.j[ok], minlength=n)
+
+    def damage(self) -> np.ndarray:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = 1.0 - self.intact_bonds_per_element() / self.bonds_per_element
+        return np.nan_to_num(d, nan=0.0)
+
+    def piston_state(self) -> tuple[float, float]:
+        w = self.setup.piston_wall
+        walls = self.sim.walls
+        return float(walls.point[w, 2]), float(walls.velocity[w] @ walls.normal[w])
+
+    def row(self) -> dict:
+        sim, rep, scn = self.sim, self.report, self.scn
+        z, vp = self.piston_state()
+        modes = np.bincount(sim.bonds.break_mode.astype(np.int64), minlength=4)
+        drive = float(np.interp(sim.time, *scn.load_table()))
+        el = sim.elements
+        ke = 0.5 * float(np.sum(el.mass * np.einsum("ij,ij->i", el.v, el.v))
+                         + np.sum(el.inertia * np.einsum("ij,ij->i", el.w, el.w)))
+        return {"time": sim.time, "load": drive if scn.piston.drive != "velocity" else math.nan,
+                "piston_velocity": vp, "piston_z": z,
+                "piston_displacement": self.setup.piston_start - z, "reaction": sim.piston.reaction,
+                "broken_bonds": int(modes[1:].sum()), "broken_tension": int(modes[MODE_TENSION]),
+                "broken_compression": int(modes[MODE_COMPRESSION]),
+                "broken_shear": int(modes[MODE_SHEAR]), "broken_grains": rep.broken_grains,
+                "fragments": int(rep.fragment_count.sum()),
+                "intact_fraction": float(rep.intact_bonds.sum() / max(rep.bond_count.sum(), 1)),
+                "kinetic_energy": ke}
+
+    def _sample(self) -> None:
+        rep, t = self.report, self.sim.time
+        row = self.row()
+        for k, v in row.items():
+            self.series[k].append(v)
+        self.grain_times.append(t)
+        self.grain_intact.append(rep.intact_fraction.copy())
+        self.grain_fragments.append(rep.fragment_count.copy())
+        new_break = np.isnan(self.first_break) & (rep.intact_bonds < rep.bond_count)
+        self.first_break[new_break] = t
+        new_broken = np.isnan(self.broken_at) & (rep.detached > 0)
+        self.broken_at[new_broken] = t
+        if self.h5 is not None:
+            self.h5.sample(row, dict(SERIES), rep)
+        if self.csv is not None:
+            self.csv.append({c: row[k] for c, (k, _) in zip(self.csv.columns, SERIES)})
+            self.write_grains_csv()
+
+    def write_grains_csv(self) -> None:
+        rep, c = self.report, self.setup.packing.centres
+        from ..viz.figures import layer_of
+
+        layers = layer_of(c)
+        rows = [[int(rep.grain_ids[q]), c[q, 0], c[q, 1], c[q, 2], str(layers[q]),
+                 int(rep.element_count[q]), int(rep.bond_count[q]), rep.intact_fraction[q],
+                 int(rep.fragment_count[q]), rep.largest_fraction[q], int(rep.detached[q]),
+                 self.first_break[q], self.broken_at[q]] for q in range(rep.grain_count)]
+        write_table(self.out / "grains.csv", GRAIN_COLUMNS, rows)
+
+    def _frame(self) -> None:
+        k = len(self.frames)
+        sim, rep = self.sim, self.report
+        intact = self.intact_bonds_per_element()
+        self.frames.append((sim.time, k))
+        if self.h5 is not None:
+            self.h5.frame(k, sim, rep, intact)
+        if "vtk" not in self.kinds:
+            return
+        el = sim.elements
+        fd = {"TimeValue": sim.time}
+        vtk.write_vtp(self.out / "frames" / f"bed_{k:05d}.vtp", el.x,
+                      {"radius": el.radius, "grain": el.grain, "fragment": rep.element_fragment,
+                       "intact_bonds": intact, "damage": self.damage(), "velocity": el.v},
+                      field_data=fd)
+        z, _ = self.piston_state()
+        pts, poly = vtk.disc_surface(self.scn.container.diameter / 2.0, z)
+        vtk.write_vtp(self.out / "frames" / f"piston_{k:05d}.vtp", pts, polys=poly, field_data=fd)
+        vtk.write_pvd(self.out / "bed.pvd", [(t, 0, f"frames/bed_{j:05d}.vtp") for t, j in self.frames])
+        entries = []
+        for t, j in self.frames:
+            entries += [(t, 0, f"frames/piston_{j:05d}.vtp"), (t, 1, "frames/cylinder.vtp")]
+        vtk.write_pvd(self.out / "container.pvd", entries)
+
+    def _snapshot(self) -> None:
+        from ..viz.figures import plot_snapshot
+
+        z, _ = self.piston_state()
+        t = self.sim.time
+        plot_snapshot(self.sim.elements.x, self.damage(), t, self.scn.container.diameter / 2.0, z,
+                      self.out / "figures" / f"snapshot_{t * 1e3:08.4f}ms.png")
+
+    # --- the end ----------------------------------------------------------------------------
+    def write_run_json(self, status: str, message: str) -> None:
+        wall = wallclock.time() - self.started
+        steps = self.sim.step_count - self.steps0
+        info = {"status": status, "message": message, "title": self.scn.title,
+                "scenario_file": str(self.scn.source) if self.scn.source else None,
+                "scenario": self.scn.raw, "seed": self.scn.run.seed,
+                "packing_seed": self.scn.packing_seed, "versions": versions(),
+                "command": " ".join(sys.argv), "elements": self.sim.elements.count,
+                "bonds": self.sim.bonds.count, "grains": self.setup.grains.count,
+                "packing": {"kind": self.setup.packing.kind,
+                            "fraction": self.setup.packing.fraction,
+                            "height_m": self.setup.packing.height, "note": self.setup.packing.note},
+                "dt_s": self.sim.dt, "steps": steps, "simulated_time_s": self.sim.time,
+                "wall_time_s": wall,
+                "element_steps_per_s": self.sim.elements.count * steps / wall if wall > 0 else None,
+                "broken_bonds": int(np.count_nonzero(self.sim.bonds.intact == 0)),
+                "frames": len(self.frames)}
+        path = self.out / "run.json"
+        tmp = path.with_name("run.json.tmp")
+        tmp.write_text(json.dumps(info, indent=2, default=float))
+        tmp.replace(path)
+
+    def finish(self, status: str, message: str = "") -> None:
+        """Final sample (if the state is finite), bond failures, figures, run.json."""
+        sane = bool(np.all(np.isfinite(self.sim.elements.x)))
+        if sane and (not self.grain_times or self.grain_times[-1] < self.sim.time):
+            self.report = analyse_fragments(self.sim)
+            self._sample()
+        if self.h5 is not None and sane:
+            self.h5.finish(self.sim, status)
+        if "figures" in self.kinds and self.grain_times:
+            try:
+                self.figures()
+            except Exception as exc:  # a figure must never hide the run's own outcome
+                message = (message + "; " if message else "") + f"figures failed: {exc}"
+        self.write_run_json(status, message)
+
+    def figures(self) -> None:
+        from ..viz import figures as fg
+
+        fig_dir = self.out / "figures"
+        fg.plot_load(self.series, fig_dir / "load_piston.png", self.scn.piston.drive)
+        b = self.sim.broken_bonds()
+        fg.plot_broken_bonds(b["time"], b["mode"], self.sim.bonds.count, self.sim.time,
+                             fig_dir / "broken_bonds.png")
+        fg.plot_grain_fragmentation(self.grain_times, np.array(self.grain_intact),
+                                    np.array(self.grain_fragments), self.setup.packing.centres,
+                                    fig_dir / "grain_fragmentation.png")
+        if self.report is not None:
+            fg.plot_fragment_sizes(self.report, fig_dir / "fragment_sizes.png")
+
+
+def run_with_outputs(setup, out_dir, on_sample=None) -> RunResult:
+    """Run ``setup`` for the scenario's duration, writing every output into ``out_dir``.
+
+    Ctrl-C and :class:`~granfrag.engine.simulation.SimulationError` stop the run; the outputs
+    written so far are completed (figures, run.json) and the result says how it ended."""
+    from ..engine.simulation import SimulationError
+
+    sim, scn = setup.simulation, setup.scenario
+    rec = Recorder(setup, out_dir, on_sample)
+    every = max(1, int(round(scn.series_interval / sim.dt)))
+    status, message = "finished", ""
+    try:
+        rec(sim)  # t = 0
+        sim.run(until=scn.run.duration, observers=[rec], every=every)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted at t = {sim.time:.6g} s"
+    except SimulationError as exc:
+        status, message = "failed", str(exc)
+    finally:
+        rec.finish(status, message)
+    files = sorted(str(p.relative_to(rec.out)) for p in rec.out.rglob("*") if p.is_file())
+    return RunResult(status, message, rec.out, wallclock.time() - rec.started,
+                     sim.step_count - rec.steps0, sim.time, files)
