@@ -32,13 +32,13 @@ def _tangential_stiffness(g_star, r_star, delta, kt_model, kt_const):
 
 
 @njit(cache=True)
-def _pair_elastic(x, radius, material, pair_i, pair_j, pair_bond, intact, history, e_star, g_star,
+def _pair_elastic(x, radius, material, pair_i, pair_j, skip, history, e_star, g_star,
                   kt_model, kt_const):
     e = 0.0
     for p in range(pair_i.shape[0]):
         i = pair_i[p]
         j = pair_j[p]
-        if pair_bond[p] >= 0 and intact[pair_bond[p]] != 0:
+        if skip[p] != 0:
             continue
         d = math.sqrt((x[j, 0] - x[i, 0]) ** 2 + (x[j, 1] - x[i, 1]) ** 2 + (x[j, 2] - x[i, 2]) ** 2)
         delta = radius[i] + radius[j] - d
@@ -98,11 +98,16 @@ def energies(sim) -> dict[str, float]:
     et, er = _kinetic(el.v, el.w, el.mass, el.inertia)
     e_star, g_star = sim.contact_tables
     kt_model, kt_const = sim.contact_law.tangential_model, sim.contact_law.tangential_stiffness
-    contacts = _pair_elastic(el.x, el.radius, el.material, pl.i, pl.j, pl.bond, bo.intact, pl.history,
-                             e_star, g_star, kt_model, kt_const)
+    contacts = _pair_elastic(el.x, el.radius, el.material, pl.i, pl.j,
+                             np.zeros(pl.count, dtype=np.uint8), pl.history, e_star, g_star,
+                             kt_model, kt_const)
+    # broken bonds are contacts on their bond record, the tangential spring in ``shear``
+    contacts += _pair_elastic(el.x, el.radius, el.material, bo.i, bo.j, bo.intact, bo.shear,
+                              e_star, g_star, kt_model, kt_const)
     contacts += _wall_elastic(el.x, el.radius, el.material, wa.kind, wa.point, wa.normal, wa.radius,
                               wa.e_star, wa.g_star, wa.history, kt_model, kt_const)
     bonds = _bond_elastic(el.x, bo.i, bo.j, bo.rest_length, bo.kn, bo.ks, bo.shear, bo.intact)
+
     gravitational = -float(np.sum(el.mass * (el.x @ sim.gravity)))
     dissipated = float(el.dissipated.sum())
     out = {

@@ -167,11 +167,11 @@ class SystemBuilder:
                         w=np.concatenate(self._w), radius=r, mass=m, inertia=0.4 * m * r**2,
                         grain=np.concatenate(self._grain), material=np.concatenate(self._mat))
 
-    def _bond_arrays(self, el: Elements) -> Bonds:
+    def _bond_arrays(self, el: Elements) -> tuple[Bonds, list[BondLaw]]:
         if not self._bonds:
-            return Bonds.empty()
+            return Bonds.empty(), []
         laws: list[BondLaw] = []
-        cols = {k: [] for k in ("i", "j", "d0", "kn", "ks", "cn", "cs", "ft", "fc", "fcoh", "tan", "law")}
+        ends_i, ends_j, rests, rows = [], [], [], []
         for pairs, law, rest in self._bonds:
             if law not in laws:
                 laws.append(law)
@@ -183,29 +183,29 @@ class SystemBuilder:
             r_mean = 0.5 * (el.radius[i] + el.radius[j])
             kn_ks = np.array([law.stiffnesses(rm) for rm in r_mean]).reshape(-1, 2)
             m_star = el.mass[i] * el.mass[j] / (el.mass[i] + el.mass[j])
-            cols["i"].append(i)
-            cols["j"].append(j)
-            cols["d0"].append(np.broadcast_to(d, i.shape).astype(float))
-            cols["kn"].append(kn_ks[:, 0])
-            cols["ks"].append(kn_ks[:, 1])
-            cols["cn"].append(2.0 * law.damping_ratio * np.sqrt(m_star * kn_ks[:, 0]))
-            cols["cs"].append(2.0 * law.damping_ratio * np.sqrt(m_star * kn_ks[:, 1]))
-            cols["ft"].append(np.full(len(i), law.tensile_strength))
-            cols["fc"].append(np.full(len(i), law.compressive_strength))
-            cols["fcoh"].append(np.full(len(i), law.cohesion))
-            cols["tan"].append(np.full(len(i), law.tan_friction_angle))
-            cols["law"].append(np.full(len(i), laws.index(law), dtype=np.int64))
-        c = {k: np.concatenate(v) for k, v in cols.items()}
-        order = np.lexsort((c["j"], c["i"]))
-        c = {k: v[order] for k, v in c.items()}
-        key = c["i"] * el.count + c["j"]
+            k = len(i)
+            rows.append(np.column_stack([
+                kn_ks[:, 0], kn_ks[:, 1],
+                2.0 * law.damping_ratio * np.sqrt(m_star * kn_ks[:, 0]),
+                2.0 * law.damping_ratio * np.sqrt(m_star * kn_ks[:, 1]),
+                np.full(k, law.tensile_strength), np.full(k, law.compressive_strength),
+                np.full(k, law.cohesion), np.full(k, law.tan_friction_angle),
+                np.full(k, float(laws.index(law))),
+                *(np.full(k, floor) for floor in law.strength_floors())]))
+            ends_i.append(i)
+            ends_j.append(j)
+            rests.append(np.broadcast_to(d, i.shape).astype(float))
+        i, j, rest, rows = (np.concatenate(v) for v in (ends_i, ends_j, rests, rows))
+        order = np.lexsort((j, i))
+        i, j, rest, rows = i[order], j[order], rest[order], rows[order]
+        key = i * el.count + j
         if np.any(np.diff(key) == 0):
             raise ValueError("a pair of elements is bonded twice")
+        constants, kind = np.unique(rows, axis=0, return_inverse=True)
         rate_table = np.array([[float(l.rate_dependent), l.rate_unit, *l.phi_tension,
                                 *l.phi_compression, polynomial_minimum(l.phi_tension),
                                 polynomial_minimum(l.phi_compression)] for l in laws])
-        return Bonds(c["i"], c["j"], c["d0"], c["kn"], c["ks"], c["cn"], c["cs"], c["ft"], c["fc"],
-                     c["fcoh"], c["tan"], c["law"], rate_table), laws
+        return Bonds(i, j, rest, kind.reshape(-1).astype(np.int64), constants, rate_table), laws
 
     def _wall_arrays(self, n: int) -> Walls:
         k = len(self._walls)
@@ -244,8 +244,7 @@ class SystemBuilder:
         if not 0.0 <= local_damping < 1.0:
             raise ValueError(f"local_damping = {local_damping!r}: must lie in [0, 1)")
         el = self._elements()
-        built = self._bond_arrays(el)
-        bonds, laws = (built, []) if isinstance(built, Bonds) else built
+        bonds, laws = self._bond_arrays(el)
         walls = self._wall_arrays(el.count)
         piston = Piston(wall=-1, mass=1.0, mode=0, times=np.zeros(1), values=np.zeros(1))
         if self._piston is not None:

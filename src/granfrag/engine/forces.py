@@ -4,6 +4,10 @@ Pair forces (bonds and contacts) are computed once per pair, in parallel over pa
 the force on j and n x force; each element then sums its pairs in a fixed order (its incidence list),
 in parallel over elements.  No two threads write the same memory, so a run gives the same bits with
 any number of threads.
+
+A bonded pair lives on its bond record for good: while intact it carries the springs, once broken
+the same record is an ordinary Hertz-Mindlin contact whose tangential spring starts from zero
+(Yade's fragile cohesive law works the same way).  The Verlet list therefore holds unbonded pairs only.
 """
 from __future__ import annotations
 
@@ -14,154 +18,165 @@ from numba import njit, prange
 
 from ..physics.bonds import MODE_INTACT, failure_mode, rate_factor
 from ..physics.contact import hertz_mindlin
+from ..physics.tangent import rotate_into_plane
 from .state import WALL_PLANE
 
 
-@njit(cache=True, parallel=True)
-def bond_forces(x, v, w, radius, bonds, time, dt):
-    """Spring forces of the intact bonds and their failure check (PHYSICS.md sections 2-3).
+@njit(cache=True, inline="always")
+def _relative_velocity(i, j, nx, ny, nz, v, w, radius):
+    """Velocity of j's contact point relative to i's: (v_j - v_i) - (r_i w_i + r_j w_j) x n."""
+    ax = radius[i] * w[i, 0] + radius[j] * w[j, 0]
+    ay = radius[i] * w[i, 1] + radius[j] * w[j, 1]
+    az = radius[i] * w[i, 2] + radius[j] * w[j, 2]
+    vx = v[j, 0] - v[i, 0] - (ay * nz - az * ny)
+    vy = v[j, 1] - v[i, 1] - (az * nx - ax * nz)
+    vz = v[j, 2] - v[i, 2] - (ax * ny - ay * nx)
+    return vx, vy, vz
 
-    Returns (number of bonds broken in this call, dissipated power per bond [W]).
-    """
-    (bi, bj, d0, kn, ks, cn, cs, f_t0, f_c0, f_coh0, tan_phi, law, rate_table, shear, intact,
-     break_time, break_mode, break_fn, break_fs, force, nxf) = bonds
-    nb = bi.shape[0]
-    power = np.zeros(nb)
-    broken = np.zeros(nb, dtype=np.int64)
-    for b in prange(nb):
-        if intact[b] == 0:
-            continue
+
+@njit(cache=True, inline="always")
+def _store(force, nxf, p, nx, ny, nz, fx, fy, fz):
+    force[p, 0] = fx
+    force[p, 1] = fy
+    force[p, 2] = fz
+    nxf[p, 0] = ny * fz - nz * fy
+    nxf[p, 1] = nz * fx - nx * fz
+    nxf[p, 2] = nx * fy - ny * fx
+
+
+@njit(cache=True)
+def _element_contact(p, i, j, x, v, w, radius, mass, material, history, force, nxf, contact, dt):
+    """Hertz-Mindlin contact of elements i, j on record p; zero and no history when apart.
+
+    Returns the dissipated power [W]."""
+    e_star, g_star, alpha, mu, kt_model, kt_const = contact
+    rx = x[j, 0] - x[i, 0]
+    ry = x[j, 1] - x[i, 1]
+    rz = x[j, 2] - x[i, 2]
+    d2 = rx * rx + ry * ry + rz * rz
+    reach = radius[i] + radius[j]
+    if d2 >= reach * reach:
+        for a in range(3):
+            history[p, a] = 0.0
+            force[p, a] = 0.0
+            nxf[p, a] = 0.0
+        return 0.0
+    d = math.sqrt(d2)
+    nx = rx / d
+    ny = ry / d
+    nz = rz / d
+    vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
+    mi = material[i]
+    mj = material[j]
+    r_star = radius[i] * radius[j] / reach
+    m_star = mass[i] * mass[j] / (mass[i] + mass[j])
+    fx, fy, fz, fn, pw = hertz_mindlin(nx, ny, nz, reach - d, vx, vy, vz, e_star[mi, mj],
+                                       g_star[mi, mj], r_star, m_star, alpha, mu, kt_model,
+                                       kt_const, history[p], dt)
+    _store(force, nxf, p, nx, ny, nz, fx, fy, fz)
+    return pw
+
+
+@njit(cache=True, inline="always")
+def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
+    """False when a bond with normal force fn and squared shear force fs2 is surely inside its
+    Mohr-Coulomb envelope (the same test as failure_mode, without a square root)."""
+    if fn >= f_t or -fn >= f_c:
+        return True
+    limit = f_coh + tan_phi * max(-fn, 0.0)
+    return fs2 >= limit * limit
+
+
+@njit(cache=True, parallel=True)
+def bond_forces(x, v, w, radius, mass, material, bonds, contact, time, dt):
+    """Spring forces of the intact bonds, their failure check (PHYSICS.md sections 2-3), and the
+    contact forces of broken ones.  Returns the number of bonds broken in this call."""
+    (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
+     break_fs, force, nxf, power) = bonds
+    broken = 0
+    for b in prange(bi.shape[0]):
         i = bi[b]
         j = bj[b]
+        if intact[b] == 0:
+            power[b] = _element_contact(b, i, j, x, v, w, radius, mass, material, shear, force,
+                                        nxf, contact, dt)
+            continue
+        c = kind[b]
+        kn = constants[c, 0]
+        ks = constants[c, 1]
         rx = x[j, 0] - x[i, 0]
         ry = x[j, 1] - x[i, 1]
         rz = x[j, 2] - x[i, 2]
         d = math.sqrt(rx * rx + ry * ry + rz * rz)
-        nx = rx / d
-        ny = ry / d
-        nz = rz / d
-        # velocity of j's contact point relative to i's: (v_j - v_i) - (r_i w_i + r_j w_j) x n
-        ax = radius[i] * w[i, 0] + radius[j] * w[j, 0]
-        ay = radius[i] * w[i, 1] + radius[j] * w[j, 1]
-        az = radius[i] * w[i, 2] + radius[j] * w[j, 2]
-        vx = v[j, 0] - v[i, 0] - (ay * nz - az * ny)
-        vy = v[j, 1] - v[i, 1] - (az * nx - ax * nz)
-        vz = v[j, 2] - v[i, 2] - (ax * ny - ay * nx)
+        inv_d = 1.0 / d
+        nx = rx * inv_d
+        ny = ry * inv_d
+        nz = rz * inv_d
+        vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
         vn = vx * nx + vy * ny + vz * nz
         tx = vx - vn * nx
         ty = vy - vn * ny
         tz = vz - vn * nz
-        fn = kn[b] * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
-        # shear spring: rotate into the new tangent plane keeping its length, then increment
-        sx = shear[b, 0]
-        sy = shear[b, 1]
-        sz = shear[b, 2]
-        old2 = sx * sx + sy * sy + sz * sz
-        if old2 > 0.0:
-            proj = sx * nx + sy * ny + sz * nz
-            sx -= proj * nx
-            sy -= proj * ny
-            sz -= proj * nz
-            new2 = sx * sx + sy * sy + sz * sz
-            scale = math.sqrt(old2 / new2) if new2 > 0.0 else 0.0
-            sx *= scale
-            sy *= scale
-            sz *= scale
-        sx -= ks[b] * tx * dt
-        sy -= ks[b] * ty * dt
-        sz -= ks[b] * tz * dt
-        fs = math.sqrt(sx * sx + sy * sy + sz * sz)
-        # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0
-        row = law[b]
-        phi_t = 1.0
-        phi_c = 1.0
-        if rate_table[row, 0] != 0.0:
-            rate = abs(vn) / d0[b]
-            xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
-            phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3], rate_table[row, 4],
-                                rate_table[row, 8])
-            phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6], rate_table[row, 7],
-                                rate_table[row, 9])
-        mode = failure_mode(fn, fs, phi_t * f_t0[b], phi_c * f_c0[b],
-                            math.sqrt(phi_t * phi_c) * f_coh0[b], tan_phi[b])
+        fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
+        sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
+        sx -= ks * tx * dt
+        sy -= ks * ty * dt
+        sz -= ks * tz * dt
+        fs2 = sx * sx + sy * sy + sz * sz
+        # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
+        # No factor falls below its floor (columns 9-11), so a bond inside the floor envelope
+        # cannot break and the logarithm is skipped: an exact shortcut, not an approximation.
+        tan_phi = constants[c, 7]
+        mode = MODE_INTACT
+        if may_fail(fn, fs2, constants[c, 9], constants[c, 10], constants[c, 11], tan_phi):
+            row = int(constants[c, 8])
+            phi_t = 1.0
+            phi_c = 1.0
+            if rate_table[row, 0] != 0.0:
+                rate = abs(vn) / d0[b]
+                xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
+                phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3], rate_table[row, 4],
+                                    rate_table[row, 8])
+                phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6], rate_table[row, 7],
+                                    rate_table[row, 9])
+            mode = failure_mode(fn, math.sqrt(fs2), phi_t * constants[c, 4],
+                                phi_c * constants[c, 5], math.sqrt(phi_t * phi_c) * constants[c, 6],
+                                tan_phi)
         if mode != MODE_INTACT:
             intact[b] = 0
             break_time[b] = time
             break_mode[b] = mode
             break_fn[b] = fn
-            break_fs[b] = fs
-            broken[b] = 1
+            break_fs[b] = math.sqrt(fs2)
+            broken += 1
             for a in range(3):
-                shear[b, a] = 0.0
-                force[b, a] = 0.0
-                nxf[b, a] = 0.0
+                shear[b, a] = 0.0  # the contact that replaces the bond starts without history
+            # the pair is an ordinary contact from this very step on
+            power[b] = _element_contact(b, i, j, x, v, w, radius, mass, material, shear, force,
+                                        nxf, contact, dt)
             continue
         shear[b, 0] = sx
         shear[b, 1] = sy
         shear[b, 2] = sz
-        # force on j: normal spring pulls j back towards i in tension; dashpots never stored
-        fx = -fn * nx + sx - cn[b] * vn * nx - cs[b] * tx
-        fy = -fn * ny + sy - cn[b] * vn * ny - cs[b] * ty
-        fz = -fn * nz + sz - cn[b] * vn * nz - cs[b] * tz
-        force[b, 0] = fx
-        force[b, 1] = fy
-        force[b, 2] = fz
-        nxf[b, 0] = ny * fz - nz * fy
-        nxf[b, 1] = nz * fx - nx * fz
-        nxf[b, 2] = nx * fy - ny * fx
-        power[b] = cn[b] * vn * vn + cs[b] * (tx * tx + ty * ty + tz * tz)
-    return broken.sum(), power
+        # force on j: the normal spring pulls j back towards i in tension; dashpots never stored
+        cn = constants[c, 2]
+        cs = constants[c, 3]
+        fx = -fn * nx + sx - cn * vn * nx - cs * tx
+        fy = -fn * ny + sy - cn * vn * ny - cs * ty
+        fz = -fn * nz + sz - cn * vn * nz - cs * tz
+        _store(force, nxf, b, nx, ny, nz, fx, fy, fz)
+        power[b] = cn * vn * vn + cs * (tx * tx + ty * ty + tz * tz)
+    return broken
 
 
 @njit(cache=True, parallel=True)
-def contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, pair_bond, bond_intact,
-                   history, force, nxf, e_star, g_star, alpha, mu, kt_model, kt_const, dt):
-    """Hertz-Mindlin forces of every listed pair that overlaps and is not held by an intact bond.
-
-    Returns the dissipated power per pair [W]; tangential history is dropped when a contact opens.
-    """
-    p_count = pair_i.shape[0]
-    power = np.zeros(p_count)
-    for p in prange(p_count):
-        i = pair_i[p]
-        j = pair_j[p]
-        rx = x[j, 0] - x[i, 0]
-        ry = x[j, 1] - x[i, 1]
-        rz = x[j, 2] - x[i, 2]
-        d2 = rx * rx + ry * ry + rz * rz
-        reach = radius[i] + radius[j]
-        bonded = pair_bond[p] >= 0 and bond_intact[pair_bond[p]] != 0
-        if bonded or d2 >= reach * reach:
-            for a in range(3):
-                history[p, a] = 0.0
-                force[p, a] = 0.0
-                nxf[p, a] = 0.0
-            continue
-        d = math.sqrt(d2)
-        nx = rx / d
-        ny = ry / d
-        nz = rz / d
-        ax = radius[i] * w[i, 0] + radius[j] * w[j, 0]
-        ay = radius[i] * w[i, 1] + radius[j] * w[j, 1]
-        az = radius[i] * w[i, 2] + radius[j] * w[j, 2]
-        vx = v[j, 0] - v[i, 0] - (ay * nz - az * ny)
-        vy = v[j, 1] - v[i, 1] - (az * nx - ax * nz)
-        vz = v[j, 2] - v[i, 2] - (ax * ny - ay * nx)
-        mi = material[i]
-        mj = material[j]
-        r_star = radius[i] * radius[j] / reach
-        m_star = mass[i] * mass[j] / (mass[i] + mass[j])
-        fx, fy, fz, fn, pw = hertz_mindlin(nx, ny, nz, reach - d, vx, vy, vz, e_star[mi, mj],
-                                           g_star[mi, mj], r_star, m_star, alpha, mu, kt_model,
-                                           kt_const, history[p], dt)
-        force[p, 0] = fx
-        force[p, 1] = fy
-        force[p, 2] = fz
-        nxf[p, 0] = ny * fz - nz * fy
-        nxf[p, 1] = nz * fx - nx * fz
-        nxf[p, 2] = nx * fy - ny * fx
-        power[p] = pw
-    return power
+def contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, force, nxf, power,
+                   contact, dt):
+    """Hertz-Mindlin forces of every listed (unbonded) pair that overlaps; tangential history is
+    dropped when a contact opens.  Writes the dissipated power per pair [W]."""
+    for p in prange(pair_i.shape[0]):
+        power[p] = _element_contact(p, pair_i[p], pair_j[p], x, v, w, radius, mass, material,
+                                    history, force, nxf, contact, dt)
 
 
 @njit(cache=True, inline="always")
@@ -217,12 +232,13 @@ def _wall_contact(k, wi, x, v, w, radius, mass, material, walls, kt_model, kt_co
 
 
 @njit(cache=True, parallel=True)
-def gather(elements, pairs, pair_power, bond_incidence, bond_force, bond_nxf, bond_power, walls,
-           gravity, local_damping, kt_model, kt_const, dt):
+def gather(elements, pairs, bond_incidence, bond_force, bond_nxf, bond_power, walls, gravity,
+           local_damping, kt_model, kt_const, dt, h):
     """Total force and torque on every element: its pairs and bonds (in a fixed order), its walls,
-    gravity and optional Cundall local damping; accumulates each element's dissipated energy."""
+    gravity and optional Cundall local damping; accumulates each element's dissipated energy, then
+    applies the closing half-kick v += h f/m, w += h T/I (h = 0: forces only)."""
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
-    pinc_start, pinc_index, pinc_sign, pforce, pnxf = pairs
+    pinc_start, pinc_index, pinc_sign, pforce, pnxf, pair_power = pairs
     binc_start, binc_index, binc_sign = bond_incidence
     n_walls = walls[0].shape[0]
     wforce = walls[10]
@@ -282,3 +298,12 @@ def gather(elements, pairs, pair_power, bond_incidence, bond_force, bond_nxf, bo
         t[k, 1] = ty
         t[k, 2] = tz
         dissipated[k] += pw * dt
+        if h != 0.0:
+            a = h / mass[k]
+            c = h / inertia[k]
+            v[k, 0] += a * fx
+            v[k, 1] += a * fy
+            v[k, 2] += a * fz
+            w[k, 0] += c * tx
+            w[k, 1] += c * ty
+            w[k, 2] += c * tz

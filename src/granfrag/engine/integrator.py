@@ -2,8 +2,9 @@
 
 One step (Allen & Tildesley 2017, 3.2.1; rotation of spheres needs no orientation):
 
-    half_kick -> drift -> [refresh neighbours if an element moved > skin/2] ->
-    bond_forces -> contact_forces -> walls + gather -> piston reaction -> half_kick
+    kick_drift (half-kick, drift, displacement check) -> [refresh neighbours if an element moved
+    more than skin/2] -> bond_forces -> contact_forces -> gather (walls, sum, closing half-kick)
+    -> piston reaction and half-kick
 
 Velocity-dependent forces (dashpots, spring increments v_t dt) use the half-step velocity, which is
 the centred difference (x(t+dt) - x(t))/dt.  Many steps run inside one compiled call; it returns to
@@ -15,29 +16,29 @@ import numpy as np
 from numba import njit, prange
 
 from .forces import bond_forces, contact_forces, gather
-from .neighbours import max_displacement_squared
 
 PISTON_FORCE = 0
 PISTON_VELOCITY = 1
 
 
 @njit(cache=True, parallel=True)
-def half_kick(v, w, f, t, mass, inertia, h):
-    """v += h f/m, w += h T/I for every element (h = dt/2)."""
-    for k in prange(v.shape[0]):
+def kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x):
+    """Opening half-kick and drift: v += h f/m, w += h T/I, x += dt v (h = dt/2).
+
+    Returns max_k |x_k - x_ref_k|^2 [m^2], the displacement since the last neighbour build."""
+    d2max = 0.0
+    for k in prange(x.shape[0]):
         a = h / mass[k]
         b = h / inertia[k]
+        d2 = 0.0
         for c in range(3):
             v[k, c] += a * f[k, c]
             w[k, c] += b * t[k, c]
-
-
-@njit(cache=True, parallel=True)
-def drift(x, v, dt):
-    """x += dt v."""
-    for k in prange(x.shape[0]):
-        for c in range(3):
             x[k, c] += dt * v[k, c]
+            e = x[k, c] - reference_x[k, c]
+            d2 += e * e
+        d2max = max(d2max, d2)
+    return d2max
 
 
 @njit(cache=True)
@@ -53,21 +54,21 @@ def interpolate(times, values, t):
 
 
 @njit(cache=True)
-def evaluate_forces(time, dt, elements, bonds, bond_incidence, pairs, walls, piston, piston_io,
+def evaluate_forces(time, dt, h, elements, bonds, bond_incidence, pairs, walls, piston, piston_io,
                     gravity, local_damping, contact):
-    """All forces and torques at the current positions; returns the number of bonds that broke.
+    """All forces and torques at the current positions, then the closing half-kick h (0: none).
 
-    ``piston_io`` receives [reaction along the piston normal [N], net force on the piston [N]].
+    Returns the number of bonds that broke.  ``piston_io`` receives [reaction along the piston
+    normal [N], net force on the piston [N]].
     """
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
-    pair_i, pair_j, pair_bond, history, pforce, pnxf, inc_start, inc_index, inc_sign = pairs
-    e_star, g_star, alpha, mu, kt_model, kt_const = contact
-    broken, bond_power = bond_forces(x, v, w, radius, bonds, time, dt)
-    pair_power = contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, pair_bond,
-                                bonds[14], history, pforce, pnxf, e_star, g_star, alpha, mu,
-                                kt_model, kt_const, dt)
-    gather(elements, (inc_start, inc_index, inc_sign, pforce, pnxf), pair_power, bond_incidence,
-           bonds[19], bonds[20], bond_power, walls, gravity, local_damping, kt_model, kt_const, dt)
+    pair_i, pair_j, history, pforce, pnxf, ppower, inc_start, inc_index, inc_sign = pairs
+    kt_model, kt_const = contact[4], contact[5]
+    broken = bond_forces(x, v, w, radius, mass, material, bonds, contact, time, dt)
+    contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, pforce, pnxf, ppower,
+                   contact, dt)
+    gather(elements, (inc_start, inc_index, inc_sign, pforce, pnxf, ppower), bond_incidence,
+           bonds[12], bonds[13], bonds[14], walls, gravity, local_damping, kt_model, kt_const, dt, h)
     wall, p_mass, mode, times, values = piston
     if wall >= 0:
         normal = walls[2]
@@ -114,27 +115,24 @@ def advance(n_steps, resume, time, dt, half_skin2, elements, bonds, bond_inciden
             reference_x, walls, piston, piston_io, gravity, local_damping, contact, counters):
     """Run up to ``n_steps`` velocity Verlet steps.
 
-    ``resume`` finishes a step left after its drift (forces and second half-kick).  Returns
+    ``resume`` finishes a step left after its drift (forces and closing half-kick).  Returns
     (steps completed or started, time [s], True if the neighbour list must be rebuilt first).
     ``counters[0]`` accumulates broken bonds.
     """
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     h = 0.5 * dt
     if resume:
-        counters[0] += evaluate_forces(time, dt, elements, bonds, bond_incidence, pairs, walls,
+        counters[0] += evaluate_forces(time, dt, h, elements, bonds, bond_incidence, pairs, walls,
                                        piston, piston_io, gravity, local_damping, contact)
-        half_kick(v, w, f, t, mass, inertia, h)
         _piston_half_kick(walls, piston, piston_io, h)
     for s in range(n_steps):
-        half_kick(v, w, f, t, mass, inertia, h)
         _piston_half_kick(walls, piston, piston_io, h)
-        drift(x, v, dt)
+        moved2 = kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x)
         _move_walls(walls, piston, time, dt)
         time += dt
-        if max_displacement_squared(x, reference_x) > half_skin2:
+        if moved2 > half_skin2:
             return s + 1, time, True
-        counters[0] += evaluate_forces(time, dt, elements, bonds, bond_incidence, pairs, walls,
+        counters[0] += evaluate_forces(time, dt, h, elements, bonds, bond_incidence, pairs, walls,
                                        piston, piston_io, gravity, local_damping, contact)
-        half_kick(v, w, f, t, mass, inertia, h)
         _piston_half_kick(walls, piston, piston_io, h)
     return n_steps, time, False

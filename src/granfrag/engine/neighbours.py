@@ -3,8 +3,8 @@
 Pairs (i < j) whose gap r_i + r_j + skin - d is positive are listed, sorted by (i, j), in CSR form
 (``row_start``).  The list is rebuilt only when some element has moved more than skin/2 since the last
 build, which guarantees no contact is missed in between (Verlet 1967; Allen & Tildesley 2017, 5.3).
-Tangential histories are carried to the new list by pair identity; bonded pairs carry their bond index
-so that a bond that breaks becomes a contact on the same record at once.  Every stage is O(N) and the
+Tangential histories are carried to the new list by pair identity.  Bonded pairs are left out: a
+bonded pair keeps its bond record for good, which acts as a contact once the bond breaks.  Every stage is O(N) and the
 result does not depend on the thread count.
 """
 from __future__ import annotations
@@ -25,12 +25,12 @@ class PairList:
         The pair, i < j, sorted by (i, j).
     row_start : (n + 1,) int64
         Pairs with first element i are ``row_start[i]:row_start[i + 1]``.
-    bond : (p,) int64
-        Index of the bond joining the pair, -1 if none.
     history : (p, 3) float64
         Tangential spring displacement [m].
     force, nxf : (p, 3) float64
         Contact force on j [N] and n x force.
+    power : (p,) float64
+        Power dissipated in the contact [W] at the last evaluation.
     incidence_start, incidence_pair : int64
         Per-element CSR of incident pairs; ``incidence_sign`` is +1 where the element is j, -1 where i.
     reference_x : (n, 3) float64
@@ -42,10 +42,10 @@ class PairList:
     i: np.ndarray
     j: np.ndarray
     row_start: np.ndarray
-    bond: np.ndarray
     history: np.ndarray
     force: np.ndarray
     nxf: np.ndarray
+    power: np.ndarray
     incidence_start: np.ndarray
     incidence_pair: np.ndarray
     incidence_sign: np.ndarray
@@ -99,7 +99,8 @@ def _bin(x, lo, dims, size):
 
 
 @njit(cache=True, parallel=True)
-def _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, row_start, out_j, fill):
+def _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, bond_start, bond_other,
+                   row_start, out_j, fill):
     n = x.shape[0]
     counts = np.zeros(n, dtype=np.int64)
     for i in prange(n):
@@ -131,6 +132,12 @@ def _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, row_st
                         rz = x[j, 2] - x[i, 2]
                         cut = radius[i] + radius[j] + skin
                         if rx * rx + ry * ry + rz * rz < cut * cut:
+                            bonded = False
+                            for s in range(bond_start[i], bond_start[i + 1]):
+                                if bond_other[s] == j:
+                                    bonded = True
+                            if bonded:
+                                continue
                             if fill:
                                 out_j[base + m] = j
                             m += 1
@@ -147,10 +154,10 @@ def _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, row_st
 
 
 @njit(cache=True, parallel=True)
-def _pair_state(new_i, new_j, old_row_start, old_j, old_history, bond_start, bond_other, bond_index):
+def _carry_history(new_i, new_j, old_row_start, old_j, old_history):
+    """Tangential history of each new pair, copied from the same pair of the old list (else 0)."""
     p = new_i.shape[0]
     history = np.zeros((p, 3))
-    bond = np.full(p, -1, dtype=np.int64)
     for q in prange(p):
         i = new_i[q]
         j = new_j[q]
@@ -166,10 +173,7 @@ def _pair_state(new_i, new_j, old_row_start, old_j, old_history, bond_start, bon
             history[q, 0] = old_history[lo, 0]
             history[q, 1] = old_history[lo, 1]
             history[q, 2] = old_history[lo, 2]
-        for s in range(bond_start[i], bond_start[i + 1]):
-            if bond_other[s] == j:
-                bond[q] = bond_index[s]
-    return history, bond
+    return history
 
 
 @njit(cache=True)
@@ -210,48 +214,40 @@ def bond_partners(n, bond_i, bond_j):
     return start, other, index
 
 
-@njit(cache=True, parallel=True)
-def max_displacement_squared(x, reference_x):
-    """max_k |x_k - x_ref_k|^2 [m^2]."""
-    n = x.shape[0]
-    d2 = np.zeros(n)
-    for k in prange(n):
-        dx = x[k, 0] - reference_x[k, 0]
-        dy = x[k, 1] - reference_x[k, 1]
-        dz = x[k, 2] - reference_x[k, 2]
-        d2[k] = dx * dx + dy * dy + dz * dz
-    return d2.max() if n > 0 else 0.0
-
-
 def build_pair_list(x: np.ndarray, radius: np.ndarray, skin: float, bond_lookup,
                     previous: PairList | None = None) -> PairList:
-    """Build the Verlet list for positions ``x`` [m], carrying histories over from ``previous``.
+    """Build the Verlet list of unbonded pairs for positions ``x`` [m], carrying tangential
+    histories over from ``previous``.
 
     ``bond_lookup`` is the (start, other, index) CSR from :func:`bond_partners`.
     """
     n = len(radius)
     if n == 0:
         z = np.zeros(0, dtype=np.int64)
-        return PairList(z, z, np.zeros(1, np.int64), z, np.zeros((0, 3)), np.zeros((0, 3)),
-                        np.zeros((0, 3)), np.zeros(1, np.int64), z, np.zeros(0), x.copy(), skin, 1)
+        return PairList(z, z, np.zeros(1, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
+                        np.zeros((0, 3)), np.zeros(0), np.zeros(1, np.int64), z, np.zeros(0),
+                        x.copy(), skin, 1)
     cell_size = 2.0 * radius.max() + skin
     lo, dims, size = _cell_grid(x, cell_size, max(8 * n, 64))
     cell, start, members = _bin(x, lo, dims, size)
     empty_j = np.zeros(0, dtype=np.int64)
     zero_rows = np.zeros(n + 1, dtype=np.int64)
-    counts = _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, zero_rows, empty_j, False)
+    bond_start, bond_other = bond_lookup[0], bond_lookup[1]
+    counts = _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, bond_start,
+                            bond_other, zero_rows, empty_j, False)
     row_start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=row_start[1:])
     pair_j = np.empty(row_start[-1], dtype=np.int64)
-    _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, row_start, pair_j, True)
+    _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, bond_start, bond_other,
+                   row_start, pair_j, True)
     pair_i = np.repeat(np.arange(n, dtype=np.int64), counts)
     if previous is None or previous.count == 0:
         old_rows, old_j, old_h = np.zeros(n + 1, np.int64), empty_j, np.zeros((0, 3))
     else:
         old_rows, old_j, old_h = previous.row_start, previous.j, previous.history
-    history, bond = _pair_state(pair_i, pair_j, old_rows, old_j, old_h, *bond_lookup)
+    history = _carry_history(pair_i, pair_j, old_rows, old_j, old_h)
     inc_start, inc_pair, inc_sign = incidence(n, pair_i, pair_j)
     p = len(pair_i)
     builds = 1 if previous is None else previous.builds + 1
-    return PairList(pair_i, pair_j, row_start, bond, history, np.zeros((p, 3)), np.zeros((p, 3)),
-                    inc_start, inc_pair, inc_sign, x.copy(), skin, builds)
+    return PairList(pair_i, pair_j, row_start, history, np.zeros((p, 3)), np.zeros((p, 3)),
+                    np.zeros(p), inc_start, inc_pair, inc_sign, x.copy(), skin, builds)

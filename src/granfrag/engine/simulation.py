@@ -81,11 +81,11 @@ class Simulation:
 
     def _pair_args(self):
         p = self.pairs
-        return (p.i, p.j, p.bond, p.history, p.force, p.nxf, p.incidence_start, p.incidence_pair,
+        return (p.i, p.j, p.history, p.force, p.nxf, p.power, p.incidence_start, p.incidence_pair,
                 p.incidence_sign)
 
     def _evaluate(self, dt_spring: float) -> None:
-        broken = evaluate_forces(self.time, dt_spring, self.elements.kernel_args(),
+        broken = evaluate_forces(self.time, dt_spring, 0.0, self.elements.kernel_args(),
                                  self.bonds.kernel_args(), self._bond_incidence, self._pair_args(),
                                  self.walls.kernel_args(), self.piston.kernel_args(),
                                  self._piston_io, self.gravity, self.local_damping,
@@ -141,6 +141,14 @@ class Simulation:
             raise SimulationError(f"non-finite positions or velocities at t = {self.time:.6g} s "
                                   f"(step {self.step_count}); the time step may be too large")
 
+    @classmethod
+    def from_scenario(cls, scenario) -> "Simulation":
+        """The crushing set-up of a validated scenario (:func:`granfrag.scenario.build_simulation`);
+        ``sim.setup`` then holds its packing, grains and piston wall."""
+        from ..scenario import build_simulation
+
+        return build_simulation(scenario).simulation
+
     # --- read-back ------------------------------------------------------------------------------
     @property
     def forces(self) -> np.ndarray:
@@ -153,10 +161,12 @@ class Simulation:
         return self.elements.t
 
     def contact_forces(self):
-        """Active element-element contacts: (i, j, force on j [N]), i < j."""
-        p = self.pairs
+        """Active element-element contacts, broken bonds included: (i, j, force on j [N]), i < j."""
+        p, b = self.pairs, self.bonds
+        broken = (b.intact == 0) & np.any(b.force != 0.0, axis=1)
         active = np.any(p.force != 0.0, axis=1)
-        return p.i[active], p.j[active], p.force[active].copy()
+        return (np.concatenate([p.i[active], b.i[broken]]), np.concatenate([p.j[active], b.j[broken]]),
+                np.concatenate([p.force[active], b.force[broken]]))
 
     def wall_forces(self) -> np.ndarray:
         """(walls, 3) total force of each wall on the elements [N]."""

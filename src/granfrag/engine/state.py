@@ -62,9 +62,17 @@ class Elements:
                 self.material, self.dissipated)
 
 
+#: Columns of Bonds.constants.
+(BOND_KN, BOND_KS, BOND_CN, BOND_CS, BOND_TENSILE, BOND_COMPRESSIVE, BOND_COHESION, BOND_TAN_PHI,
+ BOND_LAW, BOND_TENSILE_FLOOR, BOND_COMPRESSIVE_FLOOR, BOND_COHESION_FLOOR) = range(12)
+
+
 @dataclass
 class Bonds:
     """Spring bonds: topology (i, j), constants, history (shear spring) and failure records.
+
+    Bonds with equal constants share a row of ``constants`` (a homogeneous bed has one row), which
+    keeps the memory traffic of the bond kernel low.
 
     Attributes
     ----------
@@ -72,18 +80,16 @@ class Bonds:
         Bonded elements, i < j.
     rest_length : (b,) float64
         d0 [m].
-    kn, ks : (b,) float64
-        Normal and shear stiffness [N/m].
-    cn, cs : (b,) float64
-        Normal and shear dashpot coefficients [N s/m] (0 without bond damping).
-    tensile, compressive, cohesion, tan_phi : (b,) float64
-        Static strengths F_t0, F_c0, F_coh0 [N] and tan(phi_b).
-    law : (b,) int64
-        Row of ``rate_table`` (rate law of the bond's material).
+    kind : (b,) int64
+        Row of ``constants`` holding this bond's constants.
+    constants : (c, 12) float64
+        [k_n, k_s [N/m], c_n, c_s [N s/m], F_t0, F_c0, F_coh0 [N], tan(phi_b), rate-law row,
+        and the floors F_t, F_c, F_coh [N] below which no strain rate can bring the strengths].
     rate_table : (l, 10) float64
-        [rate_dependent, rate_unit, ct0, ct1, ct2, cc0, cc1, cc2, x_min_t, x_min_c].
+        [rate_dependent, rate_unit, ct0, ct1, ct2, cc0, cc1, cc2, x_min_t, x_min_c] per rate law.
     shear : (b, 3) float64
-        Shear spring force F_s [N], the force j feels, in the plane normal to n.
+        Intact: shear spring force F_s [N], the force j feels, normal to n.  Broken: the tangential
+        spring displacement [m] of the contact that the pair has become.
     intact : (b,) uint8
         1 while the bond holds.
     break_time, break_fn, break_fs : (b,) float64
@@ -91,21 +97,16 @@ class Bonds:
     break_mode : (b,) int8
         bonds.MODE_* code of the failure.
     force, nxf : (b, 3) float64
-        Force on j [N] and n x force of the last evaluation (gathered into torques).
+        Force on j [N] (bond, or contact once broken) and n x force of the last evaluation.
+    power : (b,) float64
+        Power dissipated in the pair [W] at the last evaluation.
     """
 
     i: np.ndarray
     j: np.ndarray
     rest_length: np.ndarray
-    kn: np.ndarray
-    ks: np.ndarray
-    cn: np.ndarray
-    cs: np.ndarray
-    tensile: np.ndarray
-    compressive: np.ndarray
-    cohesion: np.ndarray
-    tan_phi: np.ndarray
-    law: np.ndarray
+    kind: np.ndarray
+    constants: np.ndarray
     rate_table: np.ndarray
     shear: np.ndarray = field(default=None)
     intact: np.ndarray = field(default=None)
@@ -115,6 +116,7 @@ class Bonds:
     break_fs: np.ndarray = field(default=None)
     force: np.ndarray = field(default=None)
     nxf: np.ndarray = field(default=None)
+    power: np.ndarray = field(default=None)
 
     def __post_init__(self) -> None:
         b = len(self.i)
@@ -122,28 +124,38 @@ class Bonds:
                 ("shear", (b, 3), np.float64, 0.0), ("intact", (b,), np.uint8, 1),
                 ("break_time", (b,), np.float64, np.nan), ("break_mode", (b,), np.int8, 0),
                 ("break_fn", (b,), np.float64, np.nan), ("break_fs", (b,), np.float64, np.nan),
-                ("force", (b, 3), np.float64, 0.0), ("nxf", (b, 3), np.float64, 0.0)):
+                ("force", (b, 3), np.float64, 0.0), ("nxf", (b, 3), np.float64, 0.0),
+                ("power", (b,), np.float64, 0.0)):
             if getattr(self, name) is None:
                 setattr(self, name, np.full(shape, fill, dtype=dtype))
 
     @classmethod
     def empty(cls) -> "Bonds":
-        z = np.zeros(0)
         zi = np.zeros(0, dtype=np.int64)
-        return cls(zi, zi.copy(), z, z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(),
-                   z.copy(), z.copy(), zi.copy(), np.zeros((1, 10)))
+        return cls(zi, zi.copy(), np.zeros(0), zi.copy(), np.zeros((1, 12)), np.zeros((1, 10)))
 
     @property
     def count(self) -> int:
         return len(self.i)
 
+    def _column(self, c: int) -> np.ndarray:
+        return self.constants[self.kind, c]
+
+    kn = property(lambda self: self._column(BOND_KN), doc="(b,) normal stiffness k_n [N/m]")
+    ks = property(lambda self: self._column(BOND_KS), doc="(b,) shear stiffness k_s [N/m]")
+    cn = property(lambda self: self._column(BOND_CN), doc="(b,) normal dashpot [N s/m]")
+    cs = property(lambda self: self._column(BOND_CS), doc="(b,) shear dashpot [N s/m]")
+    tensile = property(lambda self: self._column(BOND_TENSILE), doc="(b,) F_t0 [N]")
+    compressive = property(lambda self: self._column(BOND_COMPRESSIVE), doc="(b,) F_c0 [N]")
+    cohesion = property(lambda self: self._column(BOND_COHESION), doc="(b,) F_coh0 [N]")
+    tan_phi = property(lambda self: self._column(BOND_TAN_PHI), doc="(b,) tan(phi_b)")
+
     def kernel_args(self):
-        """(i, j, rest_length, kn, ks, cn, cs, tensile, compressive, cohesion, tan_phi, law,
-        rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force, nxf)."""
-        return (self.i, self.j, self.rest_length, self.kn, self.ks, self.cn, self.cs, self.tensile,
-                self.compressive, self.cohesion, self.tan_phi, self.law, self.rate_table, self.shear,
-                self.intact, self.break_time, self.break_mode, self.break_fn, self.break_fs,
-                self.force, self.nxf)
+        """(i, j, rest_length, kind, constants, rate_table, shear, intact, break_time, break_mode,
+        break_fn, break_fs, force, nxf, power)."""
+        return (self.i, self.j, self.rest_length, self.kind, self.constants, self.rate_table,
+                self.shear, self.intact, self.break_time, self.break_mode, self.break_fn,
+                self.break_fs, self.force, self.nxf, self.power)
 
 
 @dataclass

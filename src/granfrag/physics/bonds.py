@@ -139,6 +139,25 @@ class BondLaw:
         return s / math.sqrt(1.0 - s * s)
 
 
+    def strength_floors(self) -> tuple[float, float, float]:
+        """Lowest F_t, F_c, F_coh [N] that any strain rate can give (0 where unbounded below).
+
+        With rate dependence the factors are held at their minima below x_min, so the floors are
+        phi_t(x_min_t) F_t0, phi_c(x_min_c) F_c0 and sqrt of their product times F_coh0."""
+        if not self.rate_dependent:
+            return self.tensile_strength, self.compressive_strength, self.cohesion
+        if self.phi_tension[2] <= 0 or self.phi_compression[2] <= 0:
+            return 0.0, 0.0, 0.0
+        c, x = self.phi_tension, polynomial_minimum(self.phi_tension)
+        phi_t = c[0] + c[1] * x + c[2] * x * x
+        c, x = self.phi_compression, polynomial_minimum(self.phi_compression)
+        phi_c = c[0] + c[1] * x + c[2] * x * x
+        if phi_t <= 0 or phi_c <= 0:
+            return 0.0, 0.0, 0.0
+        return (phi_t * self.tensile_strength, phi_c * self.compressive_strength,
+                math.sqrt(phi_t * phi_c) * self.cohesion)
+
+
 def polynomial_minimum(c: tuple[float, float, float]) -> float:
     """x at which c0 + c1 x + c2 x^2 is smallest (-inf when it has no minimum)."""
     return -c[1] / (2.0 * c[2]) if c[2] > 0 else -math.inf

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from numba import njit
 
 from .restitution import alpha_from_restitution
+from .tangent import rotate_into_plane
 
 TANGENTIAL_MINDLIN = 0
 TANGENTIAL_CONSTANT = 1
@@ -115,17 +116,7 @@ def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
     ty = vy - vn * ny
     tz = vz - vn * nz
     # rotate the stored spring into the current tangent plane, keeping its length
-    old2 = xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2]
-    if old2 > 0.0:
-        proj = xi[0] * nx + xi[1] * ny + xi[2] * nz
-        ax = xi[0] - proj * nx
-        ay = xi[1] - proj * ny
-        az = xi[2] - proj * nz
-        new2 = ax * ax + ay * ay + az * az
-        scale = math.sqrt(old2 / new2) if new2 > 0.0 else 0.0
-        xi[0] = ax * scale
-        xi[1] = ay * scale
-        xi[2] = az * scale
+    xi[0], xi[1], xi[2] = rotate_into_plane(xi[0], xi[1], xi[2], nx, ny, nz)
     if kt_model == TANGENTIAL_MINDLIN:
         k_t = 8.0 * g_star * sqrt_rd
     else:
