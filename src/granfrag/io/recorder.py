@@ -156,7 +156,7 @@ class Recorder:
                          + np.sum(el.inertia * np.einsum("ij,ij->i", el.w, el.w)))
         return {"time": sim.time, "load": drive if scn.piston.drive != "velocity" else math.nan,
                 "piston_velocity": vp, "piston_z": z,
-                "piston_displacement": self.setup.piston_start - z, "reaction": sim.piston.reaction,
+                "piston_displacement": self.setup.piston_start - z, "reaction": -sim.piston.reaction,
                 "broken_bonds": int(modes[1:].sum()), "broken_tension": int(modes[MODE_TENSION]),
                 "broken_compression": int(modes[MODE_COMPRESSION]),
                 "broken_shear": int(modes[MODE_SHEAR]), "broken_grains": rep.broken_grains,
