@@ -1,0 +1,96 @@
+"""Objectivity: a rigidly spinning bonded grain creates no spurious bond forces (PHYSICS.md 2, 7).
+
+In a rigid rotation at omega every contact point moves with the body: v_rel = (v_j - v_i) -
+(r_i w_i + r_j w_j) x n = omega x (x_j - x_i) - 2 r omega x n = 0, and the stored shear spring is
+rotated with n, so nothing accumulates.  A non-objective kernel (spring not rotated, or the spin
+term missing) gains about k_s (2 r omega) dt per step, 0.08-0.12 N here, i.e. hundreds of newtons
+after thousands of steps.
+
+What remains is physical: the bonds must supply the centripetal force, so a grain that starts
+unstressed vibrates about a slightly stretched state, with bond forces of the order of the
+centrifugal load.  (Strictly zero forces are impossible at 1000 rad/s; the tests bound the forces
+by that load.)  For a dumbbell spinning about an axis normal to its bond the centripetal load is
+purely normal, so the exact shear force is zero; the kernel's lever arms r_i, r_j differ from
+d/2 by the centrifugal stretch, which leaves a bounded residual of order k_s omega (d - 2r) dt per
+step, below 1e-3 of the centripetal force.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import granfrag as gf
+from granfrag.geometry import add_grains
+
+R = 1e-3
+OMEGA = 1000.0
+LAW = gf.BondLaw(stiffness="ratio", young_modulus=30e9, shear_ratio=0.1)
+
+
+def _spin(sim, axis, centre):
+    om = OMEGA * np.asarray(axis, float) / np.linalg.norm(axis)
+    sim.elements.v[:] = np.cross(om, sim.elements.x - centre)   # unstressed at t = 0
+    sim.elements.w[:] = om
+    return om
+
+
+def _bond_forces(sim):
+    b = sim.bonds
+    d = np.linalg.norm(sim.elements.x[b.j] - sim.elements.x[b.i], axis=1)
+    n = (sim.elements.x[b.j] - sim.elements.x[b.i]) / d[:, None]
+    return b.kn * (d - b.rest_length), b.shear, n
+
+
+def test_spinning_dumbbell_has_no_shear_force():
+    """Two bonded elements spinning at 1000 rad/s about z (bond along x), 4000 steps: the normal
+    force oscillates in [0, 2 m omega^2 r] (+1 %) about the centripetal m omega^2 r; |F_s| stays
+    below 1e-3 m omega^2 r (exact: 0); spin and bond kept."""
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0))
+    mat = b.add_material(gf.Material(30e9, 0.2, 2600.0))
+    b.add_elements([[-R, 0, 0], [R, 0, 0]], R, mat)
+    b.add_bonds([[0, 1]], LAW)
+    kn, _ = LAW.stiffnesses(R)
+    m = 2600.0 * 4 / 3 * math.pi * R**3
+    sim = b.build(dt=0.02 * math.sqrt(m / kn))
+    _spin(sim, (0, 0, 1), np.zeros(3))
+    centripetal = m * OMEGA**2 * R
+    fn_max = fs_max = 0.0
+    for _ in range(40):
+        sim.step(100)
+        fn, fs, _ = _bond_forces(sim)
+        fn_max = max(fn_max, abs(fn[0]))
+        fs_max = max(fs_max, np.linalg.norm(fs[0]))
+    assert 0.5 * centripetal < fn_max < 2.02 * centripetal
+    assert fs_max < 1e-3 * centripetal
+    assert sim.bonds.intact.all()
+    assert np.allclose(sim.elements.w[:, 2], OMEGA, rtol=1e-5)
+
+
+def test_spinning_grain_keeps_its_bonds():
+    """A 57-element hcp grain (R = 5 r, random orientation) spinning at 1000 rad/s about an
+    oblique axis for 4000 steps: no bond lost; every bond force below twice the centrifugal force
+    of a hemisphere, 2 (M/2) omega^2 (3R/8) = 2.55 N (a non-objective kernel exceeds it within
+    ~25 steps); shear springs stay in the tangent plane (|F_s . n| < 1e-9 |F_s|); angular
+    momentum conserved to 1e-9 and the mean spin within 1e-5 of 1000 rad/s."""
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0))
+    mat = b.add_material(gf.Material(30e9, 0.2, 2600.0))
+    gs = add_grains(b, [[0.0, 0.0, 0.0]], 5 * R, R, mat, LAW, seed=1)
+    m = gs.grain_mass[0] / 57
+    kn, ks = LAW.stiffnesses(R)
+    sim = b.build(dt=0.02 * math.sqrt(m / kn))
+    om = _spin(sim, (1.0, -2.0, 3.0), np.zeros(3))
+    l0 = sim.angular_momentum()
+    bound = 2 * 0.5 * gs.grain_mass[0] * OMEGA**2 * 3 * 5 * R / 8
+    assert ks * 2 * R * OMEGA * sim.dt * 25 > bound       # what a non-objective kernel would gain
+    worst = 0.0
+    for _ in range(40):
+        sim.step(100)
+        fn, fs, n = _bond_forces(sim)
+        worst = max(worst, np.max(np.hypot(fn, np.linalg.norm(fs, axis=1))))
+        fs_norm = np.linalg.norm(fs, axis=1)
+        assert np.all(np.abs(np.einsum("ij,ij->i", fs, n)) <= 1e-9 * fs_norm + 1e-300)
+    assert worst < bound
+    assert sim.bonds.intact.all() and sim.broken_bond_count == 0
+    assert np.allclose(sim.angular_momentum(), l0, rtol=0, atol=1e-9 * np.linalg.norm(l0))
+    assert np.allclose(sim.elements.w.mean(axis=0), om, rtol=0, atol=1e-5 * OMEGA)
