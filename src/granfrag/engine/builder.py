@@ -36,6 +36,20 @@ def _rows(a, n, width=3, name="array"):
     return np.array(a, dtype=float)
 
 
+def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct rows of a 2-D array and, for each row, the index of its distinct row.
+
+    (np.unique(axis=0) sorts rows as opaque bytes, which is slow for ~1e5 rows.)"""
+    order = np.lexsort(rows.T[::-1])
+    ordered = rows[order]
+    new = np.ones(len(rows), dtype=bool)
+    new[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    group = np.cumsum(new) - 1
+    kind = np.empty(len(rows), dtype=np.int64)
+    kind[order] = group
+    return ordered[new], kind
+
+
 class SystemBuilder:
     """Collects elements, bonds, walls and a piston, then builds a :class:`Simulation`.
 
@@ -181,7 +195,8 @@ class SystemBuilder:
                 raise ValueError("bond pairs must join two distinct existing elements")
             d = np.linalg.norm(el.x[j] - el.x[i], axis=1) if rest is None else rest
             r_mean = 0.5 * (el.radius[i] + el.radius[j])
-            kn_ks = np.array([law.stiffnesses(rm) for rm in r_mean]).reshape(-1, 2)
+            radii, which = np.unique(r_mean, return_inverse=True)
+            kn_ks = np.array([law.stiffnesses(float(rm)) for rm in radii]).reshape(-1, 2)[which.reshape(-1)]
             m_star = el.mass[i] * el.mass[j] / (el.mass[i] + el.mass[j])
             k = len(i)
             rows.append(np.column_stack([
@@ -201,7 +216,7 @@ class SystemBuilder:
         key = i * el.count + j
         if np.any(np.diff(key) == 0):
             raise ValueError("a pair of elements is bonded twice")
-        constants, kind = np.unique(rows, axis=0, return_inverse=True)
+        constants, kind = _unique_rows(rows)
         rate_table = np.array([[float(l.rate_dependent), l.rate_unit, *l.phi_tension,
                                 *l.phi_compression, polynomial_minimum(l.phi_tension),
                                 polynomial_minimum(l.phi_compression)] for l in laws])

@@ -1,0 +1,142 @@
+"""Throughput of the granfrag step on the paper's bed (Jiang et al. 2014), printed as JSON.
+
+The bed: 424 grains of radius 5.4 mm, each 57 hcp elements of radius 1.08 mm (24,168 elements), in
+ordered layers in a 64 mm cylinder, with the paper's material (E 1 GPa, density 3.6 t/m^3, bond
+strengths 1.2 / 3.6 / 1.8 kN, rate-dependent; element friction 0.1, wall friction 0) and
+dt = 1e-7 s, a piston on top pushed by a ramping load.  Every configuration runs in its own
+process, so its peak memory and its start-up are its own.
+
+    python benchmarks/bench_step.py                       # full bed, 1 and 2 threads
+    python benchmarks/bench_step.py --sizes 0.125 0.25 0.5 1 --steps 400
+    python benchmarks/bench_step.py --compile             # cold compile vs cached start
+
+Reported per configuration: element-steps per second in steady state (build, compile and the first
+steps excluded), the wall time of those steps, build time, the first step's time (kernel load from
+the numba cache, or compilation), import time, peak resident memory, threads, bonds, contacts,
+neighbour-list builds, and the cost of one fragment analysis and one VTK frame.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+PAPER_GRAINS = 424
+
+
+def build_bed(grains: int, seed: int = 0):
+    """The paper's bed with ``grains`` grains (424 for full size); returns a Simulation."""
+    import granfrag as gf
+    from granfrag.geometry.grains import add_grains
+    from granfrag.geometry.packing import lattice_packing
+
+    grain_radius, element_radius, cylinder_radius = 5.4e-3, 1.08e-3, 32e-3
+    packing = lattice_packing(grains, grain_radius, cylinder_radius, gap=0.0)
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, -9.81),
+                         contact=gf.ContactLaw(restitution=0.5, friction=0.1))
+    material = b.add_material(gf.Material(1.0e9, 0.26, 3600.0))
+    law = gf.BondLaw(stiffness="ratio", young_modulus=1.0e9, shear_ratio=0.1,
+                     tensile_strength=1.2e3, compressive_strength=3.6e3, cohesion=1.8e3)
+    add_grains(b, packing.centres, grain_radius, element_radius, material, law, seed=seed)
+    steel = gf.Material(200e9, 0.3, 7800.0)
+    b.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), steel, friction=0.0)
+    b.add_cylinder(cylinder_radius, steel, friction=0.0)
+    top = float(packing.centres[:, 2].max()) + grain_radius
+    piston = b.add_plane((0.0, 0.0, top), (0.0, 0.0, -1.0), steel, friction=0.0)
+    b.set_piston(piston, mass=0.5, times=[0.0, 1e-3], values=[0.0, 2.0e4])
+    return b.build(dt=1e-7)
+
+
+def worker(fraction: float, threads: int, steps: int, warmup: int) -> dict:
+    t0 = time.perf_counter()
+    import numba
+
+    import granfrag  # noqa: F401  (kernels load lazily on first call)
+
+    numba.set_num_threads(threads)
+    t_import = time.perf_counter() - t0
+    grains = max(1, round(PAPER_GRAINS * fraction))
+    t0 = time.perf_counter()
+    sim = build_bed(grains)
+    t_build = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sim.step(1)
+    t_first = time.perf_counter() - t0
+    sim.step(warmup)
+    n = sim.elements.count
+    builds0 = sim.pairs.builds
+    t0 = time.perf_counter()
+    sim.step(steps)
+    wall = time.perf_counter() - t0
+
+    from granfrag.analysis.fragments import analyse_fragments
+    from granfrag.io.vtk import write_vtp
+
+    analyse_fragments(sim)
+    t0 = time.perf_counter()
+    analyse_fragments(sim)
+    t_analysis = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        write_vtp(os.path.join(tmp, "frame.vtp"), sim.elements.x,
+                  {"radius": sim.elements.radius, "grain": sim.elements.grain,
+                   "velocity": sim.elements.v})
+        t_frame = time.perf_counter() - t0
+    return {
+        "grains": grains, "elements": n, "bonds": sim.bonds.count,
+        "contact_pairs_listed": sim.pairs.count, "threads": threads, "steps": steps,
+        "element_steps_per_second": n * steps / wall, "wall_time_s": wall,
+        "time_per_step_ms": 1e3 * wall / steps,
+        "paper_run_estimate_s": 24168 * 30000 / (n * steps / wall),
+        "build_time_s": t_build, "first_step_s": t_first, "import_s": t_import,
+        "neighbour_builds_during_run": sim.pairs.builds - builds0,
+        "fragment_analysis_s": t_analysis, "vtk_frame_s": t_frame,
+        "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+
+
+def run_worker(fraction, threads, steps, warmup, env=None) -> dict:
+    cmd = [sys.executable, __file__, "--worker", str(fraction), str(threads), str(steps), str(warmup)]
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def compile_times() -> dict:
+    """Start-up with an empty numba cache (compiles every kernel) and then with it filled."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        cold = run_worker(0.125, 1, 5, 0, env)
+        warm = run_worker(0.125, 1, 5, 0, env)
+    return {"cold_first_step_s": cold["first_step_s"], "cold_import_s": cold["import_s"],
+            "cached_first_step_s": warm["first_step_s"], "cached_import_s": warm["import_s"],
+            "cached_start_s": warm["import_s"] + warm["build_time_s"] + warm["first_step_s"]}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--sizes", type=float, nargs="+", default=[1.0],
+                   help="bed sizes as fractions of the paper's 424 grains")
+    p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--steps", type=int, default=300, help="timed steps per configuration")
+    p.add_argument("--warmup", type=int, default=20, help="untimed steps after the first")
+    p.add_argument("--compile", action="store_true", help="also time a cold and a cached start")
+    p.add_argument("--worker", nargs=4, help=argparse.SUPPRESS)
+    a = p.parse_args()
+    if a.worker:
+        f, t, s, w = a.worker
+        print(json.dumps(worker(float(f), int(t), int(s), int(w))))
+        return
+    report = {"benchmark": "paper_2014_bed_step", "dt_s": 1e-7, "cpu_count": os.cpu_count(),
+              "runs": [run_worker(f, t, a.steps, a.warmup) for f in a.sizes for t in a.threads]}
+    if a.compile:
+        report["startup"] = compile_times()
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
