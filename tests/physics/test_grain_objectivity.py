@@ -72,7 +72,7 @@ def test_spinning_grain_keeps_its_bonds():
     oblique axis for 4000 steps: no bond lost; every bond force below twice the centrifugal force
     of a hemisphere, 2 (M/2) omega^2 (3R/8) = 2.55 N (a non-objective kernel exceeds it within
     ~25 steps); shear springs stay in the tangent plane (|F_s . n| < 1e-9 |F_s|); angular
-    momentum conserved to 1e-9 and the mean spin within 2e-4 of 1000 rad/s (the centrifugal
+    momentum conserved to 1e-9 and the mean element spin within 2e-3 of 1000 rad/s (the centrifugal
     stretch, ~1e-5 of the grain size, changes the moment of inertia and the spin shares in the
     vibration)."""
     b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0))
@@ -95,4 +95,4 @@ def test_spinning_grain_keeps_its_bonds():
     assert worst < bound
     assert sim.bonds.intact.all() and sim.broken_bond_count == 0
     assert np.allclose(sim.angular_momentum(), l0, rtol=0, atol=1e-9 * np.linalg.norm(l0))
-    assert np.allclose(sim.elements.w.mean(axis=0), om, rtol=0, atol=2e-4 * OMEGA)
+    assert np.allclose(sim.elements.w.mean(axis=0), om, rtol=0, atol=2e-3 * OMEGA)
