@@ -16,7 +16,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 demo: $(STAMP)
-	$(BIN)/granfrag demo
+	$(BIN)/granfrag run examples/quick.toml -o demo_output
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_step.py

@@ -107,7 +107,7 @@ def _disc_sites(reach: float, spacing: float, shift: tuple[float, float]) -> np.
 def lattice_packing(count: int, radius: float, cylinder_radius: float, gap: float = 0.0) -> Packing:
     """Ordered layers of ``count`` grains (see the module docstring)."""
     s = 2.0 * radius + gap
-    reach = cylinder_radius - radius - 1e-9 * radius
+    reach = cylinder_radius - radius
     if reach < 0:
         raise PackingError("container.diameter", 2 * cylinder_radius,
                            f"must exceed a grain's diameter {2 * radius:g} m")

@@ -1,0 +1,63 @@
+"""Grain packings: overlap-free, inside the cylinder, identical for a seed, counts from geometry."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from granfrag.geometry.packing import (PackingError, default_height, lattice_packing,
+                                       packing_fraction, random_packing)
+
+R = 1.0e-3
+RC = 5.0e-3
+
+
+def test_random_overlap_free_and_reproducible():
+    """RSA: every pair at least 2R + gap apart (to 1e-12 m), inside the walls; same seed, same bits;
+    another seed, other centres."""
+    gap = 1e-5
+    a = random_packing(40, R, RC, default_height(40, R, RC, 0.25), gap=gap, seed=3)
+    b = random_packing(40, R, RC, default_height(40, R, RC, 0.25), gap=gap, seed=3)
+    c = random_packing(40, R, RC, default_height(40, R, RC, 0.25), gap=gap, seed=4)
+    assert np.array_equal(a.centres, b.centres)
+    assert not np.allclose(a.centres, c.centres)
+    assert a.min_clearance() >= -1e-12
+    d = np.sqrt(((a.centres[:, None] - a.centres[None]) ** 2).sum(-1)) + np.eye(40)
+    assert d.min() >= 2 * R + gap - 1e-12
+
+
+def test_fraction_formula():
+    """fraction = N 4/3 pi R^3 / (pi R_c^2 z_top) with z_top = max z + R."""
+    p = random_packing(20, R, RC, 0.02, seed=1)
+    top = p.centres[:, 2].max() + R
+    assert p.fraction == pytest.approx(20 * 4 / 3 * math.pi * R ** 3 / (math.pi * RC ** 2 * top), rel=1e-12)
+    assert packing_fraction(p.centres, R, RC)[1] == pytest.approx(top)
+
+
+def test_lattice_layers():
+    """Spacing 2R in a disc of reach R_c - R = 4R: layer A (centred) holds the centre, 6 at 2R and
+    6 at 2 sqrt3 R (3.46R) and 6 at 4R = 19 sites; 19 grains fill exactly one layer at z = R;
+    the 20th starts a second layer.  No two grains closer than 2R."""
+    one = lattice_packing(19, R, RC)
+    assert np.allclose(one.centres[:, 2], R)
+    two = lattice_packing(25, R, RC)
+    assert np.sum(two.centres[:, 2] > R * 1.5) == 6
+    assert two.min_clearance() >= -1e-12
+    dz = two.centres[:, 2].max() - R
+    assert dz <= 2 * R * math.sqrt(2 / 3) + 1e-12  # no higher than close packing's layer step
+
+
+def test_does_not_fit_says_why():
+    """50 grains cannot be placed in a cylinder 3R high (a jammed monolayer holds about 12)."""
+    with pytest.raises(PackingError) as info:
+        random_packing(50, R, RC, 3 * R, seed=0)
+    e = info.value
+    assert e.key == "packing.height" and "fits only" in e.rule and "of grains.count = 50" in e.rule
+    n = int(e.rule.split("fits only ")[1].split()[0])
+    assert 5 <= n < 50
+
+
+def test_cylinder_too_narrow():
+    with pytest.raises(PackingError, match="container.diameter"):
+        lattice_packing(3, R, 0.9 * R)
