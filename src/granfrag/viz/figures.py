@@ -97,6 +97,8 @@ def plot_grain_fragmentation(times, intact_fraction, fragment_count, centres, pa
         axes[0].plot(t, fi[:, row], color=colours[name], label=f"{name} grain #{row}")
         axes[1].plot(t, fc[:, row], color=colours[name], label=f"{name} grain #{row}")
         sel = layers == name
+        if not sel.any():
+            continue
         axes[2].plot(t, 1.0 - np.nanmean(fi[:, sel], axis=1), color=colours[name],
                      label=f"{name} third ({sel.sum()} grains)")
     axes[0].set_ylabel("intact-bond fraction")

@@ -1,0 +1,164 @@
+"""`granfrag run` on a tiny crushing scenario: every output is written and the files agree."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import granfrag as gf
+from granfrag.cli import app
+from granfrag.io.csv import read_csv
+from granfrag.io.vtk import read_pvd, read_vtp
+
+# 4 grains of 13 elements (R/r = 3), weak bonds (strain 0.5 % in tension), crushed by a piston
+# pushed down at 10 m/s: bonds break within the 300 us simulated.
+TINY = """
+title = "tiny crush"
+[material]
+young_modulus = 1e9
+poisson_ratio = 0.2
+density = 2500
+[bond]
+stiffness = "elastic"
+tensile_strength = 12.0
+compressive_strength = 36.0
+cohesion = 18.0
+[grains]
+count = 4
+radius = 3e-3
+element_radius = 1e-3
+orientation = "random"
+[packing]
+kind = "lattice"
+[container]
+diameter = 14e-3
+[piston]
+mass = 0.01
+drive = "velocity"
+table = [[0.0, 10.0]]
+[run]
+dt = "auto"
+duration = 3e-4
+seed = 5
+[output]
+interval = 2e-5
+frame_interval = 1e-4
+snapshot_times = [3e-4]
+"""
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("tiny")
+    (d / "tiny.toml").write_text(TINY)
+    res = CliRunner().invoke(app, ["run", str(d / "tiny.toml"), "-o", str(d / "out"), "-q"])
+    assert res.exit_code == 0, res.output
+    return d / "out"
+
+
+def test_every_output_written(run_dir):
+    for name in ("results.h5", "timeseries.csv", "grains.csv", "bed.pvd", "container.pvd", "run.json",
+                 "frames/cylinder.vtp", "figures/load_piston.png", "figures/broken_bonds.png",
+                 "figures/grain_fragmentation.png", "figures/fragment_sizes.png"):
+        assert (run_dir / name).is_file() and (run_dir / name).stat().st_size > 0, name
+    assert list((run_dir / "figures").glob("snapshot_*.png"))
+
+
+def test_series_agree(run_dir):
+    """HDF5 series = CSV rows (16 samples: t = 0, 20 us, ... 300 us); broken bonds agree with the
+    failure records; the run broke bonds."""
+    header, rows = read_csv(run_dir / "timeseries.csv")
+    csv_t = np.array([float(r[header.index("time_s")]) for r in rows])
+    with h5py.File(run_dir / "results.h5") as f:
+        t = f["series/time"][:]
+        broken = f["series/broken_bonds"][:]
+        n_breaks = len(f["breaks/time"])
+        modes = f["breaks/mode"][:]
+        gi = f["grains/intact_fraction"][:]
+        assert f.attrs["status"] == "finished"
+    assert len(t) == len(csv_t) == 16
+    assert np.allclose(t, csv_t, rtol=1e-8)
+    assert np.allclose(broken, [float(r[header.index("broken_bonds")]) for r in rows])
+    assert broken[-1] == n_breaks > 0
+    assert set(np.unique(modes)) <= {1, 2, 3}
+    assert gi.shape == (16, 4)
+
+
+def test_frames_agree(run_dir):
+    """pvd lists every frame (t = 0, 100, 200, 300 us); each vtp has one point per element and the
+    HDF5 frame's fragment ids and intact-bond counts."""
+    entries = read_pvd(run_dir / "bed.pvd")
+    assert len(entries) == 4
+    with h5py.File(run_dir / "results.h5") as f:
+        frames = sorted(f["frames"])
+        assert len(frames) == len(entries)
+        n = len(f["geometry/element_grain"])
+        for (t, _part, name), key in zip(entries, frames):
+            v = read_vtp(run_dir / name)
+            assert v["n_points"] == n == len(v["points"])
+            assert v["TimeValue"] == pytest.approx(t) == pytest.approx(f[f"frames/{key}"].attrs["time"])
+            assert np.array_equal(v["fragment"], f[f"frames/{key}/fragment"][:])
+            assert np.array_equal(v["intact_bonds"], f[f"frames/{key}/intact_bonds"][:])
+            assert np.allclose(v["points"], f[f"frames/{key}/x"][:])
+            assert v["velocity"].shape == (n, 3)
+    parts = read_pvd(run_dir / "container.pvd")
+    assert len(parts) == 2 * len(entries)
+    for _, _, name in parts:
+        assert (run_dir / name).is_file()
+
+
+def test_grains_csv_and_run_json(run_dir):
+    """grains.csv: one row per grain, its fragments = HDF5's last; run.json: status, seed, rates."""
+    header, rows = read_csv(run_dir / "grains.csv")
+    assert len(rows) == 4
+    with h5py.File(run_dir / "results.h5") as f:
+        last = f["grains/fragment_count"][-1]
+        n = len(f["geometry/element_grain"])
+    assert [int(r[header.index("fragments")]) for r in rows] == list(last)
+    info = json.loads((run_dir / "run.json").read_text())
+    assert info["status"] == "finished" and info["seed"] == 5
+    assert info["elements"] == n and info["element_steps_per_s"] > 0
+    assert info["frames"] == 4 and "numba" in info["versions"]
+
+
+def test_python_api(tmp_path):
+    """gf.load_scenario + gf.Simulation.from_scenario give the CLI's bed: 4 x 13 elements, the piston
+    plane at the top of the highest grain (piston.gap = 0)."""
+    (tmp_path / "tiny.toml").write_text(TINY)
+    scn = gf.load_scenario(tmp_path / "tiny.toml")
+    sim = gf.Simulation.from_scenario(scn)
+    assert sim.elements.count == 4 * 13
+    top = sim.setup.packing.centres[:, 2].max() + 3e-3
+    assert sim.walls.point[sim.setup.piston_wall, 2] == pytest.approx(top)
+
+
+def test_interrupted_run_keeps_outputs(tmp_path, monkeypatch):
+    """A KeyboardInterrupt mid-run: exit 130, run.json says 'interrupted', results.h5 and the pvd are
+    readable and hold the samples written before the stop."""
+    from granfrag.engine.simulation import Simulation
+
+    (tmp_path / "tiny.toml").write_text(TINY)
+    original = Simulation.step
+    calls = {"n": 0}
+
+    def step(self, n=1):
+        calls["n"] += 1
+        if calls["n"] > 6:
+            raise KeyboardInterrupt
+        original(self, n)
+
+    monkeypatch.setattr(Simulation, "step", step)
+    out = tmp_path / "out"
+    res = CliRunner().invoke(app, ["run", str(tmp_path / "tiny.toml"), "-o", str(out), "-q"])
+    assert res.exit_code == 130, res.output
+    info = json.loads((out / "run.json").read_text())
+    assert info["status"] == "interrupted"
+    with h5py.File(out / "results.h5") as f:
+        assert 2 <= len(f["series/time"]) <= 8
+    assert len(read_pvd(out / "bed.pvd")) >= 1
+    header, rows = read_csv(out / "timeseries.csv")
+    assert len(rows) >= 2
