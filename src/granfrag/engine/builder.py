@@ -22,6 +22,7 @@ from ..physics.bonds import BondLaw, polynomial_minimum
 from ..physics.contact import ContactLaw
 from ..physics.materials import Material, pair_tables
 from ..physics.restitution import alpha_from_restitution
+from .clusters import bond_order
 from .state import WALL_CYLINDER, WALL_PLANE, Bonds, Elements, Piston, Walls
 
 
@@ -211,11 +212,11 @@ class SystemBuilder:
             ends_j.append(j)
             rests.append(np.broadcast_to(d, i.shape).astype(float))
         i, j, rest, rows = (np.concatenate(v) for v in (ends_i, ends_j, rests, rows))
-        order = np.lexsort((j, i))
-        i, j, rest, rows = i[order], j[order], rest[order], rows[order]
-        key = i * el.count + j
+        key = np.sort(i * el.count + j)
         if np.any(np.diff(key) == 0):
             raise ValueError("a pair of elements is bonded twice")
+        order = bond_order(el.count, i, j)  # by bonded cluster, then (i, j)
+        i, j, rest, rows = i[order], j[order], rest[order], rows[order]
         constants, kind = _unique_rows(rows)
         rate_table = np.array([[float(l.rate_dependent), l.rate_unit, *l.phi_tension,
                                 *l.phi_compression, polynomial_minimum(l.phi_tension),

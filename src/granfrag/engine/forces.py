@@ -1,9 +1,11 @@
 """Compiled force stages of one time step: bonds, contacts, walls, and the per-element gather.
 
-Pair forces (bonds and contacts) are computed once per pair, in parallel over pairs, and stored as
-the force on j and n x force; each element then sums its pairs in a fixed order (its incidence list),
-in parallel over elements.  No two threads write the same memory, so a run gives the same bits with
-any number of threads.
+Bond forces are computed in parallel over bonded clusters (see :mod:`.clusters`): the thread that
+owns a cluster adds each bond straight into its two elements.  Contact forces between unbonded
+elements are computed once per pair, in parallel over pairs, and stored as the force on j and
+n x force; each element then sums its pairs in a fixed order (its incidence list), in parallel over
+elements.  No two threads write the same memory, so a run gives the same bits with any number of
+threads.
 
 A bonded pair lives on its bond record for good: while intact it carries the springs, once broken
 the same record is an ordinary Hertz-Mindlin contact whose tangential spring starts from zero
@@ -34,21 +36,12 @@ def _relative_velocity(i, j, nx, ny, nz, v, w, radius):
     return vx, vy, vz
 
 
-@njit(cache=True, inline="always")
-def _store(force, nxf, p, nx, ny, nz, fx, fy, fz):
-    force[p, 0] = fx
-    force[p, 1] = fy
-    force[p, 2] = fz
-    nxf[p, 0] = ny * fz - nz * fy
-    nxf[p, 1] = nz * fx - nx * fz
-    nxf[p, 2] = nx * fy - ny * fx
-
-
 @njit(cache=True)
-def _element_contact(p, i, j, x, v, w, radius, mass, material, history, force, nxf, contact, dt):
-    """Hertz-Mindlin contact of elements i, j on record p; zero and no history when apart.
+def _element_contact(i, j, x, v, w, radius, mass, material, xi, contact, dt):
+    """Hertz-Mindlin contact of elements i and j with tangential spring ``xi`` (a row view).
 
-    Returns the dissipated power [W]."""
+    Returns (force on j [N], n x force, dissipated power [W]); zero, and the spring reset, when
+    the elements are apart."""
     e_star, g_star, alpha, mu, kt_model, kt_const = contact
     rx = x[j, 0] - x[i, 0]
     ry = x[j, 1] - x[i, 1]
@@ -56,11 +49,10 @@ def _element_contact(p, i, j, x, v, w, radius, mass, material, history, force, n
     d2 = rx * rx + ry * ry + rz * rz
     reach = radius[i] + radius[j]
     if d2 >= reach * reach:
-        for a in range(3):
-            history[p, a] = 0.0
-            force[p, a] = 0.0
-            nxf[p, a] = 0.0
-        return 0.0
+        xi[0] = 0.0
+        xi[1] = 0.0
+        xi[2] = 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     d = math.sqrt(d2)
     nx = rx / d
     ny = ry / d
@@ -72,9 +64,28 @@ def _element_contact(p, i, j, x, v, w, radius, mass, material, history, force, n
     m_star = mass[i] * mass[j] / (mass[i] + mass[j])
     fx, fy, fz, fn, pw = hertz_mindlin(nx, ny, nz, reach - d, vx, vy, vz, e_star[mi, mj],
                                        g_star[mi, mj], r_star, m_star, alpha, mu, kt_model,
-                                       kt_const, history[p], dt)
-    _store(force, nxf, p, nx, ny, nz, fx, fy, fz)
-    return pw
+                                       kt_const, xi, dt)
+    return fx, fy, fz, ny * fz - nz * fy, nz * fx - nx * fz, nx * fy - ny * fx, pw
+
+
+@njit(cache=True, inline="always")
+def _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, power, dt):
+    """Add a pair force (on j; i gets the opposite) and its torques T_k = -r_k n x F_j."""
+    f[i, 0] -= fx
+    f[i, 1] -= fy
+    f[i, 2] -= fz
+    f[j, 0] += fx
+    f[j, 1] += fy
+    f[j, 2] += fz
+    t[i, 0] -= radius[i] * mx
+    t[i, 1] -= radius[i] * my
+    t[i, 2] -= radius[i] * mz
+    t[j, 0] -= radius[j] * mx
+    t[j, 1] -= radius[j] * my
+    t[j, 2] -= radius[j] * mz
+    e = 0.5 * power * dt
+    dissipated[i] += e
+    dissipated[j] += e
 
 
 @njit(cache=True, inline="always")
@@ -87,85 +98,117 @@ def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
     return fs2 >= limit * limit
 
 
+@njit(cache=True, inline="always")
+def _one_bond(b, i, j, x, v, w, f, t, radius, mass, material, dissipated, d0, kind, constants,
+              rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force,
+              contact, time, dt):
+    """One bond record: springs while intact, a contact once broken.  Returns 1 if it broke now."""
+    if intact[b] == 0:
+        fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
+                                                      shear[b], contact, dt)
+        force[b, 0] = fx
+        force[b, 1] = fy
+        force[b, 2] = fz
+        _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
+        return 0
+    c = kind[b]
+    kn = constants[c, 0]
+    ks = constants[c, 1]
+    rx = x[j, 0] - x[i, 0]
+    ry = x[j, 1] - x[i, 1]
+    rz = x[j, 2] - x[i, 2]
+    d = math.sqrt(rx * rx + ry * ry + rz * rz)
+    inv_d = 1.0 / d
+    nx = rx * inv_d
+    ny = ry * inv_d
+    nz = rz * inv_d
+    vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
+    vn = vx * nx + vy * ny + vz * nz
+    tx = vx - vn * nx
+    ty = vy - vn * ny
+    tz = vz - vn * nz
+    fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
+    sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
+    sx -= ks * tx * dt
+    sy -= ks * ty * dt
+    sz -= ks * tz * dt
+    fs2 = sx * sx + sy * sy + sz * sz
+    # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
+    # No factor falls below its floor (columns 9-11), so a bond inside the floor envelope
+    # cannot break and the logarithm is skipped: an exact shortcut, not an approximation.
+    tan_phi = constants[c, 7]
+    mode = MODE_INTACT
+    if may_fail(fn, fs2, constants[c, 9], constants[c, 10], constants[c, 11], tan_phi):
+        row = int(constants[c, 8])
+        phi_t = 1.0
+        phi_c = 1.0
+        if rate_table[row, 0] != 0.0:
+            rate = abs(vn) / d0[b]
+            xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
+            phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3], rate_table[row, 4],
+                                rate_table[row, 8])
+            phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6], rate_table[row, 7],
+                                rate_table[row, 9])
+        mode = failure_mode(fn, math.sqrt(fs2), phi_t * constants[c, 4],
+                            phi_c * constants[c, 5], math.sqrt(phi_t * phi_c) * constants[c, 6],
+                            tan_phi)
+    if mode != MODE_INTACT:
+        intact[b] = 0
+        break_time[b] = time
+        break_mode[b] = mode
+        break_fn[b] = fn
+        break_fs[b] = math.sqrt(fs2)
+        for a in range(3):
+            shear[b, a] = 0.0  # the contact that replaces the bond starts without history
+        # the pair is an ordinary contact from this very step on
+        fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
+                                                      shear[b], contact, dt)
+        force[b, 0] = fx
+        force[b, 1] = fy
+        force[b, 2] = fz
+        _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
+        return 1
+    shear[b, 0] = sx
+    shear[b, 1] = sy
+    shear[b, 2] = sz
+    # force on j: the normal spring pulls j back towards i in tension; dashpots never stored
+    cn = constants[c, 2]
+    cs = constants[c, 3]
+    fx = -fn * nx + sx - cn * vn * nx - cs * tx
+    fy = -fn * ny + sy - cn * vn * ny - cs * ty
+    fz = -fn * nz + sz - cn * vn * nz - cs * tz
+    force[b, 0] = fx
+    force[b, 1] = fy
+    force[b, 2] = fz
+    _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, ny * fz - nz * fy,
+                nz * fx - nx * fz, nx * fy - ny * fx,
+                cn * vn * vn + cs * (tx * tx + ty * ty + tz * tz), dt)
+    return 0
+
+
 @njit(cache=True, parallel=True)
-def bond_forces(x, v, w, radius, mass, material, bonds, contact, time, dt):
-    """Spring forces of the intact bonds, their failure check (PHYSICS.md sections 2-3), and the
-    contact forces of broken ones.  Returns the number of bonds broken in this call."""
+def bond_forces(elements, bonds, clusters, contact, time, dt):
+    """Zero the force and torque of every element, then add the spring forces of the intact bonds,
+    check their failure (PHYSICS.md sections 2-3), and add the contact forces of broken ones.
+
+    Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
+    sums its bonds in stored order.  Returns the number of bonds broken in this call."""
+    x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
-     break_fs, force, nxf, power) = bonds
+     break_fs, force) = bonds
+    element_start, element_index, bond_start = clusters
     broken = 0
-    for b in prange(bi.shape[0]):
-        i = bi[b]
-        j = bj[b]
-        if intact[b] == 0:
-            power[b] = _element_contact(b, i, j, x, v, w, radius, mass, material, shear, force,
-                                        nxf, contact, dt)
-            continue
-        c = kind[b]
-        kn = constants[c, 0]
-        ks = constants[c, 1]
-        rx = x[j, 0] - x[i, 0]
-        ry = x[j, 1] - x[i, 1]
-        rz = x[j, 2] - x[i, 2]
-        d = math.sqrt(rx * rx + ry * ry + rz * rz)
-        inv_d = 1.0 / d
-        nx = rx * inv_d
-        ny = ry * inv_d
-        nz = rz * inv_d
-        vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
-        vn = vx * nx + vy * ny + vz * nz
-        tx = vx - vn * nx
-        ty = vy - vn * ny
-        tz = vz - vn * nz
-        fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
-        sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
-        sx -= ks * tx * dt
-        sy -= ks * ty * dt
-        sz -= ks * tz * dt
-        fs2 = sx * sx + sy * sy + sz * sz
-        # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
-        # No factor falls below its floor (columns 9-11), so a bond inside the floor envelope
-        # cannot break and the logarithm is skipped: an exact shortcut, not an approximation.
-        tan_phi = constants[c, 7]
-        mode = MODE_INTACT
-        if may_fail(fn, fs2, constants[c, 9], constants[c, 10], constants[c, 11], tan_phi):
-            row = int(constants[c, 8])
-            phi_t = 1.0
-            phi_c = 1.0
-            if rate_table[row, 0] != 0.0:
-                rate = abs(vn) / d0[b]
-                xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
-                phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3], rate_table[row, 4],
-                                    rate_table[row, 8])
-                phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6], rate_table[row, 7],
-                                    rate_table[row, 9])
-            mode = failure_mode(fn, math.sqrt(fs2), phi_t * constants[c, 4],
-                                phi_c * constants[c, 5], math.sqrt(phi_t * phi_c) * constants[c, 6],
-                                tan_phi)
-        if mode != MODE_INTACT:
-            intact[b] = 0
-            break_time[b] = time
-            break_mode[b] = mode
-            break_fn[b] = fn
-            break_fs[b] = math.sqrt(fs2)
-            broken += 1
+    for cluster in prange(element_start.shape[0] - 1):
+        for q in range(element_start[cluster], element_start[cluster + 1]):
+            k = element_index[q]
             for a in range(3):
-                shear[b, a] = 0.0  # the contact that replaces the bond starts without history
-            # the pair is an ordinary contact from this very step on
-            power[b] = _element_contact(b, i, j, x, v, w, radius, mass, material, shear, force,
-                                        nxf, contact, dt)
-            continue
-        shear[b, 0] = sx
-        shear[b, 1] = sy
-        shear[b, 2] = sz
-        # force on j: the normal spring pulls j back towards i in tension; dashpots never stored
-        cn = constants[c, 2]
-        cs = constants[c, 3]
-        fx = -fn * nx + sx - cn * vn * nx - cs * tx
-        fy = -fn * ny + sy - cn * vn * ny - cs * ty
-        fz = -fn * nz + sz - cn * vn * nz - cs * tz
-        _store(force, nxf, b, nx, ny, nz, fx, fy, fz)
-        power[b] = cn * vn * vn + cs * (tx * tx + ty * ty + tz * tz)
+                f[k, a] = 0.0
+                t[k, a] = 0.0
+        for b in range(bond_start[cluster], bond_start[cluster + 1]):
+            broken += _one_bond(b, bi[b], bj[b], x, v, w, f, t, radius, mass, material,
+                                dissipated, d0, kind, constants, rate_table, shear, intact,
+                                break_time, break_mode, break_fn, break_fs, force, contact,
+                                time, dt)
     return broken
 
 
@@ -173,10 +216,17 @@ def bond_forces(x, v, w, radius, mass, material, bonds, contact, time, dt):
 def contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, force, nxf, power,
                    contact, dt):
     """Hertz-Mindlin forces of every listed (unbonded) pair that overlaps; tangential history is
-    dropped when a contact opens.  Writes the dissipated power per pair [W]."""
+    dropped when a contact opens.  Stores the force on j, n x force and the dissipated power [W]."""
     for p in prange(pair_i.shape[0]):
-        power[p] = _element_contact(p, pair_i[p], pair_j[p], x, v, w, radius, mass, material,
-                                    history, force, nxf, contact, dt)
+        fx, fy, fz, mx, my, mz, pw = _element_contact(pair_i[p], pair_j[p], x, v, w, radius, mass,
+                                                      material, history[p], contact, dt)
+        force[p, 0] = fx
+        force[p, 1] = fy
+        force[p, 2] = fz
+        nxf[p, 0] = mx
+        nxf[p, 1] = my
+        nxf[p, 2] = mz
+        power[p] = pw
 
 
 @njit(cache=True, inline="always")
@@ -232,24 +282,22 @@ def _wall_contact(k, wi, x, v, w, radius, mass, material, walls, kt_model, kt_co
 
 
 @njit(cache=True, parallel=True)
-def gather(elements, pairs, bond_incidence, bond_force, bond_nxf, bond_power, walls, gravity,
-           local_damping, kt_model, kt_const, dt, h):
-    """Total force and torque on every element: its pairs and bonds (in a fixed order), its walls,
-    gravity and optional Cundall local damping; accumulates each element's dissipated energy, then
-    applies the closing half-kick v += h f/m, w += h T/I (h = 0: forces only)."""
+def gather(elements, pairs, walls, gravity, local_damping, kt_model, kt_const, dt, h):
+    """Complete each element's force and torque (its bonds are already in f, t): its contact pairs
+    in a fixed order, its walls, gravity and optional Cundall local damping; accumulate its
+    dissipated energy, then apply the closing half-kick v += h f/m, w += h T/I (h = 0: none)."""
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     pinc_start, pinc_index, pinc_sign, pforce, pnxf, pair_power = pairs
-    binc_start, binc_index, binc_sign = bond_incidence
     n_walls = walls[0].shape[0]
     wforce = walls[10]
     for k in prange(x.shape[0]):
         r = radius[k]
-        fx = mass[k] * gravity[0]
-        fy = mass[k] * gravity[1]
-        fz = mass[k] * gravity[2]
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
+        fx = f[k, 0] + mass[k] * gravity[0]
+        fy = f[k, 1] + mass[k] * gravity[1]
+        fz = f[k, 2] + mass[k] * gravity[2]
+        tx = t[k, 0]
+        ty = t[k, 1]
+        tz = t[k, 2]
         pw = 0.0
         for q in range(pinc_start[k], pinc_start[k + 1]):
             p = pinc_index[q]
@@ -261,16 +309,6 @@ def gather(elements, pairs, bond_incidence, bond_force, bond_nxf, bond_power, wa
             ty -= r * pnxf[p, 1]
             tz -= r * pnxf[p, 2]
             pw += 0.5 * pair_power[p]
-        for q in range(binc_start[k], binc_start[k + 1]):
-            b = binc_index[q]
-            s = binc_sign[q]
-            fx += s * bond_force[b, 0]
-            fy += s * bond_force[b, 1]
-            fz += s * bond_force[b, 2]
-            tx -= r * bond_nxf[b, 0]
-            ty -= r * bond_nxf[b, 1]
-            tz -= r * bond_nxf[b, 2]
-            pw += 0.5 * bond_power[b]
         for wi in range(n_walls):
             gx, gy, gz, nx, ny, nz, wpw = _wall_contact(k, wi, x, v, w, radius, mass, material,
                                                         walls, kt_model, kt_const, dt)

@@ -54,7 +54,7 @@ def interpolate(times, values, t):
 
 
 @njit(cache=True)
-def evaluate_forces(time, dt, h, elements, bonds, bond_incidence, pairs, walls, piston, piston_io,
+def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston, piston_io,
                     gravity, local_damping, contact):
     """All forces and torques at the current positions, then the closing half-kick h (0: none).
 
@@ -64,11 +64,11 @@ def evaluate_forces(time, dt, h, elements, bonds, bond_incidence, pairs, walls, 
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     pair_i, pair_j, history, pforce, pnxf, ppower, inc_start, inc_index, inc_sign = pairs
     kt_model, kt_const = contact[4], contact[5]
-    broken = bond_forces(x, v, w, radius, mass, material, bonds, contact, time, dt)
+    broken = bond_forces(elements, bonds, clusters, contact, time, dt)
     contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, pforce, pnxf, ppower,
                    contact, dt)
-    gather(elements, (inc_start, inc_index, inc_sign, pforce, pnxf, ppower), bond_incidence,
-           bonds[12], bonds[13], bonds[14], walls, gravity, local_damping, kt_model, kt_const, dt, h)
+    gather(elements, (inc_start, inc_index, inc_sign, pforce, pnxf, ppower), walls, gravity,
+           local_damping, kt_model, kt_const, dt, h)
     wall, p_mass, mode, times, values = piston
     if wall >= 0:
         normal = walls[2]
@@ -111,7 +111,7 @@ def _move_walls(walls, piston, time, dt):
 
 
 @njit(cache=True)
-def advance(n_steps, resume, time, dt, half_skin2, elements, bonds, bond_incidence, pairs,
+def advance(n_steps, resume, time, dt, half_skin2, elements, bonds, clusters, pairs,
             reference_x, walls, piston, piston_io, gravity, local_damping, contact, counters):
     """Run up to ``n_steps`` velocity Verlet steps.
 
@@ -122,7 +122,7 @@ def advance(n_steps, resume, time, dt, half_skin2, elements, bonds, bond_inciden
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     h = 0.5 * dt
     if resume:
-        counters[0] += evaluate_forces(time, dt, h, elements, bonds, bond_incidence, pairs, walls,
+        counters[0] += evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
                                        piston, piston_io, gravity, local_damping, contact)
         _piston_half_kick(walls, piston, piston_io, h)
     for s in range(n_steps):
@@ -132,7 +132,7 @@ def advance(n_steps, resume, time, dt, half_skin2, elements, bonds, bond_inciden
         time += dt
         if moved2 > half_skin2:
             return s + 1, time, True
-        counters[0] += evaluate_forces(time, dt, h, elements, bonds, bond_incidence, pairs, walls,
+        counters[0] += evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
                                        piston, piston_io, gravity, local_damping, contact)
         _piston_half_kick(walls, piston, piston_io, h)
     return n_steps, time, False

@@ -15,7 +15,8 @@ from ..physics.bonds import MODE_NAMES, BondLaw
 from ..physics.contact import ContactLaw
 from ..physics.materials import Material, pair_tables
 from .integrator import advance, evaluate_forces
-from .neighbours import PairList, bond_partners, build_pair_list, incidence
+from .clusters import Clusters, cluster_layout
+from .neighbours import PairList, bond_partners, build_pair_list
 from .state import Bonds, Elements, Piston, Walls
 from .timestep import TimeStepLimits, resolve_time_step, time_step_limits
 
@@ -67,7 +68,7 @@ class Simulation:
         self._piston_io = np.zeros(2)
         n = elements.count
         self._bond_lookup = bond_partners(n, bonds.i, bonds.j)
-        self._bond_incidence = incidence(n, bonds.i, bonds.j)
+        self.clusters: Clusters = cluster_layout(n, bonds.i, bonds.j)
         self.pairs: PairList = build_pair_list(elements.x, elements.radius, skin, self._bond_lookup)
         self._pending = False  # a step stopped after its drift for a neighbour rebuild
         self._evaluate(dt_spring=0.0)  # forces at t = 0 for the first half-kick
@@ -86,7 +87,7 @@ class Simulation:
 
     def _evaluate(self, dt_spring: float) -> None:
         broken = evaluate_forces(self.time, dt_spring, 0.0, self.elements.kernel_args(),
-                                 self.bonds.kernel_args(), self._bond_incidence, self._pair_args(),
+                                 self.bonds.kernel_args(), self.clusters.kernel_args(), self._pair_args(),
                                  self.walls.kernel_args(), self.piston.kernel_args(),
                                  self._piston_io, self.gravity, self.local_damping,
                                  self._contact_args())
@@ -105,7 +106,7 @@ class Simulation:
             self._counters[0] = 0
             done, self.time, rebuild = advance(
                 remaining, self._pending, self.time, self.dt, half_skin2,
-                self.elements.kernel_args(), self.bonds.kernel_args(), self._bond_incidence,
+                self.elements.kernel_args(), self.bonds.kernel_args(), self.clusters.kernel_args(),
                 self._pair_args(), self.pairs.reference_x, self.walls.kernel_args(),
                 self.piston.kernel_args(), self._piston_io, self.gravity, self.local_damping,
                 self._contact_args(), self._counters)

@@ -96,10 +96,8 @@ class Bonds:
         Time [s], normal force [N, tension > 0] and shear force magnitude [N] at failure (nan if intact).
     break_mode : (b,) int8
         bonds.MODE_* code of the failure.
-    force, nxf : (b, 3) float64
-        Force on j [N] (bond, or contact once broken) and n x force of the last evaluation.
-    power : (b,) float64
-        Power dissipated in the pair [W] at the last evaluation.
+    force : (b, 3) float64
+        Force on j [N] (bond, or contact once broken) at the last evaluation.
     """
 
     i: np.ndarray
@@ -115,8 +113,6 @@ class Bonds:
     break_fn: np.ndarray = field(default=None)
     break_fs: np.ndarray = field(default=None)
     force: np.ndarray = field(default=None)
-    nxf: np.ndarray = field(default=None)
-    power: np.ndarray = field(default=None)
 
     def __post_init__(self) -> None:
         b = len(self.i)
@@ -124,8 +120,7 @@ class Bonds:
                 ("shear", (b, 3), np.float64, 0.0), ("intact", (b,), np.uint8, 1),
                 ("break_time", (b,), np.float64, np.nan), ("break_mode", (b,), np.int8, 0),
                 ("break_fn", (b,), np.float64, np.nan), ("break_fs", (b,), np.float64, np.nan),
-                ("force", (b, 3), np.float64, 0.0), ("nxf", (b, 3), np.float64, 0.0),
-                ("power", (b,), np.float64, 0.0)):
+                ("force", (b, 3), np.float64, 0.0)):
             if getattr(self, name) is None:
                 setattr(self, name, np.full(shape, fill, dtype=dtype))
 
@@ -152,10 +147,10 @@ class Bonds:
 
     def kernel_args(self):
         """(i, j, rest_length, kind, constants, rate_table, shear, intact, break_time, break_mode,
-        break_fn, break_fs, force, nxf, power)."""
+        break_fn, break_fs, force)."""
         return (self.i, self.j, self.rest_length, self.kind, self.constants, self.rate_table,
                 self.shear, self.intact, self.break_time, self.break_mode, self.break_fn,
-                self.break_fs, self.force, self.nxf, self.power)
+                self.break_fs, self.force)
 
 
 @dataclass
