@@ -87,3 +87,72 @@ def test_touching_pairs_matches_brute_force():
     assert len(i) > 50
     assert np.array_equal(pairs, np.column_stack([i, j]))
     assert touching_pairs(x[:1], r).shape == (0, 2)
+
+
+def _builder():
+    import granfrag as gf
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0))
+    return b, b.add_material(gf.Material(30e9, 0.2, 2600.0)), gf.BondLaw()
+
+
+def test_add_grains_masses_ids_and_bonds():
+    """Two calls of add_grains: grain ids continue (0, 1 then 2); element mass = rho_g 4/3 pi R^3
+    / 57 by default (grain mass conserved), rho 4/3 pi r^3 with element_density='material';
+    57 elements and 228 bonds per grain, all of length 2 r; GrainSet bond ranges match the built
+    simulation's bond arrays."""
+    from granfrag.geometry import add_grains
+    b, mat, law = _builder()
+    g1 = add_grains(b, [[0, 0, 0], [0.02, 0, 0]], 5e-3, 1e-3, mat, law, seed=3,
+                    velocities=[1.0, 0.0, 0.0])
+    g2 = add_grains(b, [[0, 0.02, 0]], 5e-3, 1e-3, mat, law, element_density="material",
+                    grain_density=3000.0)
+    assert list(g1.grain_ids) == [0, 1] and list(g2.grain_ids) == [2]
+    assert list(g1.first_element) == [0, 57] and list(g2.first_element) == [114]
+    m_grain = 2600.0 * 4 / 3 * math.pi * 5e-3**3
+    assert np.allclose(g1.grain_mass, m_grain, rtol=1e-14)
+    assert g2.grain_mass[0] == pytest.approx(57 * 2600.0 * 4 / 3 * math.pi * 1e-9, rel=1e-14)
+    sim = b.build(dt="auto")
+    el = sim.elements
+    assert el.count == 171 and sim.bonds.count == 3 * 228
+    assert np.allclose(el.mass[:114], m_grain / 57) and np.allclose(el.mass[114:], 2600 * 4 / 3 * math.pi * 1e-9)
+    assert list(np.bincount(el.grain)) == [57, 57, 57]
+    assert np.allclose(el.v[:114], [1, 0, 0]) and np.allclose(el.v[114:], 0)
+    first, count = g1.bond_ranges(sim.bonds)
+    assert list(first) == list(g1.first_bond) == [0, 228] and list(count) == [228, 228]
+    assert list(g2.bond_ranges(sim.bonds)[0]) == list(g2.first_bond) == [456]
+    d = np.linalg.norm(el.x[sim.bonds.j] - el.x[sim.bonds.i], axis=1)
+    assert np.allclose(d, 2e-3, rtol=1e-12)
+    assert np.allclose(el.x[:57].mean(axis=0), 0, atol=1e-12)
+    # random orientations differ per grain and are proper rotations
+    assert not np.allclose(g1.rotations[0], g1.rotations[1])
+    assert np.allclose(np.linalg.det(g1.rotations), 1.0)
+
+
+def test_add_grains_aligned_and_errors():
+    """orientation='aligned' uses the identity; bad options are refused."""
+    from granfrag.geometry import add_grains
+    b, mat, law = _builder()
+    gs = add_grains(b, [[0, 0, 0]], 5e-3, 1e-3, mat, law, lattice="fcc", orientation="aligned")
+    assert np.allclose(gs.rotations[0], np.eye(3)) and gs.elements_per_grain == 55
+    assert gs.bonds_per_grain == 216
+    for bad in (dict(lattice="bcc"), dict(orientation="sideways"), dict(element_density="x"),
+                dict(material=5), dict(grain_density=-1.0)):
+        kw = dict(material=mat)
+        kw.update(bad)
+        with pytest.raises(ValueError):
+            add_grains(b, [[0, 0, 0]], 5e-3, 1e-3, bond_law=law, **kw)
+
+
+def test_add_grains_paper_bed_is_fast():
+    """The paper's 424 grains: 24,168 elements, 96,672 bonds (timing printed, not asserted)."""
+    import time
+    from granfrag.geometry import add_grains
+    b, mat, law = _builder()
+    add_grains(b, [[0, 0, 0]], 5e-3, 1e-3, mat, law)          # load the compiled kernel
+    b, mat, law = _builder()
+    centres = np.stack(np.meshgrid(*(np.arange(8) * 0.011,) * 3, indexing="ij"), -1).reshape(-1, 3)[:424]
+    t0 = time.perf_counter()
+    gs = add_grains(b, centres, 5e-3, 1e-3, mat, law, seed=7)
+    elapsed = time.perf_counter() - t0
+    print(f"\nadd_grains: 424 grains in {elapsed * 1e3:.1f} ms")
+    assert b.element_count == 24168 and gs.bond_count.sum() == 96672
