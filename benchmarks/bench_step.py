@@ -52,7 +52,58 @@ def build_bed(grains: int, seed: int = 0):
     return b.build(dt=1e-7)
 
 
-def worker(fraction: float, threads: int, steps: int, warmup: int) -> dict:
+def _best_of(fn, repeats: int) -> float:
+    fn()
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def stage_times(sim, repeats: int = 20) -> dict:
+    """Best-of-``repeats`` time [ms] of each stage of one step, called one by one on ``sim``'s state.
+
+    The kernels are called with a zero time step, so the state does not move while it is timed.
+    ``walls`` is the gather with the walls minus the gather without them.
+    """
+    import numpy as np
+
+    from granfrag.engine import forces, integrator
+    from granfrag.engine.neighbours import build_pair_list
+
+    el = sim.elements.kernel_args()
+    x, v, w, f, t, radius, mass, inertia, material, _ = el
+    p = sim.pairs
+    contact = sim._contact_args()
+    pair_args = (p.incidence_start, p.incidence_pair, p.incidence_sign, p.force, p.nxf, p.power)
+    walls = sim.walls.kernel_args()
+    no_walls = (walls[0][:0], walls[1][:0], walls[2][:0], walls[3][:0], walls[4][:0], walls[5][:0],
+                walls[6][:0], walls[7][:0], walls[8][:0], np.zeros((len(x), 0, 3)),
+                np.zeros((len(x), 0, 3)))
+    kt_model, kt_const = contact[4], contact[5]
+    out = {
+        "integration": _best_of(lambda: integrator.kick_drift(
+            x, v, w, f, t, mass, inertia, 0.0, 0.0, p.reference_x), repeats),
+        "bonds": _best_of(lambda: forces.bond_forces(
+            el, sim.bonds.kernel_args(), sim.clusters.kernel_args(), contact, sim.time, 0.0), repeats),
+        "contacts": _best_of(lambda: forces.contact_forces(
+            x, v, w, radius, mass, material, p.i, p.j, p.history, p.force, p.nxf, p.power,
+            contact, 0.0), repeats),
+    }
+    gather_all = _best_of(lambda: forces.gather(el, pair_args, walls, sim.gravity, 0.0, kt_model,
+                                                kt_const, 0.0, 0.0), repeats)
+    gather_bare = _best_of(lambda: forces.gather(el, pair_args, no_walls, sim.gravity, 0.0,
+                                                 kt_model, kt_const, 0.0, 0.0), repeats)
+    out["gather"] = gather_bare
+    out["walls"] = max(gather_all - gather_bare, 0.0)
+    out["neighbour_build"] = _best_of(lambda: build_pair_list(
+        sim.elements.x, sim.elements.radius, sim.skin, sim._bond_lookup, previous=sim.pairs), 3)
+    return {k: 1e3 * v for k, v in out.items()}
+
+
+def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool = False) -> dict:
     t0 = time.perf_counter()
     import numba
 
@@ -87,7 +138,7 @@ def worker(fraction: float, threads: int, steps: int, warmup: int) -> dict:
                   {"radius": sim.elements.radius, "grain": sim.elements.grain,
                    "velocity": sim.elements.v})
         t_frame = time.perf_counter() - t0
-    return {
+    result = {
         "grains": grains, "elements": n, "bonds": sim.bonds.count,
         "contact_pairs_listed": sim.pairs.count, "threads": threads, "steps": steps,
         "element_steps_per_second": n * steps / wall, "wall_time_s": wall,
@@ -98,10 +149,17 @@ def worker(fraction: float, threads: int, steps: int, warmup: int) -> dict:
         "fragment_analysis_s": t_analysis, "vtk_frame_s": t_frame,
         "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
     }
+    if stages:
+        result["stage_ms"] = stage_times(sim)
+        result["neighbour_build_every_steps"] = (
+            steps / result["neighbour_builds_during_run"]
+            if result["neighbour_builds_during_run"] else None)
+    return result
 
 
-def run_worker(fraction, threads, steps, warmup, env=None) -> dict:
-    cmd = [sys.executable, __file__, "--worker", str(fraction), str(threads), str(steps), str(warmup)]
+def run_worker(fraction, threads, steps, warmup, env=None, stages=False) -> dict:
+    cmd = [sys.executable, __file__, "--worker", str(fraction), str(threads), str(steps), str(warmup),
+           str(int(stages))]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -125,14 +183,16 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=300, help="timed steps per configuration")
     p.add_argument("--warmup", type=int, default=20, help="untimed steps after the first")
     p.add_argument("--compile", action="store_true", help="also time a cold and a cached start")
-    p.add_argument("--worker", nargs=4, help=argparse.SUPPRESS)
+    p.add_argument("--stages", action="store_true", help="also time each stage of the step")
+    p.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.worker:
-        f, t, s, w = a.worker
-        print(json.dumps(worker(float(f), int(t), int(s), int(w))))
+        f, t, s, w, st = a.worker
+        print(json.dumps(worker(float(f), int(t), int(s), int(w), bool(int(st)))))
         return
     report = {"benchmark": "paper_2014_bed_step", "dt_s": 1e-7, "cpu_count": os.cpu_count(),
-              "runs": [run_worker(f, t, a.steps, a.warmup) for f in a.sizes for t in a.threads]}
+              "runs": [run_worker(f, t, a.steps, a.warmup, stages=a.stages)
+                       for f in a.sizes for t in a.threads]}
     if a.compile:
         report["startup"] = compile_times()
     print(json.dumps(report, indent=2))

@@ -19,53 +19,61 @@ import numpy as np
 from numba import njit, prange
 
 from ..physics.bonds import MODE_INTACT, failure_mode, rate_factor
-from ..physics.contact import hertz_mindlin
+from ..physics.contact import hertz_mindlin_step
 from ..physics.tangent import rotate_into_plane
 from .state import WALL_PLANE
 
 
 @njit(cache=True, inline="always")
-def _relative_velocity(i, j, nx, ny, nz, v, w, radius):
-    """Velocity of j's contact point relative to i's: (v_j - v_i) - (r_i w_i + r_j w_j) x n."""
-    ax = radius[i] * w[i, 0] + radius[j] * w[j, 0]
-    ay = radius[i] * w[i, 1] + radius[j] * w[j, 1]
-    az = radius[i] * w[i, 2] + radius[j] * w[j, 2]
+def _relative_velocity(i, j, nx, ny, nz, v, w, radius, lever=1.0):
+    """Velocity of j's contact point relative to i's: (v_j - v_i) - lever (r_i w_i + r_j w_j) x n
+    (the levers of the two elements are lever r_i and lever r_j)."""
+    ax = lever * (radius[i] * w[i, 0] + radius[j] * w[j, 0])
+    ay = lever * (radius[i] * w[i, 1] + radius[j] * w[j, 1])
+    az = lever * (radius[i] * w[i, 2] + radius[j] * w[j, 2])
     vx = v[j, 0] - v[i, 0] - (ay * nz - az * ny)
     vy = v[j, 1] - v[i, 1] - (az * nx - ax * nz)
     vz = v[j, 2] - v[i, 2] - (ax * ny - ay * nx)
     return vx, vy, vz
 
 
-@njit(cache=True)
-def _element_contact(i, j, x, v, w, radius, mass, material, xi, contact, dt):
-    """Hertz-Mindlin contact of elements i and j with tangential spring ``xi`` (a row view).
+@njit(cache=True, inline="always")
+def _element_contact(i, j, x, v, w, radius, mass, material, e_star, g_star, alpha, mu, kt_model,
+                     kt_const, history, p, dt):
+    """Hertz-Mindlin contact of elements i and j whose tangential spring is ``history[p]``.
 
-    Returns (force on j [N], n x force, dissipated power [W]); zero, and the spring reset, when
-    the elements are apart."""
-    e_star, g_star, alpha, mu, kt_model, kt_const = contact
+    Updates the spring (reset when the elements are apart) and returns (force on j [N],
+    s n x force with s = d / (r_i + r_j), dissipated power [W]).  Arrays are passed one by one and indexed here: a tuple
+    unpacked or a row view taken inside a hot loop costs reference counting on every call."""
     rx = x[j, 0] - x[i, 0]
     ry = x[j, 1] - x[i, 1]
     rz = x[j, 2] - x[i, 2]
     d2 = rx * rx + ry * ry + rz * rz
     reach = radius[i] + radius[j]
     if d2 >= reach * reach:
-        xi[0] = 0.0
-        xi[1] = 0.0
-        xi[2] = 0.0
+        if history[p, 0] != 0.0 or history[p, 1] != 0.0 or history[p, 2] != 0.0:
+            history[p, 0] = 0.0
+            history[p, 1] = 0.0
+            history[p, 2] = 0.0
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     d = math.sqrt(d2)
     nx = rx / d
     ny = ry / d
     nz = rz / d
-    vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
+    # the contact point divides the centre line as r_i : r_j, so the levers are s r_i and s r_j
+    # with s = d / (r_i + r_j): they add up to d, the torques balance the pair's moment and
+    # angular momentum is conserved (full radii as levers would create O(delta/r) spurious torque)
+    s = d / reach
+    vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius, s)
     mi = material[i]
     mj = material[j]
     r_star = radius[i] * radius[j] / reach
     m_star = mass[i] * mass[j] / (mass[i] + mass[j])
-    fx, fy, fz, fn, pw = hertz_mindlin(nx, ny, nz, reach - d, vx, vy, vz, e_star[mi, mj],
-                                       g_star[mi, mj], r_star, m_star, alpha, mu, kt_model,
-                                       kt_const, xi, dt)
-    return fx, fy, fz, ny * fz - nz * fy, nz * fx - nx * fz, nx * fy - ny * fx, pw
+    fx, fy, fz, fn, pw, history[p, 0], history[p, 1], history[p, 2] = hertz_mindlin_step(
+        nx, ny, nz, reach - d, vx, vy, vz, e_star[mi, mj], g_star[mi, mj], r_star, m_star, alpha,
+        mu, kt_model, kt_const, history[p, 0], history[p, 1], history[p, 2], dt)
+    return (fx, fy, fz, s * (ny * fz - nz * fy), s * (nz * fx - nx * fz),
+            s * (nx * fy - ny * fx), pw)
 
 
 @njit(cache=True, inline="always")
@@ -98,105 +106,20 @@ def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
     return fs2 >= limit * limit
 
 
-@njit(cache=True, inline="always")
-def _one_bond(b, i, j, x, v, w, f, t, radius, mass, material, dissipated, d0, kind, constants,
-              rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force,
-              contact, time, dt):
-    """One bond record: springs while intact, a contact once broken.  Returns 1 if it broke now."""
-    if intact[b] == 0:
-        fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
-                                                      shear[b], contact, dt)
-        force[b, 0] = fx
-        force[b, 1] = fy
-        force[b, 2] = fz
-        _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
-        return 0
-    c = kind[b]
-    kn = constants[c, 0]
-    ks = constants[c, 1]
-    rx = x[j, 0] - x[i, 0]
-    ry = x[j, 1] - x[i, 1]
-    rz = x[j, 2] - x[i, 2]
-    d = math.sqrt(rx * rx + ry * ry + rz * rz)
-    inv_d = 1.0 / d
-    nx = rx * inv_d
-    ny = ry * inv_d
-    nz = rz * inv_d
-    vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
-    vn = vx * nx + vy * ny + vz * nz
-    tx = vx - vn * nx
-    ty = vy - vn * ny
-    tz = vz - vn * nz
-    fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
-    sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
-    sx -= ks * tx * dt
-    sy -= ks * ty * dt
-    sz -= ks * tz * dt
-    fs2 = sx * sx + sy * sy + sz * sz
-    # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
-    # No factor falls below its floor (columns 9-11), so a bond inside the floor envelope
-    # cannot break and the logarithm is skipped: an exact shortcut, not an approximation.
-    tan_phi = constants[c, 7]
-    mode = MODE_INTACT
-    if may_fail(fn, fs2, constants[c, 9], constants[c, 10], constants[c, 11], tan_phi):
-        row = int(constants[c, 8])
-        phi_t = 1.0
-        phi_c = 1.0
-        if rate_table[row, 0] != 0.0:
-            rate = abs(vn) / d0[b]
-            xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
-            phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3], rate_table[row, 4],
-                                rate_table[row, 8])
-            phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6], rate_table[row, 7],
-                                rate_table[row, 9])
-        mode = failure_mode(fn, math.sqrt(fs2), phi_t * constants[c, 4],
-                            phi_c * constants[c, 5], math.sqrt(phi_t * phi_c) * constants[c, 6],
-                            tan_phi)
-    if mode != MODE_INTACT:
-        intact[b] = 0
-        break_time[b] = time
-        break_mode[b] = mode
-        break_fn[b] = fn
-        break_fs[b] = math.sqrt(fs2)
-        for a in range(3):
-            shear[b, a] = 0.0  # the contact that replaces the bond starts without history
-        # the pair is an ordinary contact from this very step on
-        fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
-                                                      shear[b], contact, dt)
-        force[b, 0] = fx
-        force[b, 1] = fy
-        force[b, 2] = fz
-        _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
-        return 1
-    shear[b, 0] = sx
-    shear[b, 1] = sy
-    shear[b, 2] = sz
-    # force on j: the normal spring pulls j back towards i in tension; dashpots never stored
-    cn = constants[c, 2]
-    cs = constants[c, 3]
-    fx = -fn * nx + sx - cn * vn * nx - cs * tx
-    fy = -fn * ny + sy - cn * vn * ny - cs * ty
-    fz = -fn * nz + sz - cn * vn * nz - cs * tz
-    force[b, 0] = fx
-    force[b, 1] = fy
-    force[b, 2] = fz
-    _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, ny * fz - nz * fy,
-                nz * fx - nx * fz, nx * fy - ny * fx,
-                cn * vn * vn + cs * (tx * tx + ty * ty + tz * tz), dt)
-    return 0
-
-
 @njit(cache=True, parallel=True)
 def bond_forces(elements, bonds, clusters, contact, time, dt):
     """Zero the force and torque of every element, then add the spring forces of the intact bonds,
     check their failure (PHYSICS.md sections 2-3), and add the contact forces of broken ones.
 
     Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
-    sums its bonds in stored order.  Returns the number of bonds broken in this call."""
+    sums its bonds in stored order.  Returns the number of bonds broken in this call.
+    (The loop body is written out here: numba reference-counts every array handed to a
+    non-inlined call, which would cost more than the bond itself.)"""
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
      break_fs, force) = bonds
     element_start, element_index, bond_start = clusters
+    e_star, g_star, alpha, mu, kt_model, kt_const = contact
     broken = 0
     for cluster in prange(element_start.shape[0] - 1):
         for q in range(element_start[cluster], element_start[cluster + 1]):
@@ -205,10 +128,91 @@ def bond_forces(elements, bonds, clusters, contact, time, dt):
                 f[k, a] = 0.0
                 t[k, a] = 0.0
         for b in range(bond_start[cluster], bond_start[cluster + 1]):
-            broken += _one_bond(b, bi[b], bj[b], x, v, w, f, t, radius, mass, material,
-                                dissipated, d0, kind, constants, rate_table, shear, intact,
-                                break_time, break_mode, break_fn, break_fs, force, contact,
-                                time, dt)
+            i = bi[b]
+            j = bj[b]
+            if intact[b] == 0:
+                fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
+                                                              e_star, g_star, alpha, mu, kt_model,
+                                                              kt_const, shear, b, dt)
+                force[b, 0] = fx
+                force[b, 1] = fy
+                force[b, 2] = fz
+                _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
+                continue
+            c = kind[b]
+            kn = constants[c, 0]
+            ks = constants[c, 1]
+            rx = x[j, 0] - x[i, 0]
+            ry = x[j, 1] - x[i, 1]
+            rz = x[j, 2] - x[i, 2]
+            d = math.sqrt(rx * rx + ry * ry + rz * rz)
+            inv_d = 1.0 / d
+            nx = rx * inv_d
+            ny = ry * inv_d
+            nz = rz * inv_d
+            vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
+            vn = vx * nx + vy * ny + vz * nz
+            tx = vx - vn * nx
+            ty = vy - vn * ny
+            tz = vz - vn * nz
+            fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
+            sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
+            sx -= ks * tx * dt
+            sy -= ks * ty * dt
+            sz -= ks * tz * dt
+            fs2 = sx * sx + sy * sy + sz * sz
+            # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
+            # No factor falls below its floor (columns 9-11), so a bond inside the floor envelope
+            # cannot break and the logarithm is skipped: an exact shortcut, not an approximation.
+            tan_phi = constants[c, 7]
+            mode = MODE_INTACT
+            if may_fail(fn, fs2, constants[c, 9], constants[c, 10], constants[c, 11], tan_phi):
+                row = int(constants[c, 8])
+                phi_t = 1.0
+                phi_c = 1.0
+                if rate_table[row, 0] != 0.0:
+                    rate = abs(vn) / d0[b]
+                    xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
+                    phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3], rate_table[row, 4],
+                                        rate_table[row, 8])
+                    phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6], rate_table[row, 7],
+                                        rate_table[row, 9])
+                mode = failure_mode(fn, math.sqrt(fs2), phi_t * constants[c, 4],
+                                    phi_c * constants[c, 5], math.sqrt(phi_t * phi_c) * constants[c, 6],
+                                    tan_phi)
+            if mode != MODE_INTACT:
+                intact[b] = 0
+                break_time[b] = time
+                break_mode[b] = mode
+                break_fn[b] = fn
+                break_fs[b] = math.sqrt(fs2)
+                for a in range(3):
+                    shear[b, a] = 0.0  # the contact that replaces the bond starts without history
+                # the pair is an ordinary contact from this very step on
+                fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
+                                                              e_star, g_star, alpha, mu, kt_model,
+                                                              kt_const, shear, b, dt)
+                force[b, 0] = fx
+                force[b, 1] = fy
+                force[b, 2] = fz
+                _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
+                broken += 1
+                continue
+            shear[b, 0] = sx
+            shear[b, 1] = sy
+            shear[b, 2] = sz
+            # force on j: the normal spring pulls j back towards i in tension; dashpots never stored
+            cn = constants[c, 2]
+            cs = constants[c, 3]
+            fx = -fn * nx + sx - cn * vn * nx - cs * tx
+            fy = -fn * ny + sy - cn * vn * ny - cs * ty
+            fz = -fn * nz + sz - cn * vn * nz - cs * tz
+            force[b, 0] = fx
+            force[b, 1] = fy
+            force[b, 2] = fz
+            _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, ny * fz - nz * fy,
+                        nz * fx - nx * fz, nx * fy - ny * fx,
+                        cn * vn * vn + cs * (tx * tx + ty * ty + tz * tz), dt)
     return broken
 
 
@@ -217,9 +221,11 @@ def contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, for
                    contact, dt):
     """Hertz-Mindlin forces of every listed (unbonded) pair that overlaps; tangential history is
     dropped when a contact opens.  Stores the force on j, n x force and the dissipated power [W]."""
+    e_star, g_star, alpha, mu, kt_model, kt_const = contact
     for p in prange(pair_i.shape[0]):
         fx, fy, fz, mx, my, mz, pw = _element_contact(pair_i[p], pair_j[p], x, v, w, radius, mass,
-                                                      material, history[p], contact, dt)
+                                                      material, e_star, g_star, alpha, mu,
+                                                      kt_model, kt_const, history, p, dt)
         force[p, 0] = fx
         force[p, 1] = fy
         force[p, 2] = fz
@@ -230,17 +236,21 @@ def contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, for
 
 
 @njit(cache=True, inline="always")
-def _wall_contact(k, wi, x, v, w, radius, mass, material, walls, kt_model, kt_const, dt):
-    """Force on element k from wall wi (zero when apart); returns (fx, fy, fz, nx, ny, nz, power)."""
-    kind, point, normal, wall_radius, velocity, e_star, g_star, friction, alpha, history, wforce = walls
+def _wall_contact(k, wi, x, v, w, radius, mass, material, kind, point, normal, wall_radius,
+                  velocity, e_star, g_star, friction, alpha, history, kt_model, kt_const, dt):
+    """Force on element k from wall wi, with the wall as body i (no radius, no spin).
+
+    Updates the tangential spring ``history[k, wi]`` (reset when apart) and returns
+    (fx, fy, fz, nx, ny, nz, power): the force [N], the normal from wall to element, the power [W]."""
     r = radius[k]
+    touching = False
     if kind[wi] == WALL_PLANE:
         nx = normal[wi, 0]
         ny = normal[wi, 1]
         nz = normal[wi, 2]
-        gap = ((x[k, 0] - point[wi, 0]) * nx + (x[k, 1] - point[wi, 1]) * ny
-               + (x[k, 2] - point[wi, 2]) * nz)
-        delta = r - gap
+        delta = r - ((x[k, 0] - point[wi, 0]) * nx + (x[k, 1] - point[wi, 1]) * ny
+                     + (x[k, 2] - point[wi, 2]) * nz)
+        touching = delta > 0.0
         ux = velocity[wi, 0]
         uy = velocity[wi, 1]
         uz = velocity[wi, 2]
@@ -252,32 +262,37 @@ def _wall_contact(k, wi, x, v, w, radius, mass, material, walls, kt_model, kt_co
         qx -= along * normal[wi, 0]
         qy -= along * normal[wi, 1]
         qz -= along * normal[wi, 2]
-        rho = math.sqrt(qx * qx + qy * qy + qz * qz)
-        delta = r - (wall_radius[wi] - rho)
-        if rho > 0.0:
-            nx = -qx / rho
-            ny = -qy / rho
-            nz = -qz / rho
-        else:
-            nx = 1.0
-            ny = 0.0
-            nz = 0.0
+        rho2 = qx * qx + qy * qy + qz * qz
+        inner = wall_radius[wi] - r
+        nx = 1.0
+        ny = 0.0
+        nz = 0.0
+        delta = 0.0
+        if inner <= 0.0 or rho2 >= inner * inner:  # else clear of the wall: no square root
+            rho = math.sqrt(rho2)
+            delta = r - (wall_radius[wi] - rho)
+            touching = delta > 0.0
+            if rho > 0.0:
+                nx = -qx / rho
+                ny = -qy / rho
+                nz = -qz / rho
         ux = 0.0
         uy = 0.0
         uz = 0.0
-    if delta <= 0.0:
-        history[k, wi, 0] = 0.0
-        history[k, wi, 1] = 0.0
-        history[k, wi, 2] = 0.0
+    if not touching:
+        if history[k, wi, 0] != 0.0 or history[k, wi, 1] != 0.0 or history[k, wi, 2] != 0.0:
+            history[k, wi, 0] = 0.0
+            history[k, wi, 1] = 0.0
+            history[k, wi, 2] = 0.0
         return 0.0, 0.0, 0.0, nx, ny, nz, 0.0
-    # the wall is body i (no radius, no spin): v_rel = (v - u) - r w x n
     vx = v[k, 0] - ux - r * (w[k, 1] * nz - w[k, 2] * ny)
     vy = v[k, 1] - uy - r * (w[k, 2] * nx - w[k, 0] * nz)
     vz = v[k, 2] - uz - r * (w[k, 0] * ny - w[k, 1] * nx)
     m = material[k]
-    fx, fy, fz, fn, pw = hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star[wi, m], g_star[wi, m],
-                                       r, mass[k], alpha[wi], friction[wi], kt_model, kt_const,
-                                       history[k, wi], dt)
+    fx, fy, fz, fn, pw, history[k, wi, 0], history[k, wi, 1], history[k, wi, 2] = \
+        hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, e_star[wi, m], g_star[wi, m], r,
+                           mass[k], alpha[wi], friction[wi], kt_model, kt_const,
+                           history[k, wi, 0], history[k, wi, 1], history[k, wi, 2], dt)
     return fx, fy, fz, nx, ny, nz, pw
 
 
@@ -288,8 +303,9 @@ def gather(elements, pairs, walls, gravity, local_damping, kt_model, kt_const, d
     dissipated energy, then apply the closing half-kick v += h f/m, w += h T/I (h = 0: none)."""
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     pinc_start, pinc_index, pinc_sign, pforce, pnxf, pair_power = pairs
-    n_walls = walls[0].shape[0]
-    wforce = walls[10]
+    (kind, point, normal, wall_radius, velocity, e_star, g_star, friction, alpha, history,
+     wforce) = walls
+    n_walls = kind.shape[0]
     for k in prange(x.shape[0]):
         r = radius[k]
         fx = f[k, 0] + mass[k] * gravity[0]
@@ -310,11 +326,14 @@ def gather(elements, pairs, walls, gravity, local_damping, kt_model, kt_const, d
             tz -= r * pnxf[p, 2]
             pw += 0.5 * pair_power[p]
         for wi in range(n_walls):
-            gx, gy, gz, nx, ny, nz, wpw = _wall_contact(k, wi, x, v, w, radius, mass, material,
-                                                        walls, kt_model, kt_const, dt)
-            wforce[k, wi, 0] = gx
-            wforce[k, wi, 1] = gy
-            wforce[k, wi, 2] = gz
+            gx, gy, gz, nx, ny, nz, wpw = _wall_contact(
+                k, wi, x, v, w, radius, mass, material, kind, point, normal, wall_radius, velocity,
+                e_star, g_star, friction, alpha, history, kt_model, kt_const, dt)
+            if gx != 0.0 or gy != 0.0 or gz != 0.0 or wforce[k, wi, 0] != 0.0 or \
+                    wforce[k, wi, 1] != 0.0 or wforce[k, wi, 2] != 0.0:
+                wforce[k, wi, 0] = gx
+                wforce[k, wi, 1] = gy
+                wforce[k, wi, 2] = gz
             fx += gx
             fy += gy
             fz += gz

@@ -68,9 +68,11 @@ class ContactLaw:
 
 
 @njit(cache=True, inline="always")
-def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
-                  alpha, mu, kt_model, kt_const, xi, dt):
-    """Force on body j of one Hertz-Mindlin contact; updates the tangential spring ``xi`` in place.
+def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
+                       alpha, mu, kt_model, kt_const, xi_x, xi_y, xi_z, dt):
+    """Force on body j of one Hertz-Mindlin contact, and the updated tangential spring.
+
+    A pure function of scalars (the kernels keep their springs in arrays and store the result).
 
     Parameters
     ----------
@@ -86,8 +88,8 @@ def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
         Dashpot coefficient alpha(e) and friction coefficient.
     kt_model, kt_const : int, float
         Tangential stiffness model id and the constant k_t [N/m].
-    xi : float64[3]
-        Stored tangential displacement [m], rotated and incremented here.
+    xi_x, xi_y, xi_z : float
+        Stored tangential displacement [m] before this step.
     dt : float
         Time step [s].
 
@@ -99,6 +101,8 @@ def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
         Normal force magnitude [N] (>= 0).
     power : float
         Power dissipated by the dashpots, the clipping and sliding [W].
+    xi_x, xi_y, xi_z : float
+        The tangential spring after this step [m].
     """
     vn = vx * nx + vy * ny + vz * nz
     ddelta = -vn
@@ -116,19 +120,19 @@ def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
     ty = vy - vn * ny
     tz = vz - vn * nz
     # rotate the stored spring into the current tangent plane, keeping its length
-    xi[0], xi[1], xi[2] = rotate_into_plane(xi[0], xi[1], xi[2], nx, ny, nz)
+    xi_x, xi_y, xi_z = rotate_into_plane(xi_x, xi_y, xi_z, nx, ny, nz)
     if kt_model == TANGENTIAL_MINDLIN:
         k_t = 8.0 * g_star * sqrt_rd
     else:
         k_t = kt_const
-    u_before = 0.5 * k_t * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2])
-    xi[0] += tx * dt
-    xi[1] += ty * dt
-    xi[2] += tz * dt
+    u_before = 0.5 * k_t * (xi_x * xi_x + xi_y * xi_y + xi_z * xi_z)
+    xi_x += tx * dt
+    xi_y += ty * dt
+    xi_z += tz * dt
     c_t = alpha * math.sqrt(m_star * k_t)
-    ftx = -k_t * xi[0] - c_t * tx
-    fty = -k_t * xi[1] - c_t * ty
-    ftz = -k_t * xi[2] - c_t * tz
+    ftx = -k_t * xi_x - c_t * tx
+    fty = -k_t * xi_y - c_t * ty
+    ftz = -k_t * xi_z - c_t * tz
     ft = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
     cap = mu * fn
     if ft > cap:
@@ -136,14 +140,27 @@ def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
         ftx *= scale
         fty *= scale
         ftz *= scale
-        xi[0] = -ftx / k_t
-        xi[1] = -fty / k_t
-        xi[2] = -ftz / k_t
-    u_after = 0.5 * k_t * (xi[0] * xi[0] + xi[1] * xi[1] + xi[2] * xi[2])
+        xi_x = -ftx / k_t
+        xi_y = -fty / k_t
+        xi_z = -ftz / k_t
+    u_after = 0.5 * k_t * (xi_x * xi_x + xi_y * xi_y + xi_z * xi_z)
     # tangential work rate on j is F_t . v_t; what the spring did not store was dissipated
     if dt > 0.0:
         power += -(ftx * tx + fty * ty + ftz * tz) - (u_after - u_before) / dt
-    return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, fn, power
+    return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, fn, power, xi_x, xi_y, xi_z
+
+
+@njit(cache=True)
+def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
+                  alpha, mu, kt_model, kt_const, xi, dt):
+    """:func:`hertz_mindlin_step` with the tangential spring ``xi`` (float64[3]) updated in place.
+
+    Returns (fx, fy, fz, fn, power): the force on j [N], the normal force [N], the dissipated
+    power [W]."""
+    fx, fy, fz, fn, power, xi[0], xi[1], xi[2] = hertz_mindlin_step(
+        nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star, alpha, mu, kt_model,
+        kt_const, xi[0], xi[1], xi[2], dt)
+    return fx, fy, fz, fn, power
 
 
 @njit(cache=True)
