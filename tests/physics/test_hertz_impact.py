@@ -1,0 +1,115 @@
+"""Elastic Hertz impacts against Chung & Ooi (2011) benchmark tests 1 and 2 (PHYSICS.md section 7).
+
+Chung, Y.C. & Ooi, J.Y., "Benchmark tests for verifying discrete element modelling codes at particle
+impact level", Granular Matter 13:643-656 (2011).  With e = 1, no friction and no gravity, Hertz
+theory (Johnson 1985, section 11.4) gives for the relative normal impact speed v:
+
+    delta_max = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5),   F_max = 4/3 E* sqrt(R*) delta_max^(3/2),
+    t_c       = 2.868 (m*^2 / (R* E*^2 v))^(1/5).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import granfrag as gf
+from reference import hertz_contact_time, hertz_peak_force, hertz_peak_overlap, reduced
+
+CHUNK = 10  # steps between samples; about 100 samples per contact
+
+
+def _contact_history(sim, overlap, force, max_steps):
+    """Sample (time, overlap, force) every CHUNK steps until the bodies have separated."""
+    times, overlaps, forces = [0.0], [overlap(sim)], [force(sim)]
+    touched = False
+    while sim.step_count < max_steps:
+        sim.step(CHUNK)
+        times.append(sim.time)
+        overlaps.append(overlap(sim))
+        forces.append(force(sim))
+        touched = touched or overlaps[-1] > 0.0
+        if touched and overlaps[-1] < 0.0:
+            break
+    return np.array(times), np.array(overlaps), np.array(forces)
+
+
+def _measure(times, overlaps, forces):
+    """Peak overlap [m], peak force [N] and contact time [s] of a contact that starts at t = 0.
+
+    The contact ends where the overlap crosses zero; near there the overlap is linear in time
+    (the force ~ delta^1.5 is negligible), so linear interpolation between samples is exact to
+    far better than the sampling interval.
+    """
+    assert overlaps[-1] < 0.0, "the bodies did not separate"
+    k = int(np.flatnonzero(overlaps > 0.0)[-1])
+    t_end = times[k] + (times[k + 1] - times[k]) * overlaps[k] / (overlaps[k] - overlaps[k + 1])
+    return overlaps.max(), forces.max(), t_end
+
+
+def test_chung_ooi_test1_two_glass_spheres():
+    """Chung & Ooi 2011 test 1: two glass spheres (E 48 GPa, nu 0.20, rho 2800 kg/m^3, R 10 mm)
+    meet head-on at +-10 m/s, e = 1, no friction, no gravity.
+
+    E* = E / (2 (1 - nu^2)), R* = R/2, m* = m/2, v = 20 m/s.  Peak overlap, peak force and contact
+    time within 1 % of the published 274.1 um, 10.70 kN, 40.34 us and within 1 % of the Hertz
+    formulas of the module docstring evaluated here (which themselves agree with the published
+    values within 0.1 %).  dt = 4e-8 s, about 1000 steps per contact.
+    """
+    glass = gf.Material(48e9, 0.20, 2800.0)
+    radius = 0.010
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0), contact=gf.ContactLaw(restitution=1.0, friction=0.0))
+    m = b.add_material(glass)
+    b.add_elements([[0.0, 0.0, 0.0], [2.0 * radius, 0.0, 0.0]], radii=radius, material=m,
+                   velocities=[[10.0, 0.0, 0.0], [-10.0, 0.0, 0.0]])
+    sim = b.build(dt=4e-8)
+    x, f = sim.elements.x, sim.elements.f
+    overlap = lambda s: 2.0 * radius - float(np.linalg.norm(x[1] - x[0]))
+    force = lambda s: float(np.linalg.norm(f[1]))
+    delta_max, f_max, t_c = _measure(*_contact_history(sim, overlap, force, max_steps=2000))
+
+    mass = glass.density * 4.0 / 3.0 * math.pi * radius**3
+    m_star, r_star = reduced(mass, mass), reduced(radius, radius)
+    e_star = 1.0 / (2.0 * (1.0 - glass.poisson_ratio**2) / glass.young_modulus)
+    theory = (hertz_peak_overlap(m_star, 20.0, e_star, r_star),
+              hertz_peak_force(m_star, 20.0, e_star, r_star),
+              hertz_contact_time(m_star, 20.0, e_star, r_star))
+    published = (274.1e-6, 10.70e3, 40.34e-6)
+    assert theory == pytest.approx(published, rel=1e-3)
+    assert (delta_max, f_max, t_c) == pytest.approx(published, rel=0.01)
+    assert (delta_max, f_max, t_c) == pytest.approx(theory, rel=0.01)
+    assert sim.elements.v[:, 0] == pytest.approx([-10.0, 10.0], rel=1e-3)  # e = 1: elastic rebound
+
+
+def test_chung_ooi_test2_aluminium_sphere_on_rigid_plane():
+    """Chung & Ooi 2011 test 2: an Al-alloy sphere (E 70 GPa, nu 0.30, rho 2699 kg/m^3, R 0.1 m)
+    falls at 0.2 m/s onto a rigid plane (Material(inf, 0.3)), e = 1, no friction, no gravity.
+
+    E* = E / (1 - nu^2), R* = R, m* = m.  Peak overlap, peak force (the plane's reaction) and contact
+    time within 1 % of the published 49.72 um, 11.37 kN, 731.7 us and of the Hertz formulas.
+    dt = 7e-7 s, about 1000 steps per contact.
+    """
+    alloy = gf.Material(70e9, 0.30, 2699.0)
+    radius = 0.10
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0), contact=gf.ContactLaw(restitution=1.0, friction=0.0))
+    m = b.add_material(alloy)
+    b.add_elements([[0.0, 0.0, radius]], radii=radius, material=m, velocities=[[0.0, 0.0, -0.2]])
+    b.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), material=gf.Material(math.inf, 0.3),
+                friction=0.0, restitution=1.0)
+    sim = b.build(dt=7e-7)
+    x = sim.elements.x
+    overlap = lambda s: radius - float(x[0, 2])
+    force = lambda s: float(s.wall_forces()[0, 2])
+    delta_max, f_max, t_c = _measure(*_contact_history(sim, overlap, force, max_steps=2000))
+
+    mass = alloy.density * 4.0 / 3.0 * math.pi * radius**3
+    e_star = alloy.young_modulus / (1.0 - alloy.poisson_ratio**2)
+    theory = (hertz_peak_overlap(mass, 0.2, e_star, radius),
+              hertz_peak_force(mass, 0.2, e_star, radius),
+              hertz_contact_time(mass, 0.2, e_star, radius))
+    published = (49.72e-6, 11.37e3, 731.7e-6)
+    assert theory == pytest.approx(published, rel=1e-3)
+    assert (delta_max, f_max, t_c) == pytest.approx(published, rel=0.01)
+    assert (delta_max, f_max, t_c) == pytest.approx(theory, rel=0.01)
+    assert sim.elements.v[0, 2] == pytest.approx(0.2, rel=1e-3)  # e = 1: elastic rebound

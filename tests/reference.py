@@ -1,0 +1,132 @@
+"""Slow, obviously-correct numpy references for the engine's pair forces and impact theory.
+
+Everything here loops over *all* element pairs (no neighbour list, no cells) and is written to be
+read against PHYSICS.md section 4, not to be fast.  The tests feed it the engine's own positions and
+velocities and compare the results.
+
+Contact law (PHYSICS.md section 4; Jiang 2014 eqs. 4-7; Tsuji et al. 1992), n the unit normal from
+i to j, delta = r_i + r_j - d > 0:
+
+    F_n  = max(K delta^1.5 + alpha sqrt(m* K) delta^0.25 d(delta)/dt, 0),   K = 4/3 E* sqrt(R*)
+    xi  <- rot(xi) + v_t dt,   F_t = -k_t xi - alpha sqrt(m* k_t) v_t,       k_t = 8 G* sqrt(R* delta)
+    |F_t| <= mu F_n, and when capped xi = -F_t / k_t
+
+The contact point lies on the centre line and divides it in the ratio r_i : r_j, so the levers are
+a_i = r_i d / (r_i + r_j) and a_j = r_j d / (r_i + r_j) (a_i + a_j = d: the torques balance the
+moment of the pair forces and angular momentum is conserved).  The relative velocity of the contact
+points uses the same levers: v_rel = (v_j - v_i) - (a_i w_i + a_j w_j) x n.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def reduced(a, b):
+    """a b / (a + b): the effective radius R* or mass m* of two bodies."""
+    return a * b / (a + b)
+
+
+def hertz_peak_overlap(m_star, v, e_star, r_star):
+    """delta_max = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5) [m] (Johnson 1985, eq. 11.24)."""
+    return (15.0 * m_star * v**2 / (16.0 * e_star * math.sqrt(r_star))) ** 0.4
+
+
+def hertz_peak_force(m_star, v, e_star, r_star):
+    """F_max = 4/3 E* sqrt(R*) delta_max^(3/2) [N]."""
+    return 4.0 / 3.0 * e_star * math.sqrt(r_star) * hertz_peak_overlap(m_star, v, e_star, r_star) ** 1.5
+
+
+def hertz_contact_time(m_star, v, e_star, r_star):
+    """t_c = 2.868 (m*^2 / (R* E*^2 v))^(1/5) [s] (Johnson 1985, eq. 11.25)."""
+    return 2.868 * (m_star**2 / (r_star * e_star**2 * v)) ** 0.2
+
+
+def all_pairs_contact_forces(x, v, w, radius, mass, material, e_star, g_star, alpha, mu, history,
+                             dt, gravity=(0.0, 0.0, 0.0)):
+    """Force and torque on every element from every overlapping pair, by brute force.
+
+    Parameters
+    ----------
+    x, v, w : (n, 3) float arrays
+        Positions [m], velocities [m/s] and angular velocities [rad/s] at which forces are evaluated.
+    radius, mass : (n,) float arrays
+        r [m] and m [kg].
+    material : (n,) int array
+        Material id of each element, indexing ``e_star`` and ``g_star``.
+    e_star, g_star : (m, m) float arrays
+        Effective Young's and shear moduli [Pa] for each pair of materials.
+    alpha, mu : float
+        Tsuji damping coefficient alpha(e) and Coulomb friction coefficient.
+    history : (n, n, 3) float array
+        Tangential spring xi [m] of pair (i, j), i < j, from the previous evaluation; not modified.
+    dt : float
+        Time step [s] of the spring increment v_t dt.
+    gravity : 3 floats
+        Gravitational acceleration [m/s^2].
+
+    Returns
+    -------
+    force, torque : (n, 3) float arrays
+        Total force [N] and torque [N m] on each element (gravity included).
+    new_history : (n, n, 3) float array
+        The updated tangential springs (zero for pairs not in contact).
+    """
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    I, J = np.triu_indices(n, 1)
+    rel = x[J] - x[I]
+    d = np.sqrt(np.sum(rel * rel, axis=1))
+    reach = radius[I] + radius[J]
+    active = d < reach
+    I, J, rel, d, reach = I[active], J[active], rel[active], d[active], reach[active]
+    nrm = rel / d[:, None]
+    delta = reach - d
+    a_i = radius[I] * d / reach
+    a_j = radius[J] * d / reach
+    arm = a_i[:, None] * w[I] + a_j[:, None] * w[J]
+    v_rel = v[J] - v[I] - np.cross(arm, nrm)
+    vn = np.sum(v_rel * nrm, axis=1)
+    vt = v_rel - vn[:, None] * nrm
+    es = e_star[material[I], material[J]]
+    gs = g_star[material[I], material[J]]
+    r_star = reduced(radius[I], radius[J])
+    m_star = reduced(mass[I], mass[J])
+    # normal: Hertz spring + Tsuji dashpot, clipped at zero (no attraction)
+    k_hertz = 4.0 / 3.0 * es * np.sqrt(r_star)
+    fn = k_hertz * delta**1.5 + alpha * np.sqrt(m_star * k_hertz) * delta**0.25 * (-vn)
+    fn = np.maximum(fn, 0.0)
+    # tangential spring: rotate into the tangent plane keeping its length, then increment
+    xi = history[I, J].copy()
+    length = np.sqrt(np.sum(xi * xi, axis=1))
+    xi = xi - np.sum(xi * nrm, axis=1)[:, None] * nrm
+    projected = np.sqrt(np.sum(xi * xi, axis=1))
+    scale = np.divide(length, projected, out=np.zeros_like(length), where=projected > 0.0)
+    xi = xi * scale[:, None]
+    k_t = 8.0 * gs * np.sqrt(r_star * delta)
+    xi = xi + vt * dt
+    ft = -k_t[:, None] * xi - (alpha * np.sqrt(m_star * k_t))[:, None] * vt
+    ft_norm = np.sqrt(np.sum(ft * ft, axis=1))
+    cap = mu * fn
+    slide = ft_norm > cap
+    ft[slide] *= (cap[slide] / ft_norm[slide])[:, None]
+    xi[slide] = -ft[slide] / k_t[slide, None]
+    f_pair = fn[:, None] * nrm + ft  # the force on j; i feels -f_pair
+    force = np.asarray(mass)[:, None] * np.asarray(gravity, dtype=float)[None, :]
+    np.add.at(force, J, f_pair)
+    np.add.at(force, I, -f_pair)
+    moment = np.cross(nrm, f_pair)
+    torque = np.zeros((n, 3))
+    np.add.at(torque, I, -a_i[:, None] * moment)  # lever +a_i n, force -f_pair
+    np.add.at(torque, J, -a_j[:, None] * moment)  # lever -a_j n, force +f_pair
+    new_history = np.zeros_like(history)
+    new_history[I, J] = xi
+    return force, torque, new_history
+
+
+def history_matrix(n, pair_i, pair_j, pair_history):
+    """The engine's per-pair tangential springs as a dense (n, n, 3) array indexed [i, j], i < j."""
+    h = np.zeros((n, n, 3))
+    h[pair_i, pair_j] = pair_history
+    return h
