@@ -81,7 +81,7 @@ def stage_times(sim, repeats: int = 20) -> dict:
     walls = sim.walls.kernel_args()
     no_walls = (walls[0][:0], walls[1][:0], walls[2][:0], walls[3][:0], walls[4][:0], walls[5][:0],
                 walls[6][:0], walls[7][:0], walls[8][:0], np.zeros((len(x), 0, 3)),
-                np.zeros((len(x), 0, 3)))
+                np.zeros((len(x), 0, 3)), np.zeros(len(x), dtype=np.int64))
     kt_model, kt_const = contact[4], contact[5]
     out = {
         "integration": _best_of(lambda: integrator.kick_drift(

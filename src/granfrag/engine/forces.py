@@ -240,8 +240,9 @@ def _wall_contact(k, wi, x, v, w, radius, mass, material, kind, point, normal, w
                   velocity, e_star, g_star, friction, alpha, history, kt_model, kt_const, dt):
     """Force on element k from wall wi, with the wall as body i (no radius, no spin).
 
-    Updates the tangential spring ``history[k, wi]`` (reset when apart) and returns
-    (fx, fy, fz, nx, ny, nz, power): the force [N], the normal from wall to element, the power [W]."""
+    Updates the tangential spring ``history[k, wi]`` when touching and returns
+    (touching, fx, fy, fz, nx, ny, nz, power): the force [N], the normal from wall to element,
+    the dissipated power [W]."""
     r = radius[k]
     touching = False
     if kind[wi] == WALL_PLANE:
@@ -280,11 +281,7 @@ def _wall_contact(k, wi, x, v, w, radius, mass, material, kind, point, normal, w
         uy = 0.0
         uz = 0.0
     if not touching:
-        if history[k, wi, 0] != 0.0 or history[k, wi, 1] != 0.0 or history[k, wi, 2] != 0.0:
-            history[k, wi, 0] = 0.0
-            history[k, wi, 1] = 0.0
-            history[k, wi, 2] = 0.0
-        return 0.0, 0.0, 0.0, nx, ny, nz, 0.0
+        return False, 0.0, 0.0, 0.0, nx, ny, nz, 0.0
     vx = v[k, 0] - ux - r * (w[k, 1] * nz - w[k, 2] * ny)
     vy = v[k, 1] - uy - r * (w[k, 2] * nx - w[k, 0] * nz)
     vz = v[k, 2] - uz - r * (w[k, 0] * ny - w[k, 1] * nx)
@@ -293,7 +290,7 @@ def _wall_contact(k, wi, x, v, w, radius, mass, material, kind, point, normal, w
         hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, e_star[wi, m], g_star[wi, m], r,
                            mass[k], alpha[wi], friction[wi], kt_model, kt_const,
                            history[k, wi, 0], history[k, wi, 1], history[k, wi, 2], dt)
-    return fx, fy, fz, nx, ny, nz, pw
+    return True, fx, fy, fz, nx, ny, nz, pw
 
 
 @njit(cache=True, parallel=True)
@@ -304,7 +301,7 @@ def gather(elements, pairs, walls, gravity, local_damping, kt_model, kt_const, d
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     pinc_start, pinc_index, pinc_sign, pforce, pnxf, pair_power = pairs
     (kind, point, normal, wall_radius, velocity, e_star, g_star, friction, alpha, history,
-     wforce) = walls
+     wforce, touching) = walls
     n_walls = kind.shape[0]
     for k in prange(x.shape[0]):
         r = radius[k]
@@ -326,14 +323,20 @@ def gather(elements, pairs, walls, gravity, local_damping, kt_model, kt_const, d
             tz -= r * pnxf[p, 2]
             pw += 0.5 * pair_power[p]
         for wi in range(n_walls):
-            gx, gy, gz, nx, ny, nz, wpw = _wall_contact(
+            hit, gx, gy, gz, nx, ny, nz, wpw = _wall_contact(
                 k, wi, x, v, w, radius, mass, material, kind, point, normal, wall_radius, velocity,
                 e_star, g_star, friction, alpha, history, kt_model, kt_const, dt)
-            if gx != 0.0 or gy != 0.0 or gz != 0.0 or wforce[k, wi, 0] != 0.0 or \
-                    wforce[k, wi, 1] != 0.0 or wforce[k, wi, 2] != 0.0:
+            bit = np.int64(1) << wi
+            if hit:
                 wforce[k, wi, 0] = gx
                 wforce[k, wi, 1] = gy
                 wforce[k, wi, 2] = gz
+                touching[k] |= bit
+            elif touching[k] & bit:  # the contact opened: drop its force and history
+                for a in range(3):
+                    wforce[k, wi, a] = 0.0
+                    history[k, wi, a] = 0.0
+                touching[k] &= ~bit
             fx += gx
             fy += gy
             fz += gz

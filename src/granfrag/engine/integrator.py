@@ -73,10 +73,14 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
     if wall >= 0:
         normal = walls[2]
         wforce = walls[10]
+        touching = walls[11]
+        bit = np.int64(1) << wall
         reaction = 0.0
         for k in range(x.shape[0]):  # serial sum: the same bits for any thread count
-            reaction -= (wforce[k, wall, 0] * normal[wall, 0] + wforce[k, wall, 1] * normal[wall, 1]
-                         + wforce[k, wall, 2] * normal[wall, 2])
+            if touching[k] & bit:
+                reaction -= (wforce[k, wall, 0] * normal[wall, 0]
+                             + wforce[k, wall, 1] * normal[wall, 1]
+                             + wforce[k, wall, 2] * normal[wall, 2])
         weight = p_mass * (gravity[0] * normal[wall, 0] + gravity[1] * normal[wall, 1]
                            + gravity[2] * normal[wall, 2])
         load = interpolate(times, values, time) if mode == PISTON_FORCE else 0.0

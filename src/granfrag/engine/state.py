@@ -177,6 +177,9 @@ class Walls:
         Tangential spring of each element-wall contact [m].
     force : (n, k, 3) float64
         Force of each wall on each element [N] at the last evaluation.
+    touching : (n,) int64
+        Bit w set while the element touches wall w: the kernels read one word per element and
+        touch ``history`` and ``force`` only where it is set (at most 63 walls).
     """
 
     kind: np.ndarray
@@ -190,15 +193,23 @@ class Walls:
     alpha: np.ndarray
     history: np.ndarray
     force: np.ndarray
+    touching: np.ndarray = field(default=None)
+
+    def __post_init__(self) -> None:
+        if len(self.kind) > 63:
+            raise ValueError(f"{len(self.kind)} walls: at most 63 are supported")
+        if self.touching is None:
+            self.touching = np.zeros(self.history.shape[0], dtype=np.int64)
 
     @property
     def count(self) -> int:
         return len(self.kind)
 
     def kernel_args(self):
-        """(kind, point, normal, radius, velocity, e_star, g_star, friction, alpha, history, force)."""
+        """(kind, point, normal, radius, velocity, e_star, g_star, friction, alpha, history, force,
+        touching)."""
         return (self.kind, self.point, self.normal, self.radius, self.velocity, self.e_star,
-                self.g_star, self.friction, self.alpha, self.history, self.force)
+                self.g_star, self.friction, self.alpha, self.history, self.force, self.touching)
 
 
 @dataclass
