@@ -74,28 +74,37 @@ def stage_times(sim, repeats: int = 20) -> dict:
     from granfrag.engine.neighbours import build_pair_list
 
     el = sim.elements.kernel_args()
-    x, v, w, f, t, radius, mass, inertia, material, _ = el
+    x, v, w, f, t, radius, mass, inertia, material, dissipated = el
     p = sim.pairs
-    contact = sim._contact_args()
-    pair_args = (p.incidence_start, p.incidence_pair, p.incidence_sign, p.force, p.nxf, p.power)
-    walls = sim.walls.kernel_args()
-    no_walls = (walls[0][:0], walls[1][:0], walls[2][:0], walls[3][:0], walls[4][:0], walls[5][:0],
-                walls[6][:0], walls[7][:0], walls[8][:0], np.zeros((len(x), 0, 3)),
-                np.zeros((len(x), 0, 3)), np.zeros(len(x), dtype=np.int64))
-    kt_model, kt_const = contact[4], contact[5]
+    e_star, g_star, alpha, mu, kt_model, kt_const = sim._contact_args()
+    b = sim.bonds
+    c = sim.clusters
+    wa = sim.walls
+    n = len(x)
+    walls = (wa.kind, wa.point, wa.normal, wa.radius, wa.velocity, wa.e_star, wa.g_star,
+             wa.friction, wa.alpha, wa.history, wa.force, wa.touching)
+    no_walls = tuple(a[:0] for a in walls[:9]) + (np.zeros((n, 0, 3)), np.zeros((n, 0, 3)),
+                                                   np.zeros(n, dtype=np.int64))
+
+    def gather(walls):
+        return forces.gather(x, v, w, f, t, radius, mass, inertia, material, dissipated,
+                             p.incidence_start, p.incidence_pair, p.incidence_sign, p.force, p.nxf,
+                             p.power, *walls, sim.gravity, 0.0, kt_model, kt_const, 0.0, 0.0)
+
     out = {
         "integration": _best_of(lambda: integrator.kick_drift(
             x, v, w, f, t, mass, inertia, 0.0, 0.0, p.reference_x), repeats),
         "bonds": _best_of(lambda: forces.bond_forces(
-            el, sim.bonds.kernel_args(), sim.clusters.kernel_args(), contact, sim.time, 0.0), repeats),
+            x, v, w, f, t, radius, mass, material, dissipated, b.i, b.j, b.rest_length, b.kind,
+            b.constants, b.rate_table, b.shear, b.intact, b.break_time, b.break_mode, b.break_fn,
+            b.break_fs, b.force, c.element_start, c.element_index, c.bond_start, e_star, g_star,
+            alpha, mu, kt_model, kt_const, sim.time, 0.0), repeats),
         "contacts": _best_of(lambda: forces.contact_forces(
             x, v, w, radius, mass, material, p.i, p.j, p.history, p.force, p.nxf, p.power,
-            contact, 0.0), repeats),
+            e_star, g_star, alpha, mu, kt_model, kt_const, 0.0), repeats),
     }
-    gather_all = _best_of(lambda: forces.gather(el, pair_args, walls, sim.gravity, 0.0, kt_model,
-                                                kt_const, 0.0, 0.0), repeats)
-    gather_bare = _best_of(lambda: forces.gather(el, pair_args, no_walls, sim.gravity, 0.0,
-                                                 kt_model, kt_const, 0.0, 0.0), repeats)
+    gather_all = _best_of(lambda: gather(walls), repeats)
+    gather_bare = _best_of(lambda: gather(no_walls), repeats)
     out["gather"] = gather_bare
     out["walls"] = max(gather_all - gather_bare, 0.0)
     out["neighbour_build"] = _best_of(lambda: build_pair_list(

@@ -2,12 +2,17 @@
 
 Grains are clusters of rigid sphere elements joined by breakable spring bonds (Jiang et al. 2014).
 """
-from .config import ScenarioError, load_scenario
-from .engine.builder import SystemBuilder
-from .engine.simulation import Simulation, SimulationError
-from .physics.bonds import BondLaw
-from .physics.contact import ContactLaw
-from .physics.materials import Material
+from . import kernel_cache
+
+kernel_cache.configure()  # before any kernel is decorated: see kernel_cache's docstring
+
+from .config import ScenarioError, load_scenario  # noqa: E402
+from .engine.builder import SystemBuilder  # noqa: E402
+from .engine.simulation import Simulation, SimulationError  # noqa: E402
+from .physics.bonds import BondLaw  # noqa: E402
+from .physics.contact import ContactLaw  # noqa: E402
+from .physics.materials import Material  # noqa: E402
 
 __version__ = "0.1.0"
-__all__ = ["load_scenario", "ScenarioError", "SystemBuilder", "Simulation", "SimulationError", "BondLaw", "ContactLaw", "Material"]
+__all__ = ["load_scenario", "ScenarioError", "SystemBuilder", "Simulation", "SimulationError",
+           "BondLaw", "ContactLaw", "Material"]

@@ -107,19 +107,19 @@ def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
 
 
 @njit(cache=True, parallel=True)
-def bond_forces(elements, bonds, clusters, contact, time, dt):
+def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, kind, constants,
+                rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force,
+                element_start, element_index, bond_start, e_star, g_star, alpha, mu, kt_model,
+                kt_const, time, dt):
     """Zero the force and torque of every element, then add the spring forces of the intact bonds,
     check their failure (PHYSICS.md sections 2-3), and add the contact forces of broken ones.
 
     Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
     sums its bonds in stored order.  Returns the number of bonds broken in this call.
     (The loop body is written out here: numba reference-counts every array handed to a
-    non-inlined call, which would cost more than the bond itself.)"""
-    x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
-    (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
-     break_fs, force) = bonds
-    element_start, element_index, bond_start = clusters
-    e_star, g_star, alpha, mu, kt_model, kt_const = contact
+    non-inlined call, which would cost more than the bond itself.  Arrays come one by one, never
+    unpacked from a tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside
+    a prange loop.)"""
     broken = 0
     for cluster in prange(element_start.shape[0] - 1):
         for q in range(element_start[cluster], element_start[cluster + 1]):
@@ -218,10 +218,9 @@ def bond_forces(elements, bonds, clusters, contact, time, dt):
 
 @njit(cache=True, parallel=True)
 def contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, force, nxf, power,
-                   contact, dt):
+                   e_star, g_star, alpha, mu, kt_model, kt_const, dt):
     """Hertz-Mindlin forces of every listed (unbonded) pair that overlaps; tangential history is
     dropped when a contact opens.  Stores the force on j, n x force and the dissipated power [W]."""
-    e_star, g_star, alpha, mu, kt_model, kt_const = contact
     for p in prange(pair_i.shape[0]):
         fx, fy, fz, mx, my, mz, pw = _element_contact(pair_i[p], pair_j[p], x, v, w, radius, mass,
                                                       material, e_star, g_star, alpha, mu,
@@ -294,14 +293,13 @@ def _wall_contact(k, wi, x, v, w, radius, mass, material, kind, point, normal, w
 
 
 @njit(cache=True, parallel=True)
-def gather(elements, pairs, walls, gravity, local_damping, kt_model, kt_const, dt, h):
+def gather(x, v, w, f, t, radius, mass, inertia, material, dissipated, pinc_start, pinc_index,
+           pinc_sign, pforce, pnxf, pair_power, kind, point, normal, wall_radius, velocity, e_star,
+           g_star, friction, alpha, history, wforce, touching, gravity, local_damping, kt_model,
+           kt_const, dt, h):
     """Complete each element's force and torque (its bonds are already in f, t): its contact pairs
     in a fixed order, its walls, gravity and optional Cundall local damping; accumulate its
     dissipated energy, then apply the closing half-kick v += h f/m, w += h T/I (h = 0: none)."""
-    x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
-    pinc_start, pinc_index, pinc_sign, pforce, pnxf, pair_power = pairs
-    (kind, point, normal, wall_radius, velocity, e_star, g_star, friction, alpha, history,
-     wforce, touching) = walls
     n_walls = kind.shape[0]
     for k in prange(x.shape[0]):
         r = radius[k]

@@ -63,11 +63,21 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
     """
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     pair_i, pair_j, history, pforce, pnxf, ppower, inc_start, inc_index, inc_sign = pairs
-    kt_model, kt_const = contact[4], contact[5]
-    broken = bond_forces(elements, bonds, clusters, contact, time, dt)
+    (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
+     break_fs, bforce) = bonds
+    e_star, g_star, alpha, mu, kt_model, kt_const = contact
+    (w_kind, w_point, w_normal, w_radius, w_velocity, w_e_star, w_g_star, w_friction, w_alpha,
+     w_history, w_force, w_touching) = walls
+    # the parallel kernels take their arrays one by one (see forces.bond_forces)
+    broken = bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, kind,
+                         constants, rate_table, shear, intact, break_time, break_mode, break_fn,
+                         break_fs, bforce, clusters[0], clusters[1], clusters[2], e_star, g_star,
+                         alpha, mu, kt_model, kt_const, time, dt)
     contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, pforce, pnxf, ppower,
-                   contact, dt)
-    gather(elements, (inc_start, inc_index, inc_sign, pforce, pnxf, ppower), walls, gravity,
+                   e_star, g_star, alpha, mu, kt_model, kt_const, dt)
+    gather(x, v, w, f, t, radius, mass, inertia, material, dissipated, inc_start, inc_index,
+           inc_sign, pforce, pnxf, ppower, w_kind, w_point, w_normal, w_radius, w_velocity,
+           w_e_star, w_g_star, w_friction, w_alpha, w_history, w_force, w_touching, gravity,
            local_damping, kt_model, kt_const, dt, h)
     wall, p_mass, mode, times, values = piston
     if wall >= 0:

@@ -1,0 +1,53 @@
+"""Where numba keeps granfrag's compiled kernels between runs.
+
+numba's on-disk cache (``cache=True``) checks only the source file of the function it caches.  A
+kernel that calls kernels of another file (``advance`` calls ``forces.py``, which calls
+``physics/contact.py``) keeps its stale machine code when only the other file changes, and then
+runs the old physics without a word.  granfrag therefore caches its kernels in a folder named after
+a fingerprint of all its own sources, ``~/.cache/granfrag/kernels-<fingerprint>`` (or under
+``$XDG_CACHE_HOME``): any edit gives a new folder and a clean compile.  A ``NUMBA_CACHE_DIR`` set
+by the user is respected as it is.
+
+:func:`configure` must run before the first ``@njit(cache=True)`` of the package is decorated;
+``granfrag/__init__.py`` calls it first.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent
+#: Sub-packages that hold compiled kernels (editing the CLI or the output code keeps the cache).
+KERNEL_PACKAGES = ("engine", "physics", "analysis", "geometry")
+
+
+def source_fingerprint(package: Path = PACKAGE) -> str:
+    """SHA-1 of the paths and contents of the kernel sources (16 hex digits)."""
+    digest = hashlib.sha1()
+    files = sorted(p for sub in KERNEL_PACKAGES for p in (package / sub).rglob("*.py"))
+    for path in files:
+        digest.update(str(path.relative_to(package)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """The folder for this exact version of the sources."""
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "granfrag" / f"kernels-{source_fingerprint()}"
+
+
+def configure() -> None:
+    """Point numba's cache at :func:`cache_dir` unless ``NUMBA_CACHE_DIR`` is already set."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    folder = cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return  # unwritable home: numba falls back to its own locations
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)  # numba re-reads its config from the environment
+    import numba
+
+    numba.config.CACHE_DIR = str(folder)
