@@ -182,6 +182,8 @@ class RunConfig(_Table):
                                  max_length=3)
     local_damping: float = Field(0.0, ge=0, lt=1)
     skin: Optional[float] = Field(None, gt=0, description="Verlet skin [m]")
+    max_overlap: float = Field(0.5, gt=0, le=2,
+                               description="stop when a contact overlaps more than this x r")
 
     @field_validator("dt", mode="before")
     @classmethod

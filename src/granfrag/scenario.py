@@ -72,7 +72,8 @@ def build_simulation(scn: Scenario, packing: Packing | None = None) -> Setup:
     times, values = scn.load_table()
     b.set_piston(wall, scn.piston.mass, times, values,
                  mode="velocity" if scn.piston.drive == "velocity" else "force")
-    sim = b.build(dt=scn.run.dt, skin=scn.run.skin, local_damping=scn.run.local_damping)
+    sim = b.build(dt=scn.run.dt, skin=scn.run.skin, local_damping=scn.run.local_damping,
+                  max_overlap=scn.run.max_overlap)
     setup = Setup(sim, scn, packing, grains, wall, z0)
     sim.setup = setup
     return setup

@@ -241,7 +241,8 @@ class SystemBuilder:
                      friction=get("friction", (k,)), alpha=get("alpha", (k,)),
                      history=np.zeros((n, k, 3)), force=np.zeros((n, k, 3)))
 
-    def build(self, dt="auto", skin: float | None = None, local_damping: float = 0.0):
+    def build(self, dt="auto", skin: float | None = None, local_damping: float = 0.0,
+              max_overlap: float = 0.5, bounds=None):
         """Assemble the arrays and return a ready :class:`~granfrag.engine.simulation.Simulation`.
 
         Parameters
@@ -252,11 +253,18 @@ class SystemBuilder:
             Verlet skin [m]; default 0.3 x the largest radius.
         local_damping : float
             Cundall local damping coefficient in [0, 1) (default 0: none).
+        max_overlap : float
+            The run stops (SimulationError) when a contact's overlap exceeds this fraction of the
+            smaller radius (default 0.5: far outside Hertz theory).
+        bounds : ((3,), (3,)) arrays, optional
+            Lower and upper corner of the domain [m]; an element outside stops the run.
         """
         from .simulation import Simulation
 
         if not self.materials:
             raise ValueError("no material: add one with add_material()")
+        if not max_overlap > 0:
+            raise ValueError(f"max_overlap = {max_overlap!r}: must be > 0 (a fraction of r)")
         if not 0.0 <= local_damping < 1.0:
             raise ValueError(f"local_damping = {local_damping!r}: must lie in [0, 1)")
         el = self._elements()
@@ -271,4 +279,5 @@ class SystemBuilder:
         return Simulation(elements=el, bonds=bonds, walls=walls, piston=piston,
                           materials=list(self.materials), contact_law=self.contact,
                           gravity=self.gravity.copy(), dt=dt, skin=skin,
-                          local_damping=local_damping, bond_laws=laws)
+                          local_damping=local_damping, bond_laws=laws, max_overlap=max_overlap,
+                          bounds=bounds)

@@ -17,8 +17,29 @@ from ..physics.materials import Material, pair_tables
 from .integrator import advance, evaluate_forces
 from .clusters import Clusters, cluster_layout
 from .neighbours import PairList, bond_partners, build_pair_list
+from .safety import largest_overlap
 from .state import Bonds, Elements, Piston, Walls
 from .timestep import TimeStepLimits, resolve_time_step, time_step_limits
+
+
+class _ProgressBar:
+    """A rich progress bar over steps, showing simulated time and broken bonds."""
+
+    def __init__(self, steps: int, sim: "Simulation"):
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self.sim = sim
+        self.progress = Progress(TextColumn("{task.description}"), BarColumn(),
+                                 TextColumn("{task.fields[status]}"), TimeRemainingColumn())
+        self.task = self.progress.add_task("simulating", total=steps, status="")
+        self.progress.start()
+
+    def update(self, done: int) -> None:
+        status = f"t = {self.sim.time * 1e3:.4g} ms, {self.sim.broken_bond_count} bonds broken"
+        self.progress.update(self.task, completed=done, status=status)
+
+    def close(self) -> None:
+        self.progress.stop()
 
 
 class SimulationError(RuntimeError):
@@ -43,7 +64,8 @@ class Simulation:
 
     def __init__(self, elements: Elements, bonds: Bonds, walls: Walls, piston: Piston,
                  materials: list[Material], contact_law: ContactLaw, gravity: np.ndarray, dt,
-                 skin: float, local_damping: float = 0.0, bond_laws: Sequence[BondLaw] = ()):
+                 skin: float, local_damping: float = 0.0, bond_laws: Sequence[BondLaw] = (),
+                 max_overlap: float = 0.5, bounds=None):
         self.elements = elements
         self.bonds = bonds
         self.walls = walls
@@ -53,6 +75,8 @@ class Simulation:
         self.bond_laws = list(bond_laws)
         self.gravity = np.asarray(gravity, dtype=float)
         self.local_damping = float(local_damping)
+        self.max_overlap = float(max_overlap)
+        self.bounds = None if bounds is None else np.asarray(bounds, dtype=float).reshape(2, 3)
         self.contact_tables = pair_tables(materials)
         self.limits: TimeStepLimits = time_step_limits(
             elements.radius, elements.mass,
@@ -121,26 +145,67 @@ class Simulation:
         self._check_sane()
 
     def run(self, steps: int | None = None, until: float | None = None,
-            observers: Sequence[Callable[["Simulation"], None]] = (), every: int = 0) -> None:
-        """Run ``steps`` steps or until time ``until`` [s]; call each observer every ``every`` steps."""
+            observers: Sequence[Callable[["Simulation"], None]] = (), every: int = 0,
+            progress: bool = False) -> None:
+        """Run ``steps`` steps or until time ``until`` [s].
+
+        Each observer is called with the simulation every ``every`` steps (and at the end);
+        ``progress`` shows a progress bar with the simulated time and the bonds broken."""
         if (steps is None) == (until is None):
             raise ValueError("give exactly one of steps= or until=")
         if steps is None:
             steps = max(0, int(math.ceil((until - self.time) / self.dt - 1e-9)))
-        chunk = every if every > 0 else steps
+        chunk = every if every > 0 else (max(1, steps // 100) if progress else steps)
+        bar = _ProgressBar(steps, self) if progress else None
         done = 0
-        while done < steps:
-            k = min(chunk, steps - done)
-            self.step(k)
-            done += k
-            for observe in observers:
-                observe(self)
+        try:
+            while done < steps:
+                k = min(chunk, steps - done)
+                self.step(k)
+                done += k
+                for observe in observers:
+                    observe(self)
+                if bar:
+                    bar.update(done)
+        finally:
+            if bar:
+                bar.close()
+
+    def fragments(self):
+        """The fragments of every grain now: a :class:`~granfrag.analysis.fragments.FragmentReport`."""
+        from ..analysis.fragments import analyse_fragments
+
+        return analyse_fragments(self)
 
     def _check_sane(self) -> None:
-        x = self.elements.x
-        if not np.all(np.isfinite(x)) or not np.all(np.isfinite(self.elements.v)):
-            raise SimulationError(f"non-finite positions or velocities at t = {self.time:.6g} s "
-                                  f"(step {self.step_count}); the time step may be too large")
+        """Stop with a clear message when the state is no longer physical: NaN, an overlap beyond
+        ``max_overlap`` x r, or (with ``bounds``) an element outside the domain."""
+        el = self.elements
+        where = f"at t = {self.time:.6g} s (step {self.step_count})"
+        if not np.all(np.isfinite(el.x)) or not np.all(np.isfinite(el.v)):
+            raise SimulationError(f"non-finite positions or velocities {where}; the time step may "
+                                  "be too large")
+        if self.bounds is not None:
+            out = np.flatnonzero(np.any((el.x < self.bounds[0]) | (el.x > self.bounds[1]), axis=1))
+            if out.size:
+                raise SimulationError(f"element {out[0]} at {el.x[out[0]].tolist()} m left the domain "
+                                      f"{self.bounds.tolist()} {where}")
+        ratio, i, j = self.largest_overlap()
+        if ratio > self.max_overlap:
+            other = f"wall {-1 - j}" if j < 0 else f"element {j}"
+            raise SimulationError(
+                f"overlap of {ratio:.3g} r between element {i} and {other} {where} exceeds "
+                f"max_overlap = {self.max_overlap:g} r: the Hertz contact is far outside its "
+                "validity (elements are passing through each other); the load is too high for "
+                "the contact stiffness, or dt too large")
+
+    def largest_overlap(self) -> tuple[float, int, int]:
+        """Largest overlap delta / min(r_i, r_j) of any contact: (ratio, i, j), j = -1 - wall index
+        for a wall contact, (0, -1, -1) when nothing touches."""
+        p, b, w = self.pairs, self.bonds, self.walls
+        ratio, i, j = largest_overlap(self.elements.x, self.elements.radius, p.i, p.j, b.i, b.j,
+                                      b.intact, w.kind, w.point, w.normal, w.radius)
+        return float(ratio), int(i), int(j)
 
     @classmethod
     def from_scenario(cls, scenario) -> "Simulation":
