@@ -30,7 +30,7 @@ SERIES = [("time", "s"), ("load", "N"), ("piston_velocity", "m/s"), ("piston_z",
           ("piston_displacement", "m"), ("reaction", "N"), ("broken_bonds", ""),
           ("broken_tension", ""), ("broken_compression", ""), ("broken_shear", ""),
           ("broken_grains", ""), ("fragments", ""), ("intact_fraction", ""),
-          ("kinetic_energy", "J")]
+          ("kinetic_energy", "J"), ("max_overlap", "r")]
 GRAIN_COLUMNS = ["grain", "x0_m", "y0_m", "z0_m", "layer", "elements", "bonds", "intact_fraction",
                  "fragments", "largest_fraction", "detached", "first_break_s", "broken_s"]
 
@@ -162,7 +162,7 @@ class Recorder:
                 "broken_shear": int(modes[MODE_SHEAR]), "broken_grains": rep.broken_grains,
                 "fragments": int(rep.fragment_count.sum()),
                 "intact_fraction": float(rep.intact_bonds.sum() / max(rep.bond_count.sum(), 1)),
-                "kinetic_energy": ke}
+                "kinetic_energy": ke, "max_overlap": sim.largest_overlap()[0]}
 
     def _sample(self) -> None:
         rep, t = self.report, self.sim.time
@@ -267,7 +267,8 @@ class Recorder:
         from ..viz import figures as fg
 
         fig_dir = self.out / "figures"
-        fg.plot_load(self.series, fig_dir / "load_piston.png", self.scn.piston.drive)
+        fg.plot_load(self.series, fig_dir / "load_piston.png", self.scn.piston.drive,
+                     self.sim.max_overlap)
         b = self.sim.broken_bonds()
         fg.plot_broken_bonds(b["time"], b["mode"], self.sim.bonds.count, self.sim.time,
                              fig_dir / "broken_bonds.png")

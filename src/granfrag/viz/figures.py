@@ -26,10 +26,12 @@ def _save(fig, path) -> None:
     plt.close(fig)
 
 
-def plot_load(series: dict, path, drive: str = "force") -> None:
-    """Drive (load [N] or velocity), reaction [N] and piston displacement [mm] vs time [ms]."""
+def plot_load(series: dict, path, drive: str = "force", overlap_limit: float | None = None) -> None:
+    """Drive (load [N] or velocity), reaction [N], piston displacement [mm] and the largest contact
+    overlap [r] vs time [ms]; the overlap panel marks 0.3 r (where Hertz theory stops being a fair
+    model) and the run's stopping bound."""
     t = np.asarray(series["time"]) * 1e3
-    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    fig, (a, b, c) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     if drive == "velocity":
         a.plot(t, np.asarray(series["reaction"]) / 1e3, label="bed reaction on the piston")
     else:
@@ -40,8 +42,15 @@ def plot_load(series: dict, path, drive: str = "force") -> None:
     a.grid(alpha=0.3)
     b.plot(t, np.asarray(series["piston_displacement"]) * 1e3, color="k")
     b.set_ylabel("piston displacement [mm]")
-    b.set_xlabel("time [ms]")
     b.grid(alpha=0.3)
+    c.plot(t, np.asarray(series["max_overlap"]), color="tab:red", label="largest contact overlap")
+    c.axhline(0.3, color="0.4", ls="--", lw=1, label="0.3 r: limit of Hertz theory")
+    if overlap_limit is not None:
+        c.axhline(overlap_limit, color="k", ls=":", lw=1, label=f"{overlap_limit:g} r: run stops")
+    c.set_ylabel("overlap / r")
+    c.set_xlabel("time [ms]")
+    c.legend(fontsize="small")
+    c.grid(alpha=0.3)
     _save(fig, path)
 
 
