@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..engine.state import WALL_PLANE
+from ..engine.safety import wall_gap
 
 
 @njit(cache=True)
@@ -58,14 +58,7 @@ def _wall_elastic(x, radius, material, kind, point, normal, wall_radius, e_star,
     e = 0.0
     for k in range(x.shape[0]):
         for wi in range(kind.shape[0]):
-            if kind[wi] == WALL_PLANE:
-                gap = ((x[k, 0] - point[wi, 0]) * normal[wi, 0] + (x[k, 1] - point[wi, 1]) * normal[wi, 1]
-                       + (x[k, 2] - point[wi, 2]) * normal[wi, 2])
-            else:
-                q = x[k] - point[wi]
-                q = q - (q[0] * normal[wi, 0] + q[1] * normal[wi, 1] + q[2] * normal[wi, 2]) * normal[wi]
-                gap = wall_radius[wi] - math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2)
-            delta = radius[k] - gap
+            delta = radius[k] - wall_gap(x, k, wi, kind, point, normal, wall_radius)
             if delta <= 0.0:
                 continue
             r = radius[k]

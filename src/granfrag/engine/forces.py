@@ -130,89 +130,83 @@ def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, k
         for b in range(bond_start[cluster], bond_start[cluster + 1]):
             i = bi[b]
             j = bj[b]
-            if intact[b] == 0:
-                fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
-                                                              e_star, g_star, alpha, mu, kt_model,
-                                                              kt_const, shear, b, dt)
-                force[b, 0] = fx
-                force[b, 1] = fy
-                force[b, 2] = fz
-                _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
-                continue
-            c = kind[b]
-            kn = constants[c, 0]
-            ks = constants[c, 1]
-            rx = x[j, 0] - x[i, 0]
-            ry = x[j, 1] - x[i, 1]
-            rz = x[j, 2] - x[i, 2]
-            d = math.sqrt(rx * rx + ry * ry + rz * rz)
-            inv_d = 1.0 / d
-            nx = rx * inv_d
-            ny = ry * inv_d
-            nz = rz * inv_d
-            vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
-            vn = vx * nx + vy * ny + vz * nz
-            tx = vx - vn * nx
-            ty = vy - vn * ny
-            tz = vz - vn * nz
-            fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
-            sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
-            sx -= ks * tx * dt
-            sy -= ks * ty * dt
-            sz -= ks * tz * dt
-            fs2 = sx * sx + sy * sy + sz * sz
-            # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
-            # No factor falls below its floor (columns 9-11), so a bond inside the floor envelope
-            # cannot break and the logarithm is skipped: an exact shortcut, not an approximation.
-            tan_phi = constants[c, 7]
-            mode = MODE_INTACT
-            if may_fail(fn, fs2, constants[c, 9], constants[c, 10], constants[c, 11], tan_phi):
-                row = int(constants[c, 8])
-                phi_t = 1.0
-                phi_c = 1.0
-                if rate_table[row, 0] != 0.0:
-                    rate = abs(vn) / d0[b]
-                    xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
-                    phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3], rate_table[row, 4],
-                                        rate_table[row, 8])
-                    phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6], rate_table[row, 7],
-                                        rate_table[row, 9])
-                mode = failure_mode(fn, math.sqrt(fs2), phi_t * constants[c, 4],
-                                    phi_c * constants[c, 5], math.sqrt(phi_t * phi_c) * constants[c, 6],
-                                    tan_phi)
-            if mode != MODE_INTACT:
+            if intact[b] != 0:
+                c = kind[b]
+                kn = constants[c, 0]
+                ks = constants[c, 1]
+                rx = x[j, 0] - x[i, 0]
+                ry = x[j, 1] - x[i, 1]
+                rz = x[j, 2] - x[i, 2]
+                d = math.sqrt(rx * rx + ry * ry + rz * rz)
+                inv_d = 1.0 / d
+                nx = rx * inv_d
+                ny = ry * inv_d
+                nz = rz * inv_d
+                vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
+                vn = vx * nx + vy * ny + vz * nz
+                tx = vx - vn * nx
+                ty = vy - vn * ny
+                tz = vz - vn * nz
+                fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
+                sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
+                sx -= ks * tx * dt
+                sy -= ks * ty * dt
+                sz -= ks * tz * dt
+                fs2 = sx * sx + sy * sy + sz * sz
+                # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
+                # No factor falls below its floor (columns 9-11), so a bond inside the floor
+                # envelope cannot break and the logarithm is skipped: an exact shortcut.
+                tan_phi = constants[c, 7]
+                mode = MODE_INTACT
+                if may_fail(fn, fs2, constants[c, 9], constants[c, 10], constants[c, 11],
+                            tan_phi):
+                    row = int(constants[c, 8])
+                    phi_t = 1.0
+                    phi_c = 1.0
+                    if rate_table[row, 0] != 0.0:
+                        rate = abs(vn) / d0[b]
+                        xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
+                        phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3],
+                                            rate_table[row, 4], rate_table[row, 8])
+                        phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6],
+                                            rate_table[row, 7], rate_table[row, 9])
+                    mode = failure_mode(fn, math.sqrt(fs2), phi_t * constants[c, 4],
+                                        phi_c * constants[c, 5],
+                                        math.sqrt(phi_t * phi_c) * constants[c, 6], tan_phi)
+                if mode == MODE_INTACT:
+                    shear[b, 0] = sx
+                    shear[b, 1] = sy
+                    shear[b, 2] = sz
+                    # force on j: the normal spring pulls j back towards i in tension; the
+                    # dashpots are never stored
+                    cn = constants[c, 2]
+                    cs = constants[c, 3]
+                    fx = -fn * nx + sx - cn * vn * nx - cs * tx
+                    fy = -fn * ny + sy - cn * vn * ny - cs * ty
+                    fz = -fn * nz + sz - cn * vn * nz - cs * tz
+                    force[b, 0] = fx
+                    force[b, 1] = fy
+                    force[b, 2] = fz
+                    _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, ny * fz - nz * fy,
+                                nz * fx - nx * fz, nx * fy - ny * fx,
+                                cn * vn * vn + cs * (tx * tx + ty * ty + tz * tz), dt)
+                    continue
                 intact[b] = 0
                 break_time[b] = time
                 break_mode[b] = mode
                 break_fn[b] = fn
                 break_fs[b] = math.sqrt(fs2)
                 for a in range(3):
-                    shear[b, a] = 0.0  # the contact that replaces the bond starts without history
-                # the pair is an ordinary contact from this very step on
-                fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
-                                                              e_star, g_star, alpha, mu, kt_model,
-                                                              kt_const, shear, b, dt)
-                force[b, 0] = fx
-                force[b, 1] = fy
-                force[b, 2] = fz
-                _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
+                    shear[b, a] = 0.0  # the contact replacing the bond starts without history
                 broken += 1
-                continue
-            shear[b, 0] = sx
-            shear[b, 1] = sy
-            shear[b, 2] = sz
-            # force on j: the normal spring pulls j back towards i in tension; dashpots never stored
-            cn = constants[c, 2]
-            cs = constants[c, 3]
-            fx = -fn * nx + sx - cn * vn * nx - cs * tx
-            fy = -fn * ny + sy - cn * vn * ny - cs * ty
-            fz = -fn * nz + sz - cn * vn * nz - cs * tz
+            # a broken bond (now or earlier) is an ordinary contact on the same record
+            fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
+                                                          e_star, g_star, alpha, mu, kt_model,
+                                                          kt_const, shear, b, dt)
             force[b, 0] = fx
             force[b, 1] = fy
             force[b, 2] = fz
-            _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, ny * fz - nz * fy,
-                        nz * fx - nx * fz, nx * fy - ny * fx,
-                        cn * vn * vn + cs * (tx * tx + ty * ty + tz * tz), dt)
+            _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
     return broken
 
 

@@ -16,6 +16,23 @@ from .state import WALL_PLANE
 
 
 @njit(cache=True)
+def wall_gap(x, k, w, kind, point, normal, wall_radius):
+    """Distance [m] from the centre of element k to wall w, positive on the domain side: along the
+    normal for a plane, R - rho from the axis of a cylinder (negative once through the wall)."""
+    if kind[w] == WALL_PLANE:
+        return ((x[k, 0] - point[w, 0]) * normal[w, 0] + (x[k, 1] - point[w, 1]) * normal[w, 1]
+                + (x[k, 2] - point[w, 2]) * normal[w, 2])
+    qx = x[k, 0] - point[w, 0]
+    qy = x[k, 1] - point[w, 1]
+    qz = x[k, 2] - point[w, 2]
+    along = qx * normal[w, 0] + qy * normal[w, 1] + qz * normal[w, 2]
+    qx -= along * normal[w, 0]
+    qy -= along * normal[w, 1]
+    qz -= along * normal[w, 2]
+    return wall_radius[w] - math.sqrt(qx * qx + qy * qy + qz * qz)
+
+
+@njit(cache=True)
 def _pair_overlap(i, j, x, radius):
     d = math.sqrt((x[j, 0] - x[i, 0]) ** 2 + (x[j, 1] - x[i, 1]) ** 2 + (x[j, 2] - x[i, 2]) ** 2)
     return (radius[i] + radius[j] - d) / min(radius[i], radius[j])
@@ -40,19 +57,7 @@ def largest_overlap(x, radius, pair_i, pair_j, bond_i, bond_j, intact, kind, poi
                 worst, wi_, wj_ = s, bond_i[b], bond_j[b]
     for k in range(x.shape[0]):
         for w in range(kind.shape[0]):
-            if kind[w] == WALL_PLANE:
-                gap = ((x[k, 0] - point[w, 0]) * normal[w, 0] + (x[k, 1] - point[w, 1]) * normal[w, 1]
-                       + (x[k, 2] - point[w, 2]) * normal[w, 2])
-            else:
-                qx = x[k, 0] - point[w, 0]
-                qy = x[k, 1] - point[w, 1]
-                qz = x[k, 2] - point[w, 2]
-                along = qx * normal[w, 0] + qy * normal[w, 1] + qz * normal[w, 2]
-                qx -= along * normal[w, 0]
-                qy -= along * normal[w, 1]
-                qz -= along * normal[w, 2]
-                gap = wall_radius[w] - math.sqrt(qx * qx + qy * qy + qz * qz)
-            s = (radius[k] - gap) / radius[k]
+            s = (radius[k] - wall_gap(x, k, w, kind, point, normal, wall_radius)) / radius[k]
             if s > worst:
                 worst, wi_, wj_ = s, k, -1 - w
     return worst, wi_, wj_
