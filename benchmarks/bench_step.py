@@ -179,9 +179,11 @@ def compile_times() -> dict:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         cold = run_worker(0.125, 1, 5, 0, env)
         warm = run_worker(0.125, 1, 5, 0, env)
-    return {"cold_first_step_s": cold["first_step_s"], "cold_import_s": cold["import_s"],
-            "cached_first_step_s": warm["first_step_s"], "cached_import_s": warm["import_s"],
-            "cached_start_s": warm["import_s"] + warm["build_time_s"] + warm["first_step_s"]}
+    start = lambda r: r["import_s"] + r["build_time_s"] + r["first_step_s"]  # noqa: E731
+    return {"cold_start_s": start(cold), "cached_start_s": start(warm),
+            "compile_s": start(cold) - start(warm),
+            "note": "start = import + build of the 1/8 bed + first step; the build runs the first "
+                    "force evaluation, so it is where the kernels are compiled or loaded"}
 
 
 def main() -> None:

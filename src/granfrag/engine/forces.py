@@ -127,9 +127,10 @@ def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, k
             for a in range(3):
                 f[k, a] = 0.0
                 t[k, a] = 0.0
+        # unsigned indices: numba then skips the negative-index wraparound test on each access
         for b in range(bond_start[cluster], bond_start[cluster + 1]):
-            i = bi[b]
-            j = bj[b]
+            i = np.uint64(bi[b])
+            j = np.uint64(bj[b])
             if intact[b] != 0:
                 c = kind[b]
                 kn = constants[c, 0]
