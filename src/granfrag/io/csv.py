@@ -1,5 +1,5 @@
 """timeseries.csv (one row per sample, appended and flushed) and grains.csv (one row per grain,
-rewritten whole at every sample through a temporary file, so it is always complete)."""
+rewritten whole at every frame and at the end through a temporary file, so it is always complete)."""
 from __future__ import annotations
 
 import csv

@@ -11,7 +11,9 @@ Layout (SI units; every dataset's ``unit`` attribute says which)::
     /breaks/<field>         bond, i, j, grain, time, mode (tension 1, compression 2, shear 3), fn, fs
 
 The file is opened, appended to and closed at every write, so a run stopped at any moment leaves
-every earlier sample readable.
+a readable file.  Samples are buffered and written in batches (at each frame, every
+``FLUSH_EVERY`` samples and at the end): one h5py resize per dataset and batch instead of one per
+sample keeps the outputs at a few per cent of the run.  timeseries.csv has every sample at once.
 """
 from __future__ import annotations
 
@@ -22,17 +24,21 @@ import h5py
 import numpy as np
 
 
-def _append(group, name: str, values: np.ndarray, unit: str = "") -> None:
-    values = np.asarray(values)
+FLUSH_EVERY = 10
+
+
+def _append(group, name: str, rows: np.ndarray, unit: str = "") -> None:
+    """Append ``rows`` (k, ...) along the first axis of dataset ``name``, creating it if needed."""
+    rows = np.asarray(rows)
     if name not in group:
-        ds = group.create_dataset(name, shape=(0,) + values.shape, maxshape=(None,) + values.shape,
-                                  dtype=values.dtype if values.dtype != np.float16 else np.float64,
-                                  chunks=True)
+        ds = group.create_dataset(name, shape=(0,) + rows.shape[1:], maxshape=(None,) + rows.shape[1:],
+                                  dtype=rows.dtype, chunks=True)
         if unit:
             ds.attrs["unit"] = unit
     ds = group[name]
-    ds.resize(ds.shape[0] + 1, axis=0)
-    ds[-1] = values
+    start = ds.shape[0]
+    ds.resize(start + rows.shape[0], axis=0)
+    ds[start:] = rows
 
 
 class HDF5Writer:
@@ -40,6 +46,9 @@ class HDF5Writer:
 
     def __init__(self, path, setup, version: str):
         self.path = Path(path)
+        self._rows: list[dict] = []
+        self._grains: list[tuple] = []
+        self._units: dict = {}
         sim = setup.simulation
         with h5py.File(self.path, "w") as f:
             f.attrs["scenario"] = json.dumps(setup.scenario.raw)
@@ -65,19 +74,35 @@ class HDF5Writer:
             f.create_group("frames")
 
     def sample(self, row: dict, units: dict, report) -> None:
-        """Append one time-series row and the per-grain measures of ``report``."""
+        """Buffer one time-series row and the per-grain measures of ``report``."""
+        self._units = units
+        self._rows.append({k: float(v) for k, v in row.items()})
+        self._grains.append((row["time"], report.intact_fraction.copy(),
+                             report.fragment_count.copy(), report.largest_fraction.copy(),
+                             report.detached.copy()))
+        if len(self._rows) >= FLUSH_EVERY:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered samples."""
+        if not self._rows:
+            return
         with h5py.File(self.path, "a") as f:
             s = f["series"]
-            for k, v in row.items():
-                _append(s, k, np.asarray(v, dtype=np.float64), units.get(k, ""))
+            for k in self._rows[0]:
+                _append(s, k, np.array([r[k] for r in self._rows], dtype=np.float64),
+                        self._units.get(k, ""))
             g = f["grains"]
-            _append(g, "time", np.asarray(row["time"]), "s")
-            _append(g, "intact_fraction", report.intact_fraction)
-            _append(g, "fragment_count", report.fragment_count)
-            _append(g, "largest_fraction", report.largest_fraction)
-            _append(g, "detached", report.detached)
+            columns = list(zip(*self._grains))
+            _append(g, "time", np.array(columns[0], dtype=np.float64), "s")
+            for name, values in zip(("intact_fraction", "fragment_count", "largest_fraction",
+                                     "detached"), columns[1:]):
+                _append(g, name, np.stack(values))
+        self._rows.clear()
+        self._grains.clear()
 
     def frame(self, k: int, sim, report, intact_bonds: np.ndarray) -> None:
+        self.flush()
         with h5py.File(self.path, "a") as f:
             g = f["frames"].create_group(f"{k:05d}")
             g.attrs["time"] = sim.time
@@ -87,6 +112,7 @@ class HDF5Writer:
             g["intact_bonds"] = intact_bonds
 
     def finish(self, sim, status: str) -> None:
+        self.flush()
         b = sim.broken_bonds()
         with h5py.File(self.path, "a") as f:
             if "breaks" in f:

@@ -1,12 +1,13 @@
 """The observer that writes a run's outputs, and :func:`run_with_outputs` around ``Simulation.run``.
 
 A :class:`Recorder` is called between compiled chunks.  At each sample (``output.interval``) it
-analyses the fragments and appends a row to timeseries.csv and results.h5 and rewrites grains.csv;
-at each frame (``output.frame_interval``) it writes frames/bed_<k>.vtp, frames/piston_<k>.vtp and
-the frame into results.h5, and rewrites bed.pvd and container.pvd; at each snapshot time it draws
-figures/snapshot_<t>.png.  :meth:`Recorder.finish` writes the bond failures, the summary figures and
-run.json, and is called even when the run stops early (Ctrl-C, an unstable run), so every output
-written before the stop stays readable.
+analyses the fragments and appends a row to timeseries.csv and results.h5; at each frame
+(``output.frame_interval``) it writes frames/bed_<k>.vtp, frames/piston_<k>.vtp and the frame into
+results.h5, and rewrites bed.pvd, container.pvd and grains.csv; at each snapshot time it keeps a
+copy of the positions and damage, drawn as figures/snapshot_<t>.png at the end (matplotlib never
+holds up the run).  :meth:`Recorder.finish` writes the last sample, grains.csv, the bond failures,
+the figures and run.json, and is called even when the run stops early (Ctrl-C, an unstable run),
+so every output written before the stop stays readable.
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.fragments import analyse_fragments
+from ..analysis.layers import layer_of
 from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
 from . import vtk
 from .csv import SeriesCSV, write_table
@@ -86,6 +88,8 @@ class Recorder:
         self.next_sample = 0.0
         self.next_frame = 0.0
         self.snapshots = sorted(scn.snapshot_times)
+        self.snapshot_states: list[tuple] = []  # (time, x, damage, piston z), drawn at the end
+        self.layers = layer_of(setup.packing.centres)
         self.frames: list[tuple[float, int]] = []
         self.report = None
         el = self.sim.elements
@@ -180,13 +184,9 @@ class Recorder:
             self.h5.sample(row, dict(SERIES), rep)
         if self.csv is not None:
             self.csv.append({c: row[k] for c, (k, _) in zip(self.csv.columns, SERIES)})
-            self.write_grains_csv()
 
     def write_grains_csv(self) -> None:
-        rep, c = self.report, self.setup.packing.centres
-        from ..viz.figures import layer_of
-
-        layers = layer_of(c)
+        rep, c, layers = self.report, self.setup.packing.centres, self.layers
         rows = [[int(rep.grain_ids[q]), c[q, 0], c[q, 1], c[q, 2], str(layers[q]),
                  int(rep.element_count[q]), int(rep.bond_count[q]), rep.intact_fraction[q],
                  int(rep.fragment_count[q]), rep.largest_fraction[q], int(rep.detached[q]),
@@ -200,6 +200,8 @@ class Recorder:
         self.frames.append((sim.time, k))
         if self.h5 is not None:
             self.h5.frame(k, sim, rep, intact)
+        if self.csv is not None:
+            self.write_grains_csv()
         if "vtk" not in self.kinds:
             return
         el = sim.elements
@@ -218,12 +220,8 @@ class Recorder:
         vtk.write_pvd(self.out / "container.pvd", entries)
 
     def _snapshot(self) -> None:
-        from ..viz.figures import plot_snapshot
-
         z, _ = self.piston_state()
-        t = self.sim.time
-        plot_snapshot(self.sim.elements.x, self.damage(), t, self.scn.container.diameter / 2.0, z,
-                      self.out / "figures" / f"snapshot_{t * 1e3:08.4f}ms.png")
+        self.snapshot_states.append((self.sim.time, self.sim.elements.x.copy(), self.damage(), z))
 
     # --- the end ----------------------------------------------------------------------------
     def write_run_json(self, status: str, message: str) -> None:
@@ -254,8 +252,12 @@ class Recorder:
         if sane and (not self.grain_times or self.grain_times[-1] < self.sim.time):
             self.report = analyse_fragments(self.sim)
             self._sample()
-        if self.h5 is not None and sane:
-            self.h5.finish(self.sim, status)
+        if self.csv is not None and self.report is not None:
+            self.write_grains_csv()
+        if self.h5 is not None:
+            self.h5.flush()  # the buffered samples hold finite values even when the state does not
+            if sane:
+                self.h5.finish(self.sim, status)
         if "figures" in self.kinds and self.grain_times:
             try:
                 self.figures()
@@ -277,6 +279,9 @@ class Recorder:
                                     fig_dir / "grain_fragmentation.png")
         if self.report is not None:
             fg.plot_fragment_sizes(self.report, fig_dir / "fragment_sizes.png")
+        for t, x, damage, z in self.snapshot_states:
+            fg.plot_snapshot(x, damage, t, self.scn.container.diameter / 2.0, z,
+                             fig_dir / f"snapshot_{t * 1e3:08.4f}ms.png")
 
 
 def run_with_outputs(setup, out_dir, on_sample=None) -> RunResult:

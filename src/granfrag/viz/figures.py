@@ -17,6 +17,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..analysis.layers import layer_of  # noqa: E402
+
 MODE_COLOURS = {"tension": "tab:red", "compression": "tab:blue", "shear": "tab:green"}
 
 
@@ -84,13 +86,6 @@ def representative_grains(centres: np.ndarray) -> dict[str, int]:
         rows = np.flatnonzero(mask) if mask.any() else np.arange(len(z))
         out[name] = int(rows[np.argmin(rr[rows] + 1e-9 * z[rows])])
     return out
-
-
-def layer_of(centres: np.ndarray) -> np.ndarray:
-    """'bottom', 'middle' or 'top': the third of the bed (by z) of each grain."""
-    z = centres[:, 2]
-    lo, hi = np.quantile(z, [1 / 3, 2 / 3])
-    return np.where(z <= lo, "bottom", np.where(z <= hi, "middle", "top"))
 
 
 def plot_grain_fragmentation(times, intact_fraction, fragment_count, centres, path) -> None:
