@@ -9,6 +9,7 @@ process, so its peak memory and its start-up are its own.
     python benchmarks/bench_step.py                       # full bed, 1 and 2 threads
     python benchmarks/bench_step.py --sizes 0.125 0.25 0.5 1 --steps 400
     python benchmarks/bench_step.py --compile             # cold compile vs cached start
+    python benchmarks/bench_step.py --crush --warmup 3000 # a bed that is breaking
 
 Reported per configuration: element-steps per second in steady state (build, compile and the first
 steps excluded), the wall time of those steps, build time, the first step's time (kernel load from
@@ -29,8 +30,11 @@ import time
 PAPER_GRAINS = 424
 
 
-def build_bed(grains: int, seed: int = 0):
-    """The paper's bed with ``grains`` grains (424 for full size); returns a Simulation."""
+def build_bed(grains: int, seed: int = 0, crush: bool = False):
+    """The paper's bed with ``grains`` grains (424 for full size); returns a Simulation.
+
+    ``crush``: bonds 100 times weaker (12 / 36 / 18 N) and the piston driven down at 20 m/s, so
+    that after a warm-up the bed is breaking, with many element contacts and neighbour rebuilds."""
     import granfrag as gf
     from granfrag.geometry.grains import add_grains
     from granfrag.geometry.packing import lattice_packing
@@ -40,16 +44,21 @@ def build_bed(grains: int, seed: int = 0):
     b = gf.SystemBuilder(gravity=(0.0, 0.0, -9.81),
                          contact=gf.ContactLaw(restitution=0.5, friction=0.1))
     material = b.add_material(gf.Material(1.0e9, 0.26, 3600.0))
+    weaken = 0.01 if crush else 1.0
     law = gf.BondLaw(stiffness="ratio", young_modulus=1.0e9, shear_ratio=0.1,
-                     tensile_strength=1.2e3, compressive_strength=3.6e3, cohesion=1.8e3)
+                     tensile_strength=1.2e3 * weaken, compressive_strength=3.6e3 * weaken,
+                     cohesion=1.8e3 * weaken)
     add_grains(b, packing.centres, grain_radius, element_radius, material, law, seed=seed)
     steel = gf.Material(200e9, 0.3, 7800.0)
     b.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), steel, friction=0.0)
     b.add_cylinder(cylinder_radius, steel, friction=0.0)
     top = float(packing.centres[:, 2].max()) + grain_radius
     piston = b.add_plane((0.0, 0.0, top), (0.0, 0.0, -1.0), steel, friction=0.0)
-    b.set_piston(piston, mass=0.5, times=[0.0, 1e-3], values=[0.0, 2.0e4])
-    return b.build(dt=1e-7)
+    if crush:
+        b.set_piston(piston, mass=0.5, times=[0.0], values=[20.0], mode="velocity")
+    else:
+        b.set_piston(piston, mass=0.5, times=[0.0, 1e-3], values=[0.0, 2.0e4])
+    return b.build(dt=1e-7, max_overlap=2.0)
 
 
 def _best_of(fn, repeats: int) -> float:
@@ -112,7 +121,8 @@ def stage_times(sim, repeats: int = 20) -> dict:
     return {k: 1e3 * v for k, v in out.items()}
 
 
-def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool = False) -> dict:
+def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool = False,
+           crush: bool = False) -> dict:
     t0 = time.perf_counter()
     import numba
 
@@ -122,7 +132,7 @@ def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool 
     t_import = time.perf_counter() - t0
     grains = max(1, round(PAPER_GRAINS * fraction))
     t0 = time.perf_counter()
-    sim = build_bed(grains)
+    sim = build_bed(grains, crush=crush)
     t_build = time.perf_counter() - t0
     t0 = time.perf_counter()
     sim.step(1)
@@ -148,7 +158,9 @@ def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool 
                    "velocity": sim.elements.v})
         t_frame = time.perf_counter() - t0
     result = {
+        "state": "crushing" if crush else "loaded at rest",
         "grains": grains, "elements": n, "bonds": sim.bonds.count,
+        "bonds_broken": int(sim.broken_bond_count),
         "contact_pairs_listed": sim.pairs.count, "threads": threads, "steps": steps,
         "element_steps_per_second": n * steps / wall, "wall_time_s": wall,
         "time_per_step_ms": 1e3 * wall / steps,
@@ -166,9 +178,9 @@ def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool 
     return result
 
 
-def run_worker(fraction, threads, steps, warmup, env=None, stages=False) -> dict:
+def run_worker(fraction, threads, steps, warmup, env=None, stages=False, crush=False) -> dict:
     cmd = [sys.executable, __file__, "--worker", str(fraction), str(threads), str(steps), str(warmup),
-           str(int(stages))]
+           str(int(stages)), str(int(crush))]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -195,14 +207,16 @@ def main() -> None:
     p.add_argument("--warmup", type=int, default=20, help="untimed steps after the first")
     p.add_argument("--compile", action="store_true", help="also time a cold and a cached start")
     p.add_argument("--stages", action="store_true", help="also time each stage of the step")
-    p.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
+    p.add_argument("--crush", action="store_true",
+                   help="time a breaking bed (weak bonds, piston at 20 m/s) after --warmup steps")
+    p.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.worker:
-        f, t, s, w, st = a.worker
-        print(json.dumps(worker(float(f), int(t), int(s), int(w), bool(int(st)))))
+        f, t, s, w, st, cr = a.worker
+        print(json.dumps(worker(float(f), int(t), int(s), int(w), bool(int(st)), bool(int(cr)))))
         return
     report = {"benchmark": "paper_2014_bed_step", "dt_s": 1e-7, "cpu_count": os.cpu_count(),
-              "runs": [run_worker(f, t, a.steps, a.warmup, stages=a.stages)
+              "runs": [run_worker(f, t, a.steps, a.warmup, stages=a.stages, crush=a.crush)
                        for f in a.sizes for t in a.threads]}
     if a.compile:
         report["startup"] = compile_times()

@@ -2,8 +2,8 @@
 
 One step (Allen & Tildesley 2017, 3.2.1; rotation of spheres needs no orientation):
 
-    kick_drift (half-kick, drift, displacement check) -> [refresh neighbours if an element moved
-    more than skin/2] -> bond_forces -> contact_forces -> gather (walls, sum, closing half-kick)
+    kick_drift (half-kick, drift, displacement check) -> [refresh neighbours once the two largest
+    displacements add up to more than the skin] -> bond_forces -> contact_forces -> gather (walls, sum, closing half-kick)
     -> piston reaction and half-kick
 
 Velocity-dependent forces (dashpots, spring increments v_t dt) use the half-step velocity, which is
@@ -39,6 +39,26 @@ def kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x):
             d2 += e * e
         d2max = max(d2max, d2)
     return d2max
+
+
+@njit(cache=True)
+def two_largest_displacements(x, reference_x):
+    """d1 + d2 [m], the two largest displacements since the last neighbour build.
+
+    A pair missing from the Verlet list was farther apart than r_i + r_j + skin at the build, so it
+    can touch only once d_i + d_j > skin: the list stays valid while d1 + d2 <= skin (a sharper
+    test than d1 <= skin/2 when a few elements fly much faster than the rest)."""
+    d1 = 0.0
+    d2 = 0.0
+    for k in range(x.shape[0]):
+        e = ((x[k, 0] - reference_x[k, 0]) ** 2 + (x[k, 1] - reference_x[k, 1]) ** 2
+             + (x[k, 2] - reference_x[k, 2]) ** 2)
+        if e > d1:
+            d2 = d1
+            d1 = e
+        elif e > d2:
+            d2 = e
+    return np.sqrt(d1) + np.sqrt(d2)
 
 
 @njit(cache=True)
@@ -125,7 +145,7 @@ def _move_walls(walls, piston, time, dt):
 
 
 @njit(cache=True)
-def advance(n_steps, resume, time, dt, half_skin2, elements, bonds, clusters, pairs,
+def advance(n_steps, resume, time, dt, skin, elements, bonds, clusters, pairs,
             reference_x, walls, piston, piston_io, gravity, local_damping, contact, counters):
     """Run up to ``n_steps`` velocity Verlet steps.
 
@@ -144,7 +164,7 @@ def advance(n_steps, resume, time, dt, half_skin2, elements, bonds, clusters, pa
         moved2 = kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x)
         _move_walls(walls, piston, time, dt)
         time += dt
-        if moved2 > half_skin2:
+        if moved2 > 0.25 * skin * skin and two_largest_displacements(x, reference_x) > skin:
             return s + 1, time, True
         counters[0] += evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
                                        piston, piston_io, gravity, local_damping, contact)

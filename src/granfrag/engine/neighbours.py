@@ -1,11 +1,11 @@
 """Neighbour search: a cell list feeding a Verlet list with a skin.
 
 Pairs (i < j) whose gap r_i + r_j + skin - d is positive are listed, sorted by (i, j), in CSR form
-(``row_start``).  The list is rebuilt only when some element has moved more than skin/2 since the last
-build, which guarantees no contact is missed in between (Verlet 1967; Allen & Tildesley 2017, 5.3).
-Tangential histories are carried to the new list by pair identity.  Bonded pairs are left out: a
-bonded pair keeps its bond record for good, which acts as a contact once the bond breaks.  Every stage is O(N) and the
-result does not depend on the thread count.
+(``row_start``).  The list is rebuilt only when the two largest displacements since the last build
+add up to more than the skin, which guarantees that no contact is missed in between (Verlet 1967;
+Allen & Tildesley 2017, 5.3).  Tangential histories are carried to the new list by pair identity.
+Bonded pairs are left out: a bonded pair keeps its bond record for good, which acts as a contact
+once the bond breaks.  Every stage is O(N) and the result does not depend on the thread count.
 """
 from __future__ import annotations
 
@@ -13,6 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
+
+
+#: Partners per element stored in the first pass of a build (equal spheres have at most ~20
+#: within r_i + r_j + skin; more costs a second pass, never a wrong list).
+ROW_CAPACITY = 32
 
 
 @dataclass
@@ -99,17 +104,20 @@ def _bin(x, lo, dims, size):
 
 
 @njit(cache=True, parallel=True)
-def _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, bond_start, bond_other,
-                   row_start, out_j, fill):
+def _neighbour_rows(x, radius, skin, lo, dims, size, cell, start, members, bond_start, bond_other,
+                    capacity):
+    """One pass of the cell search: for each element i, its unbonded partners j > i closer than
+    r_i + r_j + skin, sorted, in row i of a (n, capacity) buffer.  Returns (counts, buffer); a row
+    whose count exceeds ``capacity`` was counted in full but not stored (the caller retries)."""
     n = x.shape[0]
     counts = np.zeros(n, dtype=np.int64)
+    rows = np.empty((n, capacity), dtype=np.int64)
     for i in prange(n):
         c = cell[i]
         cx = c % dims[0]
         cy = (c // dims[0]) % dims[1]
         cz = c // (dims[0] * dims[1])
         m = 0
-        base = row_start[i] if fill else 0
         for dz in range(-1, 2):
             z = cz + dz
             if z < 0 or z >= dims[2]:
@@ -138,19 +146,32 @@ def _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, bond_s
                                     bonded = True
                             if bonded:
                                 continue
-                            if fill:
-                                out_j[base + m] = j
+                            if m < capacity:
+                                rows[i, m] = j
                             m += 1
         counts[i] = m
-        if fill:  # insertion sort of the row: the list is ordered by (i, j)
-            for a in range(base + 1, base + m):
-                key = out_j[a]
-                b = a - 1
-                while b >= base and out_j[b] > key:
-                    out_j[b + 1] = out_j[b]
-                    b -= 1
-                out_j[b + 1] = key
-    return counts
+        for a in range(1, min(m, capacity)):  # insertion sort: the list is ordered by (i, j)
+            key = rows[i, a]
+            b = a - 1
+            while b >= 0 and rows[i, b] > key:
+                rows[i, b + 1] = rows[i, b]
+                b -= 1
+            rows[i, b + 1] = key
+    return counts, rows
+
+
+@njit(cache=True, parallel=True)
+def _compact(counts, rows, row_start):
+    """Concatenate the rows of the (n, capacity) buffer into CSR (pair_i, pair_j)."""
+    n = counts.shape[0]
+    pair_i = np.empty(row_start[n], dtype=np.int64)
+    pair_j = np.empty(row_start[n], dtype=np.int64)
+    for i in prange(n):
+        base = row_start[i]
+        for a in range(counts[i]):
+            pair_i[base + a] = i
+            pair_j[base + a] = rows[i, a]
+    return pair_i, pair_j
 
 
 @njit(cache=True, parallel=True)
@@ -230,17 +251,18 @@ def build_pair_list(x: np.ndarray, radius: np.ndarray, skin: float, bond_lookup,
     cell_size = 2.0 * radius.max() + skin
     lo, dims, size = _cell_grid(x, cell_size, max(8 * n, 64))
     cell, start, members = _bin(x, lo, dims, size)
-    empty_j = np.zeros(0, dtype=np.int64)
-    zero_rows = np.zeros(n + 1, dtype=np.int64)
     bond_start, bond_other = bond_lookup[0], bond_lookup[1]
-    counts = _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, bond_start,
-                            bond_other, zero_rows, empty_j, False)
+    capacity = ROW_CAPACITY
+    while True:
+        counts, rows = _neighbour_rows(x, radius, skin, lo, dims, size, cell, start, members,
+                                       bond_start, bond_other, capacity)
+        if counts.max() <= capacity:
+            break
+        capacity = int(counts.max())  # unequal radii or a huge skin: one more pass
     row_start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=row_start[1:])
-    pair_j = np.empty(row_start[-1], dtype=np.int64)
-    _count_or_fill(x, radius, skin, lo, dims, size, cell, start, members, bond_start, bond_other,
-                   row_start, pair_j, True)
-    pair_i = np.repeat(np.arange(n, dtype=np.int64), counts)
+    pair_i, pair_j = _compact(counts, rows, row_start)
+    empty_j = np.zeros(0, dtype=np.int64)
     if previous is None or previous.count == 0:
         old_rows, old_j, old_h = np.zeros(n + 1, np.int64), empty_j, np.zeros((0, 3))
     else:

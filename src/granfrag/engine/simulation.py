@@ -125,11 +125,10 @@ class Simulation:
     def step(self, n: int = 1) -> None:
         """Advance ``n`` time steps (compiled chunks between neighbour rebuilds)."""
         remaining = int(n)
-        half_skin2 = (0.5 * self.skin) ** 2
         while remaining > 0 or self._pending:
             self._counters[0] = 0
             done, self.time, rebuild = advance(
-                remaining, self._pending, self.time, self.dt, half_skin2,
+                remaining, self._pending, self.time, self.dt, self.skin,
                 self.elements.kernel_args(), self.bonds.kernel_args(), self.clusters.kernel_args(),
                 self._pair_args(), self.pairs.reference_x, self.walls.kernel_args(),
                 self.piston.kernel_args(), self._piston_io, self.gravity, self.local_damping,
