@@ -551,7 +551,8 @@ class Derived:
             ("E_eff, nu_eff", f"{self.e_eff:.4g} Pa, {self.nu_eff:.4g} (close-packed lattice)"),
             ("grain mass, element mass", f"{self.grain_mass:.4g} kg, {self.element_mass:.4g} kg"),
             ("dt", f"{self.dt:.4g} s (stable limit {self.dt_stable_limit:.4g} s; Rayleigh "
-                   f"{self.dt_rayleigh:.4g} s, bond sqrt(m/k_n) {self.dt_bond:.4g} s)"),
+                   f"{self.dt_rayleigh:.4g} s, bond min(sqrt(m/k_n), sqrt(0.4 m/k_s)) "
+                   f"{self.dt_bond:.4g} s)"),
             ("steps", f"{self.steps}"),
             ("bond strain at failure F/(k_n d0)",
              ", ".join(f"{k} {v:.3g}" for k, v in f.items())),
@@ -596,7 +597,7 @@ def derived_quantities(scn: Scenario) -> Derived:
     e_eff, nu_eff = law.effective_elasticity(r)
     limits = time_step_limits(el.radius, el.mass, [scn.material.young_modulus] * n_e,
                               [scn.material.poisson_ratio] * n_e, bonds[:, 0], bonds[:, 1],
-                              np.full(n_b, kn))
+                              np.full(n_b, kn), np.full(n_b, ks))
     dt = resolve_time_step(scn.run.dt, limits)
     mat = scn.material_record()
     e_star, _ = effective_moduli(mat, mat)

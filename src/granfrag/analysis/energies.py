@@ -4,7 +4,12 @@
     elastic_contacts      = sum 2/5 K delta^2.5 + 1/2 k_t |xi|^2 (pairs and walls)
     elastic_bonds         = sum 1/2 k_n (d - d0)^2 + 1/2 |F_s|^2 / k_s
     gravitational         = -sum m g . x
-    dissipated            = energy lost in dashpots, clipping and sliding since the start
+    piston                = 1/2 m_p v_p^2 - m_p g . x_p (the piston plate, when there is one)
+    dissipated            = energy lost in dashpots, clipping, sliding and local damping
+    load_work             = work done by the piston's load since the start
+
+``total`` = everything above but the load's work, minus it: conserved up to the integration
+error (and the work of walls moved at a prescribed velocity, which is not counted).
 """
 from __future__ import annotations
 
@@ -79,14 +84,13 @@ def _bond_elastic(x, bi, bj, d0, kn, ks, shear, intact):
         j = bj[b]
         d = math.sqrt((x[j, 0] - x[i, 0]) ** 2 + (x[j, 1] - x[i, 1]) ** 2 + (x[j, 2] - x[i, 2]) ** 2)
         e += 0.5 * kn[b] * (d - d0[b]) ** 2
-        e += 0.5 * (shear[b, 0] ** 2 + shear[b, 1] ** 2 + shear[b, 2] ** 2) / ks[b]
+        if ks[b] > 0.0:  # k_s = 0 (nu = 1/4): no shear spring, no shear energy
+            e += 0.5 * (shear[b, 0] ** 2 + shear[b, 1] ** 2 + shear[b, 2] ** 2) / ks[b]
     return e
 
 
 def energies(sim) -> dict[str, float]:
-    """Energy terms [J] of a :class:`~granfrag.engine.simulation.Simulation`; ``total`` sums them all
-    (kinetic + elastic + gravitational + dissipated), which is conserved up to the work of moving
-    walls and of the piston load."""
+    """Energy terms [J] of a :class:`~granfrag.engine.simulation.Simulation` (module docstring)."""
     el, bo, wa, pl = sim.elements, sim.bonds, sim.walls, sim.pairs
     et, er = _kinetic(el.v, el.w, el.mass, el.inertia)
     e_star, g_star = sim.contact_tables
@@ -102,6 +106,11 @@ def energies(sim) -> dict[str, float]:
     bonds = _bond_elastic(el.x, bo.i, bo.j, bo.rest_length, bo.kn, bo.ks, bo.shear, bo.intact)
 
     gravitational = -float(np.sum(el.mass * (el.x @ sim.gravity)))
+    piston = 0.0
+    if sim.piston.wall >= 0:
+        w = sim.piston.wall
+        speed = float(wa.velocity[w] @ wa.normal[w])
+        piston = 0.5 * sim.piston.mass * speed**2 - sim.piston.mass * float(wa.point[w] @ sim.gravity)
     dissipated = float(el.dissipated.sum())
     out = {
         "kinetic_translational": et,
@@ -109,7 +118,9 @@ def energies(sim) -> dict[str, float]:
         "elastic_contacts": contacts,
         "elastic_bonds": bonds,
         "gravitational": gravitational,
+        "piston": piston,
         "dissipated": dissipated,
     }
-    out["total"] = sum(out.values())
+    out["load_work"] = sim.load_work
+    out["total"] = sum(v for k, v in out.items() if k != "load_work") - out["load_work"]
     return out

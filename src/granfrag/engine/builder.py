@@ -124,6 +124,9 @@ class SystemBuilder:
 
     # --- walls ----------------------------------------------------------------------------------
     def _add_wall(self, kind, point, normal, radius, velocity, material, friction, restitution) -> int:
+        if not isinstance(material, Material):
+            raise TypeError(f"wall material = {material!r}: walls take a Material record "
+                            "(elements take the id returned by add_material)")
         if not friction >= 0:
             raise ValueError(f"wall friction = {friction!r}: must be >= 0")
         normal = np.asarray(normal, dtype=float)

@@ -103,7 +103,7 @@ def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
     if fn >= f_t or -fn >= f_c:
         return True
     limit = f_coh + tan_phi * max(-fn, 0.0)
-    return fs2 >= limit * limit
+    return fs2 >= limit * limit * (1.0 - 1e-12)  # a hair inside: sqrt(fs2) >= limit never missed
 
 
 @njit(cache=True, parallel=True)
@@ -338,6 +338,9 @@ def gather(x, v, w, f, t, radius, mass, inertia, material, dissipated, pinc_star
             tz -= r * (nx * gy - ny * gx)
             pw += wpw
         if local_damping > 0.0:  # Cundall: F -= gamma |F| sign(v), per component
+            # the damping force's power, gamma sum |F_a| |v_a| (+ rotation), is dissipated
+            pw += local_damping * (abs(fx * v[k, 0]) + abs(fy * v[k, 1]) + abs(fz * v[k, 2])
+                                   + abs(tx * w[k, 0]) + abs(ty * w[k, 1]) + abs(tz * w[k, 2]))
             fx -= local_damping * abs(fx) * np.sign(v[k, 0])
             fy -= local_damping * abs(fy) * np.sign(v[k, 1])
             fz -= local_damping * abs(fz) * np.sign(v[k, 2])

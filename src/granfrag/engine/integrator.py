@@ -79,7 +79,7 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
     """All forces and torques at the current positions, then the closing half-kick h (0: none).
 
     Returns the number of bonds that broke.  ``piston_io`` receives [reaction along the piston
-    normal [N], net force on the piston [N]].
+    normal [N], net force on the piston [N]] (its third entry is the load's work, see _move_walls).
     """
     x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
     pair_i, pair_j, history, pforce, pnxf, ppower, inc_start, inc_index, inc_sign = pairs
@@ -131,13 +131,20 @@ def _piston_half_kick(walls, piston, piston_io, h):
 
 
 @njit(cache=True)
-def _move_walls(walls, piston, time, dt):
+def _move_walls(walls, piston, piston_io, time, dt):
+    """Planes move with their velocity; a velocity-driven piston follows its table; the work of a
+    force-driven piston's load, F_load(t + dt/2) times the drift along the normal, is summed in
+    ``piston_io[2]`` [J]."""
     point, normal, velocity = walls[1], walls[2], walls[4]
     wall, p_mass, mode, times, values = piston
     if wall >= 0 and mode == PISTON_VELOCITY:
         speed = interpolate(times, values, time + 0.5 * dt)
         for c in range(3):
             velocity[wall, c] = speed * normal[wall, c]
+    if wall >= 0 and mode == PISTON_FORCE:
+        along = (velocity[wall, 0] * normal[wall, 0] + velocity[wall, 1] * normal[wall, 1]
+                 + velocity[wall, 2] * normal[wall, 2])
+        piston_io[2] += interpolate(times, values, time + 0.5 * dt) * along * dt
     for wi in range(point.shape[0]):
         if walls[0][wi] == 0:
             for c in range(3):
@@ -162,7 +169,7 @@ def advance(n_steps, resume, time, dt, skin, elements, bonds, clusters, pairs,
     for s in range(n_steps):
         _piston_half_kick(walls, piston, piston_io, h)
         moved2 = kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x)
-        _move_walls(walls, piston, time, dt)
+        _move_walls(walls, piston, piston_io, time, dt)
         time += dt
         if moved2 > 0.25 * skin * skin and two_largest_displacements(x, reference_x) > skin:
             return s + 1, time, True

@@ -9,6 +9,7 @@ once the bond breaks.  Every stage is O(N) and the result does not depend on the
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,19 +66,26 @@ class PairList:
 
 @njit(cache=True)
 def _cell_grid(x, cell_size, n_cells_max):
+    """Bounding box corner, cells per axis and cell size; the cells are enlarged until there are at
+    most ``n_cells_max`` (the count is formed in floating point, so a far-flung element cannot
+    overflow it)."""
     lo = np.empty(3)
-    hi = np.empty(3)
+    extent = np.empty(3)
     for a in range(3):
         lo[a] = x[:, a].min()
-        hi[a] = x[:, a].max()
+        extent[a] = x[:, a].max() - lo[a]
     size = cell_size
     while True:
-        dims = np.empty(3, dtype=np.int64)
+        cells = 1.0
         for a in range(3):
-            dims[a] = max(1, int((hi[a] - lo[a]) / size) + 1)
-        if dims[0] * dims[1] * dims[2] <= n_cells_max:
-            return lo, dims, size
+            cells *= math.floor(extent[a] / size) + 1.0
+        if cells <= n_cells_max:
+            break
         size *= 1.5
+    dims = np.empty(3, dtype=np.int64)
+    for a in range(3):
+        dims[a] = int(extent[a] / size) + 1
+    return lo, dims, size
 
 
 @njit(cache=True)

@@ -82,14 +82,14 @@ class Simulation:
             elements.radius, elements.mass,
             [materials[m].young_modulus for m in elements.material],
             [materials[m].poisson_ratio for m in elements.material],
-            bonds.i, bonds.j, bonds.kn)
+            bonds.i, bonds.j, bonds.kn, bonds.ks)
         self.dt = resolve_time_step(dt, self.limits)
         self.time = 0.0
         self.step_count = 0
         self.skin = skin
         self.broken_bond_count = 0
         self._counters = np.zeros(1, dtype=np.int64)
-        self._piston_io = np.zeros(2)
+        self._piston_io = np.zeros(3)  # reaction [N], net force [N], work of the load [J]
         n = elements.count
         self._bond_lookup = bond_partners(n, bonds.i, bonds.j)
         self.clusters: Clusters = cluster_layout(n, bonds.i, bonds.j)
@@ -252,6 +252,11 @@ class Simulation:
                 "grain": self.elements.grain[b.i[idx]], "time": b.break_time[idx],
                 "mode": np.array([MODE_NAMES[int(m)] for m in b.break_mode[idx]], dtype=object),
                 "fn": b.break_fn[idx], "fs": b.break_fs[idx]}
+
+    @property
+    def load_work(self) -> float:
+        """Work done on the piston by its load since the start [J] (force-driven piston)."""
+        return float(self._piston_io[2])
 
     @property
     def momentum(self) -> np.ndarray:

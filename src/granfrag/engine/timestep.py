@@ -5,7 +5,10 @@ Two limits: the Rayleigh-wave time of an element (Li et al. 2005; Thornton 2015,
     dt_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766),
 
 with rho the element's own density m / (4/3 pi r^3), and the period scale of the stiffest bond,
-dt_b = sqrt(m / k_n) with m the lighter element.  A dt above SAFE_FRACTION of the smaller is refused;
+dt_b = min(sqrt(m / k_n), sqrt(I / (k_s r^2))) = min(sqrt(m / k_n), sqrt(0.4 m / k_s)) with m the
+lighter element: the second term is the rotation of an element against its shear springs, which
+is the fastest mode once k_s > 0.4 k_n (PHYSICS.md section 5 names only sqrt(m/k_n); an element
+whose 12 bonds all twist it in phase has omega^2 = 40 k_s / m).  A dt above SAFE_FRACTION of the smaller is refused;
 ``"auto"`` picks AUTO_FRACTION of it.
 """
 from __future__ import annotations
@@ -42,8 +45,8 @@ class TimeStepLimits:
 
 
 def time_step_limits(radius, mass, young_modulus, poisson_ratio, bond_i=None, bond_j=None,
-                     bond_kn=None) -> TimeStepLimits:
-    """Critical time scales for elements (per-element E [Pa], nu) and bonds (k_n [N/m])."""
+                     bond_kn=None, bond_ks=None) -> TimeStepLimits:
+    """Critical time scales for elements (per-element E [Pa], nu) and bonds (k_n, k_s [N/m])."""
     radius = np.asarray(radius, dtype=float)
     if radius.size == 0:
         return TimeStepLimits(math.inf, math.inf)
@@ -55,6 +58,11 @@ def time_step_limits(radius, mass, young_modulus, poisson_ratio, bond_i=None, bo
     if bond_kn is not None and len(bond_kn) > 0:
         m = np.minimum(np.asarray(mass)[bond_i], np.asarray(mass)[bond_j])
         bond = float(np.min(np.sqrt(m / np.asarray(bond_kn))))
+        if bond_ks is not None:
+            ks = np.asarray(bond_ks, dtype=float)
+            stiff = ks > 0
+            if np.any(stiff):
+                bond = min(bond, float(np.min(np.sqrt(0.4 * m[stiff] / ks[stiff]))))
     return TimeStepLimits(rayleigh, bond)
 
 
@@ -71,5 +79,6 @@ def resolve_time_step(dt, limits: TimeStepLimits) -> float:
         raise ValueError(
             f"dt = {dt:.4g} s is above the stable limit {limits.stable_limit:.4g} s "
             f"({SAFE_FRACTION} x min(Rayleigh time {limits.rayleigh:.4g} s, "
-            f"bond time sqrt(m/k_n) {limits.bond:.4g} s)); use a smaller dt or dt = 'auto'")
+            f"bond time min(sqrt(m/k_n), sqrt(0.4 m/k_s)) {limits.bond:.4g} s)); use a smaller dt or "
+            "dt = 'auto'")
     return dt

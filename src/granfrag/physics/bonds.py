@@ -92,6 +92,8 @@ class BondLaw:
                 f"poisson_ratio = {self.poisson_ratio!r} with stiffness = 'elastic': a lattice of "
                 "normal and shear springs cannot exceed nu = 0.25 (k_s = k_n (1 - 4 nu)/(1 + nu) "
                 "turns negative); use stiffness = 'ratio' with a shear_ratio > 0")
+        if self.stiffness == "elastic" and not -1.0 < self.poisson_ratio:
+            raise ValueError(f"poisson_ratio = {self.poisson_ratio!r}: must be > -1")
         if self.stiffness in ("elastic", "ratio") and not self.young_modulus > 0:
             raise ValueError(f"young_modulus = {self.young_modulus!r}: must be > 0 Pa")
         if self.stiffness == "ratio" and not self.shear_ratio > 0:
@@ -105,6 +107,14 @@ class BondLaw:
             raise ValueError(f"rate_unit = {self.rate_unit!r}: must be > 0 1/s")
         if not 0 <= self.damping_ratio < 1:
             raise ValueError(f"damping_ratio = {self.damping_ratio!r}: must lie in [0, 1)")
+        if self.rate_dependent:
+            for name, c in (("phi_tension", self.phi_tension), ("phi_compression", self.phi_compression)):
+                x = polynomial_minimum(c)
+                if len(c) != 3 or not (c[2] > 0 and c[0] + c[1] * x + c[2] * x * x > 0):
+                    raise ValueError(
+                        f"{name} = {tuple(c)!r}: the strain-rate factor c0 + c1 x + c2 x^2 must "
+                        "have c2 > 0 and a positive minimum (strength is held at that minimum "
+                        "below it and may never vanish)")
         if self.friction_angle is not None and not 0 <= self.friction_angle < math.pi / 2:
             raise ValueError(f"friction_angle = {self.friction_angle!r}: must lie in [0, pi/2) rad")
 
@@ -140,20 +150,16 @@ class BondLaw:
 
 
     def strength_floors(self) -> tuple[float, float, float]:
-        """Lowest F_t, F_c, F_coh [N] that any strain rate can give (0 where unbounded below).
+        """Lowest F_t, F_c, F_coh [N] that any strain rate can give.
 
         With rate dependence the factors are held at their minima below x_min, so the floors are
         phi_t(x_min_t) F_t0, phi_c(x_min_c) F_c0 and sqrt of their product times F_coh0."""
         if not self.rate_dependent:
             return self.tensile_strength, self.compressive_strength, self.cohesion
-        if self.phi_tension[2] <= 0 or self.phi_compression[2] <= 0:
-            return 0.0, 0.0, 0.0
         c, x = self.phi_tension, polynomial_minimum(self.phi_tension)
         phi_t = c[0] + c[1] * x + c[2] * x * x
         c, x = self.phi_compression, polynomial_minimum(self.phi_compression)
         phi_c = c[0] + c[1] * x + c[2] * x * x
-        if phi_t <= 0 or phi_c <= 0:
-            return 0.0, 0.0, 0.0
         return (phi_t * self.tensile_strength, phi_c * self.compressive_strength,
                 math.sqrt(phi_t * phi_c) * self.cohesion)
 
