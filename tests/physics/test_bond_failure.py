@@ -55,7 +55,7 @@ def _phi(c, x):
 @pytest.mark.parametrize("rate_dependent, speed", [(False, 0.1), (True, 1e-3), (True, 0.5)])
 def test_tension_break(rate_dependent, speed):
     """Pulled apart at constant speed V: breaks at k_n (d - d0) = F_t phi_t(x), x = log10(V/d0 /
-    1e-6 1/s) (phi = 1 without rate dependence): x = 2.7 and 8.4 here (phi_t 1.11 and 3.72),
+    1e-6 1/s) (phi = 1 without rate dependence): x = 5.7 and 8.4 here (phi_t 2.13 and 3.71),
     within one step's increment k_n V dt; mode 'tension'; time = (d - d0)/V within one step."""
     law = _law(rate_dependent=rate_dependent)
     x = math.log10(speed / (2 * R) / 1e-6)
@@ -120,3 +120,32 @@ def test_broken_bond_becomes_contact():
     assert d < 2 * R
     assert sim.bonds.force[0, 0] > 0.0          # repulsion on j
     assert sim.forces[1, 0] == pytest.approx(sim.bonds.force[0, 0])
+
+
+def test_shear_broken_bond_restarts_its_tangential_spring():
+    """Elements overlapping by 0.01 r, bond held in compression (500 N) and sheared at 0.05 m/s
+    until it breaks in shear.  The record is then a Hertz contact whose tangential spring started
+    from zero at the break: |xi| <= V dt (steps since the break + 1), tens of nanometres, where a
+    carried-over bond spring (~2 kN) would read as kilometres; its tangential force obeys
+    |F_t| <= mu F_n (mu = 0.1).  e = 1: with these 1e12 kg elements any normal dashpot would
+    swamp the Hertz spring and clip the contact force to zero."""
+    law = _law(rate_dependent=False)
+    speed, normal_load, overlap = 0.05, 500.0, 0.01 * R
+    dt = (1.8e3 + normal_load / math.sqrt(3)) / KS / speed / STEPS
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0),
+                         contact=gf.ContactLaw(restitution=1.0, friction=0.1))
+    mat = b.add_material(gf.Material(30e9, 0.2, 2600.0))
+    b.add_elements([[0, 0, 0], [2 * R - overlap, 0, 0]], R, mat,
+                   velocities=[[0, 0, 0], [0, speed, 0]], masses=[HEAVY, HEAVY])
+    b.add_bonds([[0, 1]], law, rest_length=2 * R - overlap + normal_load / KN)
+    sim = b.build(dt=dt)
+    rec = _run_until_broken(sim, 3 * STEPS)
+    assert list(rec["mode"]) == ["shear"]
+    steps_since = round((sim.time - rec["time"][0]) / dt) + 1
+    xi = np.linalg.norm(sim.bonds.shear[0])
+    assert 0.0 < xi <= speed * dt * steps_since * (1 + 1e-6)
+    f = sim.bonds.force[0]
+    n = (sim.elements.x[1] - sim.elements.x[0]) / np.linalg.norm(sim.elements.x[1] - sim.elements.x[0])
+    fn = f @ n
+    assert fn > 0.0                                    # still overlapping: repulsive
+    assert np.linalg.norm(f - fn * n) <= 0.1 * fn * (1 + 1e-9)
