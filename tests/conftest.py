@@ -1,4 +1,4 @@
-"""Shared test set-up: makes ``tests/reference.py`` importable as ``reference`` from every folder."""
+"""Shared test set-up: makes ``tests/reference.py`` and ``tests/scenarios.py`` importable from every folder."""
 import os
 import sys
 

@@ -13,29 +13,11 @@ import granfrag as gf
 from granfrag.cli import app
 from granfrag.io.csv import read_csv
 from granfrag.io.vtk import read_pvd, read_vtp
+from scenarios import TINY_BED
 
 # 4 grains of 13 elements (R/r = 3), weak bonds (strain 0.5 % in tension), crushed by a piston
 # pushed down at 10 m/s: bonds break within the 300 us simulated.
-TINY = """
-title = "tiny crush"
-[material]
-young_modulus = 1e9
-poisson_ratio = 0.2
-density = 2500
-[bond]
-stiffness = "elastic"
-tensile_strength = 12.0
-compressive_strength = 36.0
-cohesion = 18.0
-[grains]
-count = 4
-radius = 3e-3
-element_radius = 1e-3
-orientation = "random"
-[packing]
-kind = "lattice"
-[container]
-diameter = 14e-3
+TINY = 'title = "tiny crush"\n' + TINY_BED + """
 [piston]
 mass = 0.01
 drive = "velocity"

@@ -10,28 +10,11 @@ from typer.testing import CliRunner
 
 from granfrag.cli import app
 from granfrag.config import ScenarioError, derived_quantities, load_scenario
+from scenarios import TINY_BED
 
 ROOT = Path(__file__).resolve().parents[2]
 
-TINY = """
-title = "tiny"
-[material]
-young_modulus = 1e9
-poisson_ratio = 0.2
-density = 2500
-[bond]
-stiffness = "elastic"
-tensile_strength = 12.0
-compressive_strength = 36.0
-cohesion = 18.0
-[grains]
-count = 4
-radius = 3e-3
-element_radius = 1e-3
-[packing]
-kind = "lattice"
-[container]
-diameter = 14e-3
+TINY = 'title = "tiny"\n' + TINY_BED + """
 [piston]
 mass = 0.01
 drive = "force"
