@@ -30,29 +30,20 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True, inline="always")
-def _find(parent, a):
-    root = a
-    while parent[root] != root:
-        root = parent[root]
-    while parent[a] != root:  # path compression
-        nxt = parent[a]
-        parent[a] = root
-        a = nxt
-    return root
+from ..engine.clusters import connected_components
 
 
 @njit(cache=True)
 def fragment_roots(n, bond_i, bond_j, intact, grain):
-    """Union-find over intact same-grain bonds.
+    """Connected components over intact same-grain bonds.
 
     Returns (root, degree, intact_degree): root[k] is the smallest element id of k's fragment
-    (deterministic), degree/intact_degree count k's same-grain bonds (all / intact).
+    (deterministic), degree/intact_degree count k's same-grain bonds (all / intact).  The
+    components come from the union-find of :func:`granfrag.engine.clusters.connected_components`.
     """
-    parent = np.arange(n)
     degree = np.zeros(n, dtype=np.int64)
     live = np.zeros(n, dtype=np.int64)
+    keep = np.zeros(bond_i.shape[0], dtype=np.bool_)
     for b in range(bond_i.shape[0]):
         i = bond_i[b]
         j = bond_j[b]
@@ -60,19 +51,19 @@ def fragment_roots(n, bond_i, bond_j, intact, grain):
             continue
         degree[i] += 1
         degree[j] += 1
-        if intact[b] == 0:
-            continue
-        live[i] += 1
-        live[j] += 1
-        ri = _find(parent, i)
-        rj = _find(parent, j)
-        if ri < rj:
-            parent[rj] = ri
-        elif rj < ri:
-            parent[ri] = rj
+        if intact[b] != 0:
+            live[i] += 1
+            live[j] += 1
+            keep[b] = True
+    label = connected_components(n, bond_i[keep], bond_j[keep])
+    # labels are numbered in the order of each component's smallest element
+    first = np.full(n, -1, dtype=np.int64)
+    for k in range(n):
+        if first[label[k]] < 0:
+            first[label[k]] = k
     root = np.empty(n, dtype=np.int64)
     for k in range(n):
-        root[k] = _find(parent, k)
+        root[k] = first[label[k]]
     return root, degree, live
 
 
