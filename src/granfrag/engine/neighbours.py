@@ -243,6 +243,30 @@ def bond_partners(n, bond_i, bond_j):
     return start, other, index
 
 
+def pairs_within(x: np.ndarray, radius: np.ndarray, skin: float, bond_start=None,
+                 bond_other=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs i < j closer than r_i + r_j + skin [m], bonded pairs (CSR ``bond_start``,
+    ``bond_other`` from :func:`bond_partners`) left out: (pair_i, pair_j, row_start), sorted by
+    (i, j).  A cell search, O(n)."""
+    n = len(radius)
+    if bond_start is None:
+        bond_start, bond_other = np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    cell_size = 2.0 * radius.max() + skin
+    lo, dims, size = _cell_grid(x, cell_size, max(8 * n, 64))
+    cell, start, members = _bin(x, lo, dims, size)
+    capacity = ROW_CAPACITY
+    while True:
+        counts, rows = _neighbour_rows(x, radius, skin, lo, dims, size, cell, start, members,
+                                       bond_start, bond_other, capacity)
+        if counts.max() <= capacity:
+            break
+        capacity = int(counts.max())  # unequal radii or a huge skin: one more pass
+    row_start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=row_start[1:])
+    pair_i, pair_j = _compact(counts, rows, row_start)
+    return pair_i, pair_j, row_start
+
+
 def build_pair_list(x: np.ndarray, radius: np.ndarray, skin: float, bond_lookup,
                     previous: PairList | None = None) -> PairList:
     """Build the Verlet list of unbonded pairs for positions ``x`` [m], carrying tangential
@@ -256,20 +280,7 @@ def build_pair_list(x: np.ndarray, radius: np.ndarray, skin: float, bond_lookup,
         return PairList(z, z, np.zeros(1, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
                         np.zeros((0, 3)), np.zeros(0), np.zeros(1, np.int64), z, np.zeros(0),
                         x.copy(), skin, 1)
-    cell_size = 2.0 * radius.max() + skin
-    lo, dims, size = _cell_grid(x, cell_size, max(8 * n, 64))
-    cell, start, members = _bin(x, lo, dims, size)
-    bond_start, bond_other = bond_lookup[0], bond_lookup[1]
-    capacity = ROW_CAPACITY
-    while True:
-        counts, rows = _neighbour_rows(x, radius, skin, lo, dims, size, cell, start, members,
-                                       bond_start, bond_other, capacity)
-        if counts.max() <= capacity:
-            break
-        capacity = int(counts.max())  # unequal radii or a huge skin: one more pass
-    row_start = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(counts, out=row_start[1:])
-    pair_i, pair_j = _compact(counts, rows, row_start)
+    pair_i, pair_j, row_start = pairs_within(x, radius, skin, bond_lookup[0], bond_lookup[1])
     empty_j = np.zeros(0, dtype=np.int64)
     if previous is None or previous.count == 0:
         old_rows, old_j, old_h = np.zeros(n + 1, np.int64), empty_j, np.zeros((0, 3))

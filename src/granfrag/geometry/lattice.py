@@ -19,7 +19,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+
+from ..engine.neighbours import pairs_within
 
 LATTICES = ("hcp", "fcc", "cubic")
 
@@ -142,74 +143,12 @@ def quaternion_matrix(q) -> np.ndarray:
     return m
 
 
-@njit(cache=True)
-def _cell_keys(x, h):
-    n = x.shape[0]
-    lo = np.empty(3)
-    dims = np.empty(3, dtype=np.int64)
-    for d in range(3):
-        lo[d] = x[:, d].min()
-        dims[d] = int((x[:, d].max() - lo[d]) / h) + 1
-    cell = np.empty((n, 3), dtype=np.int64)
-    key = np.empty(n, dtype=np.int64)
-    for p in range(n):
-        for d in range(3):
-            cell[p, d] = int((x[p, d] - lo[d]) / h)
-        key[p] = (cell[p, 0] * dims[1] + cell[p, 1]) * dims[2] + cell[p, 2]
-    return cell, key, dims
-
-
-@njit(cache=True, parallel=True)
-def _touching(x, cutoff, count_only, offsets_out, out):
-    """Two passes of a cell search: count (count_only) or fill the pairs i < j with d <= cutoff."""
-    n = x.shape[0]
-    cell, key, dims = _cell_keys(x, cutoff)
-    order = np.argsort(key, kind="mergesort")
-    sorted_key = key[order]
-    c2 = cutoff * cutoff
-    counts = np.zeros(n, dtype=np.int64)
-    for p in prange(n):
-        m = 0
-        if not count_only:
-            m = offsets_out[p]
-        for dx in range(-1, 2):
-            cx = cell[p, 0] + dx
-            if cx < 0 or cx >= dims[0]:
-                continue
-            for dy in range(-1, 2):
-                cy = cell[p, 1] + dy
-                if cy < 0 or cy >= dims[1]:
-                    continue
-                for dz in range(-1, 2):
-                    cz = cell[p, 2] + dz
-                    if cz < 0 or cz >= dims[2]:
-                        continue
-                    k = (cx * dims[1] + cy) * dims[2] + cz
-                    s = np.searchsorted(sorted_key, k)
-                    while s < n and sorted_key[s] == k:
-                        q = order[s]
-                        s += 1
-                        if q <= p:
-                            continue
-                        d2 = 0.0
-                        for d in range(3):
-                            e = x[q, d] - x[p, d]
-                            d2 += e * e
-                        if d2 <= c2:
-                            if count_only:
-                                m += 1
-                            else:
-                                out[m, 0] = p
-                                out[m, 1] = q
-                                m += 1
-        counts[p] = m
-    return counts
-
-
 def touching_pairs(offsets, element_radius: float, tolerance: float = TOUCH_TOLERANCE) -> np.ndarray:
-    """All pairs of equal elements that touch: d <= 2 r (1 + tolerance).
+    """All pairs of equal elements that touch: d < 2 r (1 + tolerance) (the tolerance lets
+    elements at d = 2 r up to round-off count as touching).
 
-    A cell search (cells of edge 2 r (1 + tolerance), a numba kernel): O(k) for k elements.
+    The engine's cell search (:func:`granfrag.engine.neighbours.pairs_within` with a skin of
+    2 r tolerance): O(k) for k elements.
 
     Parameters
     ----------
@@ -231,10 +170,6 @@ def touching_pairs(offsets, element_radius: float, tolerance: float = TOUCH_TOLE
     cutoff = 2.0 * float(element_radius) * (1.0 + tolerance)
     if not cutoff > 0:
         raise ValueError(f"element_radius = {element_radius!r}: must be > 0 m")
-    dummy = np.zeros((0, 2), dtype=np.int64)
-    counts = _touching(x, cutoff, True, np.zeros(len(x), dtype=np.int64), dummy)
-    starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64)
-    out = np.empty((int(counts.sum()), 2), dtype=np.int64)
-    _touching(x, cutoff, False, starts, out)
-    order = np.lexsort((out[:, 1], out[:, 0]))
-    return out[order]
+    radius = np.full(len(x), float(element_radius))
+    pair_i, pair_j, _ = pairs_within(x, radius, cutoff - 2.0 * float(element_radius))
+    return np.column_stack([pair_i, pair_j])
