@@ -36,6 +36,12 @@ def _tangential_stiffness(g_star, r_star, delta, kt_model, kt_const):
     return 8.0 * g_star * math.sqrt(r_star * delta) if kt_model == 0 else kt_const
 
 
+def kinetic_energy(elements) -> tuple[float, float]:
+    """(translational, rotational) kinetic energy [J] of :class:`~granfrag.engine.state.Elements`."""
+    et, er = _kinetic(elements.v, elements.w, elements.mass, elements.inertia)
+    return float(et), float(er)
+
+
 @njit(cache=True)
 def _pair_elastic(x, radius, material, pair_i, pair_j, skip, history, e_star, g_star,
                   kt_model, kt_const):
@@ -92,7 +98,7 @@ def _bond_elastic(x, bi, bj, d0, kn, ks, shear, intact):
 def energies(sim) -> dict[str, float]:
     """Energy terms [J] of a :class:`~granfrag.engine.simulation.Simulation` (module docstring)."""
     el, bo, wa, pl = sim.elements, sim.bonds, sim.walls, sim.pairs
-    et, er = _kinetic(el.v, el.w, el.mass, el.inertia)
+    et, er = kinetic_energy(el)
     e_star, g_star = sim.contact_tables
     kt_model, kt_const = sim.contact_law.tangential_model, sim.contact_law.tangential_stiffness
     contacts = _pair_elastic(el.x, el.radius, el.material, pl.i, pl.j,

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.energies import kinetic_energy
 from ..analysis.fragments import analyse_fragments
 from ..analysis.layers import layer_of
 from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
@@ -155,9 +156,7 @@ class Recorder:
         z, vp = self.piston_state()
         modes = np.bincount(sim.bonds.break_mode.astype(np.int64), minlength=4)
         drive = float(np.interp(sim.time, *scn.load_table()))
-        el = sim.elements
-        ke = 0.5 * float(np.sum(el.mass * np.einsum("ij,ij->i", el.v, el.v))
-                         + np.sum(el.inertia * np.einsum("ij,ij->i", el.w, el.w)))
+        ke = sum(kinetic_energy(sim.elements))
         return {"time": sim.time, "load": drive if scn.piston.drive != "velocity" else math.nan,
                 "piston_velocity": vp, "piston_z": z,
                 "piston_displacement": self.setup.piston_start - z, "reaction": -sim.piston.reaction,
