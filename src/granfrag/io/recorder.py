@@ -25,6 +25,7 @@ from ..analysis.energies import kinetic_energy
 from ..analysis.fragments import analyse_fragments
 from ..analysis.layers import layer_of
 from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
+from ..scenario import piston_load
 from . import vtk
 from .csv import SeriesCSV, write_table
 from .hdf5 import HDF5Writer
@@ -155,7 +156,7 @@ class Recorder:
         sim, rep, scn = self.sim, self.report, self.scn
         z, vp = self.piston_state()
         modes = np.bincount(sim.bonds.break_mode.astype(np.int64), minlength=4)
-        drive = float(np.interp(sim.time, *scn.load_table()))
+        drive = float(piston_load(scn, sim.time))
         ke = sum(kinetic_energy(sim.elements))
         return {"time": sim.time, "load": drive if scn.piston.drive != "velocity" else math.nan,
                 "piston_velocity": vp, "piston_z": z,
