@@ -39,9 +39,9 @@ def test_grain_crushed_between_plates_fragments():
     assert np.count_nonzero(np.isclose(z, z.max())) == 7
     rigid = gf.Material(math.inf, 0.3)
     speed = 5.0
-    bottom = b.add_plane((0, 0, z.min() - R_EL), (0, 0, 1), material=rigid, friction=0.3)
-    top = b.add_plane((0, 0, z.max() + R_EL), (0, 0, -1), material=rigid, friction=0.3,
-                      velocity=(0, 0, -speed))
+    b.add_plane((0, 0, z.min() - R_EL), (0, 0, 1), material=rigid, friction=0.3)
+    b.add_plane((0, 0, z.max() + R_EL), (0, 0, -1), material=rigid, friction=0.3,
+                velocity=(0, 0, -speed))
     sim = b.build(dt="auto")
     travel_max = 1.5e-3
     report = analyse_fragments(sim)

@@ -3,7 +3,6 @@
 A piston plate pressed by a constant load onto one soft sphere resting on the floor."""
 import math
 
-import numpy as np
 import pytest
 
 import granfrag as gf

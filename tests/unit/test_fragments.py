@@ -1,5 +1,4 @@
 """Fragment analysis: connected components over intact bonds, per-grain measures, sieve, t_n."""
-import math
 import time
 
 import numpy as np

@@ -1,5 +1,4 @@
 """The run stops with a clear message when it leaves the model's validity (DESIGN.md faults)."""
-import numpy as np
 import pytest
 
 import granfrag as gf

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..physics.bonds import BondLaw, polynomial_minimum
 from ..physics.contact import ContactLaw
-from ..physics.materials import Material, pair_tables
+from ..physics.materials import Material
 from ..physics.restitution import alpha_from_restitution
 from .clusters import bond_order
 from .state import WALL_CYLINDER, WALL_PLANE, Bonds, Elements, Piston, Walls
