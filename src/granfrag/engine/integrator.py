@@ -101,9 +101,7 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
            local_damping, kt_model, kt_const, dt, h)
     wall, p_mass, mode, times, values = piston
     if wall >= 0:
-        normal = walls[2]
-        wforce = walls[10]
-        touching = walls[11]
+        normal, wforce, touching = w_normal, w_force, w_touching
         bit = np.int64(1) << wall
         reaction = 0.0
         for k in range(x.shape[0]):  # serial sum: the same bits for any thread count
