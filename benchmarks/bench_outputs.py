@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def paper_scenario(steps: int):
-    from granfrag.config import parse_scenario
+    from granfrag.scenario import parse_scenario
 
     data = tomllib.loads((ROOT / "examples" / "paper_2014.toml").read_text())
     data["packing"] = {"kind": "lattice"}

@@ -6,13 +6,16 @@ from . import kernel_cache
 
 kernel_cache.configure()  # before any kernel is decorated: see kernel_cache's docstring
 
-from .config import ScenarioError, load_scenario  # noqa: E402
+from .analysis.fragments import analyse_fragments  # noqa: E402
 from .engine.builder import SystemBuilder  # noqa: E402
 from .engine.simulation import Simulation, SimulationError  # noqa: E402
+from .io.recorder import run_with_outputs  # noqa: E402
 from .physics.bonds import BondLaw  # noqa: E402
 from .physics.contact import ContactLaw  # noqa: E402
 from .physics.materials import Material  # noqa: E402
+from .scenario import ScenarioError, Setup, build_simulation, load_scenario  # noqa: E402
 
-__version__ = "0.1.0"
-__all__ = ["load_scenario", "ScenarioError", "SystemBuilder", "Simulation", "SimulationError",
-           "BondLaw", "ContactLaw", "Material"]
+from ._version import __version__  # noqa: E402
+__all__ = ["load_scenario", "ScenarioError", "build_simulation", "Setup", "run_with_outputs",
+           "SystemBuilder", "Simulation", "SimulationError", "analyse_fragments", "BondLaw",
+           "ContactLaw", "Material"]

@@ -26,7 +26,7 @@ EXIT_INTERRUPTED = 130
 
 
 def _load(path: Path):
-    from .config import ScenarioError, load_scenario
+    from .scenario import ScenarioError, load_scenario
 
     try:
         return load_scenario(path)
@@ -38,8 +38,7 @@ def _load(path: Path):
 @app.command()
 def validate(file: Path = typer.Argument(..., help="scenario TOML file")) -> None:
     """Check a scenario and print what it implies (counts, stiffnesses, masses, dt, failure strains)."""
-    from .config import derived_quantities
-    from .geometry.packing import grain_centres
+    from .scenario import derived_quantities, grain_centres
 
     scn = _load(file)
     d = derived_quantities(scn)
@@ -63,10 +62,9 @@ def run(file: Path = typer.Argument(..., help="scenario TOML file"),
                                               help="results folder (default: <file stem>_output)"),
         quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar")) -> None:
     """Run a scenario and write results.h5, CSV, ParaView frames, figures and run.json."""
-    from .config import ScenarioError
     from .geometry.packing import PackingError
     from .io.recorder import run_with_outputs
-    from .scenario import build_simulation
+    from .scenario import ScenarioError, build_simulation
 
     scn = _load(file)
     out = output or Path(f"{file.stem}_output")

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from granfrag.cli import app
-from granfrag.config import ScenarioError, derived_quantities, load_scenario
+from granfrag.scenario import ScenarioError, derived_quantities, load_scenario, load_table
 from scenarios import TINY_BED
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -141,7 +141,7 @@ def test_csv_load_and_pressure(tmp_path):
     text = edit(TINY, "table = [[0.0, 0.0], [2e-4, 200.0]]", "file = 'load.csv'")
     text = edit(text, 'drive = "force"', 'drive = "pressure"')
     scn = load_scenario(write(tmp_path, text))
-    t, v = scn.load_table()
+    t, v = load_table(scn)
     assert list(t) == [0.0, 1e-4]
     assert v[1] == pytest.approx(1e6 * math.pi * 14e-3 ** 2 / 4, rel=1e-12)
 

@@ -14,6 +14,7 @@ import numpy as np
 from ..physics.bonds import MODE_NAMES, BondLaw
 from ..physics.contact import ContactLaw
 from ..physics.materials import Material, pair_tables
+from .energies import energies
 from .integrator import advance, evaluate_forces
 from .clusters import Clusters, cluster_layout
 from .neighbours import PairList, bond_partners, build_pair_list
@@ -48,7 +49,8 @@ class SimulationError(RuntimeError):
 
 class Simulation:
     """A DEM system and its time integration.  Build one with
-    :class:`~granfrag.engine.builder.SystemBuilder` or from a scenario.
+    :class:`~granfrag.engine.builder.SystemBuilder`, or from a scenario with
+    :func:`granfrag.scenario.build_simulation`.
 
     Attributes
     ----------
@@ -170,12 +172,6 @@ class Simulation:
             if bar:
                 bar.close()
 
-    def fragments(self):
-        """The fragments of every grain now: a :class:`~granfrag.analysis.fragments.FragmentReport`."""
-        from ..analysis.fragments import analyse_fragments
-
-        return analyse_fragments(self)
-
     def _check_sane(self) -> None:
         """Stop with a clear message when the state is no longer physical: NaN, an overlap beyond
         ``max_overlap`` x r, or (with ``bounds``) an element outside the domain."""
@@ -206,14 +202,6 @@ class Simulation:
                                       b.intact, w.kind, w.point, w.normal, w.radius)
         return float(ratio), int(i), int(j)
 
-    @classmethod
-    def from_scenario(cls, scenario) -> "Simulation":
-        """The crushing set-up of a validated scenario (:func:`granfrag.scenario.build_simulation`);
-        ``sim.setup`` then holds its packing, grains and piston wall."""
-        from ..scenario import build_simulation
-
-        return build_simulation(scenario).simulation
-
     # --- read-back ------------------------------------------------------------------------------
     @property
     def forces(self) -> np.ndarray:
@@ -238,9 +226,7 @@ class Simulation:
         return self.walls.force.sum(axis=0)
 
     def energies(self) -> dict[str, float]:
-        """Energy terms [J]; see :func:`granfrag.analysis.energies.energies`."""
-        from ..analysis.energies import energies
-
+        """Energy terms [J]; see :func:`granfrag.engine.energies.energies`."""
         return energies(self)
 
     def broken_bonds(self) -> dict[str, np.ndarray]:

@@ -15,6 +15,9 @@ Three kinds, each reproducible from a seed:
   grain's radius, material and contact law, settled by the engine with Cundall local damping until
   every speed is below ``settle_speed``; the grains are then filled with elements by the caller.
 
+Each function takes plain numbers and records; :func:`granfrag.scenario.packing.grain_centres`
+turns a scenario's ``[packing]`` table into the call.
+
 The packing fraction reported is N (4/3 pi R^3) / (pi R_c^2 z_top), z_top the top of the highest
 grain.  A packing that cannot hold the grains raises :class:`PackingError` naming the key to change.
 """
@@ -24,6 +27,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..engine.builder import SystemBuilder
+from ..physics.contact import ContactLaw
+from ..physics.materials import Material
 
 POURED_FRACTION = 0.15      # fraction of the loose column the grains are dropped from
 RSA_TRIALS_PER_GRAIN = 4000  # random sequential addition gives up after count x this many trials
@@ -173,24 +180,32 @@ def random_packing(count: int, radius: float, cylinder_radius: float, height: fl
                    f"{trials} trials in a region {height:g} m high")
 
 
-def settle(centres: np.ndarray, radius: float, cylinder_radius: float, scn,
-           max_time: float, damping: float, speed: float) -> tuple[np.ndarray, str]:
-    """Drop single spheres of ``radius`` [m] from ``centres`` under gravity and settle them.
+@dataclass(frozen=True)
+class WallSpec:
+    """A container wall's material and contact coefficients, for :func:`settle`."""
 
-    Uses the engine with the scenario's material, contact law and walls, Cundall local damping
-    ``damping`` and dt = "auto"; stops when every speed is below ``speed`` [m/s] (after the
-    grains had time to fall) or at ``max_time`` [s].  Returns the centres and a note."""
-    from ..engine.builder import SystemBuilder
+    material: Material
+    friction: float = 0.0
+    restitution: float = 0.5
 
-    b = SystemBuilder(gravity=tuple(scn.run.gravity), contact=scn.contact_law())
-    mat = b.add_material(scn.material_record())
+
+def settle(centres: np.ndarray, radius: float, cylinder_radius: float, *, material: Material,
+           contact: ContactLaw, gravity, bottom: WallSpec, cylinder: WallSpec, max_time: float,
+           damping: float, speed: float) -> tuple[np.ndarray, str]:
+    """Drop single spheres of ``radius`` [m] from ``centres`` under ``gravity`` [m/s^2] and settle them.
+
+    Uses the engine with the grains' ``material``, the ``contact`` law, a bottom plane and the
+    cylinder wall, Cundall local damping ``damping`` and dt = "auto"; stops when every speed is
+    below ``speed`` [m/s] (after the grains had time to fall) or at ``max_time`` [s].  Returns the
+    centres and a note."""
+    b = SystemBuilder(gravity=tuple(gravity), contact=contact)
+    mat = b.add_material(material)
     b.add_elements(centres, radius, material=mat)
-    cb, cc = scn.container.bottom, scn.container.cylinder
-    b.add_plane((0, 0, 0), (0, 0, 1), scn.wall_material("bottom"), cb.friction, cb.restitution)
-    b.add_cylinder(cylinder_radius, scn.wall_material("cylinder"), friction=cc.friction,
-                   restitution=cc.restitution)
+    b.add_plane((0, 0, 0), (0, 0, 1), bottom.material, bottom.friction, bottom.restitution)
+    b.add_cylinder(cylinder_radius, cylinder.material, friction=cylinder.friction,
+                   restitution=cylinder.restitution)
     sim = b.build(dt="auto", local_damping=damping)
-    g = float(np.linalg.norm(scn.run.gravity))
+    g = float(np.linalg.norm(gravity))
     fall = math.sqrt(2.0 * float(np.max(centres[:, 2])) / g)
     chunk = max(1, int(0.005 / sim.dt))
     while sim.time < max_time:
@@ -205,32 +220,14 @@ def settle(centres: np.ndarray, radius: float, cylinder_radius: float, scn,
     return sim.elements.x.copy(), f"settled in {sim.time:.4g} s ({sim.step_count} steps), max speed {vmax:.2g} m/s"
 
 
-def grain_centres(scn, dry: bool = False) -> Packing:
-    """The packing a scenario asks for.
+def __getattr__(name: str):
+    """``grain_centres`` moved to :mod:`granfrag.scenario.packing` (deprecated here for one release)."""
+    if name == "grain_centres":
+        import warnings
 
-    ``dry=True`` only checks that it can be made (for ``poured``: the loose column it is dropped
-    from), without running the engine."""
-    p, g = scn.packing, scn.grains
-    rc = scn.container.diameter / 2.0
-    seed = scn.packing_seed
-    if p.kind == "lattice":
-        return lattice_packing(g.count, g.radius, rc, p.gap)
-    if p.kind == "random":
-        height = p.height or default_height(g.count, g.radius, rc, p.fraction)
-        key = "packing.height" if p.height else "packing.fraction"
-        try:
-            return random_packing(g.count, g.radius, rc, height, p.gap, seed, key)
-        except PackingError as exc:
-            if key == "packing.fraction":
-                raise PackingError(key, p.fraction, exc.rule) from None
-            raise
-    # poured: a loose column (its height is never the limit), then settle
-    height = default_height(g.count, g.radius, rc, POURED_FRACTION)
-    loose = random_packing(g.count, g.radius, rc, height, max(p.gap, 0.05 * g.radius), seed,
-                           "packing.kind")
-    if dry:
-        return loose
-    x, note = settle(loose.centres, g.radius, rc, scn, p.settle_time, p.settle_damping,
-                     p.settle_speed)
-    frac, top = packing_fraction(x, g.radius, rc)
-    return Packing(x, g.radius, rc, "poured", int(seed), frac, top, note)
+        warnings.warn("granfrag.geometry.packing.grain_centres moved to "
+                      "granfrag.scenario.packing.grain_centres", DeprecationWarning, stacklevel=2)
+        from ..scenario.packing import grain_centres  # layer-shim: deprecated re-export
+
+        return grain_centres
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -21,11 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.energies import kinetic_energy
 from ..analysis.fragments import analyse_fragments
 from ..analysis.layers import layer_of
+from ..engine.energies import kinetic_energy
+from ..engine.simulation import SimulationError
 from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
-from ..scenario import piston_load
+from ..scenario.records import piston_load
 from . import vtk
 from .csv import SeriesCSV, write_table
 from .hdf5 import HDF5Writer
@@ -44,7 +45,7 @@ def versions() -> dict:
     import numba
     import pydantic
 
-    from .. import __version__
+    from .._version import __version__
 
     return {"granfrag": __version__, "python": platform.python_version(), "numpy": np.__version__,
             "numba": numba.__version__, "h5py": h5py.__version__, "pydantic": pydantic.VERSION,
@@ -68,7 +69,7 @@ class Recorder:
     """Writes the outputs of a :class:`~granfrag.scenario.Setup` into ``out_dir`` (see module doc)."""
 
     def __init__(self, setup, out_dir, on_sample=None):
-        from .. import __version__
+        from .._version import __version__
 
         self.setup = setup
         self.scn = scn = setup.scenario
@@ -289,7 +290,6 @@ def run_with_outputs(setup, out_dir, on_sample=None) -> RunResult:
 
     Ctrl-C and :class:`~granfrag.engine.simulation.SimulationError` stop the run; the outputs
     written so far are completed (figures, run.json) and the result says how it ended."""
-    from ..engine.simulation import SimulationError
 
     sim, scn = setup.simulation, setup.scenario
     rec = Recorder(setup, out_dir, on_sample)

@@ -1,4 +1,4 @@
-"""From a validated :class:`~granfrag.config.Scenario` to a ready :class:`~granfrag.engine.simulation.Simulation`.
+"""From a validated :class:`~granfrag.scenario.schema.Scenario` to a ready :class:`~granfrag.engine.simulation.Simulation`.
 
 The crushing set-up of PHYSICS.md section 5: grain centres from the packing, each grain filled with
 bonded elements, a bottom plane at z = 0 (normal +z), the inner surface of a vertical cylinder of
@@ -6,18 +6,21 @@ the container's diameter, and the piston: a plane with normal -z resting ``pisto
 highest grain, a rigid plate of mass m_p driven by the load table (force, or pressure x pi D^2/4)
 and the bed's reaction, m_p z'' = -F_load(t) + R_z - m_p g, or by a prescribed velocity.
 
->>> from granfrag.config import load_scenario            # doctest: +SKIP
+>>> from granfrag.scenario import load_scenario          # doctest: +SKIP
 >>> sim = build_simulation(load_scenario("examples/quick.toml")).simulation   # doctest: +SKIP
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from .config import Scenario
-from .geometry.grains import GrainSet, add_grains
-from .geometry.packing import Packing, grain_centres
+from ..analysis.fragments import analyse_fragments
+from ..engine.builder import SystemBuilder
+from ..engine.simulation import Simulation
+from ..geometry.grains import GrainSet, add_grains
+from ..geometry.packing import Packing
+from . import records
+from .packing import grain_centres
+from .schema import Scenario
 
 WALL_BOTTOM, WALL_CYLINDER, WALL_PISTON = 0, 1, 2
 
@@ -38,48 +41,44 @@ class Setup:
         Initial z of the piston plane [m].
     """
 
-    simulation: object
+    simulation: Simulation
     scenario: Scenario
     packing: Packing
     grains: GrainSet
     piston_wall: int
     piston_start: float
 
+    def fragments(self):
+        """The fragments of every grain now: a :class:`~granfrag.analysis.fragments.FragmentReport`
+        (the same as ``analyse_fragments(setup.simulation)``)."""
+        return analyse_fragments(self.simulation)
+
 
 def build_simulation(scn: Scenario, packing: Packing | None = None) -> Setup:
     """Pack, fill, wall in and drive the bed of ``scn``; returns a :class:`Setup`."""
-    from .engine.builder import SystemBuilder
-
     if scn.run.threads:
         import numba
 
         numba.set_num_threads(min(scn.run.threads, numba.config.NUMBA_NUM_THREADS))
     packing = packing or grain_centres(scn)
-    b = SystemBuilder(gravity=tuple(scn.run.gravity), contact=scn.contact_law())
-    mat = b.add_material(scn.material_record())
+    b = SystemBuilder(gravity=tuple(scn.run.gravity), contact=records.contact_law(scn))
+    mat = b.add_material(records.material_record(scn))
     g = scn.grains
-    grains = add_grains(b, packing.centres, g.radius, g.element_radius, mat, scn.bond_law(),
+    grains = add_grains(b, packing.centres, g.radius, g.element_radius, mat, records.bond_law(scn),
                         lattice=g.lattice, orientation=g.orientation, seed=scn.run.seed,
                         element_density=g.element_density)
     c = scn.container
-    b.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), scn.wall_material("bottom"),
+    b.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), records.wall_material(scn, "bottom"),
                 friction=c.bottom.friction, restitution=c.bottom.restitution)
-    b.add_cylinder(c.diameter / 2.0, scn.wall_material("cylinder"), friction=c.cylinder.friction,
+    b.add_cylinder(c.diameter / 2.0, records.wall_material(scn, "cylinder"), friction=c.cylinder.friction,
                    restitution=c.cylinder.restitution)
     z0 = packing.height + scn.piston.gap
-    wall = b.add_plane((0.0, 0.0, z0), (0.0, 0.0, -1.0), scn.wall_material("piston"),
+    wall = b.add_plane((0.0, 0.0, z0), (0.0, 0.0, -1.0), records.wall_material(scn, "piston"),
                        friction=c.piston.friction, restitution=c.piston.restitution)
-    times, values = scn.load_table()
+    times, values = records.load_table(scn)
     b.set_piston(wall, scn.piston.mass, times, values,
                  mode="velocity" if scn.piston.drive == "velocity" else "force")
     sim = b.build(dt=scn.run.dt, skin=scn.run.skin, local_damping=scn.run.local_damping,
                   max_overlap=scn.run.max_overlap)
     setup = Setup(sim, scn, packing, grains, wall, z0)
-    sim.setup = setup
     return setup
-
-
-def piston_load(scn: Scenario, time) -> np.ndarray:
-    """The piston drive at ``time`` [s]: load [N] or velocity [m/s], piecewise linear, held outside."""
-    t, v = scn.load_table()
-    return np.interp(time, t, v)

@@ -1,0 +1,49 @@
+"""The packing a scenario's ``[packing]`` table asks for: lattice, random or poured grain centres.
+
+The packings themselves are in :mod:`granfrag.geometry.packing`; this module reads the keys and
+reports a packing that cannot be made as a :class:`~granfrag.geometry.packing.PackingError` naming
+the key to change.
+"""
+from __future__ import annotations
+
+from ..geometry.packing import (POURED_FRACTION, Packing, PackingError, WallSpec, default_height,
+                                lattice_packing, packing_fraction, random_packing, settle)
+from . import records
+from .schema import Scenario
+
+
+def grain_centres(scn: Scenario, dry: bool = False) -> Packing:
+    """The packing a scenario asks for.
+
+    ``dry=True`` only checks that it can be made (for ``poured``: the loose column it is dropped
+    from), without running the engine."""
+    p, g = scn.packing, scn.grains
+    rc = scn.container.diameter / 2.0
+    seed = scn.packing_seed
+    if p.kind == "lattice":
+        return lattice_packing(g.count, g.radius, rc, p.gap)
+    if p.kind == "random":
+        height = p.height or default_height(g.count, g.radius, rc, p.fraction)
+        key = "packing.height" if p.height else "packing.fraction"
+        try:
+            return random_packing(g.count, g.radius, rc, height, p.gap, seed, key)
+        except PackingError as exc:
+            if key == "packing.fraction":
+                raise PackingError(key, p.fraction, exc.rule) from None
+            raise
+    # poured: a loose column (its height is never the limit), then settle
+    height = default_height(g.count, g.radius, rc, POURED_FRACTION)
+    loose = random_packing(g.count, g.radius, rc, height, max(p.gap, 0.05 * g.radius), seed,
+                           "packing.kind")
+    if dry:
+        return loose
+    c = scn.container
+    x, note = settle(loose.centres, g.radius, rc, material=records.material_record(scn),
+                     contact=records.contact_law(scn), gravity=scn.run.gravity,
+                     bottom=WallSpec(records.wall_material(scn, "bottom"), c.bottom.friction,
+                                     c.bottom.restitution),
+                     cylinder=WallSpec(records.wall_material(scn, "cylinder"), c.cylinder.friction,
+                                       c.cylinder.restitution),
+                     max_time=p.settle_time, damping=p.settle_damping, speed=p.settle_speed)
+    frac, top = packing_fraction(x, g.radius, rc)
+    return Packing(x, g.radius, rc, "poured", int(seed), frac, top, note)

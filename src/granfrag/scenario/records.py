@@ -1,0 +1,73 @@
+"""The physics records a scenario stands for: materials, the bond and contact laws, the piston drive.
+
+Each function reads a validated :class:`~granfrag.scenario.schema.Scenario` and returns the frozen
+record the engine takes (:class:`~granfrag.physics.materials.Material`,
+:class:`~granfrag.physics.bonds.BondLaw`, :class:`~granfrag.physics.contact.ContactLaw`) or the
+drive table.  This is the one place where scenario keys turn into model parameters.
+
+>>> from granfrag.scenario import load_scenario, records     # doctest: +SKIP
+>>> records.bond_law(load_scenario("examples/quick.toml")).stiffnesses(0.8e-3)   # doctest: +SKIP
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..physics.bonds import BondLaw
+from ..physics.contact import ContactLaw
+from ..physics.materials import Material
+from .drive import read_load_table
+from .schema import RIGID, Scenario
+
+
+def material_record(scn: Scenario) -> Material:
+    """The grains' solid: E [Pa], nu, rho [kg/m^3]."""
+    m = scn.material
+    return Material(m.young_modulus, m.poisson_ratio, m.density)
+
+
+def wall_material(scn: Scenario, name: str) -> Material:
+    """The material of wall ``name`` ("bottom", "cylinder" or "piston"); "rigid" is E = inf."""
+    w = getattr(scn.container, name)
+    e = math.inf if w.young_modulus == RIGID else w.young_modulus
+    return Material(e, w.poisson_ratio, 1.0)
+
+
+def bond_law(scn: Scenario) -> BondLaw:
+    """The bond springs and Mohr-Coulomb strengths of ``[bond]`` (docs/physics.md sections 2-3)."""
+    b = scn.bond
+    return BondLaw(stiffness=b.stiffness, young_modulus=scn.material.young_modulus,
+                   poisson_ratio=scn.material.poisson_ratio,
+                   shear_ratio=b.shear_ratio if b.shear_ratio is not None else 0.1,
+                   normal_stiffness=b.normal_stiffness or 0.0,
+                   shear_stiffness=b.shear_stiffness or 0.0,
+                   tensile_strength=b.tensile_strength,
+                   compressive_strength=b.compressive_strength, cohesion=b.cohesion,
+                   friction_angle=(None if b.friction_angle_deg == "derived"
+                                   else math.radians(b.friction_angle_deg)),
+                   rate_dependent=b.rate_dependent, rate_unit=b.rate_unit,
+                   damping_ratio=b.damping_ratio)
+
+
+def contact_law(scn: Scenario) -> ContactLaw:
+    """The Hertz-Mindlin contact of ``[contact]`` (docs/physics.md section 4)."""
+    c = scn.contact
+    return ContactLaw(restitution=c.restitution, friction=c.friction, tangential=c.tangential,
+                      tangential_stiffness=c.tangential_stiffness or 0.0)
+
+
+def load_table(scn: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(times [s], values) of the piston drive: force [N] (a pressure times pi D^2/4) or velocity
+    [m/s], as read by the loader from ``piston.table`` or ``piston.file``."""
+    if scn._load is None:
+        scn._load = read_load_table(scn, None)
+    t, v = scn._load
+    scale = scn.piston_area if scn.piston.drive == "pressure" else 1.0
+    return t.copy(), v * scale
+
+
+def piston_load(scn: Scenario, time) -> np.ndarray:
+    """The piston drive at ``time`` [s]: load [N] or velocity [m/s], piecewise linear, held outside."""
+    t, v = load_table(scn)
+    return np.interp(time, t, v)

@@ -1,0 +1,242 @@
+"""The scenario schema: the TOML tables of a crushing run as plain, validated, frozen data.
+
+A scenario has the tables ``[material]``, ``[bond]``, ``[contact]``, ``[grains]``, ``[packing]``,
+``[container]`` (with ``[container.bottom]``, ``[container.cylinder]``, ``[container.piston]``),
+``[piston]``, ``[run]`` and ``[output]`` (README.md lists every key).  Each table is a pydantic
+model that checks its own values (types, ranges, unknown keys); the rules that join several keys
+live in :mod:`granfrag.scenario.loading`, the engine records in :mod:`granfrag.scenario.records`.
+Nothing here imports the engine.
+
+SI units throughout (m, kg, s, N, Pa); angles in degrees where the key says ``_deg``.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+from typing import Literal, Optional, Union
+
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator
+
+RIGID = "rigid"
+
+# --- the schema --------------------------------------------------------------------------------
+class _Table(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+
+class MaterialConfig(_Table):
+    """``[material]``: the grains' solid."""
+
+    young_modulus: float = Field(gt=0, description="E [Pa]")
+    poisson_ratio: float = Field(gt=-1.0, lt=0.5, description="nu [-]")
+    density: float = Field(gt=0, description="rho [kg/m^3] of the grain")
+
+
+class BondConfig(_Table):
+    """``[bond]``: springs between touching elements of a grain and their strengths."""
+
+    stiffness: Literal["elastic", "ratio", "explicit"] = "elastic"
+    shear_ratio: Optional[float] = Field(None, gt=0, description="k_s/k_n (stiffness = 'ratio')")
+    normal_stiffness: Optional[float] = Field(None, gt=0, description="k_n [N/m] ('explicit')")
+    shear_stiffness: Optional[float] = Field(None, gt=0, description="k_s [N/m] ('explicit')")
+    tensile_strength: float = Field(gt=0, description="F_t0 [N]")
+    compressive_strength: float = Field(gt=0, description="F_c0 [N]")
+    cohesion: float = Field(gt=0, description="F_coh0 [N]")
+    friction_angle_deg: Union[float, Literal["derived"]] = "derived"
+    rate_dependent: bool = True
+    rate_unit: float = Field(1.0e-6, gt=0, description="strain rate at x = 0 [1/s]")
+    damping_ratio: float = Field(0.0, ge=0, lt=1)
+
+    @field_validator("friction_angle_deg", mode="before")
+    @classmethod
+    def _angle(cls, v):
+        if v == "derived":
+            return v
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v < 90:
+            raise ValueError("must be 'derived' or a number of degrees in [0, 90)")
+        return float(v)
+
+
+class ContactConfig(_Table):
+    """``[contact]``: Hertz-Mindlin contact between unbonded elements."""
+
+    restitution: float = Field(0.5, gt=0, le=1)
+    friction: float = Field(0.1, ge=0)
+    tangential: Literal["mindlin", "constant"] = "mindlin"
+    tangential_stiffness: Optional[float] = Field(None, gt=0, description="k_t [N/m] ('constant')")
+
+
+class GrainsConfig(_Table):
+    """``[grains]``: spherical grains filled with equal elements."""
+
+    count: int = Field(gt=0)
+    radius: float = Field(gt=0, description="R [m]")
+    element_radius: float = Field(gt=0, description="r [m]")
+    lattice: Literal["hcp", "fcc", "cubic"] = "hcp"
+    orientation: Literal["random", "aligned"] = "random"
+    element_density: Literal["grain", "material"] = "grain"
+
+
+class PackingConfig(_Table):
+    """``[packing]``: where the grain centres go."""
+
+    kind: Literal["lattice", "random", "poured"] = "random"
+    seed: Optional[int] = Field(None, ge=0, description="default: run.seed")
+    height: Optional[float] = Field(None, gt=0, description="region filled [m]; default from fraction")
+    fraction: float = Field(0.3, gt=0, lt=0.55, description="target fraction giving the default height")
+    gap: float = Field(0.0, ge=0, description="least clearance between grains [m]")
+    settle_time: float = Field(1.0, gt=0, description="'poured': most settling time [s]")
+    settle_damping: float = Field(0.3, ge=0, lt=1, description="'poured': Cundall local damping")
+    settle_speed: float = Field(0.02, gt=0, description="'poured': settled below this speed [m/s]")
+
+
+class WallConfig(_Table):
+    """One wall's material and contact coefficients (default: steel, frictionless)."""
+
+    young_modulus: Union[float, Literal["rigid"]] = 210e9
+    poisson_ratio: float = Field(0.3, gt=-1.0, lt=0.5)
+    friction: float = Field(0.0, ge=0)
+    restitution: float = Field(0.5, gt=0, le=1)
+
+    @field_validator("young_modulus", mode="before")
+    @classmethod
+    def _modulus(cls, v):
+        if v == RIGID:
+            return v
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
+            raise ValueError("must be 'rigid' or a finite number > 0 Pa")
+        return float(v)
+
+
+class ContainerConfig(_Table):
+    """``[container]``: a vertical cylinder on a bottom plane, closed by the piston."""
+
+    diameter: float = Field(gt=0, description="inner diameter [m]")
+    bottom: WallConfig = WallConfig()
+    cylinder: WallConfig = WallConfig()
+    piston: WallConfig = WallConfig()
+
+
+class PistonConfig(_Table):
+    """``[piston]``: a rigid plate of mass m_p driven by a load table or a prescribed velocity."""
+
+    mass: float = Field(gt=0, description="m_p [kg]")
+    drive: Literal["force", "pressure", "velocity"] = "force"
+    table: Optional[list[list[float]]] = None
+    file: Optional[str] = None
+    gap: float = Field(0.0, ge=0, description="initial gap above the highest grain [m]")
+
+
+class RunConfig(_Table):
+    """``[run]``: time integration."""
+
+    dt: Union[float, Literal["auto"]] = "auto"
+    duration: float = Field(gt=0, description="simulated time [s]")
+    threads: int = Field(0, ge=0, description="numba threads (0: all)")
+    seed: int = Field(0, ge=0)
+    gravity: list[float] = Field(default_factory=lambda: [0.0, 0.0, -9.81], min_length=3,
+                                 max_length=3)
+    local_damping: float = Field(0.0, ge=0, lt=1)
+    skin: Optional[float] = Field(None, gt=0, description="Verlet skin [m]")
+    max_overlap: float = Field(0.5, gt=0, le=2,
+                               description="stop when a contact overlaps more than this x r")
+
+    @field_validator("dt", mode="before")
+    @classmethod
+    def _dt(cls, v):
+        if v == "auto":
+            return v
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0 and math.isfinite(v)):
+            raise ValueError("must be 'auto' or a number of seconds > 0")
+        return float(v)
+
+
+OUTPUT_KINDS = ("hdf5", "csv", "vtk", "figures")
+
+
+class OutputConfig(_Table):
+    """``[output]``: what is written and how often."""
+
+    interval: Optional[float] = Field(None, gt=0, description="time series [s]; default duration/200")
+    frame_interval: Optional[float] = Field(None, gt=0, description="frames [s]; default duration/10")
+    outputs: list[Literal["hdf5", "csv", "vtk", "figures"]] = Field(
+        default_factory=lambda: list(OUTPUT_KINDS))
+    snapshot_times: Optional[list[float]] = None
+
+
+class Scenario(_Table):
+    """A validated scenario (see the module docstring); build it with :func:`load_scenario`."""
+
+    title: str = ""
+    material: MaterialConfig
+    bond: BondConfig
+    contact: ContactConfig = ContactConfig()
+    grains: GrainsConfig
+    packing: PackingConfig = PackingConfig()
+    container: ContainerConfig
+    piston: PistonConfig
+    run: RunConfig
+    output: OutputConfig = OutputConfig()
+
+    _source: Optional[Path] = PrivateAttr(None)
+    _raw: dict = PrivateAttr(default_factory=dict)
+    _load: tuple = PrivateAttr(None)  # (times [s], values) read once by the loader
+
+    # --- resolved values ---------------------------------------------------------------------
+    @property
+    def source(self) -> Optional[Path]:
+        """The scenario file, if it came from one."""
+        return self._source
+
+    @property
+    def raw(self) -> dict:
+        """The parsed TOML tables, as written."""
+        return self._raw
+
+    @property
+    def piston_area(self) -> float:
+        """pi D^2 / 4 [m^2]."""
+        return math.pi * self.container.diameter ** 2 / 4.0
+
+    @property
+    def packing_seed(self) -> int:
+        return self.run.seed if self.packing.seed is None else self.packing.seed
+
+    @property
+    def series_interval(self) -> float:
+        return self.output.interval or self.run.duration / 200.0
+
+    @property
+    def frame_interval(self) -> float:
+        return self.output.frame_interval or self.run.duration / 10.0
+
+    @property
+    def snapshot_times(self) -> list[float]:
+        if self.output.snapshot_times is not None:
+            return list(self.output.snapshot_times)
+        d = self.run.duration
+        return [0.0, d / 3.0, 2.0 * d / 3.0, d]
+
+    # --- deprecated: engine records are built by granfrag.scenario.records ------------------
+    def _deprecated(self, name: str):
+        warnings.warn(f"Scenario.{name}() is deprecated: use granfrag.scenario.records.{name}(scn)",
+                      DeprecationWarning, stacklevel=3)
+        from . import records  # layer-shim: deprecated methods, removed next release
+
+        return getattr(records, name)
+
+    def load_table(self):
+        return self._deprecated("load_table")(self)
+
+    def material_record(self):
+        return self._deprecated("material_record")(self)
+
+    def wall_material(self, name: str):
+        return self._deprecated("wall_material")(self, name)
+
+    def bond_law(self):
+        return self._deprecated("bond_law")(self)
+
+    def contact_law(self):
+        return self._deprecated("contact_law")(self)

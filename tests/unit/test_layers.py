@@ -1,0 +1,161 @@
+"""The package's layers import one way only (docs/architecture.md), and no modules import in a circle.
+
+    physics (laws) <- engine (state, kernels, loop) <- geometry, analysis <- scenario
+    <- io, viz, studies <- cli <- granfrag (the top-level names)
+
+Every ``import`` statement of every module is read from its source (those inside functions too, which
+Python runs late but which still tie the layers), so a lazy import that runs against the layers fails
+here as surely as one at the top of a file.  The only exceptions are deprecated re-exports kept for
+one release, each marked ``# layer-shim`` on its line and listed in ``SHIMS``.
+"""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import granfrag
+
+PACKAGE = Path(granfrag.__file__).resolve().parent
+
+#: Layer of each top-level module or sub-package; a module may import only its own layer or lower.
+LAYERS = {
+    "_version": 0, "kernel_cache": 0, "physics": 0,
+    "engine": 1,
+    "geometry": 2, "analysis": 2,
+    "scenario": 3, "config": 3,
+    "io": 4, "viz": 4, "studies": 4,
+    "cli": 5,
+    "__init__": 6,
+}
+
+#: Deprecated re-exports from an old place (module, imported module), removed in the next release.
+SHIMS = {("granfrag.geometry.packing", "granfrag.scenario.packing")}
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _is_package(name: str) -> bool:
+    return (PACKAGE.parent / Path(*name.split(".")) / "__init__.py").exists()
+
+
+def _imports(path: Path) -> list[tuple[str, int, bool]]:
+    """(imported granfrag module, line, marked as a shim) for every import in ``path``."""
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    source = path.read_text()
+    lines = source.splitlines()
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                root = ".".join(base + ([node.module] if node.module else []))
+            else:
+                root = node.module or ""
+            # "from X import Y" imports the module X.Y when Y is one, else X
+            targets = []
+            for alias in node.names:
+                sub = f"{root}.{alias.name}"
+                is_module = (PACKAGE.parent / Path(*sub.split("."))).with_suffix(".py").exists() \
+                    or _is_package(sub)
+                targets.append(sub if is_module else root)
+        else:
+            continue
+        shim = "# layer-shim" in lines[node.lineno - 1]
+        found += [(t, node.lineno, shim) for t in targets if t.split(".")[0] == "granfrag"]
+    return found
+
+
+def _layer(module: str) -> int:
+    parts = module.split(".")
+    return LAYERS["__init__"] if len(parts) == 1 else LAYERS[parts[1]]
+
+
+def _graph() -> dict[str, list[tuple[str, int, bool]]]:
+    return {_module_name(p): _imports(p) for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def test_every_module_has_a_layer():
+    unknown = {m.split(".")[1] for m in _graph() if "." in m} - set(LAYERS)
+    assert not unknown, f"add these to LAYERS (and docs/architecture.md): {sorted(unknown)}"
+
+
+def test_imports_run_down_the_layers():
+    wrong = []
+    for module, imports in _graph().items():
+        for target, line, shim in imports:
+            if _layer(target) > _layer(module):
+                if shim and (module, target) in SHIMS:
+                    continue
+                wrong.append(f"{module}:{line} imports {target}")
+    assert not wrong, "imports against the layers:\n" + "\n".join(wrong)
+
+
+def test_engine_knows_nothing_above_it():
+    """The engine imports only physics, its own modules and libraries (DESIGN.md, issue 8)."""
+    above = ("granfrag.scenario", "granfrag.config", "granfrag.analysis", "granfrag.io",
+             "granfrag.viz", "granfrag.geometry", "granfrag.cli", "granfrag.studies")
+    hits = [f"{m}:{line} imports {t}" for m, imports in _graph().items()
+            if m.startswith("granfrag.engine") for t, line, _ in imports if t.startswith(above)
+            or t == "granfrag"]
+    assert not hits, "\n".join(hits)
+
+
+def test_no_import_cycles():
+    """Tarjan's strongly connected components over all imports (shims excluded): none larger than one
+    module, and no module importing itself."""
+    graph = {m: sorted({t for t, _, shim in imps if not shim and t != m}) for m, imps in _graph().items()}
+    index, low, stack, on_stack, cycles = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.get(v, []):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    assert not cycles, f"import cycles: {cycles}"
+
+
+def test_the_checker_sees_a_wrong_import(tmp_path):
+    """The checker is not blind: an engine module importing the scenario layer is reported."""
+    fake = tmp_path / "granfrag"
+    (fake / "engine").mkdir(parents=True)
+    (fake / "scenario").mkdir()
+    (fake / "__init__.py").write_text("")
+    (fake / "engine" / "__init__.py").write_text("")
+    (fake / "scenario" / "__init__.py").write_text("")
+    (fake / "scenario" / "schema.py").write_text("X = 1\n")
+    (fake / "engine" / "loop.py").write_text("def f():\n    from ..scenario import schema\n")
+    globals()["PACKAGE"] = fake
+    try:
+        imports = _imports(fake / "engine" / "loop.py")
+        assert imports == [("granfrag.scenario.schema", 2, False)]
+        assert _layer(imports[0][0]) > _layer("granfrag.engine.loop")
+    finally:
+        globals()["PACKAGE"] = Path(granfrag.__file__).resolve().parent
