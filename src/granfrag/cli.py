@@ -2,7 +2,8 @@
 
 Errors in a scenario print one clean line per problem (no traceback) and exit with status 2; a run
 stopped by Ctrl-C exits with 130 and one that went unstable with 3, both after finishing the outputs
-written so far.
+written so far.  Long phases report their progress (:mod:`granfrag.io.progress`): a bar on a
+terminal, plain log lines otherwise; ``-q`` silences both.
 """
 from __future__ import annotations
 
@@ -12,17 +13,62 @@ from typing import Optional
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
-
-app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="DEM simulation of the impact fragmentation of granular beds (Jiang et al. 2014).")
-console = Console()
-err = Console(stderr=True)
+from typer.core import TyperCommand, TyperGroup
 
 EXIT_SCENARIO = 2
 EXIT_FAILED = 3
 EXIT_INTERRUPTED = 130
+#: Width of the output when it is not a terminal (a pipe, a file): wide enough that no table wraps.
+PIPE_WIDTH = 200
+
+
+class _PlainHelp:
+    """Help text without typer's type placeholders: no ``<bool>`` after a flag or ``<path>`` after
+    an argument (its metavar says it), and ``FILE`` rather than ``{FILE}`` in the usage line."""
+
+    def get_params(self, ctx):
+        params = super().get_params(ctx)
+        for p in params:
+            if getattr(p, "param_type_name", "") == "argument" or getattr(p, "is_flag", False):
+                p.display_type_rich = lambda *args, **kwargs: None
+        return params
+
+    def collect_usage_pieces(self, ctx):
+        return [s[1:-1] if s.startswith("{") and s.endswith("}") else s
+                for s in super().collect_usage_pieces(ctx)]
+
+
+class _Group(_PlainHelp, TyperGroup):
+    pass
+
+
+class _Command(_PlainHelp, TyperCommand):
+    pass
+
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, cls=_Group,
+                  help="DEM simulation of the impact fragmentation of granular beds (Jiang et al. 2014).")
+
+
+def _console(stderr: bool = False) -> Console:
+    """A console on stdout (or stderr); wide when it is not a terminal, so tables do not wrap."""
+    c = Console(stderr=stderr)
+    return c if c.is_terminal else Console(stderr=stderr, width=PIPE_WIDTH)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from ._version import __version__
+
+        print(f"granfrag {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print the version and exit")) -> None:
+    """DEM simulation of the impact fragmentation of granular beds (Jiang et al. 2014)."""
 
 
 def _load(path: Path):
@@ -31,19 +77,38 @@ def _load(path: Path):
     try:
         return load_scenario(path)
     except ScenarioError as exc:
-        err.print(str(exc), markup=False, highlight=False)
+        _console(stderr=True).print(str(exc), markup=False, highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
 
 
-@app.command()
-def validate(file: Path = typer.Argument(..., help="scenario TOML file")) -> None:
+def predicted_stops(scn, derived) -> list[str]:
+    """Why a run of ``scn`` is expected to stop before its end, from its derived quantities:
+    an element contact must overlap more than ``run.max_overlap`` before it carries a bond
+    strength, so a load that breaks bonds that way stops the run at max_overlap first."""
+    limit = scn.run.max_overlap
+    over = {k: v for k, v in derived.overlap_ratio.items() if v > limit}
+    if not over:
+        return []
+    what = ", ".join(f"{k} {v:.3g} r" for k, v in over.items())
+    return [f"an element contact carries the bond strength only at a Hertz overlap beyond "
+            f"run.max_overlap = {limit:g} r ({what}): once the load presses contacts that far, "
+            "the run stops (exit status 3) before those bonds can break; weaken the bonds (see "
+            "bond.strength_basis), stiffen the material or lower the load"]
+
+
+@app.command(cls=_Command)
+def validate(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file")) -> None:
     """Check a scenario and print what it implies (counts, stiffnesses, masses, dt, failure strains)."""
     from .scenario import derived_quantities, grain_centres
 
+    out = _console()
     scn = _load(file)
     d = derived_quantities(scn)
     packing = grain_centres(scn, dry=True)
-    table = Table(title=f"{file}: valid" + (f" ({scn.title})" if scn.title else ""), show_header=False)
+    stops = predicted_stops(scn, d)
+    verdict = "valid, but expected to stop early (see below)" if stops else "valid"
+    table = Table(title=f"{file}: {verdict}" + (f" ({scn.title})" if scn.title else ""),
+                  show_header=False)
     table.add_column("quantity", style="bold")
     table.add_column("value")
     for k, v in d.lines():
@@ -51,27 +116,50 @@ def validate(file: Path = typer.Argument(..., help="scenario TOML file")) -> Non
     kind = scn.packing.kind
     table.add_row("packing", f"{kind}: fraction {packing.fraction:.3f}, bed top {packing.height:.4g} m"
                   + (" (loose column before pouring)" if kind == "poured" else ""))
-    console.print(table)
+    out.print(table)
     for w in d.warnings:
-        console.print(f"[yellow]warning:[/yellow] {w}", highlight=False)
+        out.print(f"[yellow]warning:[/yellow] {w}", highlight=False, soft_wrap=True)
+    for s in stops:
+        out.print(f"[bold red]this run is expected to stop early:[/bold red] {s}", highlight=False,
+                  soft_wrap=True)
 
 
-@app.command()
-def run(file: Path = typer.Argument(..., help="scenario TOML file"),
-        output: Optional[Path] = typer.Option(None, "-o", "--output",
+@app.command(cls=_Command)
+def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file"),
+        output: Optional[Path] = typer.Option(None, "-o", "--output", metavar="DIR",
                                               help="results folder (default: <file stem>_output)"),
-        quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress bar")) -> None:
+        quiet: bool = typer.Option(False, "-q", "--quiet",
+                                   help="no progress (neither bar nor log lines)"),
+        log_interval: float = typer.Option(10.0, "--log-interval", metavar="SECONDS",
+                                           help="seconds between progress lines when the output "
+                                                "is not a terminal")) -> None:
     """Run a scenario and write results.h5, CSV, ParaView frames, figures and run.json."""
     from .geometry.packing import PackingError
+    from .io.progress import Reporter, SimulationProgress
     from .io.recorder import run_with_outputs
-    from .scenario import ScenarioError, build_simulation
+    from .scenario import ScenarioError, build_simulation, grain_centres
 
+    console, err = _console(), _console(stderr=True)
+    if not log_interval >= 0.0:
+        err.print(f"--log-interval = {log_interval}: must be >= 0 seconds", highlight=False)
+        raise typer.Exit(EXIT_SCENARIO)
     scn = _load(file)
     out = output or Path(f"{file.stem}_output")
+    reporter = Reporter(console, quiet=quiet, interval=log_interval)
     t0 = time.time()
     try:
-        with console.status("packing grains and building the bed"):
-            setup = build_simulation(scn)
+        p = scn.packing
+        if p.kind == "poured":
+            with reporter.phase("pouring", total=p.settle_time, bound=True) as phase:
+                settling = SimulationProgress(phase, extra=lambda s: {
+                    "max speed": f"{float((s.elements.v ** 2).sum(axis=1).max()) ** 0.5:.3g} m/s "
+                                 f"(settled below {p.settle_speed:g})"})
+                packing = grain_centres(scn, progress=settling)
+        else:
+            with reporter.phase("packing"):
+                packing = grain_centres(scn)
+        with reporter.phase("building the bed"):
+            setup = build_simulation(scn, packing)
     except (ScenarioError, PackingError, ValueError) as exc:
         err.print(f"cannot build {file}: {exc}", markup=False, highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
@@ -80,26 +168,7 @@ def run(file: Path = typer.Argument(..., help="scenario TOML file"),
                   f"{sim.bonds.count} bonds; packing {setup.packing.kind} (fraction "
                   f"{setup.packing.fraction:.3f}); dt {sim.dt:.3g} s; built in {time.time() - t0:.1f} s",
                   highlight=False)
-    duration = scn.run.duration
-    with Progress(TextColumn("[bold]t = {task.fields[t]:.4f} ms"), BarColumn(),
-                  TextColumn("{task.percentage:>5.1f}%"),
-                  TextColumn("{task.fields[rate]:>7.0f} steps/s"),
-                  TextColumn("bonds broken {task.fields[broken]}"),
-                  TextColumn("grains fragmented {task.fields[grains]}"),
-                  TimeElapsedColumn(), TimeRemainingColumn(), console=console,
-                  disable=quiet) as bar:
-        task = bar.add_task("run", total=duration, t=0.0, rate=0.0, broken=0, grains=0)
-        clock = {"t": time.time(), "steps": sim.step_count}
-
-        def update(rec):
-            now = time.time()
-            rate = (sim.step_count - clock["steps"]) / max(now - clock["t"], 1e-9)
-            clock.update(t=now, steps=sim.step_count)
-            bar.update(task, completed=min(sim.time, duration), t=sim.time * 1e3, rate=rate,
-                       broken=rec.series["broken_bonds"][-1],
-                       grains=rec.series["broken_grains"][-1])
-
-        result = run_with_outputs(setup, out, on_sample=update)
+    result = run_with_outputs(setup, out, reporter=reporter)
     steps_rate = result.steps / max(result.wall_time, 1e-9)
     console.print(f"{result.status}: t = {result.sim_time:.6g} s, {result.steps} steps in "
                   f"{result.wall_time:.1f} s ({steps_rate:.0f} steps/s, "
@@ -114,17 +183,41 @@ def run(file: Path = typer.Argument(..., help="scenario TOML file"),
         raise typer.Exit(EXIT_FAILED)
 
 
-@app.command()
+@app.command(cls=_Command)
 def info() -> None:
-    """Versions, threads and where the kernels are cached."""
+    """Versions, threads, numba's threading layer and where the kernels are cached."""
+    import os
+
     import numba
 
     from .io.recorder import versions
+    from .kernel_cache import cache_dir
 
+    out = _console()
     for k, v in versions().items():
-        console.print(f"{k}: {v}", highlight=False)
-    console.print(f"numba threads: {numba.get_num_threads()}; kernels cached beside their modules",
-                  highlight=False)
+        out.print(f"{k}: {v}", highlight=False)
+    folder = numba.config.CACHE_DIR or os.environ.get("NUMBA_CACHE_DIR") or "numba's default"
+    note = "" if str(folder) == str(cache_dir()) else f" (NUMBA_CACHE_DIR; granfrag's own: {cache_dir()})"
+    out.print(f"kernel cache: {folder}{note}", highlight=False)
+    configured = numba.config.THREADING_LAYER
+    out.print(f"numba threads: {numba.get_num_threads()} (of {numba.config.NUMBA_NUM_THREADS}); "
+              f"threading layer: {threading_layer()} (configured: {configured!r})", highlight=False)
+
+
+def threading_layer() -> str:
+    """The threading layer numba uses for parallel kernels ("tbb", "omp" or "workqueue").
+
+    numba picks it when the first parallel kernel runs, so this first runs the engine's (parallel)
+    neighbour search on two elements."""
+    import numba
+    import numpy as np
+
+    from .engine.neighbours import bond_partners, build_pair_list
+
+    none = np.zeros(0, dtype=np.int64)
+    build_pair_list(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), np.full(2, 0.6), 0.1,
+                    bond_partners(2, none, none))
+    return numba.threading_layer()
 
 
 def main() -> None:  # pragma: no cover

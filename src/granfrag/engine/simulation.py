@@ -23,26 +23,6 @@ from .state import Bonds, Elements, Piston, Walls
 from .timestep import TimeStepLimits, resolve_time_step, time_step_limits
 
 
-class _ProgressBar:
-    """A rich progress bar over steps, showing simulated time and broken bonds."""
-
-    def __init__(self, steps: int, sim: "Simulation"):
-        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-        self.sim = sim
-        self.progress = Progress(TextColumn("{task.description}"), BarColumn(),
-                                 TextColumn("{task.fields[status]}"), TimeRemainingColumn())
-        self.task = self.progress.add_task("simulating", total=steps, status="")
-        self.progress.start()
-
-    def update(self, done: int) -> None:
-        status = f"t = {self.sim.time * 1e3:.4g} ms, {self.sim.broken_bond_count} bonds broken"
-        self.progress.update(self.task, completed=done, status=status)
-
-    def close(self) -> None:
-        self.progress.stop()
-
-
 class SimulationError(RuntimeError):
     """The run became unphysical (NaN, an element lost, an overlap beyond bounds)."""
 
@@ -147,30 +127,27 @@ class Simulation:
 
     def run(self, steps: int | None = None, until: float | None = None,
             observers: Sequence[Callable[["Simulation"], None]] = (), every: int = 0,
-            progress: bool = False) -> None:
+            progress: Callable[["Simulation", int, int], None] | None = None) -> None:
         """Run ``steps`` steps or until time ``until`` [s].
 
-        Each observer is called with the simulation every ``every`` steps (and at the end);
-        ``progress`` shows a progress bar with the simulated time and the bonds broken."""
+        Each observer is called with the simulation every ``every`` steps (and at the end).
+        ``progress(sim, done, total)``, if given, is called after every chunk with the steps done
+        so far in this call and the steps asked for (chunks of 1 % of the run when ``every`` is 0);
+        :class:`granfrag.io.progress.SimulationProgress` shows it as a bar or as log lines."""
         if (steps is None) == (until is None):
             raise ValueError("give exactly one of steps= or until=")
         if steps is None:
             steps = max(0, int(math.ceil((until - self.time) / self.dt - 1e-9)))
         chunk = every if every > 0 else (max(1, steps // 100) if progress else steps)
-        bar = _ProgressBar(steps, self) if progress else None
         done = 0
-        try:
-            while done < steps:
-                k = min(chunk, steps - done)
-                self.step(k)
-                done += k
-                for observe in observers:
-                    observe(self)
-                if bar:
-                    bar.update(done)
-        finally:
-            if bar:
-                bar.close()
+        while done < steps:
+            k = min(chunk, steps - done)
+            self.step(k)
+            done += k
+            for observe in observers:
+                observe(self)
+            if progress is not None:
+                progress(self, done, steps)
 
     def _check_sane(self) -> None:
         """Stop with a clear message when the state is no longer physical: NaN, an overlap beyond

@@ -191,13 +191,14 @@ class WallSpec:
 
 def settle(centres: np.ndarray, radius: float, cylinder_radius: float, *, material: Material,
            contact: ContactLaw, gravity, bottom: WallSpec, cylinder: WallSpec, max_time: float,
-           damping: float, speed: float) -> tuple[np.ndarray, str]:
+           damping: float, speed: float, progress=None) -> tuple[np.ndarray, str]:
     """Drop single spheres of ``radius`` [m] from ``centres`` under ``gravity`` [m/s^2] and settle them.
 
     Uses the engine with the grains' ``material``, the ``contact`` law, a bottom plane and the
     cylinder wall, Cundall local damping ``damping`` and dt = "auto"; stops when every speed is
     below ``speed`` [m/s] (after the grains had time to fall) or at ``max_time`` [s].  Returns the
-    centres and a note."""
+    centres and a note.  ``progress(sim, t, max_time)``, if given, is called after every 5 ms
+    simulated (t the simulated time [s])."""
     b = SystemBuilder(gravity=tuple(gravity), contact=contact)
     mat = b.add_material(material)
     b.add_elements(centres, radius, material=mat)
@@ -211,6 +212,8 @@ def settle(centres: np.ndarray, radius: float, cylinder_radius: float, *, materi
     while sim.time < max_time:
         sim.step(chunk)
         vmax = float(np.max(np.linalg.norm(sim.elements.v, axis=1)))
+        if progress is not None:
+            progress(sim, sim.time, max_time)
         if sim.time > 0.5 * fall and vmax < speed:
             break
     else:

@@ -30,6 +30,7 @@ from ..scenario.records import piston_load
 from . import vtk
 from .csv import SeriesCSV, write_table
 from .hdf5 import HDF5Writer
+from .progress import Reporter, SimulationProgress
 
 SERIES = [("time", "s"), ("load", "N"), ("piston_velocity", "m/s"), ("piston_z", "m"),
           ("piston_displacement", "m"), ("reaction", "N"), ("broken_bonds", ""),
@@ -68,7 +69,7 @@ class RunResult:
 class Recorder:
     """Writes the outputs of a :class:`~granfrag.scenario.Setup` into ``out_dir`` (see module doc)."""
 
-    def __init__(self, setup, out_dir, on_sample=None):
+    def __init__(self, setup, out_dir, on_sample=None, reporter: Reporter | None = None):
         from .._version import __version__
 
         self.setup = setup
@@ -77,6 +78,7 @@ class Recorder:
         self.out = Path(out_dir)
         self.kinds = set(scn.output.outputs)
         self.on_sample = on_sample
+        self.reporter = reporter or Reporter(quiet=True)
         self.out.mkdir(parents=True, exist_ok=True)
         self.started = wallclock.time()
         self.steps0 = self.sim.step_count
@@ -261,7 +263,8 @@ class Recorder:
                 self.h5.finish(self.sim, status)
         if "figures" in self.kinds and self.grain_times:
             try:
-                self.figures()
+                with self.reporter.phase("figures"):
+                    self.figures()
             except Exception as exc:  # a figure must never hide the run's own outcome
                 message = (message + "; " if message else "") + f"figures failed: {exc}"
         self.write_run_json(status, message)
@@ -285,19 +288,27 @@ class Recorder:
                              fig_dir / f"snapshot_{t * 1e3:08.4f}ms.png")
 
 
-def run_with_outputs(setup, out_dir, on_sample=None) -> RunResult:
+def run_with_outputs(setup, out_dir, on_sample=None, reporter: Reporter | None = None) -> RunResult:
     """Run ``setup`` for the scenario's duration, writing every output into ``out_dir``.
 
+    ``on_sample(recorder)`` is called after each sample; ``reporter`` (a
+    :class:`~granfrag.io.progress.Reporter`) shows the progress of the run and of the figures.
     Ctrl-C and :class:`~granfrag.engine.simulation.SimulationError` stop the run; the outputs
     written so far are completed (figures, run.json) and the result says how it ended."""
 
     sim, scn = setup.simulation, setup.scenario
-    rec = Recorder(setup, out_dir, on_sample)
+    rec = Recorder(setup, out_dir, on_sample, reporter)
     every = max(1, int(round(scn.series_interval / sim.dt)))
     status, message = "finished", ""
     try:
         rec(sim)  # t = 0
-        sim.run(until=scn.run.duration, observers=[rec], every=every)
+        with rec.reporter.phase("run", total=scn.run.duration) as phase:
+            progress = SimulationProgress(phase, extra=lambda s: {
+                "grains fragmented": rec.series["broken_grains"][-1]}, start_step=sim.step_count)
+            try:
+                sim.run(until=scn.run.duration, observers=[rec], every=every, progress=progress)
+            finally:
+                progress.finish(sim)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {sim.time:.6g} s"
     except SimulationError as exc:

@@ -12,11 +12,12 @@ from . import records
 from .schema import Scenario
 
 
-def grain_centres(scn: Scenario, dry: bool = False) -> Packing:
+def grain_centres(scn: Scenario, dry: bool = False, progress=None) -> Packing:
     """The packing a scenario asks for.
 
     ``dry=True`` only checks that it can be made (for ``poured``: the loose column it is dropped
-    from), without running the engine."""
+    from), without running the engine.  ``progress`` is handed to the settling of a poured
+    packing (:func:`~granfrag.geometry.packing.settle`)."""
     p, g = scn.packing, scn.grains
     rc = scn.container.diameter / 2.0
     seed = scn.packing_seed
@@ -44,6 +45,7 @@ def grain_centres(scn: Scenario, dry: bool = False) -> Packing:
                                      c.bottom.restitution),
                      cylinder=WallSpec(records.wall_material(scn, "cylinder"), c.cylinder.friction,
                                        c.cylinder.restitution),
-                     max_time=p.settle_time, damping=p.settle_damping, speed=p.settle_speed)
+                     max_time=p.settle_time, damping=p.settle_damping, speed=p.settle_speed,
+                     progress=progress)
     frac, top = packing_fraction(x, g.radius, rc)
     return Packing(x, g.radius, rc, "poured", int(seed), frac, top, note)
