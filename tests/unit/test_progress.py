@@ -40,7 +40,8 @@ def test_log_lines_at_interval_with_time_left():
 
 
 def test_fields_computed_only_when_shown():
-    """A field function is called once per line shown, not per update (it may cost a kernel call)."""
+    """A field function is called once per line shown, not per update (it may cost a kernel call):
+    at 10 s, at 20 s and once more for the end line (the state the phase ended in)."""
     clock = FakeClock()
     rep, buf = reporter(clock, interval=10.0)
     calls = []
@@ -48,8 +49,9 @@ def test_fields_computed_only_when_shown():
         for k in range(25):
             clock.now += 1.0
             ph.update(k / 50, lambda: calls.append(1) or {"n": len(calls)})
-    assert len(calls) == 2  # at 10 s and 20 s
-    assert "left at most" in buf.getvalue().splitlines()[1]
+    assert len(calls) == 3
+    lines = buf.getvalue().splitlines()
+    assert "left at most" in lines[1] and lines[-1] == "pouring: done in 0:00:25  n 3"
 
 
 def test_unknown_total_and_stop():

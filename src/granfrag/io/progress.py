@@ -74,6 +74,7 @@ class Phase:
         self.clock = clock
         self.fraction = 0.0
         self.fields: dict[str, str] = {}
+        self._pending = None  # the latest field function not yet shown, for the end line
         self.started = self.last_line = self.last_bar = 0.0
         self._bar = None
         self._task = None
@@ -101,9 +102,12 @@ class Phase:
     def __exit__(self, kind, value, traceback) -> None:
         if self.console is None:
             return
+        if kind is None and self._pending is not None:
+            self._take(self._pending)
         if self._bar is not None:
-            if kind is None and self.total:
-                self._bar.update(self._task, completed=1.0)
+            if kind is None:
+                self._bar.update(self._task, completed=1.0 if self.total else None,
+                                 info="  ".join(f"{k} {v}" for k, v in self.fields.items()))
             self._bar.stop()
             return
         how = "done in" if kind is None else "stopped after"
@@ -127,10 +131,14 @@ class Phase:
         or a function giving one, called only when something is shown)."""
         if fraction is not None:
             self.fraction = min(max(float(fraction), 0.0), 1.0)
-        if self.console is None or not (force or self.due()):
+        if self.console is None:
+            return
+        if not (force or self.due()):
+            self._pending = fields if fields is not None else self._pending
             return
         if fields is not None:
-            self.fields = {k: str(v) for k, v in (fields() if callable(fields) else fields).items()}
+            self._take(fields)
+        self._pending = None
         now = self.clock()
         if self.terminal:
             self.last_bar = now
@@ -140,6 +148,9 @@ class Phase:
         else:
             self.last_line = now
             self._print(self.log_line(now))
+
+    def _take(self, fields) -> None:
+        self.fields = {k: str(v) for k, v in (fields() if callable(fields) else fields).items()}
 
     def time_left(self, now: float) -> float:
         """Estimated wall-clock seconds left [s], from the mean rate so far (nan if unknown)."""
@@ -209,7 +220,7 @@ def simulation_fields(sim) -> dict[str, str]:
 
 class SimulationProgress:
     """The ``progress(sim, done, total)`` callback of ``Simulation.run`` (and of the pouring's
-    settle loop), shown through a :class:`Phase`.
+    settle loop), shown through a :class:`Phase`; the phase's end line shows the last state.
 
     ``done / total`` is the fraction of the phase done; the line adds the steps per second since
     the last line, :func:`simulation_fields` and what ``extra(sim)`` returns (a mapping);
@@ -237,8 +248,3 @@ class SimulationProgress:
         if self.extra is not None:
             out.update({k: str(v) for k, v in self.extra(sim).items()})
         return out
-
-    def finish(self, sim) -> None:
-        """Take the numbers of the final state (shown by the phase's last line)."""
-        if self.phase.console is not None and np.all(np.isfinite(sim.elements.x)):
-            self.phase.fields = self.fields(sim)

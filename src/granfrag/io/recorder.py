@@ -305,10 +305,7 @@ def run_with_outputs(setup, out_dir, on_sample=None, reporter: Reporter | None =
         with rec.reporter.phase("run", total=scn.run.duration) as phase:
             progress = SimulationProgress(phase, extra=lambda s: {
                 "grains fragmented": rec.series["broken_grains"][-1]}, start_step=sim.step_count)
-            try:
-                sim.run(until=scn.run.duration, observers=[rec], every=every, progress=progress)
-            finally:
-                progress.finish(sim)
+            sim.run(until=scn.run.duration, observers=[rec], every=every, progress=progress)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {sim.time:.6g} s"
     except SimulationError as exc:
