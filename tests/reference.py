@@ -1,10 +1,10 @@
 """Slow, obviously-correct numpy references for the engine's pair forces and impact theory.
 
 Everything here loops over *all* element pairs (no neighbour list, no cells) and is written to be
-read against PHYSICS.md section 4, not to be fast.  The tests feed it the engine's own positions and
+read against docs/physics.md section 4, not to be fast.  The tests feed it the engine's own positions and
 velocities and compare the results.
 
-Contact law (PHYSICS.md section 4; Jiang 2014 eqs. 4-7; Tsuji et al. 1992), n the unit normal from
+Contact law (docs/physics.md section 4; Jiang 2014 eqs. 4-7; Tsuji et al. 1992), n the unit normal from
 i to j, delta = r_i + r_j - d > 0:
 
     F_n  = max(K delta^1.5 + alpha sqrt(m* K) delta^0.25 d(delta)/dt, 0),   K = 4/3 E* sqrt(R*)

@@ -1,4 +1,5 @@
-"""A long-wavelength pulse travels along a bonded chain at c = 2 r sqrt(k_n / m) (PHYSICS.md 7).
+"""A long-wavelength pulse travels along a bonded chain at c = 2 r sqrt(k_n / m)
+(docs/physics.md section 7).
 
 A chain of equal elements (spacing a = 2 r) joined by normal springs k_n is the monatomic lattice
 with dispersion omega = 2 sqrt(k_n/m) sin(k a / 2): phase and group velocities tend to

@@ -1,5 +1,5 @@
 """Bond failure: tension cut-off (with and without strain-rate factors), Mohr-Coulomb shear at two
-normal loads, compression cap; the mode and forces recorded (PHYSICS.md section 3).
+normal loads, compression cap; the mode and forces recorded (docs/physics.md section 3).
 
 The elements are made very heavy (1e12 kg) so that the bond forces do not change their prescribed
 velocities (relative change < 1e-9): the bond is loaded at a constant rate.  A bond is checked

@@ -1,6 +1,6 @@
 """Vibration modes of a bonded pair of equal elements and energy of a vibrating grain.
 
-PHYSICS.md sections 2 and 7.  Two elements of mass m, radius r, one bond (k_n, k_s), no gravity:
+docs/physics.md sections 2 and 7.  Two elements of mass m, radius r, one bond (k_n, k_s), no gravity:
 
 * normal (breathing) mode: reduced mass m/2, omega_n = sqrt(2 k_n / m);
 * shear + rotation mode: with s = (u_j - u_i) - r (theta_i + theta_j) the tangential slip of the

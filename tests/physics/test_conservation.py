@@ -1,4 +1,4 @@
-"""Conservation laws of the engine (PHYSICS.md section 7; issue 2 point 7).
+"""Conservation laws of the engine (docs/physics.md section 7; issue 2 point 7).
 
 - Internal contact forces conserve linear momentum sum m v and angular momentum
   sum (x m v + I w) to round-off: pair forces are equal and opposite, and the torques use levers that

@@ -1,4 +1,5 @@
-"""Objectivity: a rigidly spinning bonded grain creates no spurious bond forces (PHYSICS.md 2, 7).
+"""Objectivity: a rigidly spinning bonded grain creates no spurious bond forces 
+(docs/physics.md sections 2, 7).
 
 In a rigid rotation at omega every contact point moves with the body: v_rel = (v_j - v_i) -
 (r_i w_i + r_j w_j) x n = omega x (x_j - x_i) - 2 r omega x n = 0, and the stored shear spring is

@@ -1,4 +1,5 @@
-"""A single bonded grain crushed between two plates breaks into fragments (PHYSICS.md 3, 6).
+"""A single bonded grain crushed between two plates breaks into fragments 
+(docs/physics.md sections 3, 6).
 
 A 57-element hcp grain (R = 5 mm, r = 1 mm, the paper's strengths 1.2 / 3.6 / 1.8 kN, no rate
 dependence so that each recorded break can be checked exactly) sits on a fixed rigid plate; a

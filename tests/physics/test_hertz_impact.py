@@ -1,4 +1,5 @@
-"""Elastic Hertz impacts against Chung & Ooi (2011) benchmark tests 1 and 2 (PHYSICS.md section 7).
+"""Elastic Hertz impacts against Chung & Ooi (2011) benchmark tests 1 and 2
+(docs/physics.md section 7).
 
 Chung, Y.C. & Ooi, J.Y., "Benchmark tests for verifying discrete element modelling codes at particle
 impact level", Granular Matter 13:643-656 (2011).  With e = 1, no friction and no gravity, Hertz

@@ -1,6 +1,6 @@
 """Small-strain stiffness of a bonded fcc block along [100] against the lattice's exact constants.
 
-Derivation (PHYSICS.md sections 2 and 7).  fcc with nearest-neighbour spacing a = 2 r, volume per
+Derivation (docs/physics.md sections 2 and 7).  fcc with nearest-neighbour spacing a = 2 r, volume per
 element V = a^3 / sqrt(2), 12 bonds along n = (+-1, +-1, 0)/sqrt(2) and permutations.  Under a
 uniform small strain e (no element spin, by symmetry) a bond's normal spring stretches by
 a (n.e.n) and its shear spring by the tangential part of a e n, so the energy density is

@@ -1,6 +1,6 @@
 """The Verlet-list engine against a brute-force all-pairs reference, and thread-count independence.
 
-The reference (tests/reference.py) evaluates the contact law of PHYSICS.md section 4 over every pair
+The reference (tests/reference.py) evaluates the contact law of docs/physics.md section 4 over every pair
 with plain numpy and keeps its own tangential springs; it is fed the engine's positions and
 half-step velocities each step, so the two must agree to round-off as long as the neighbour list
 misses no contact and carries every tangential history through its rebuilds.

@@ -1,4 +1,4 @@
-"""Oblique impact of a sphere on a plane in the sliding regime (PHYSICS.md section 7).
+"""Oblique impact of a sphere on a plane in the sliding regime (docs/physics.md section 7).
 
 Rigid-body impact theory (Maw, Barber & Fawcett 1976; Thornton et al. 2013): a sphere of radius R
 hitting a plane with normal speed v_n and tangential speed v_t, no initial spin, slides during the

@@ -1,4 +1,4 @@
-"""The force-driven piston of PHYSICS.md section 5: m_p z'' = -F_load(t) + R + m_p g.
+"""The force-driven piston of docs/physics.md section 5: m_p z'' = -F_load(t) + R + m_p g.
 
 A piston plate pressed by a constant load onto one soft sphere resting on the floor."""
 import math

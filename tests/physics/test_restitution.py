@@ -1,4 +1,4 @@
-"""Coefficient of restitution of the Tsuji-damped Hertz contact (PHYSICS.md sections 4 and 7).
+"""Coefficient of restitution of the Tsuji-damped Hertz contact (docs/physics.md sections 4 and 7).
 
 With F_n = max(K delta^1.5 + alpha(e) sqrt(m* K) delta^0.25 d(delta)/dt, 0) the restitution
 e = -v_n' / v_n depends on alpha only, not on the impact speed v_n, the masses or the stiffness

@@ -1,6 +1,6 @@
 """The hertz_mindlin pair kernel on hand-computed two-body fixtures, and the restitution mapping.
 
-Kernel (PHYSICS.md section 4), n from i to j, v the velocity of j's contact point relative to i's:
+Kernel (docs/physics.md section 4), n from i to j, v the velocity of j's contact point relative to i's:
 
     F_n = max(K delta^1.5 + alpha sqrt(m* K) delta^0.25 (-v.n), 0),   K = 4/3 E* sqrt(R*)
     xi <- rot(xi) + v_t dt,   F_t = -k_t xi - alpha sqrt(m* k_t) v_t,   k_t = 8 G* sqrt(R* delta)

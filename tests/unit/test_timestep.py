@@ -1,4 +1,4 @@
-"""The critical time step and its enforcement (PHYSICS.md section 5).
+"""The critical time step and its enforcement (docs/physics.md section 5).
 
     dt_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766),   dt_b = sqrt(m / k_n),
     refused above SAFE_FRACTION x min(dt_R, dt_b); "auto" = AUTO_FRACTION x min(dt_R, dt_b).

@@ -1,4 +1,4 @@
-"""Fragments of bonded grains, read from which bonds survive (PHYSICS.md section 6).
+"""Fragments of bonded grains, read from which bonds survive (docs/physics.md section 6).
 
 A fragment is a connected set of elements of one grain joined by intact bonds (connected components
 of the grain's intact-bond graph; a grain starts as one fragment).  An element that had bonds and

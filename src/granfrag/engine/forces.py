@@ -112,7 +112,7 @@ def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, k
                 element_start, element_index, bond_start, e_star, g_star, alpha, mu, kt_model,
                 kt_const, time, dt):
     """Zero the force and torque of every element, then add the spring forces of the intact bonds,
-    check their failure (PHYSICS.md sections 2-3), and add the contact forces of broken ones.
+    check their failure (docs/physics.md sections 2-3), and add the contact forces of broken ones.
 
     Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
     sums its bonds in stored order.  Returns the number of bonds broken in this call.

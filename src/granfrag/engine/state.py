@@ -216,7 +216,8 @@ class Walls:
 class Piston:
     """A rigid plate with one degree of freedom (vertical), acting as wall ``wall``.
 
-    m_p z'' = -F_load(t) + R_z + m_p g_z, R_z the bed's reaction on the plate (PHYSICS.md section 5).
+    m_p z'' = -F_load(t) + R_z + m_p g_z, R_z the bed's reaction on the plate (docs/physics.md
+    section 5).
     In velocity mode the plate's vertical velocity follows ``values`` instead.
 
     Attributes

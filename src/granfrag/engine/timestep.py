@@ -1,4 +1,4 @@
-"""The critical time step of an explicit DEM integration (PHYSICS.md section 5).
+"""The critical time step of an explicit DEM integration (docs/physics.md section 5).
 
 Two limits: the Rayleigh-wave time of an element (Li et al. 2005; Thornton 2015, 2.6)
 
@@ -7,9 +7,9 @@ Two limits: the Rayleigh-wave time of an element (Li et al. 2005; Thornton 2015,
 with rho the element's own density m / (4/3 pi r^3), and the period scale of the stiffest bond,
 dt_b = min(sqrt(m / k_n), sqrt(I / (k_s r^2))) = min(sqrt(m / k_n), sqrt(0.4 m / k_s)) with m the
 lighter element: the second term is the rotation of an element against its shear springs, which
-is the fastest mode once k_s > 0.4 k_n (PHYSICS.md section 5 names only sqrt(m/k_n); an element
-whose 12 bonds all twist it in phase has omega^2 = 40 k_s / m).  A dt above SAFE_FRACTION of the smaller is refused;
-``"auto"`` picks AUTO_FRACTION of it.
+is the fastest mode once k_s > 0.4 k_n (the AMENDED bond time of docs/physics.md section 5; an
+element whose 12 bonds all twist it in phase has omega^2 = 40 k_s / m).  A dt above SAFE_FRACTION
+of the smaller is refused; ``"auto"`` picks AUTO_FRACTION of it.
 """
 from __future__ import annotations
 

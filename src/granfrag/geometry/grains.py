@@ -1,11 +1,11 @@
 """Bonded grains: spheres of radius R filled with a lattice of elements joined by bonds.
 
-PHYSICS.md section 1.  Every grain is the same template (``sphere_lattice``), rotated (a uniform
-random rotation per grain from ``seed``, or aligned with the axes) and translated to its centre.
-Touching elements (d <= 2 r (1 + 1e-6)) are bonded; rotations keep distances, so the template's
-bond list serves every grain.
+docs/physics.md section 1.  Every grain is the same template (``sphere_lattice``), rotated (a
+uniform random rotation per grain from ``seed``, or aligned with the axes) and translated to its
+centre.  Touching elements (d <= 2 r (1 + 1e-6)) are bonded; rotations keep distances, so the
+template's bond list serves every grain.
 
-Element mass (DECISION, PHYSICS.md section 1): with ``element_density = "grain"`` (default) the
+Element mass (DECISION, docs/physics.md section 1): with ``element_density = "grain"`` (default) the
 grain's mass M = rho_g 4/3 pi R^3 is conserved, each of its k elements getting M / k (57 hcp
 elements fill 57 (r/R)^3 = 45.6 % of the grain at R/r = 5); ``"material"`` gives each element
 rho 4/3 pi r^3 with the material's density.  Inertia is the builder's I = 2/5 m r^2.

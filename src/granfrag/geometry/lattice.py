@@ -1,4 +1,4 @@
-"""Regular packings of equal elements filling a spherical grain (PHYSICS.md section 1).
+"""Regular packings of equal elements filling a spherical grain (docs/physics.md section 1).
 
 A grain of radius R is filled with elements of radius r on a lattice of nearest-neighbour spacing
 a = 2 r (touching elements), centred on a lattice site at the grain centre, keeping every element
@@ -26,7 +26,7 @@ LATTICES = ("hcp", "fcc", "cubic")
 
 #: Relative tolerance on |c| + r <= R that lets the outer shell touch the boundary.
 BOUNDARY_TOLERANCE = 1e-9
-#: Relative tolerance on d <= 2 r for two elements to count as touching (PHYSICS.md section 1).
+#: Relative tolerance on d <= 2 r for two elements to count as touching (docs/physics.md section 1).
 TOUCH_TOLERANCE = 1e-6
 
 
@@ -157,7 +157,7 @@ def touching_pairs(offsets, element_radius: float, tolerance: float = TOUCH_TOLE
     element_radius : float
         r [m].
     tolerance : float
-        Relative tolerance on the contact distance (default 1e-6, PHYSICS.md section 1).
+        Relative tolerance on the contact distance (default 1e-6, docs/physics.md section 1).
 
     Returns
     -------

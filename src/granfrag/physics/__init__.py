@@ -3,5 +3,5 @@
 Modules:
     materials    elastic constants and the effective (pair) moduli of Hertz theory
     restitution  the damping coefficient that gives a target coefficient of restitution
-    contact      Hertz-Mindlin contact with Coulomb friction (PHYSICS.md section 4)
+    contact      Hertz-Mindlin contact with Coulomb friction (docs/physics.md section 4)
 """

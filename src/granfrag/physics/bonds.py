@@ -1,4 +1,4 @@
-"""Breakable spring bonds between the elements of a grain (PHYSICS.md sections 2 and 3).
+"""Breakable spring bonds between the elements of a grain (docs/physics.md sections 2 and 3).
 
 A bond joins elements i and j (n from i to j, d = |x_j - x_i|, rest length d0) with
 

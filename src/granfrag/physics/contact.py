@@ -1,4 +1,4 @@
-"""Hertz-Mindlin contact with a Tsuji dashpot and Coulomb friction (PHYSICS.md section 4).
+"""Hertz-Mindlin contact with a Tsuji dashpot and Coulomb friction (docs/physics.md section 4).
 
 For overlap delta = r_i + r_j - d > 0 along the unit normal n (from i to j):
 
@@ -33,7 +33,7 @@ class ContactLaw:
     Parameters
     ----------
     restitution : float
-        Normal coefficient of restitution e in (0, 1] (PHYSICS.md default 0.5).
+        Normal coefficient of restitution e in (0, 1] (default 0.5, docs/physics.md section 4).
     friction : float
         Coulomb friction coefficient mu >= 0 between elements (the paper: 0.1).
     tangential : str

@@ -6,8 +6,8 @@ T = (m* / (K v0^0.5))^0.4 turns the collision into the parameter-free problem
 
     s'' = -max(s^1.5 + alpha s^0.25 s', 0),     s(0) = 0,  s'(0) = 1,
 
-whose exit speed is e.  The max() is the no-attraction clipping of PHYSICS.md section 4: once the
-total force would pull, the spheres coast apart at constant speed.  We integrate this problem with
+whose exit speed is e.  The max() is the no-attraction clipping of docs/physics.md section 4: once
+the total force would pull, the spheres coast apart at constant speed.  We integrate this problem with
 RK4 and invert e(alpha) by bisection; Thornton et al. (2013, Powder Technol. 233) tabulate the
 same mapping, which this one reproduces.
 """

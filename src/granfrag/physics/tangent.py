@@ -2,7 +2,7 @@
 
 A shear spring (bond or contact) is a 3-vector in the plane normal to n.  When n turns between
 steps, the stored vector is turned into the new plane by removing its n component and restoring its
-length (PHYSICS.md sections 2 and 4), which keeps the spring objective under rigid rotations.
+length (docs/physics.md sections 2 and 4), which keeps the spring objective under rigid rotations.
 """
 from __future__ import annotations
 

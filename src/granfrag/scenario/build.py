@@ -1,7 +1,7 @@
 """From a validated :class:`~granfrag.scenario.schema.Scenario` to a ready :class:`~granfrag.engine.simulation.Simulation`.
 
-The crushing set-up of PHYSICS.md section 5: grain centres from the packing, each grain filled with
-bonded elements, a bottom plane at z = 0 (normal +z), the inner surface of a vertical cylinder of
+The crushing set-up of docs/physics.md section 5: grain centres from the packing, each grain filled
+with bonded elements, a bottom plane at z = 0 (normal +z), the inner surface of a vertical cylinder of
 the container's diameter, and the piston: a plane with normal -z resting ``piston.gap`` above the
 highest grain, a rigid plate of mass m_p driven by the load table (force, or pressure x pi D^2/4)
 and the bed's reaction, m_p z'' = -F_load(t) + R_z - m_p g, or by a prescribed velocity.
