@@ -82,3 +82,18 @@ def test_quiet_prints_nothing():
 def test_clock_text():
     assert clock_text(3725.4) == "1:02:05"
     assert clock_text(float("nan")) == "?"
+
+
+def test_lines_keep_coming_without_updates():
+    """A phase that never calls update (compiling, drawing) still prints a line per interval:
+    0.6 s at a 0.2 s interval gives 2 or 3 lines between the start and the end."""
+    import time
+
+    buf = io.StringIO()
+    rep = Reporter(Console(file=buf, width=300), terminal=False, interval=0.2)
+    with rep.phase("building the bed"):
+        time.sleep(0.6)
+    lines = buf.getvalue().splitlines()
+    assert lines[0] == "building the bed: started" and lines[-1].startswith("building the bed: done in")
+    assert 2 <= len(lines) - 2 <= 3, lines
+    assert all(s.startswith("building the bed:  elapsed 0:00:0") for s in lines[1:-1])

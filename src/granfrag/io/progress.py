@@ -20,6 +20,7 @@ a plain ``progress(sim, done, total)`` callback between its compiled chunks, and
 from __future__ import annotations
 
 import math
+import threading
 import time
 from typing import Callable, Mapping
 
@@ -78,6 +79,9 @@ class Phase:
         self.started = self.last_line = self.last_bar = 0.0
         self._bar = None
         self._task = None
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._ticker = None
 
     # --- life ---------------------------------------------------------------------------------
     def __enter__(self) -> "Phase":
@@ -97,11 +101,27 @@ class Phase:
             self._bar.start()
         else:
             self._print(f"{self.name}: started")
+            if self.interval > 0:  # lines keep coming while a step without updates runs
+                self._ticker = threading.Thread(target=self._tick, daemon=True)
+                self._ticker.start()
         return self
+
+    def _tick(self) -> None:
+        """Print the latest line every ``interval`` seconds in which no update printed one (a
+        phase that cannot report its fraction, such as compiling kernels or drawing figures)."""
+        while not self._stop.wait(min(self.interval, 1.0)):
+            with self._lock:
+                now = self.clock()
+                if now - self.last_line >= self.interval:
+                    self.last_line = now
+                    self._print(self.log_line(now))
 
     def __exit__(self, kind, value, traceback) -> None:
         if self.console is None:
             return
+        if self._ticker is not None:
+            self._stop.set()
+            self._ticker.join()
         if kind is None and self._pending is not None:
             self._take(self._pending)
         if self._bar is not None:
@@ -146,8 +166,9 @@ class Phase:
             self._bar.update(self._task, completed=self.fraction if self.total else None,
                              info=info)
         else:
-            self.last_line = now
-            self._print(self.log_line(now))
+            with self._lock:
+                self.last_line = now
+                self._print(self.log_line(now))
 
     def _take(self, fields) -> None:
         self.fields = {k: str(v) for k, v in (fields() if callable(fields) else fields).items()}
