@@ -120,7 +120,8 @@ def test_python_api(tmp_path):
 
 def test_interrupted_run_keeps_outputs(tmp_path, monkeypatch):
     """A KeyboardInterrupt mid-run: exit 130, run.json says 'interrupted', results.h5 and the pvd are
-    readable and hold the samples written before the stop."""
+    readable and hold the samples written before the stop; every figure is written, the bed is drawn
+    as it was at the stop, and run.json gives the stop time and the snapshot (3e-4 s) never reached."""
     from granfrag.engine.simulation import Simulation
 
     (tmp_path / "tiny.toml").write_text(TINY)
@@ -144,3 +145,19 @@ def test_interrupted_run_keeps_outputs(tmp_path, monkeypatch):
     assert len(read_pvd(out / "bed.pvd")) >= 1
     header, rows = read_csv(out / "timeseries.csv")
     assert len(rows) >= 2
+    stop = info["stopped_at_s"]
+    assert 0.0 < stop < 3e-4
+    assert info["snapshots"]["requested_s"] == [3e-4]
+    assert info["snapshots"]["missing_s"] == [3e-4]
+    [drawn] = info["snapshots"]["drawn"]
+    assert drawn["requested_s"] == drawn["sampled_s"] == pytest.approx(stop)
+    assert drawn["file"].startswith("figures/snapshot_stopped_")
+    expected = {"figures/load_piston.png", "figures/broken_bonds.png",
+                "figures/grain_fragmentation.png", "figures/fragment_sizes.png", drawn["file"]}
+    assert set(info["figures"]) == expected
+    on_disk = {str(p.relative_to(out)) for p in (out / "figures").iterdir()}
+    assert on_disk == expected  # and no temporary file left behind
+    for name in expected:
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    # the 4 grains sit in one layer (all "bottom" by layer_of): one grain drawn
+    assert list(info["figure_grains"]) == ["bottom"]

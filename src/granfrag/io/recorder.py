@@ -4,10 +4,11 @@ A :class:`Recorder` is called between compiled chunks.  At each sample (``output
 analyses the fragments and appends a row to timeseries.csv and results.h5; at each frame
 (``output.frame_interval``) it writes frames/bed_<k>.vtp, frames/piston_<k>.vtp and the frame into
 results.h5, and rewrites bed.pvd, container.pvd and grains.csv; at each snapshot time it keeps a
-copy of the positions and damage, drawn as figures/snapshot_<t>.png at the end (matplotlib never
-holds up the run).  :meth:`Recorder.finish` writes the last sample, grains.csv, the bond failures,
+copy of the positions and damage, drawn as figures/snapshot_<t>ms.png at the end (matplotlib never
+holds up the run; <t> is the time asked for).  :meth:`Recorder.finish` writes the last sample, grains.csv, the bond failures,
 the figures and run.json, and is called even when the run stops early (Ctrl-C, an unstable run),
-so every output written before the stop stays readable.
+so every output written before the stop stays readable: the figures mark the stop on their time
+axes, the bed is drawn as it was at the stop, and run.json lists the snapshots the run never reached.
 """
 from __future__ import annotations
 
@@ -93,7 +94,12 @@ class Recorder:
         self.next_sample = 0.0
         self.next_frame = 0.0
         self.snapshots = sorted(scn.snapshot_times)
-        self.snapshot_states: list[tuple] = []  # (time, x, damage, piston z), drawn at the end
+        self.snapshot_states: list[dict] = []  # drawn at the end
+        self.snapshots_drawn: list[dict] = []
+        self.snapshots_missing: list[float] = []
+        self.stopped_at: float | None = None
+        self.figure_files: list[str] = []
+        self.chosen_grains: dict = {}
         self.layers = layer_of(setup.packing.centres)
         self.frames: list[tuple[float, int]] = []
         self.report = None
@@ -133,8 +139,7 @@ class Recorder:
             while self._due(self.next_frame):
                 self.next_frame += self.scn.frame_interval
         while take_snap and self.snapshots and self._due(self.snapshots[0]):
-            self.snapshots.pop(0)
-            self._snapshot()
+            self._snapshot(self.snapshots.pop(0))
         if self.on_sample is not None and take_sample:
             self.on_sample(self)
 
@@ -222,9 +227,19 @@ class Recorder:
             entries += [(t, 0, f"frames/piston_{j:05d}.vtp"), (t, 1, "frames/cylinder.vtp")]
         vtk.write_pvd(self.out / "container.pvd", entries)
 
-    def _snapshot(self) -> None:
+    def _snapshot(self, requested: float, name: str | None = None, stopped: str = "") -> None:
+        """Keep the state for the snapshot asked for at ``requested`` [s] (drawn at the end)."""
+        from ..viz.snapshots import snapshot_name
+
         z, _ = self.piston_state()
-        self.snapshot_states.append((self.sim.time, self.sim.elements.x.copy(), self.damage(), z))
+        rep, b = self.report, self.sim.bonds
+        broken = int(np.count_nonzero(b.intact == 0))
+        note = (f"{rep.broken_grains} of {rep.grain_count} grains broken, "
+                f"{100.0 * broken / max(b.count, 1):.1f} % of {b.count} bonds broken")
+        self.snapshot_states.append({"requested": requested, "time": self.sim.time,
+                                     "x": self.sim.elements.x.copy(), "damage": self.damage(),
+                                     "piston_z": z, "note": note, "stopped": stopped,
+                                     "file": name or snapshot_name(requested)})
 
     # --- the end ----------------------------------------------------------------------------
     def write_run_json(self, status: str, message: str) -> None:
@@ -243,7 +258,16 @@ class Recorder:
                 "wall_time_s": wall,
                 "element_steps_per_s": self.sim.elements.count * steps / wall if wall > 0 else None,
                 "broken_bonds": int(np.count_nonzero(self.sim.bonds.intact == 0)),
-                "frames": len(self.frames)}
+                "broken_grains": int(np.count_nonzero(~np.isnan(self.broken_at))),
+                "broken_grain_ids": [int(i) for i in self.setup.grains.grain_ids[
+                    ~np.isnan(self.broken_at)]],
+                "frames": len(self.frames),
+                "stopped_at_s": self.stopped_at,
+                "snapshots": {"requested_s": sorted(self.scn.snapshot_times),
+                              "drawn": self.snapshots_drawn,
+                              "missing_s": self.snapshots_missing},
+                "figure_grains": self.chosen_grains,
+                "figures": self.figure_files}
         path = self.out / "run.json"
         tmp = path.with_name("run.json.tmp")
         tmp.write_text(json.dumps(info, indent=2, default=float))
@@ -261,31 +285,74 @@ class Recorder:
             self.h5.flush()  # the buffered samples hold finite values even when the state does not
             if sane:
                 self.h5.finish(self.sim, status)
-        if "figures" in self.kinds and self.grain_times:
-            try:
-                with self.reporter.phase("figures"):
-                    self.figures()
-            except Exception as exc:  # a figure must never hide the run's own outcome
-                message = (message + "; " if message else "") + f"figures failed: {exc}"
+        if status != "finished":
+            self.stopped_at = float(self.sim.time if sane or not self.grain_times
+                                    else self.grain_times[-1])
+        if "figures" in self.kinds:
+            if sane and self.report is not None:
+                while self.snapshots and self._due(self.snapshots[0]):
+                    self._snapshot(self.snapshots.pop(0))
+                if self.stopped_at is not None:  # the bed as it was when the run stopped
+                    from ..viz.style import ms_label
+
+                    self._snapshot(self.sim.time, f"snapshot_stopped_{ms_label(self.sim.time)}ms.png",
+                                   stopped=status)
+            self.snapshots_missing = [float(t) for t in self.snapshots]
+            if self.grain_times:
+                try:
+                    with self.reporter.phase("figures"):
+                        failed = self.figures()
+                except Exception as exc:  # a figure must never hide the run's own outcome
+                    failed = [repr(exc)]
+                if failed:
+                    message = ((message + "; " if message else "") + "figures failed: "
+                               + "; ".join(failed))
         self.write_run_json(status, message)
 
-    def figures(self) -> None:
+    def figures(self) -> list[str]:
+        """Draw every figure into figures/ (each written atomically); returns what failed."""
         from ..viz import figures as fg
 
         fig_dir = self.out / "figures"
-        fg.plot_load(self.series, fig_dir / "load_piston.png", self.scn.piston.drive,
-                     self.sim.max_overlap)
+        duration, stop = self.scn.run.duration, self.stopped_at
+        failed: list[str] = []
+
+        def draw(name, fn, *args, **kw):
+            try:
+                out = fn(*args, **kw)
+            except Exception as exc:  # one figure's failure must not cost the others
+                failed.append(f"{name}: {exc!r}")
+                return None
+            self.figure_files.append(f"figures/{name}")
+            return out
+
+        draw("load_piston.png", fg.plot_load, self.series, fig_dir / "load_piston.png", duration,
+             self.scn.piston.drive, self.sim.max_overlap, stop=stop)
         b = self.sim.broken_bonds()
-        fg.plot_broken_bonds(b["time"], b["mode"], self.sim.bonds.count, self.sim.time,
-                             fig_dir / "broken_bonds.png")
-        fg.plot_grain_fragmentation(self.grain_times, np.array(self.grain_intact),
-                                    np.array(self.grain_fragments), self.setup.packing.centres,
-                                    fig_dir / "grain_fragmentation.png")
+        draw("broken_bonds.png", fg.plot_broken_bonds, b["time"], b["mode"], self.sim.bonds.count,
+             duration, fig_dir / "broken_bonds.png", stop=stop)
+        reps = draw("grain_fragmentation.png", fg.plot_grain_fragmentation, self.grain_times,
+                    np.array(self.grain_intact), np.array(self.grain_fragments),
+                    self.setup.packing.centres, self.layers, fig_dir / "grain_fragmentation.png",
+                    duration, grain_ids=self.setup.grains.grain_ids, stop=stop)
+        ids = self.setup.grains.grain_ids
+        self.chosen_grains = {k: {"grain": int(ids[row]), "fragmented": bool(broke)}
+                              for k, (row, broke) in (reps or {}).items()}
         if self.report is not None:
-            fg.plot_fragment_sizes(self.report, fig_dir / "fragment_sizes.png")
-        for t, x, damage, z in self.snapshot_states:
-            fg.plot_snapshot(x, damage, t, self.scn.container.diameter / 2.0, z,
-                             fig_dir / f"snapshot_{t * 1e3:08.4f}ms.png")
+            draw("fragment_sizes.png", fg.plot_fragment_sizes, self.report,
+                 fig_dir / "fragment_sizes.png", time=self.grain_times[-1],
+                 stopped=stop is not None)
+        radius = self.sim.elements.radius
+        for snap in self.snapshot_states:
+            draw(snap["file"], fg.plot_snapshot, snap["x"], radius, snap["damage"],
+                        snap["requested"], self.scn.container.diameter / 2.0,
+                        self.setup.piston_start, snap["piston_z"], fig_dir / snap["file"],
+                        sample_time=snap["time"], note=snap["note"], stopped=snap["stopped"])
+            if f"figures/{snap['file']}" in self.figure_files:
+                self.snapshots_drawn.append({"requested_s": snap["requested"],
+                                             "sampled_s": snap["time"],
+                                             "file": f"figures/{snap['file']}"})
+        return failed
 
 
 def run_with_outputs(setup, out_dir, on_sample=None, reporter: Reporter | None = None) -> RunResult:

@@ -1,0 +1,113 @@
+"""The figure helpers: atomic files, spheres rendered to scale with the nearest in front, the choice
+of the grains drawn per third, the mark of a stopped run, and the snapshot file names."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
+
+from granfrag.viz.render import render_spheres, view_basis
+from granfrag.viz.save import save_figure
+from granfrag.viz.snapshots import snapshot_name
+from granfrag.viz.style import mark_stop
+from granfrag.viz.timeseries import representative_grains
+
+
+def _figure():
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.plot([0, 1], [0, 1])
+    return fig
+
+
+def test_save_figure_replaces_the_file(tmp_path):
+    path = tmp_path / "a.png"
+    path.write_bytes(b"old")
+    save_figure(_figure(), path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png"]
+
+
+def test_failed_savefig_leaves_the_old_file(tmp_path, monkeypatch):
+    """savefig writes half a file into the temporary and raises: the old file is intact, no
+    temporary file remains, the error propagates, and the figure is closed."""
+    path = tmp_path / "load.png"
+    save_figure(_figure(), path)
+    old = path.read_bytes()
+
+    def broken(self, fname, **kw):
+        with open(fname, "wb") as fh:
+            fh.write(b"\x89PNG\r\n half")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(Figure, "savefig", broken)
+    fig = _figure()
+    with pytest.raises(OSError, match="disk full"):
+        save_figure(fig, path)
+    assert path.read_bytes() == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["load.png"]
+    assert not plt.fignum_exists(fig.number)
+
+
+def test_sphere_drawn_to_scale():
+    """A sphere of radius r = 1 mm on a 0.02 mm grid covers pi (r/p)^2 = 7854 pixels (within
+    1 %), centred where its centre projects; the shading is brightest towards the light."""
+    r, p = 1e-3, 2e-5
+    x = np.array([[0.3e-3, 5.0, -0.2e-3]])  # y is the depth seen from -y: irrelevant to the disc
+    img = render_spheres(x, r, np.array([[0.5, 0.5, 0.5]]), view_basis(-90.0, 0.0),
+                         (-2e-3, 2e-3, -2e-3, 2e-3), p)
+    assert img.shape == (200, 200, 4)
+    covered = img[..., 3] > 0
+    assert covered.sum() == pytest.approx(np.pi * (r / p) ** 2, rel=0.01)
+    rows, cols = np.nonzero(covered)
+    u = -2e-3 + (cols.mean() + 0.5) * p
+    w = 2e-3 - (rows.mean() + 0.5) * p
+    assert u == pytest.approx(0.3e-3, abs=p) and w == pytest.approx(-0.2e-3, abs=p)
+    lum = img[..., 0]
+    assert lum[rows.min() + 15, cols.min() + 30] > lum[rows.max() - 15, cols.max() - 30]
+
+
+def test_nearer_sphere_in_front():
+    """Two equal spheres overlapping on screen: the one nearer the viewer (seen from -y, the one
+    with smaller y) colours the pixels they share, whatever their order in the input."""
+    r, p = 1e-3, 5e-5
+    basis = view_basis(-90.0, 0.0)
+    ext = (-3e-3, 3e-3, -2e-3, 2e-3)
+    red, blue = [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]
+    for order in (slice(None), slice(None, None, -1)):
+        x = np.array([[-0.5e-3, -1e-3, 0.0], [0.5e-3, 1e-3, 0.0]])[order]
+        rgb = np.array([red, blue])[order]
+        img = render_spheres(x, r, rgb, basis, ext, p)
+        mid = img[40, 60]  # screen (0, 0): covered by both discs
+        assert mid[3] == 1.0 and mid[0] > 0.3 and mid[2] < 0.01  # red, bar the white highlight
+
+
+def test_representative_grains_prefers_fragmented_grains():
+    """Per third: the fragmented grain nearest the axis, else the most damaged one."""
+    c = np.array([[0.0, 0.0, 1.0], [3.0, 4.0, 1.0], [6.0, 0.0, 1.0],   # bottom
+                  [0.0, 1.0, 5.0], [0.0, 2.0, 5.0]])                    # top
+    layers = np.array(["bottom"] * 3 + ["top"] * 2)
+    fragments = np.array([1, 2, 3, 1, 1])
+    damage = np.array([0.0, 0.3, 0.4, 0.1, 0.6])
+    assert representative_grains(c, layers, fragments, damage) == {"bottom": (1, True),
+                                                                   "top": (4, False)}
+
+
+def test_mark_stop():
+    """Time axis 0 .. duration in ms; the stop is a line at the stop time."""
+    fig, ax = plt.subplots()
+    mark_stop(ax, 1.2e-3, 3e-3)
+    assert ax.get_xlim() == pytest.approx((0.0, 3.0))
+    assert [line.get_xdata()[0] for line in ax.get_lines()] == pytest.approx([1.2])
+    assert ax.get_legend_handles_labels()[1] == ["run stopped at 1.2 ms"]
+    fig2, ax2 = plt.subplots()
+    mark_stop(ax2, None, 3e-3)
+    assert not ax2.get_lines()
+    plt.close("all")
+
+
+@pytest.mark.parametrize("t, name", [(0.0, "snapshot_0.0ms.png"), (1e-3, "snapshot_1.0ms.png"),
+                                     (1.5e-3, "snapshot_1.5ms.png"), (2.5e-4, "snapshot_0.25ms.png")])
+def test_snapshot_name_uses_the_requested_time(t, name):
+    assert snapshot_name(t) == name
