@@ -22,7 +22,8 @@ from matplotlib.colors import Normalize  # noqa: E402
 
 AZIMUTH, ELEVATION = -60.0, 20.0
 SUPERSAMPLE = 2
-PANEL_HEIGHT_IN = 4.4
+MAX_HEIGHT_IN, MAX_WIDTH_IN = 5.2, 9.5  # the two panels' largest height, and their width together
+BAND_IN = 0.15  # least thickness of the walls drawn in the cut [in]
 WALL_GREY, PISTON_GREY = "0.55", "0.35"
 
 
@@ -65,18 +66,24 @@ def plot_snapshot(x, radius, damage, time: float, cylinder_radius: float, bed_he
     slab = slab if slab is not None else 2.0 * r_el
     top = bed_height  # the container is drawn up to the piston's initial height
     el = np.radians(ELEVATION)
-    band = max(0.09 * big_r, 1.2e-3)  # wall, bottom and piston thickness in the cut [m]
-
-    # screen windows [m] of the two panels
     mx = 0.30 * big_r
-    ext3 = (-big_r - mx, big_r + mx, -big_r * np.sin(el) - 0.22 * big_r,
-            top * np.cos(el) + big_r * np.sin(el) + 0.06 * big_r)
-    m = 0.04 * big_r
-    exts = (-big_r - band - m, big_r + band + m, -band - m, top + 1.6 * band + m)
-    w3, h3 = ext3[1] - ext3[0], ext3[3] - ext3[2]
-    ws, hs = exts[1] - exts[0], exts[3] - exts[2]
-    scale = PANEL_HEIGHT_IN / max(h3, hs)  # inches per metre, shared by both panels
-    left, gap, cbar_gap, cbar_w, right, top_m, bottom_m = 0.15, 0.95, 0.2, 0.16, 1.05, 0.85, 0.6
+
+    def windows(band):  # screen windows [m] of the two panels
+        ext3 = (-big_r - mx, big_r + mx, -big_r * np.sin(el) - 0.22 * big_r,
+                top * np.cos(el) + big_r * np.sin(el) + 0.06 * big_r)
+        m = 0.04 * big_r
+        exts = (-big_r - band - m, big_r + band + m, -band - m, top + 1.6 * band + m)
+        w3, h3 = ext3[1] - ext3[0], ext3[3] - ext3[2]
+        ws, hs = exts[1] - exts[0], exts[3] - exts[2]
+        scale = min(MAX_HEIGHT_IN / max(h3, hs), MAX_WIDTH_IN / (w3 + ws))  # inches per metre
+        return ext3, exts, w3, h3, ws, hs, scale
+
+    band = 0.09 * big_r  # wall, bottom and piston thickness in the cut [m]
+    scale = windows(band)[-1]
+    band = max(band, BAND_IN / scale)  # thick enough to carry its label
+    ext3, exts, w3, h3, ws, hs, scale = windows(band)
+    label_pt = min(7.0, 0.6 * band * scale * 72.0)
+    left, gap, cbar_gap, cbar_w, right, top_m, bottom_m = 0.15, 0.95, 0.2, 0.16, 1.05, 1.15, 0.6
     fig_w = left + w3 * scale + gap + ws * scale + cbar_gap + cbar_w + right
     fig_h = bottom_m + max(h3, hs) * scale + top_m
     fig = plt.figure(figsize=(fig_w, fig_h))
@@ -121,7 +128,7 @@ def plot_snapshot(x, radius, damage, time: float, cylinder_radius: float, bed_he
     a.set_ylim(ext3[2], ext3[3])
     a.set_aspect("equal")
     a.set_axis_off()
-    a.set_title(f"3-D view (azimuth {AZIMUTH:g}°, elevation {ELEVATION:g}°)", fontsize=9)
+    a.set_title(f"3-D view\n(azimuth {AZIMUTH:g}°, elevation {ELEVATION:g}°)", fontsize=9)
 
     # --- cut through the axis --------------------------------------------------------------
     b = axes_at(left + w3 * scale + gap, ws * scale, hs * scale)
@@ -139,7 +146,7 @@ def plot_snapshot(x, radius, damage, time: float, cylinder_radius: float, bed_he
                           band * mm, **kw))
     b.add_patch(Rectangle((-big_r * mm, piston_z * mm), 2 * big_r * mm, 1.6 * band * mm,
                           facecolor=PISTON_GREY, edgecolor="none", zorder=3))
-    txt = dict(color="white", fontsize=7, ha="center", va="center", zorder=4)
+    txt = dict(color="white", fontsize=label_pt, ha="center", va="center", zorder=4)
     b.text(0.0, (piston_z + 0.8 * band) * mm, "piston", **txt)
     b.text(0.0, -0.5 * band * mm, "bottom", **txt)
     for s in (-1.0, 1.0):
@@ -149,20 +156,20 @@ def plot_snapshot(x, radius, damage, time: float, cylinder_radius: float, bed_he
     b.set_aspect("equal")
     b.set_xlabel("x [mm]")
     b.set_ylabel("z [mm]")
-    b.set_title(f"cut through the axis: |y| < {slab * mm:.2g} mm, seen from −y", fontsize=9)
+    b.set_title(f"cut through the axis\n|y| < {slab * mm:.2g} mm, seen from −y", fontsize=9)
 
     # --- colour bar and titles ---------------------------------------------------------------
     c = axes_at(left + w3 * scale + gap + ws * scale + cbar_gap, cbar_w, hs * scale)
     fig.colorbar(ScalarMappable(Normalize(0.0, 1.0), DAMAGE_CMAP), cax=c,
                  label="element damage (fraction of its bonds broken)")
     head = f"t = {ms_label(time)} ms" + (f": the run stopped here ({stopped})" if stopped else "")
-    fig.text(0.5, 1.0 - 0.18 / fig_h, head, ha="center", va="top", fontsize=13, weight="bold")
+    fig.text(0.5, 1.0 - 0.12 / fig_h, head, ha="center", va="top", fontsize=13, weight="bold")
     sub = []
     if sample_time is not None:
         sub.append(f"state sampled at {sample_time * 1e3:.4f} ms")
     if note:
         sub.append(note)
     if sub:
-        fig.text(0.5, 1.0 - 0.48 / fig_h, "; ".join(sub), ha="center", va="top", fontsize=9,
+        fig.text(0.5, 1.0 - 0.42 / fig_h, "; ".join(sub), ha="center", va="top", fontsize=9,
                  color="0.25")
     save_figure(fig, path)
