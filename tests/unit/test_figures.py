@@ -108,6 +108,7 @@ def test_mark_stop():
 
 
 @pytest.mark.parametrize("t, name", [(0.0, "snapshot_0.0ms.png"), (1e-3, "snapshot_1.0ms.png"),
-                                     (1.5e-3, "snapshot_1.5ms.png"), (2.5e-4, "snapshot_0.25ms.png")])
+                                     (1.5e-3, "snapshot_1.5ms.png"),
+                                     (2.5e-4, "snapshot_0.25ms.png")])
 def test_snapshot_name_uses_the_requested_time(t, name):
     assert snapshot_name(t) == name

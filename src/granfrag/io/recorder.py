@@ -4,11 +4,12 @@ A :class:`Recorder` is called between compiled chunks.  At each sample (``output
 analyses the fragments and appends a row to timeseries.csv and results.h5; at each frame
 (``output.frame_interval``) it writes frames/bed_<k>.vtp, frames/piston_<k>.vtp and the frame into
 results.h5, and rewrites bed.pvd, container.pvd and grains.csv; at each snapshot time it keeps a
-copy of the positions and damage, drawn as figures/snapshot_<t>ms.png at the end (matplotlib never
-holds up the run; <t> is the time asked for).  :meth:`Recorder.finish` writes the last sample, grains.csv, the bond failures,
-the figures and run.json, and is called even when the run stops early (Ctrl-C, an unstable run),
-so every output written before the stop stays readable: the figures mark the stop on their time
-axes, the bed is drawn as it was at the stop, and run.json lists the snapshots the run never reached.
+copy of the positions and damage, drawn as figures/snapshot_<t>ms.png at the end (<t> the time
+asked for; matplotlib never holds up the run).  :meth:`Recorder.finish` writes the last sample,
+grains.csv, the bond failures, the figures and run.json, and is called even when the run stops
+early (Ctrl-C, an unstable run), so every output written before the stop stays readable: the
+figures mark the stop on their time axes, the bed is drawn as it was at the stop, and run.json
+lists the snapshots the run never reached.
 """
 from __future__ import annotations
 
@@ -295,8 +296,8 @@ class Recorder:
                 if self.stopped_at is not None:  # the bed as it was when the run stopped
                     from ..viz.style import ms_label
 
-                    self._snapshot(self.sim.time, f"snapshot_stopped_{ms_label(self.sim.time)}ms.png",
-                                   stopped=status)
+                    name = f"snapshot_stopped_{ms_label(self.sim.time)}ms.png"
+                    self._snapshot(self.sim.time, name, stopped=status)
             self.snapshots_missing = [float(t) for t in self.snapshots]
             if self.grain_times:
                 try:
@@ -345,9 +346,9 @@ class Recorder:
         radius = self.sim.elements.radius
         for snap in self.snapshot_states:
             draw(snap["file"], fg.plot_snapshot, snap["x"], radius, snap["damage"],
-                        snap["requested"], self.scn.container.diameter / 2.0,
-                        self.setup.piston_start, snap["piston_z"], fig_dir / snap["file"],
-                        sample_time=snap["time"], note=snap["note"], stopped=snap["stopped"])
+                 snap["requested"], self.scn.container.diameter / 2.0, self.setup.piston_start,
+                 snap["piston_z"], fig_dir / snap["file"], sample_time=snap["time"],
+                 note=snap["note"], stopped=snap["stopped"])
             if f"figures/{snap['file']}" in self.figure_files:
                 self.snapshots_drawn.append({"requested_s": snap["requested"],
                                              "sampled_s": snap["time"],

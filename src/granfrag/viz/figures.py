@@ -1,4 +1,4 @@
-"""The figures of a crushing run, drawn from recorded arrays (so they can be redrawn from results.h5).
+"""The figures of a crushing run, drawn from recorded arrays (they can be redrawn from results.h5).
 
 * ``load_piston.png`` (:func:`.timeseries.plot_load`): the load and the bed's reaction on the
   piston, the piston displacement and the largest overlap vs time, as in Jiang 2014 Fig. 5;

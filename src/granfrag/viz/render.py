@@ -1,4 +1,4 @@
-"""Spheres drawn to scale: an orthographic projection rasterised with a depth buffer and Lambert shading.
+"""Spheres drawn to scale: orthographic projection, rasterised with a depth buffer, Lambert-shaded.
 
 Each element is a sphere of centre c and radius r.  Seen along the view direction v (unit, from
 the scene to the viewer) with screen axes (e_u, e_w), it covers the disc |p - (c.e_u, c.e_w)| < r
@@ -71,7 +71,8 @@ def render_spheres(x: np.ndarray, radius, rgb: np.ndarray, basis: np.ndarray, ex
     halfway = light + np.array([0.0, 0.0, 1.0])
     halfway /= np.linalg.norm(halfway)
     front = np.argsort(-(p[:, 2] + r))  # front to back: hidden spheres are culled early
-    p, cu, cw, rp, r, rgb = p[front], cu[front], cw[front], rp[front], r[front], np.asarray(rgb)[front]
+    p, cu, cw, rp, r = p[front], cu[front], cw[front], rp[front], r[front]
+    rgb = np.asarray(rgb)[front]
     tile = TILE
     th, tw = -(-hei // tile), -(-wid // tile)
     for s in range(0, n, chunk):

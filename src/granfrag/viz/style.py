@@ -1,4 +1,4 @@
-"""Shared looks of the figures: the damage colour map, time axes in ms and the mark of a stopped run."""
+"""Shared looks of the figures: the damage colour map, ms time labels and the mark of a stop."""
 from __future__ import annotations
 
 import numpy as np

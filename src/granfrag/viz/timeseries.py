@@ -46,7 +46,7 @@ def plot_load(series: dict, path, duration: float, drive: str = "force",
 
 def plot_broken_bonds(break_time, break_mode, total_bonds: int, duration: float, path,
                       stop: float | None = None) -> None:
-    """Cumulative broken bonds vs time [ms], in all and by failure mode (names in ``break_mode``)."""
+    """Cumulative broken bonds vs time [ms], in all and by mode (names in ``break_mode``)."""
     fig, ax = plt.subplots(figsize=(7, 4))
     bt = np.asarray(break_time, dtype=float)
     bm = np.asarray(break_mode)
@@ -100,7 +100,7 @@ def representative_grains(centres: np.ndarray, layers: np.ndarray, fragments_end
 
 def plot_grain_fragmentation(times, intact_fraction, fragment_count, centres, layers, path,
                              duration: float, grain_ids=None, stop: float | None = None) -> dict:
-    """Fragmentation of a bottom, a middle and a top grain (Jiang 2014 Fig. 8) and each third's mean.
+    """Fragmentation of a bottom, a middle and a top grain (Jiang 2014 Fig. 8), and the thirds.
 
     Panels: broken-bond fraction of the three grains (:func:`representative_grains`), their
     fragment counts, and the mean broken-bond fraction of each third of the bed, vs time [ms].
