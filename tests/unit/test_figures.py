@@ -2,6 +2,8 @@
 of the grains drawn per third, the mark of a stopped run, and the snapshot file names."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -27,6 +29,9 @@ def test_save_figure_replaces_the_file(tmp_path):
     save_figure(_figure(), path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask  # as any file the run writes
 
 
 def test_failed_savefig_leaves_the_old_file(tmp_path, monkeypatch):

@@ -6,7 +6,7 @@ either no file, the previous complete file or the new complete one, never a trun
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from pathlib import Path
 
 import matplotlib
@@ -26,8 +26,9 @@ def save_figure(fig, path, dpi: int = DPI) -> Path:
     """
     path = Path(path)
     fmt = path.suffix.lstrip(".") or "png"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    # a fresh name, opened by savefig itself: the file gets the usual permissions (umask), not
+    # the 0600 of tempfile.mkstemp
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     try:
         fig.savefig(tmp, dpi=dpi, format=fmt)
         os.replace(tmp, path)
