@@ -61,7 +61,7 @@ def plot_broken_bonds(break_time, break_mode, total_bonds: int, duration: float,
     ax.set_xlabel("time [ms]")
     ax.set_ylabel("broken bonds")
     ax.yaxis.set_major_locator(MaxNLocator(integer=True, steps=[1, 2, 5, 10]))
-    ax.set_ylim(bottom=0)
+    ax.set_ylim(0, 1.04 * max(len(ts), 1))  # integer ticks, also when nothing broke
     mark_stop(ax, stop, duration)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
