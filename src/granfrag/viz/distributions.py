@@ -55,8 +55,9 @@ def plot_fragment_sizes(report, path, time: float | None = None, stopped: bool =
     when = "" if time is None else f" at t = {time * 1e3:.3g} ms" + (" (run stopped)" if stopped
                                                                         else "")
     b.set_title("sieve curve" + when + (": " + ", ".join(shown) if shown else ""), fontsize=10)
-    caption = ("t_n: per cent of the grains' mass in fragments of size d ≤ D/n, "
-               "with d = D (m/M)^(1/3) the size of a sphere of the fragment's mass.")
+    caption = ("t_n: per cent of the grains' mass passing 1/n of the grain size, i.e. in fragments "
+               "of size d ≤ D/n (t10: one tenth), with d = D (m/M)^(1/3) the diameter of a sphere "
+               "of the fragment's mass.")
     if unresolved:
         caption += (f"  {', '.join(unresolved)} not resolvable: with {k} elements per grain no "
                     f"fragment is finer than d/D = {smin:.2f}.")
