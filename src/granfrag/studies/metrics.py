@@ -1,0 +1,64 @@
+"""The numbers a study keeps of one run: damage, fragments and cost, read from the final state.
+
+Damage is the fraction of the bed's bonds broken, in all and by failure mode (of all bonds), and
+per third of the bed by height (broken bonds of the grains whose centre is in the bottom, middle
+or top third / those grains' bonds; :func:`granfrag.analysis.layers.layer_of`).  Fragments
+(:mod:`granfrag.analysis.fragments`): grains fragmented (with a detached element, the paper's
+broken grain), grains damaged (any bond broken), fragments in all, t2, t3 and t10 (mass fraction
+in fragments of size <= D/n; empty where one element is coarser than D/n), and the largest
+fragment's mass fraction of its grain, averaged over grains.  Cost: wall time and element-steps
+per second (elements x steps / wall time).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..analysis.fragments import analyse_fragments
+from ..analysis.layers import layer_of
+from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
+
+#: Columns of :func:`run_metrics`, in table order.
+METRICS = ["elements", "bonds", "grains", "dt_s", "steps", "sim_time_s", "wall_s",
+           "element_steps_per_s", "broken_fraction", "broken_tension", "broken_compression",
+           "broken_shear", "broken_bottom", "broken_middle", "broken_top", "fragmented_grains",
+           "damaged_grains", "fragments", "t2", "t3", "t10", "largest_fraction"]
+
+#: Metrics summarised per point (mean, sd, 95 % CI) in the statistics and study.md.
+SUMMARISED = ["broken_fraction", "broken_tension", "broken_compression", "broken_shear",
+              "broken_bottom", "broken_middle", "broken_top", "fragmented_grains", "fragments",
+              "t2", "t3", "t10", "largest_fraction", "wall_s", "element_steps_per_s"]
+
+
+def run_metrics(setup, wall_time: float, steps: int) -> tuple[dict, np.ndarray]:
+    """(metrics, fragments) of a run's final state.
+
+    ``fragments`` is an (f, 3) array: grain row, elements, mass fraction m / M of its grain."""
+    sim = setup.simulation
+    rep = analyse_fragments(sim)
+    bonds = sim.bonds
+    nb = int(bonds.count)
+    modes = np.bincount(bonds.break_mode.astype(np.int64), minlength=4)
+    layers = layer_of(setup.packing.centres)
+    broken_per_grain = rep.bond_count - rep.intact_bonds
+    out = {"elements": int(sim.elements.count), "bonds": nb, "grains": int(rep.grain_count),
+           "dt_s": float(sim.dt), "steps": int(steps), "sim_time_s": float(sim.time),
+           "wall_s": float(wall_time),
+           "element_steps_per_s": (float(sim.elements.count * steps / wall_time)
+                                   if wall_time > 0 else None),
+           "broken_fraction": float(modes[1:].sum() / nb) if nb else None,
+           "broken_tension": float(modes[MODE_TENSION] / nb) if nb else None,
+           "broken_compression": float(modes[MODE_COMPRESSION] / nb) if nb else None,
+           "broken_shear": float(modes[MODE_SHEAR] / nb) if nb else None}
+    for third in ("bottom", "middle", "top"):
+        sel = layers[: rep.grain_count] == third
+        total = int(rep.bond_count[sel].sum())
+        out[f"broken_{third}"] = float(broken_per_grain[sel].sum() / total) if total else None
+    out["fragmented_grains"] = int(rep.broken_grains)
+    out["damaged_grains"] = int(np.count_nonzero(rep.intact_bonds < rep.bond_count))
+    out["fragments"] = int(rep.fragment_count.sum())
+    for n in (2, 3, 10):
+        out[f"t{n}"] = rep.t_n(n)
+    out["largest_fraction"] = float(np.mean(rep.largest_fraction)) if rep.grain_count else None
+    frags = np.column_stack([rep.fragment_grain, rep.fragment_elements,
+                             rep.fragment_masses(relative=True)])
+    return out, frags
