@@ -18,16 +18,10 @@ from typer.testing import CliRunner
 
 import granfrag as gf
 from granfrag.cli import app
-from granfrag.io.recorder import run_with_outputs
 from granfrag.studies import run_study
 from granfrag.studies.metrics import METRICS, run_metrics
 from granfrag.studies.table import read_table
 from scenarios import TINY_BED
-
-try:
-    from granfrag import build_simulation
-except ImportError:
-    from granfrag.scenario import build_simulation
 
 BASE = 'title = "tiny sweep"\n' + TINY_BED + """
 [piston]
@@ -55,8 +49,8 @@ first_seed = 3
 def metrics_one_by_one(folder):
     """The study's numbers for a run made alone from the run's scenario.toml."""
     scn = gf.load_scenario(folder / "scenario.toml")
-    setup = build_simulation(scn)
-    res = run_with_outputs(setup, folder.parent.parent / "alone" / folder.name)
+    setup = gf.build_simulation(scn)
+    res = gf.run_with_outputs(setup, folder.parent.parent / "alone" / folder.name)
     assert res.status == "finished"
     return run_metrics(setup, res.wall_time, res.steps)[0]
 

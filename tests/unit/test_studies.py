@@ -157,3 +157,26 @@ def test_thread_plan_fills_the_cores_without_oversubscribing():
     assert (plan_local(runs=1, cores=4).workers, plan_local(runs=1, cores=4).threads) == (1, 4)
     assert (plan_local(8, threads=2, cores=2).workers) == 1
     assert plan_local(8, workers=4, cores=2).oversubscribed
+
+
+def test_linked_axis_sets_its_keys_together(tmp_path):
+    """A strength basis with the strengths in its own units: 2 R/r x 2 linked levels x 1 seed."""
+    study = load_study(write_study(tmp_path, """
+[axes]
+"grains.R_over_r" = [3, 4]
+basis = [{label = "per_radius", bond = {tensile_strength = 4e3, cohesion = 6e3}},
+         {"bond.tensile_strength" = 1.3e6, "bond.cohesion" = 2e6}]
+"""))
+    runs = expand(study)
+    assert study.axes["basis"] == ["per_radius", "tensile_strength=1300000.0,cohesion=2000000.0"]
+    assert [r.point["basis"] for r in runs[:2]] == study.axes["basis"]
+    assert runs[0].name == "R_over_r=3__basis=per_radius__seed=0"
+    b = runs[1].scenario["bond"]
+    assert (b["tensile_strength"], b["cohesion"], b["compressive_strength"]) == (1.3e6, 2e6, 36.0)
+    assert "basis" not in runs[1].scenario
+    with pytest.raises(StudyError, match="is set by another axis too"):
+        load_study(write_study(tmp_path, """
+[axes]
+"bond.cohesion" = [1.0, 2.0]
+basis = [{"bond.cohesion" = 3.0}]
+"""))

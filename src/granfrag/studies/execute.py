@@ -59,8 +59,8 @@ def _base_row(r: RunSpec) -> dict:
 
 def prepare_run(study: Study, r: RunSpec, folder: Path, threads: int) -> str | None:
     """Write the run's scenario.toml; None if the scenario loader accepts it, else its message."""
-    import granfrag as gf
     from ..io import toml
+    from ..scenario import ScenarioError, load_scenario
 
     scenario = r.scenario
     if "run.threads" not in study.fixed and "run.threads" not in study.axes:
@@ -69,8 +69,8 @@ def prepare_run(study: Study, r: RunSpec, folder: Path, threads: int) -> str | N
     folder.mkdir(parents=True, exist_ok=True)
     toml.write(folder / SCENARIO_FILE, scenario)
     try:
-        gf.load_scenario(folder / SCENARIO_FILE, check_geometry=False)
-    except gf.ScenarioError as exc:
+        load_scenario(folder / SCENARIO_FILE, check_geometry=False)
+    except ScenarioError as exc:
         return str(exc)
     return None
 

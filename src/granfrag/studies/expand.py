@@ -4,7 +4,8 @@ Each run has a stable name made of its axis values and seed (``kind=random__seed
 a rerun of the same study finds the same folders and table rows.  Its scenario is the base
 scenario's tables with, in this order, the ``[set]`` values, the point's axis values and the seed
 keys written into them (dotted keys; a missing table is created); the element-size ratio
-``grains.R_over_r`` becomes ``grains.element_radius = grains.radius / (R/r)``.
+``grains.R_over_r`` becomes ``grains.element_radius = grains.radius / (R/r)``; a linked axis
+writes every key of its level.
 """
 from __future__ import annotations
 
@@ -104,7 +105,11 @@ def scenario_for(study: Study, point: dict, seed: int) -> dict:
     if isinstance(piston_file, str) and not Path(piston_file).is_absolute():
         set_key(tables, "piston.file", str((study.scenario_path.parent / piston_file).resolve()))
     values = dict(study.fixed)
-    values.update(point)
+    for k, v in point.items():
+        if k in study.groups:
+            values.update(study.groups[k][v])
+        else:
+            values[k] = v
     ratio = values.pop(SIZE_RATIO, None)
     for k, v in values.items():
         set_key(tables, k, v)

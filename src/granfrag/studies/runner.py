@@ -2,7 +2,7 @@
 
 :func:`execute_run` is what the workers execute.  It never raises for an outcome of the run
 itself: a point the scenario loader refuses (or a packing that does not fit) comes back as status
-"invalid" with the loader's message, an instability (:class:`~granfrag.SimulationError`) as
+"invalid" with the loader's message, an instability (:class:`~granfrag.engine.simulation.SimulationError`) as
 "failed", Ctrl-C as "interrupted", anything else as "error" with the exception's type and text.
 A worker that dies is Dask's business: the scheduler reschedules its task (see
 :mod:`granfrag.studies.execute`).
@@ -26,18 +26,14 @@ KEEP = {SCENARIO_FILE, ATTEMPTS_FILE}
 
 
 def _api():
-    """The public names this task uses (top-level ``granfrag`` where it offers them)."""
-    import granfrag as gf
+    """The names this task uses (imported late: a worker process pays for numba only here)."""
+    from ..engine.simulation import SimulationError
+    from ..geometry.packing import PackingError
+    from ..io.recorder import run_with_outputs
+    from ..scenario import ScenarioError, build_simulation, load_scenario
 
-    try:
-        from granfrag import build_simulation
-    except ImportError:  # before the scenario package re-exported it
-        from granfrag.scenario import build_simulation
-    from granfrag.geometry.packing import PackingError
-    from granfrag.io.recorder import run_with_outputs
-
-    return gf.load_scenario, gf.ScenarioError, build_simulation, PackingError, run_with_outputs, \
-        gf.SimulationError
+    return load_scenario, ScenarioError, build_simulation, PackingError, run_with_outputs, \
+        SimulationError
 
 
 def _clear(folder: Path) -> None:

@@ -15,16 +15,28 @@
 
     [axes]                             # the product of the axes is the set of points
     "grains.R_over_r" = [3, 4, 5, 6]   # element size: grains.element_radius = grains.radius / value
-    "bond.strength_basis" = ["per_radius", "per_area"]
     "piston.mass" = {start = 0.01, stop = 0.03, num = 3}       # linspace, both ends included
     "packing.gap" = {start = 0, stop = 2e-4, step = 1e-4}      # stepped, stop included
     "run.local_damping" = {start = 1e-3, stop = 1e-1, num = 3, log = true}
+
+    [[axes.basis]]                     # a linked axis (an array of tables, or a list of inline tables)
+    label = "per_radius"
+    "bond.strength_basis" = "per_radius"
+    "bond.cohesion" = 3.75e4
+    [[axes.basis]]
+    label = "per_area"
+    "bond.strength_basis" = "per_area"
+    "bond.cohesion" = 4.7e7
 
 Keys are dotted scenario keys, quoted or not (``packing.kind = [...]`` in ``[axes]`` is the same
 as ``"packing.kind" = [...]``).  ``grains.R_over_r`` is the one key of the study, not of the
 scenario: it keeps the grain radius (and the material) and sets the element radius
 r = R / (R/r); the bond strengths then follow the scenario's strength basis
 (``bond.strength_basis``, an axis or a ``[set]`` value like any other key).
+
+An axis whose values are tables is a *linked* axis: each value sets several keys together (a
+strength basis with the strengths in its units, say); its name is free (not a scenario key), and
+each table's ``label`` (default: its values joined) names the level in the table and the folders.
 
 Errors are :class:`StudyError` with one line ``key = value: rule`` per problem, like a scenario's.
 """
@@ -69,9 +81,11 @@ class Study:
     base : dict
         The base scenario's tables as parsed from TOML.
     axes : dict
-        Dotted key -> list of values, in the file's order.
+        Dotted key (or a linked axis's name) -> list of values (labels), in the file's order.
     fixed : dict
         Dotted key -> value, applied to every run (``[set]``).
+    groups : dict
+        Linked axis name -> {label: {dotted key: value}}.
     seeds : list of int
     seed_keys : list of str
     threads : int or None
@@ -86,6 +100,7 @@ class Study:
     base: dict
     axes: dict
     fixed: dict
+    groups: dict
     seeds: list
     seed_keys: list
     threads: int | None
@@ -167,6 +182,29 @@ def expand_range(key: str, spec: dict, problems: list) -> list:
     return [start + k * step if ints else float(start + k * step) for k in range(n)]
 
 
+def _linked(key: str, spec: list, levels: dict, problems: list) -> list:
+    """Labels of a linked axis; fills ``levels`` with label -> {dotted key: value}."""
+    labels = []
+    for k, table in enumerate(spec):
+        table = dict(table)
+        label = table.pop("label", None)
+        values = _flatten(table, "", lambda v: False)
+        if not values:
+            problems.append((f"{key}[{k}]", table, "a linked level needs at least one key = value"))
+            continue
+        if label is None:
+            label = ",".join(f"{d.split('.')[-1]}={v}" for d, v in values.items())
+        elif not isinstance(label, str) or not label:
+            problems.append((f"{key}[{k}].label", label, "must be a non-empty string"))
+            continue
+        if label in levels:
+            problems.append((f"{key}[{k}].label", label, "labels must be distinct"))
+            continue
+        levels[label] = values
+        labels.append(label)
+    return labels
+
+
 def load_study(path) -> Study:
     """Read and check a study file (and read its base scenario's TOML); raise :class:`StudyError`.
 
@@ -226,7 +264,7 @@ def load_study(path) -> Study:
 
     fixed_raw = data.get("set", {})
     axes_raw = data.get("axes", {})
-    fixed, axes = {}, {}
+    fixed, axes, groups = {}, {}, {}
     if not isinstance(fixed_raw, dict):
         problems.append(("set", fixed_raw, "must be a table of dotted scenario keys = values"))
     else:
@@ -237,6 +275,8 @@ def load_study(path) -> Study:
         for key, spec in _flatten(axes_raw, "", _is_range).items():
             if _is_range(spec):
                 vals = expand_range(f"axes.{key}", spec, problems)
+            elif isinstance(spec, list) and spec and all(isinstance(v, dict) for v in spec):
+                vals = _linked(f"axes.{key}", spec, groups.setdefault(key, {}), problems)
             elif isinstance(spec, list) and spec:
                 vals = list(spec)
             else:
@@ -246,13 +286,20 @@ def load_study(path) -> Study:
             if len({repr(v) for v in vals}) != len(vals):
                 problems.append((f"axes.{key}", spec, "values must be distinct"))
             axes[key] = vals
-    for key in sorted(set(axes) & set(fixed)):
+    plain = set(axes) - set(groups)
+    linked: dict[str, str] = {}
+    for name, levels in groups.items():
+        for k in {k for keys in levels.values() for k in keys}:
+            if k in plain or k in linked:
+                problems.append((f"axes.{name}", k, f"{k} is set by another axis too"))
+            linked[k] = name
+    for key in sorted(set(fixed) & (plain | set(linked))):
         problems.append((f"set.{key}", fixed[key], f"{key} is also an axis"))
-    for key in sorted(set(seed_keys) & (set(axes) | set(fixed))):
+    for key in sorted(set(seed_keys) & (plain | set(fixed) | set(linked))):
         problems.append((key, fixed.get(key, axes.get(key)),
                          "is a seed key (seed_keys): the seeds set it"))
     both = {SIZE_RATIO, "grains.element_radius"}
-    if both <= set(axes) | set(fixed):
+    if both <= plain | set(fixed) | set(linked):
         problems.append((SIZE_RATIO, None, "give grains.R_over_r or grains.element_radius, not both"))
     for where, table in (("axes", axes), ("set", fixed)):
         if SIZE_RATIO in table:
@@ -276,5 +323,5 @@ def load_study(path) -> Study:
     if problems:
         raise StudyError(problems, path)
     return Study(source=path.resolve(), title=title, scenario_path=scenario_path, base=base,
-                 axes=axes, fixed=fixed, seeds=seed_list, seed_keys=list(seed_keys),
+                 axes=axes, fixed=fixed, groups=groups, seeds=seed_list, seed_keys=list(seed_keys),
                  threads=threads, compare=list(compare))
