@@ -195,11 +195,12 @@ def sweep(file: Path = typer.Argument(..., metavar="STUDY", help="study TOML fil
           threads: Optional[int] = typer.Option(None, "--threads", min=1,
                                                 help="numba threads per run (default: cores / workers)"),
           retry_failed: bool = typer.Option(False, "--retry-failed",
-                                            help="also rerun runs recorded as failed, invalid or lost"),
+                                            help="also rerun runs recorded as failed (unstable) or invalid"),
           ) -> None:
     """Run a parameter study on Dask: every point of the axes x seeds, one folder and one row each.
 
-    Rerunning the same command skips the runs already in study.csv; Ctrl-C stops with the table
+    Rerunning the same command skips the runs already in study.csv (but those lost or in error);
+    Ctrl-C stops with the table
     holding exactly the runs ended so far (exit status 130)."""
     from .studies import StudyError, run_study
 

@@ -188,3 +188,4 @@ def test_ctrl_c_leaves_a_consistent_table_and_the_rerun_completes(tmp_path):
     _, rows2 = read_table(table)
     assert len(rows2) == 6 and all(r["status"] == "finished" for r in rows2)
     assert [r for r in rows2 if r["run"] in {x["run"] for x in rows}] == rows  # kept as they were
+    assert all(r["attempts"] == 1 for r in rows2)  # an interrupted run starts its count again

@@ -116,6 +116,7 @@ def test_table_rewrites_whole_and_refuses_another_study(tmp_path):
     assert rows[1]["broken_fraction"] == 1 / 3 and rows[1]["t10"] is None  # same double back
     assert rows[0]["message"] == "line one\nline two"
     again = StudyTable(tmp_path / "study.csv", cols)
+    again.put({"run": "c", "index": 2, "packing.kind": "poured", "seed": 1, "status": "lost"})
     assert again.done() == {"a", "b"} and again.done(retry_failed=True) == {"b"}
     assert not (tmp_path / "study.csv.tmp").exists()
     with pytest.raises(ValueError, match="another study"):

@@ -67,6 +67,7 @@ def prepare_run(study: Study, r: RunSpec, folder: Path, threads: int) -> str | N
         scenario = dict(scenario)
         scenario["run"] = dict(scenario.get("run", {}), threads=threads)
     folder.mkdir(parents=True, exist_ok=True)
+    (folder / ATTEMPTS_FILE).unlink(missing_ok=True)  # counts this invocation's tries only
     toml.write(folder / SCENARIO_FILE, scenario)
     try:
         load_scenario(folder / SCENARIO_FILE, check_geometry=False)

@@ -125,7 +125,7 @@ def compare_figure(rows, axis_keys, axis: str, path: Path, metric: str = "broken
         return comps
     ncol = min(len(comps), 3)
     nrow = math.ceil(len(comps) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.5 * ncol, 4 * nrow), squeeze=False)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(5.5 * ncol, 5 * nrow), squeeze=False)
     rng = np.random.default_rng(0)  # horizontal jitter of the seed points only
     for ax, comp in zip(axes.flat, comps):
         for k, (lv, xs) in enumerate(zip(comp.levels, comp.samples)):
@@ -139,10 +139,10 @@ def compare_figure(rows, axis_keys, axis: str, path: Path, metric: str = "broken
         sig = comp.significant_pairs()
         text = f"Kruskal-Wallis p = {comp.kruskal_p:.3g}" if math.isfinite(comp.kruskal_p) else \
             "too few seeds for a test"
-        text += "\nWelch + Holm, p < 0.05: " + (
-            "; ".join(f"{a} vs {b} (p = {p:.2g})" for a, b, _, _, _, p in sig) if sig else "none")
+        text += "\ndiffer (Welch, Holm p < 0.05): " + (
+            "".join(f"\n{a} vs {b} (p = {p:.2g})" for a, b, _, _, _, p in sig) if sig else "none")
         ax.set_title(_label(comp.others) + "\n" + text, fontsize=8)
-        ax.set(xlabel=axis, ylabel=f"{metric} (seeds: o; mean, 95 % CI: square)")
+        ax.set(xlabel=axis, ylabel=f"{metric}: seeds (o), mean and 95 % CI (square)")
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(comps):]:
         ax.axis("off")

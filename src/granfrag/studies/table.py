@@ -19,8 +19,10 @@ from .metrics import METRICS
 
 HEAD = ["run", "index"]
 RUN_INFO = ["seed", "status", "message", "attempts", "threads", "worker"]
-#: Statuses of a run that has ended for good (a rerun skips them unless asked to retry).
-DONE = ("finished",)
+#: Outcomes a rerun keeps: a run that finished, and the deterministic failures (an unstable run,
+#: a point the loader refuses), which would only fail again unless asked (``retry_failed``).
+#: A run whose worker died twice ("lost") or that raised ("error") is run again.
+FINAL = ("finished", "failed", "invalid")
 
 
 def columns_for(axis_keys: list[str]) -> list[str]:
@@ -79,10 +81,9 @@ class StudyTable:
                         self.rows[r[0]] = row
 
     def done(self, retry_failed: bool = False) -> set[str]:
-        """Runs a rerun skips: every run with a row, or only the finished ones (``retry_failed``)."""
-        if retry_failed:
-            return {k for k, r in self.rows.items() if r.get("status") in DONE}
-        return set(self.rows)
+        """Runs a rerun skips: those with a :data:`FINAL` status, or only the finished ones."""
+        keep = ("finished",) if retry_failed else FINAL
+        return {k for k, r in self.rows.items() if r.get("status") in keep}
 
     def put(self, row: dict) -> None:
         """Add or replace ``row`` (keyed by ``row['run']``) and rewrite the file atomically."""
