@@ -189,3 +189,13 @@ def test_ctrl_c_leaves_a_consistent_table_and_the_rerun_completes(tmp_path):
     assert len(rows2) == 6 and all(r["status"] == "finished" for r in rows2)
     assert [r for r in rows2 if r["run"] in {x["run"] for x in rows}] == rows  # kept as they were
     assert all(r["attempts"] == 1 for r in rows2)  # an interrupted run starts its count again
+
+
+def test_a_bad_study_file_exits_2_before_any_run(tmp_path):
+    (tmp_path / "base.toml").write_text(BASE)
+    (tmp_path / "s.toml").write_text('scenario = "base.toml"\nseeds = -2\n[axes]\n"piston.mass" = 3\n')
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "out")])
+    assert res.exit_code == 2
+    assert "seeds = -2: must be a count >= 1" in res.output
+    assert "axes.piston.mass = 3: must be a non-empty list" in res.output
+    assert not (tmp_path / "out").exists()

@@ -2,8 +2,8 @@
 
 * ``resolution.png`` (an element-size axis ``grains.R_over_r``): against R/r, the broken-bond
   fraction and t2, t3, t10 (mean and 95 % CI over seeds), the sieve curves (mass fraction in
-  fragments of relative size s = d/D or finer, all seeds of a point pooled) and the cost (wall
-  time per run and element-steps per second); one line per value of the other axes (e.g. the
+  fragments of relative size s = d/D or finer, all seeds of a point pooled) and the cost (the
+  work in element-steps, and the wall time, per run); one line per value of the other axes (e.g. the
   strength basis).
 * ``compare_<axis>.png`` (each compared axis, e.g. the packing): every seed's broken-bond fraction
   per level, the mean with its 95 % CI, the Kruskal-Wallis p and the pairs that differ (Welch,
@@ -84,6 +84,7 @@ def resolution_figure(rows, axis_keys, out_dir: Path, path: Path) -> None:
     others = [k for k in axis_keys if k != SIZE_RATIO]
     fig, axes = plt.subplots(2, 2, figsize=(11, 8.5))
     (ax_d, ax_t), (ax_s, ax_c) = axes
+    ax_w = ax_c.twinx()
     styles = ["-", "--", ":", "-."]
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     ratios = sorted({e[SIZE_RATIO] for e in table})
@@ -94,7 +95,10 @@ def resolution_figure(rows, axis_keys, out_dir: Path, path: Path) -> None:
         _errorbar(ax_d, x, entries, "broken_fraction", color=c, label=lab)
         for n, ls in zip((2, 3, 10), styles):
             _errorbar(ax_t, x, entries, f"t{n}", color=c, ls=ls, label=f"t{n}, {lab}")
-        _errorbar(ax_c, x, entries, "wall_s", color=c, label=f"wall time, {lab}")
+        ax_c.plot(x, [e["element_steps_mean"] for e in entries], "o-", color=c,
+                  label=f"element-steps, {lab}")
+        ax_w.plot(x, [e["wall_s_mean"] for e in entries], "s--", color=c, alpha=0.7,
+                  label=f"wall time, {lab}")
         for j, ratio in enumerate(ratios):
             sel = [r for r in finished(rows) if r[SIZE_RATIO] == ratio
                    and tuple(r[o] for o in others) == okey]
@@ -107,7 +111,11 @@ def resolution_figure(rows, axis_keys, out_dir: Path, path: Path) -> None:
              title="t2 (-), t3 (--), t10 (:) where resolvable")
     ax_s.set(xlabel="relative fragment size s = d / D", ylabel="mass fraction passing",
              title="fragment size distribution (seeds pooled)", xscale="log")
-    ax_c.set(xlabel="R/r", ylabel="wall time per run [s]", title="cost", yscale="log")
+    ax_c.set(xlabel="R/r", ylabel="work per run: element-steps (o, -)", yscale="log",
+             title="cost (means over seeds)")
+    ax_w.set(ylabel="wall time per run [s] (square, --)", yscale="log")
+    if ax_w.get_legend_handles_labels()[0]:
+        ax_w.legend(fontsize=7, loc="lower right")
     for ax in (ax_d, ax_t, ax_s, ax_c):
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:

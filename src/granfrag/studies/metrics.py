@@ -6,8 +6,8 @@ or top third / those grains' bonds; :func:`granfrag.analysis.layers.layer_of`). 
 (:mod:`granfrag.analysis.fragments`): grains fragmented (with a detached element, the paper's
 broken grain), grains damaged (any bond broken), fragments in all, t2, t3 and t10 (mass fraction
 in fragments of size <= D/n; empty where one element is coarser than D/n), and the largest
-fragment's mass fraction of its grain, averaged over grains.  Cost: wall time and element-steps
-per second (elements x steps / wall time).
+fragment's mass fraction of its grain, averaged over grains.  Cost: the work, element-steps
+(elements x steps, the same on any machine), the wall time, and element-steps per second.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from ..analysis.layers import layer_of
 from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
 
 #: Columns of :func:`run_metrics`, in table order.
-METRICS = ["elements", "bonds", "grains", "dt_s", "steps", "sim_time_s", "wall_s",
+METRICS = ["elements", "bonds", "grains", "dt_s", "steps", "sim_time_s", "element_steps", "wall_s",
            "element_steps_per_s", "broken_fraction", "broken_tension", "broken_compression",
            "broken_shear", "broken_bottom", "broken_middle", "broken_top", "fragmented_grains",
            "damaged_grains", "fragments", "t2", "t3", "t10", "largest_fraction"]
@@ -26,7 +26,7 @@ METRICS = ["elements", "bonds", "grains", "dt_s", "steps", "sim_time_s", "wall_s
 #: Metrics summarised per point (mean, sd, 95 % CI) in the statistics and study.md.
 SUMMARISED = ["broken_fraction", "broken_tension", "broken_compression", "broken_shear",
               "broken_bottom", "broken_middle", "broken_top", "fragmented_grains", "fragments",
-              "t2", "t3", "t10", "largest_fraction", "wall_s", "element_steps_per_s"]
+              "t2", "t3", "t10", "largest_fraction", "element_steps", "wall_s", "element_steps_per_s"]
 
 
 def run_metrics(setup, wall_time: float, steps: int) -> tuple[dict, np.ndarray]:
@@ -42,6 +42,7 @@ def run_metrics(setup, wall_time: float, steps: int) -> tuple[dict, np.ndarray]:
     broken_per_grain = rep.bond_count - rep.intact_bonds
     out = {"elements": int(sim.elements.count), "bonds": nb, "grains": int(rep.grain_count),
            "dt_s": float(sim.dt), "steps": int(steps), "sim_time_s": float(sim.time),
+           "element_steps": int(sim.elements.count * steps),
            "wall_s": float(wall_time),
            "element_steps_per_s": (float(sim.elements.count * steps / wall_time)
                                    if wall_time > 0 else None),

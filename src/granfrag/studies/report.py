@@ -19,7 +19,8 @@ MD_COLUMNS = [("broken_fraction", "bonds broken %", 100.0, 3),
               ("fragments", "fragments", 1.0, 4),
               ("t2", "t2", 1.0, 3), ("t3", "t3", 1.0, 3), ("t10", "t10", 1.0, 3),
               ("largest_fraction", "largest fragment", 1.0, 3),
-              ("wall_s", "wall s", 1.0, 3), ("element_steps_per_s", "element-steps/s", 1.0, 3)]
+              ("element_steps", "element-steps", 1.0, 3), ("wall_s", "wall s", 1.0, 3),
+              ("element_steps_per_s", "element-steps/s", 1.0, 3)]
 
 
 def _fmt(x: float, digits: int) -> str:
