@@ -97,6 +97,5 @@ def remote_client(address: str, threads: int | None):
     from distributed import Client
 
     client = Client(address)
-    info = client.scheduler_info()
-    slots = sum(w.get("nthreads", 1) for w in info.get("workers", {}).values())
+    slots = sum(client.nthreads().values())  # task slots of the workers connected now
     return client, Plan(slots, threads or 1, usable_cores(), address)
