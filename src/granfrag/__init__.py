@@ -2,9 +2,10 @@
 
 Grains are clusters of rigid sphere elements joined by breakable spring bonds (Jiang et al. 2014).
 """
-from . import kernel_cache
+from . import kernel_cache, threads
 
 kernel_cache.configure()  # before any kernel is decorated: see kernel_cache's docstring
+threads.configure()  # before numba launches its threads: see threads' docstring
 
 from .analysis.fragments import analyse_fragments  # noqa: E402
 from .engine.builder import SystemBuilder  # noqa: E402

@@ -104,6 +104,7 @@ def test_grains_csv_and_run_json(run_dir):
     assert info["status"] == "finished" and info["seed"] == 5
     assert info["elements"] == n and info["element_steps_per_s"] > 0
     assert info["frames"] == 4 and "numba" in info["versions"]
+    assert info["threading"]["in_use"] == info["threading"]["threading_layer"]  # issue 13
 
 
 def test_python_api(tmp_path):

@@ -28,6 +28,7 @@ def _crush(threads):
         top = b.add_plane((0, 0, packing.centres[:, 2].max() + 2e-3), (0, 0, -1), steel)
         b.set_piston(top, 0.01, [0.0], [5.0], mode="velocity")
         sim = b.build(dt="auto", max_overlap=1.0)  # a determinism check, not a physics one
+        sim.serial_below = 0  # 456 elements: run the parallel kernels all the same
         sim.run(steps=5000)
         return sim
     finally:

@@ -83,6 +83,7 @@ def test_forces_match_all_pairs_reference_through_rebuilds(seed):
 def _run_frictional_system(threads, steps=300):
     numba.set_num_threads(threads)
     sim = _random_dense_system(seed=5, n=120, skin_fraction=0.1)
+    sim.serial_below = 0  # 120 elements: run the parallel kernels all the same
     sim.step(steps)
     p = sim.pairs
     return (sim.elements.x.copy(), sim.elements.v.copy(), sim.elements.w.copy(),

@@ -7,8 +7,10 @@ observers between chunks.  Physics lives in the kernels, output in observers.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from typing import Callable, Sequence
 
+import numba
 import numpy as np
 
 from ..physics.bonds import MODE_NAMES, BondLaw
@@ -21,6 +23,29 @@ from .neighbours import PairList, bond_partners, build_pair_list
 from .safety import largest_overlap
 from .state import Bonds, Elements, Piston, Walls
 from .timestep import TimeStepLimits, resolve_time_step, time_step_limits
+
+
+#: Systems with fewer elements run their steps on one thread (:attr:`Simulation.serial_below`).
+#: Each stage of a step is a parallel region whose fork-join costs microseconds on an idle machine
+#: and up to a scheduler time slice on a busy one; below this size that is more than the work
+#: shared out (measured in benchmarks/bench_threading.py and bench_step.py, benchmarks/README.md).
+SERIAL_BELOW = 2000
+
+
+@contextmanager
+def _threads_for(elements: int, serial_below: int):
+    """Run the block on one thread when ``elements < serial_below``.  With numba's OpenMP or TBB
+    layer a region on one thread runs in the calling thread, without waking the others.  The
+    results are the same bits for any thread count, so this changes only the speed."""
+    if elements >= serial_below:
+        yield
+        return
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 class SimulationError(RuntimeError):
@@ -42,6 +67,9 @@ class Simulation:
         Time step [s].
     step_count : int
         Steps taken.
+    serial_below : int
+        Systems with fewer elements step on one thread (default :data:`SERIAL_BELOW`; 0: always
+        use numba's thread count).
     """
 
     def __init__(self, elements: Elements, bonds: Bonds, walls: Walls, piston: Piston,
@@ -77,6 +105,7 @@ class Simulation:
         self.clusters: Clusters = cluster_layout(n, bonds.i, bonds.j)
         self.pairs: PairList = build_pair_list(elements.x, elements.radius, skin, self._bond_lookup)
         self._pending = False  # a step stopped after its drift for a neighbour rebuild
+        self.serial_below = SERIAL_BELOW
         self._evaluate(dt_spring=0.0)  # forces at t = 0 for the first half-kick
 
     # --- the loop -------------------------------------------------------------------------------
@@ -91,14 +120,21 @@ class Simulation:
         return (p.i, p.j, p.history, p.force, p.nxf, p.power, p.incidence_start, p.incidence_pair,
                 p.incidence_sign)
 
+    def _threads(self):
+        return _threads_for(self.elements.count, self.serial_below)
+
     def _evaluate(self, dt_spring: float) -> None:
-        broken = evaluate_forces(self.time, dt_spring, 0.0, self.elements.kernel_args(),
-                                 self.bonds.kernel_args(), self.clusters.kernel_args(), self._pair_args(),
-                                 self.walls.kernel_args(), self.piston.kernel_args(),
-                                 self._piston_io, self.gravity, self.local_damping,
-                                 self._contact_args())
+        with self._threads():
+            broken = self._evaluate_forces(dt_spring)
         self.broken_bond_count += int(broken)
         self.piston.reaction = float(self._piston_io[0])
+
+    def _evaluate_forces(self, dt_spring: float) -> int:
+        return evaluate_forces(self.time, dt_spring, 0.0, self.elements.kernel_args(),
+                               self.bonds.kernel_args(), self.clusters.kernel_args(),
+                               self._pair_args(), self.walls.kernel_args(),
+                               self.piston.kernel_args(), self._piston_io, self.gravity,
+                               self.local_damping, self._contact_args())
 
     def _rebuild(self) -> None:
         self.pairs = build_pair_list(self.elements.x, self.elements.radius, self.skin,
@@ -106,7 +142,10 @@ class Simulation:
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` time steps (compiled chunks between neighbour rebuilds)."""
-        remaining = int(n)
+        with self._threads():
+            self._step(int(n))
+
+    def _step(self, remaining: int) -> None:
         while remaining > 0 or self._pending:
             self._counters[0] = 0
             done, self.time, rebuild = advance(

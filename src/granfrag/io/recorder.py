@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import threads
 from ..analysis.fragments import analyse_fragments
 from ..analysis.layers import layer_of
 from ..engine.energies import kinetic_energy
@@ -250,6 +251,7 @@ class Recorder:
                 "scenario_file": str(self.scn.source) if self.scn.source else None,
                 "scenario": self.scn.raw, "seed": self.scn.run.seed,
                 "packing_seed": self.scn.packing_seed, "versions": versions(),
+                "threading": threads.describe(),
                 "command": " ".join(sys.argv), "elements": self.sim.elements.count,
                 "bonds": self.sim.bonds.count, "grains": self.setup.grains.count,
                 "packing": {"kind": self.setup.packing.kind,

@@ -1,0 +1,100 @@
+"""The threading layer numba runs granfrag's parallel kernels on, chosen before the first one runs.
+
+numba picks its layer the first time a parallel region launches, in the order TBB, OpenMP,
+workqueue, from whatever the machine happens to have.  Where Intel TBB is installed (Debian's
+libtbb12, the ``tbb`` wheel, conda beside numba) it therefore switches to TBB without a word, and
+granfrag's many short parallel regions (several per time step) then run many times slower, worst
+of all on a busy machine (benchmarks/bench_threading.py, benchmarks/README.md).  granfrag instead
+asks for the layer it was measured fastest on:
+
+1. ``GRANFRAG_THREADING_LAYER`` (``omp``, ``tbb`` or ``workqueue``), when set;
+2. else ``NUMBA_THREADING_LAYER``, when the user set it;
+3. else the first available of :data:`PREFERENCE` (OpenMP; workqueue where libgomp is missing).
+
+For OpenMP it also sets ``OMP_WAIT_POLICY=passive`` unless the user set it: idle worker threads
+sleep instead of spinning, so a machine shared with other jobs is not burnt on busy-waiting (see
+the README's busy-machine figures).  :func:`configure` must run before numba launches its threads;
+``granfrag/__init__.py`` calls it.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+
+ENV = "GRANFRAG_THREADING_LAYER"
+#: Layers numba knows by name.
+LAYERS = ("omp", "tbb", "workqueue")
+#: granfrag's choice, best first (measured in benchmarks/bench_threading.py).
+PREFERENCE = ("omp", "workqueue")
+#: OpenMP settings granfrag gives when the user has not: sleep, don't spin, between regions.
+OMP_DEFAULTS = {"OMP_WAIT_POLICY": "passive"}
+
+_choice: dict = {}
+
+
+class ThreadingLayerError(ValueError):
+    """A threading layer was asked for that is unknown or cannot be loaded here."""
+
+
+def available(layer: str) -> bool:
+    """True if numba can load ``layer`` on this machine (importing its pool loads the library)."""
+    module = "workqueue" if layer == "workqueue" else f"{layer}pool"
+    try:
+        importlib.import_module(f"numba.np.ufunc.{module}")
+    except ImportError:
+        return False
+    return True
+
+
+def _launched() -> str | None:
+    """The layer numba already runs on, or None while no parallel region has launched."""
+    from numba.np.ufunc import parallel
+
+    return parallel._threading_layer if parallel._is_initialized else None
+
+
+def choose() -> tuple[str, str]:
+    """(layer, where the choice came from) under the rules of the module docstring."""
+    for var in (ENV, "NUMBA_THREADING_LAYER"):
+        value = os.environ.get(var, "").strip().lower()
+        if not value or (var == "NUMBA_THREADING_LAYER" and value == "default"):
+            continue
+        if value not in LAYERS:
+            raise ThreadingLayerError(f"{var} = {value!r}: must be one of {', '.join(LAYERS)}")
+        if not available(value):
+            raise ThreadingLayerError(f"{var} = {value!r}: numba cannot load this threading layer "
+                                      "here (its library is missing)")
+        return value, var
+    for layer in PREFERENCE:
+        if available(layer):
+            return layer, "granfrag default"
+    return "workqueue", "granfrag default"
+
+
+def configure() -> None:
+    """Set numba's threading layer (and the OpenMP defaults) before its threads launch.
+
+    Does nothing to a numba that has already launched its threads (a parallel kernel ran before
+    granfrag was imported): :func:`describe` then reports the layer actually in use."""
+    if _launched() is not None:
+        _choice.update(layer=_launched(), source="already running when granfrag was imported")
+        return
+    for key, value in OMP_DEFAULTS.items():
+        os.environ.setdefault(key, value)  # read by libgomp when it loads, so before available()
+    layer, source = choose()
+    import numba
+
+    os.environ["NUMBA_THREADING_LAYER"] = layer  # numba may re-read its config from here
+    numba.config.THREADING_LAYER = layer
+    _choice.update(layer=layer, source=source)
+
+
+def describe() -> dict:
+    """The layer chosen, where the choice came from, the one in use (None before the first
+    parallel kernel ran), the thread count and the OpenMP wait policy: for ``granfrag info`` and
+    run.json."""
+    import numba
+
+    return {"threading_layer": _choice.get("layer"), "chosen_by": _choice.get("source"),
+            "in_use": _launched(), "threads": numba.get_num_threads(),
+            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY")}

@@ -1,0 +1,74 @@
+"""granfrag chooses numba's threading layer itself (issue 13), and small systems step on one thread."""
+import json
+import os
+import subprocess
+import sys
+
+import numba
+import pytest
+
+import granfrag as gf
+from granfrag import threads
+from granfrag.engine.simulation import _threads_for
+
+
+def _two_spheres():
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, -9.81))
+    mat = b.add_material(gf.Material(1e9, 0.25, 2500.0))
+    b.add_elements([[0.0, 0.0, 1.1e-3], [0.0, 0.0, 3.3e-3]], 1e-3, material=mat)
+    b.add_plane((0, 0, 0), (0, 0, 1), gf.Material(200e9, 0.3, 7800.0))
+    return b.build(dt="auto")
+
+
+def test_the_chosen_layer_is_the_one_in_use():
+    sim = _two_spheres()
+    sim.serial_below = 0  # launch numba's threads through a parallel kernel
+    sim.step(3)
+    chosen = threads.describe()
+    assert chosen["threading_layer"] in threads.LAYERS
+    assert numba.threading_layer() == chosen["threading_layer"] == chosen["in_use"]
+    if threads.ENV not in os.environ and "NUMBA_THREADING_LAYER" not in os.environ:
+        expected = next(layer for layer in threads.PREFERENCE if threads.available(layer))
+        assert chosen["threading_layer"] == expected
+        assert chosen["chosen_by"] == "granfrag default"
+
+
+_PROBE = ("import json, numba, granfrag as gf, numpy as np\n"
+          "from granfrag.engine.integrator import kick_drift\n"
+          "z = np.zeros((4, 3)); o = np.ones(4)\n"
+          "kick_drift(z, z.copy(), z.copy(), z.copy(), z.copy(), o, o, 0.0, 0.0, z.copy())\n"
+          "print(json.dumps([numba.threading_layer(), gf.threads.describe()]))\n")
+
+
+def _probe(**env):
+    full = {k: v for k, v in os.environ.items() if k not in (threads.ENV, "NUMBA_THREADING_LAYER")}
+    full.update(env)
+    return subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, env=full)
+
+
+@pytest.mark.skipif(not threads.available("workqueue"), reason="no workqueue layer")
+def test_override_by_environment():
+    res = _probe(GRANFRAG_THREADING_LAYER="workqueue", NUMBA_THREADING_LAYER="omp")
+    assert res.returncode == 0, res.stderr
+    in_use, described = json.loads(res.stdout.strip().splitlines()[-1])
+    assert in_use == "workqueue"
+    assert described["chosen_by"] == threads.ENV
+
+
+def test_unknown_layer_is_a_clear_error():
+    res = _probe(GRANFRAG_THREADING_LAYER="pthreads")
+    assert res.returncode != 0
+    assert "GRANFRAG_THREADING_LAYER = 'pthreads': must be one of omp, tbb, workqueue" in res.stderr
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
+def test_small_systems_run_on_one_thread_and_restore_the_count():
+    before = numba.get_num_threads()
+    with _threads_for(10, serial_below=2000):
+        assert numba.get_num_threads() == 1
+    assert numba.get_num_threads() == before
+    with _threads_for(5000, serial_below=2000):
+        assert numba.get_num_threads() == before
+    sim = _two_spheres()
+    sim.step(10)
+    assert numba.get_num_threads() == before
