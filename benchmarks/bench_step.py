@@ -106,7 +106,7 @@ def stage_times(sim, repeats: int = 20) -> dict:
         "bonds": _best_of(lambda: forces.bond_forces(
             x, v, w, f, t, radius, mass, material, dissipated, b.i, b.j, b.rest_length, b.kind,
             b.constants, b.rate_table, b.shear, b.intact, b.break_time, b.break_mode, b.break_fn,
-            b.break_fs, b.force, c.element_start, c.element_index, c.bond_start, e_star, g_star,
+            b.break_fs, b.force, c.element_start, c.element_index, c.bond_start, c.phase_start, e_star, g_star,
             alpha, mu, kt_model, kt_const, sim.time, 0.0), repeats),
         "contacts": _best_of(lambda: forces.contact_forces(
             x, v, w, radius, mass, material, p.i, p.j, p.history, p.force, p.nxf, p.power,

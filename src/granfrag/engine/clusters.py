@@ -4,6 +4,19 @@ Every bond joins two elements of the same cluster, so a thread that owns a clust
 bond forces straight into its elements' force and torque rows: no write races, no per-bond force
 buffers to gather, and a fixed summation order (bond order) whatever the thread count.  Free
 elements are clusters of one.
+
+A cluster of more than :data:`BLOCK_ELEMENTS` elements (one large grain, a rock block) would keep
+one thread busy while the others wait, so it is cut into slabs: runs of consecutive levels of a
+breadth-first search from its first element.  A bond joins elements of the same or of adjacent
+levels, so it lies inside one slab or joins slab k to slab k + 1.  The bond pass then runs in up
+to three phases, each parallel over its work units, which own disjoint elements:
+
+0. every unsplit cluster and every slab: zero its elements' rows, add its inner bonds;
+1. the bonds between slabs k and k + 1 for even k (each such boundary touches only its two slabs);
+2. the same for odd k.
+
+The units, and so every element's summation order, depend on the bond graph only, never on the
+thread count: the same bits with any number of threads.
 """
 from __future__ import annotations
 
@@ -11,6 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+#: Clusters with more elements than this are cut into slabs of at least this many elements.
+BLOCK_ELEMENTS = 8192
 
 
 @njit(cache=True)
@@ -47,49 +63,144 @@ def connected_components(n, a, b):
     return label
 
 
+@njit(cache=True)
+def _slabs(n, label, bond_i, bond_j, big, block):
+    """Slab of each element (-1 outside the clusters flagged in ``big``): runs of consecutive
+    breadth-first levels from each big cluster's smallest element, at least ``block`` elements
+    each (a short last run joins the one before)."""
+    degree = np.zeros(n + 1, dtype=np.int64)
+    for b in range(bond_i.shape[0]):
+        if big[label[bond_i[b]]]:
+            degree[bond_i[b] + 1] += 1
+            degree[bond_j[b] + 1] += 1
+    start = np.cumsum(degree)
+    fill = start[:-1].copy()
+    adjacent = np.empty(start[-1], dtype=np.int64)
+    for b in range(bond_i.shape[0]):
+        if big[label[bond_i[b]]]:
+            adjacent[fill[bond_i[b]]] = bond_j[b]
+            fill[bond_i[b]] += 1
+            adjacent[fill[bond_j[b]]] = bond_i[b]
+            fill[bond_j[b]] += 1
+    slab = np.full(n, -1, dtype=np.int64)
+    level = np.full(n, -1, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    for root in range(n):
+        if not big[label[root]] or level[root] >= 0:
+            continue
+        head, tail = 0, 1  # breadth-first search of root's cluster, in index order
+        queue[0] = root
+        level[root] = 0
+        while head < tail:
+            k = queue[head]
+            head += 1
+            for q in range(start[k], start[k + 1]):
+                m = adjacent[q]
+                if level[m] < 0:
+                    level[m] = level[k] + 1
+                    queue[tail] = m
+                    tail += 1
+        current, size, first = 0, 0, 0  # the queue holds the cluster level by level
+        for q in range(tail):
+            k = queue[q]
+            if size >= block and level[k] != level[queue[q - 1]]:
+                current += 1
+                size = 0
+                first = q
+            slab[k] = current
+            size += 1
+        if current > 0 and size < block // 2:
+            for q in range(first, tail):
+                slab[queue[q]] = current - 1
+    return slab
+
+
 @dataclass(frozen=True)
 class Clusters:
-    """CSR layout of the bonded clusters.
+    """CSR layout of the work units of the bond pass (see the module docstring).
 
     Attributes
     ----------
     label : (n,) int64
         Cluster of each element.
     element_start, element_index : int64
-        Elements of cluster c are ``element_index[element_start[c]:element_start[c + 1]]``.
+        Elements owned by unit u are ``element_index[element_start[u]:element_start[u + 1]]``
+        (none for the units of phases 1 and 2).
     bond_start : int64
-        Bonds of cluster c are ``bond_start[c]:bond_start[c + 1]`` (bonds are stored by cluster).
+        Bonds of unit u are ``bond_start[u]:bond_start[u + 1]`` (bonds are stored by unit).
+    phase_start : int64
+        Units of phase p are ``phase_start[p]:phase_start[p + 1]`` (one phase when no cluster is
+        split).
     """
 
     label: np.ndarray
     element_start: np.ndarray
     element_index: np.ndarray
     bond_start: np.ndarray
+    phase_start: np.ndarray
 
     @property
     def count(self) -> int:
-        return len(self.element_start) - 1
+        """Bonded clusters (free elements count as clusters of one)."""
+        return int(self.label.max()) + 1 if len(self.label) else 0
 
     def kernel_args(self):
-        return (self.element_start, self.element_index, self.bond_start)
+        return (self.element_start, self.element_index, self.bond_start, self.phase_start)
 
 
-def bond_order(n: int, bond_i: np.ndarray, bond_j: np.ndarray) -> np.ndarray:
-    """Permutation that stores bonds by (cluster, i, j)."""
+def _units(n: int, bond_i: np.ndarray, bond_j: np.ndarray, block: int):
+    """(cluster label, unit of each element, unit of each bond, units per phase)."""
+    bond_i = np.asarray(bond_i, dtype=np.int64)
+    bond_j = np.asarray(bond_j, dtype=np.int64)
     label = connected_components(n, bond_i, bond_j)
-    return np.lexsort((bond_j, bond_i, label[bond_i]))
-
-
-def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray) -> Clusters:
-    """The :class:`Clusters` of ``n`` elements; the bonds must be stored by cluster."""
-    label = connected_components(n, bond_i, bond_j)
-    bond_label = label[bond_i]
-    if np.any(np.diff(bond_label) < 0):
-        raise ValueError("bonds must be stored by cluster (see clusters.bond_order)")
     count = int(label.max()) + 1 if n else 0
-    element_index = np.argsort(label, kind="stable").astype(np.int64)
-    element_start = np.zeros(count + 1, dtype=np.int64)
-    np.cumsum(np.bincount(label, minlength=count), out=element_start[1:])
-    bond_start = np.zeros(count + 1, dtype=np.int64)
-    np.cumsum(np.bincount(bond_label, minlength=count), out=bond_start[1:])
-    return Clusters(label, element_start, element_index, bond_start)
+    big = np.bincount(label, minlength=count) > block
+    if not big.any():
+        return label, label, label[bond_i], [count]
+    slab = _slabs(n, label, bond_i, bond_j, big, block)
+    # phase 0: clusters in order, a split cluster as its slabs in order
+    key = np.where(slab >= 0, slab, 0)
+    pairs = label.astype(np.int64) * (n + 1) + key
+    owners, element_unit = np.unique(pairs, return_inverse=True)
+    element_unit = element_unit.reshape(-1)
+    si, sj = slab[bond_i], slab[bond_j]
+    if np.any(np.abs(si - sj) > 1):  # cannot happen for breadth-first levels
+        raise AssertionError("a bond spans more than two slabs")
+    low = np.minimum(element_unit[bond_i], element_unit[bond_j])
+    cross = si != sj
+    bond_unit = element_unit[bond_i].copy()
+    n0 = len(owners)
+    per_phase = [n0]
+    for parity in (0, 1):
+        sel = cross & (np.minimum(si, sj) % 2 == parity)
+        boundaries, which = np.unique(low[sel], return_inverse=True)
+        bond_unit[sel] = n0 + sum(per_phase[1:]) + which.reshape(-1)
+        per_phase.append(len(boundaries))
+    return label, element_unit, bond_unit, [p for p in per_phase if p] or [0]
+
+
+def bond_order(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
+               block: int | None = None) -> np.ndarray:
+    """Permutation that stores bonds by (work unit, i, j): by (cluster, i, j) when no cluster has
+    more than ``block`` (default :data:`BLOCK_ELEMENTS`) elements."""
+    _, _, bond_unit, _ = _units(n, bond_i, bond_j, BLOCK_ELEMENTS if block is None else block)
+    return np.lexsort((bond_j, bond_i, bond_unit))
+
+
+def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
+                   block: int | None = None) -> Clusters:
+    """The :class:`Clusters` of ``n`` elements; the bonds must be stored by work unit (see
+    :func:`bond_order`, with the same ``block``)."""
+    label, element_unit, bond_unit, per_phase = _units(
+        n, bond_i, bond_j, BLOCK_ELEMENTS if block is None else block)
+    if np.any(np.diff(bond_unit) < 0):
+        raise ValueError("bonds must be stored by work unit (see clusters.bond_order)")
+    units = int(sum(per_phase))
+    element_index = np.argsort(element_unit, kind="stable").astype(np.int64)
+    element_start = np.zeros(units + 1, dtype=np.int64)
+    np.cumsum(np.bincount(element_unit, minlength=units), out=element_start[1:])
+    bond_start = np.zeros(units + 1, dtype=np.int64)
+    np.cumsum(np.bincount(bond_unit, minlength=units), out=bond_start[1:])
+    phase_start = np.zeros(len(per_phase) + 1, dtype=np.int64)
+    np.cumsum(per_phase, out=phase_start[1:])
+    return Clusters(label, element_start, element_index, bond_start, phase_start)

@@ -109,19 +109,22 @@ def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
 @njit(cache=True, parallel=True)
 def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, kind, constants,
                 rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force,
-                element_start, element_index, bond_start, e_star, g_star, alpha, mu, kt_model,
-                kt_const, time, dt):
+                element_start, element_index, bond_start, phase_start, e_star, g_star, alpha, mu,
+                kt_model, kt_const, time, dt):
     """Zero the force and torque of every element, then add the spring forces of the intact bonds,
     check their failure (docs/physics.md sections 2-3), and add the contact forces of broken ones.
 
     Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
-    sums its bonds in stored order.  Returns the number of bonds broken in this call.
+    sums its bonds in stored order.  A cluster too large for one thread comes as slabs and the
+    bonds between them, in up to three phases of work units (see :mod:`.clusters`).  Returns the
+    number of bonds broken in this call.
     (The loop body is written out here: numba reference-counts every array handed to a
     non-inlined call, which would cost more than the bond itself.  Arrays come one by one, never
     unpacked from a tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside
     a prange loop.)"""
     broken = 0
-    for cluster in prange(element_start.shape[0] - 1):
+    for phase in range(phase_start.shape[0] - 1):
+      for cluster in prange(phase_start[phase], phase_start[phase + 1]):  # noqa: E111
         for q in range(element_start[cluster], element_start[cluster + 1]):
             k = element_index[q]
             for a in range(3):

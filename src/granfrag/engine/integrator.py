@@ -91,8 +91,8 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
     # the parallel kernels take their arrays one by one (see forces.bond_forces)
     broken = bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, kind,
                          constants, rate_table, shear, intact, break_time, break_mode, break_fn,
-                         break_fs, bforce, clusters[0], clusters[1], clusters[2], e_star, g_star,
-                         alpha, mu, kt_model, kt_const, time, dt)
+                         break_fs, bforce, clusters[0], clusters[1], clusters[2], clusters[3], e_star,
+                         g_star, alpha, mu, kt_model, kt_const, time, dt)
     contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, pforce, pnxf, ppower,
                    e_star, g_star, alpha, mu, kt_model, kt_const, dt)
     gather(x, v, w, f, t, radius, mass, inertia, material, dissipated, inc_start, inc_index,
