@@ -37,7 +37,8 @@ QUICK = HERE.parent / "examples" / "quick.toml"
 HOG = "while True: pass"
 
 
-def _settle_case(steps: int) -> dict:
+def settle_bed():
+    """The quick example's 30 poured spheres, as geometry.packing.settle builds them."""
     import granfrag as gf
     from granfrag.engine.builder import SystemBuilder
     from granfrag.geometry.packing import default_height, random_packing
@@ -50,49 +51,48 @@ def _settle_case(steps: int) -> dict:
     loose = random_packing(g.count, g.radius, rc, default_height(g.count, g.radius, rc,
                                                                  POURED_FRACTION),
                            0.05 * g.radius, scn.packing_seed, "packing.kind")
-    # as geometry.packing.settle builds it, timed for a fixed number of steps
     b = SystemBuilder(gravity=tuple(scn.run.gravity), contact=records.contact_law(scn))
     b.add_elements(loose.centres, g.radius, material=b.add_material(records.material_record(scn)))
     b.add_plane((0, 0, 0), (0, 0, 1), records.wall_material(scn, "bottom"), c.bottom.friction)
     b.add_cylinder(rc, records.wall_material(scn, "cylinder"), friction=c.cylinder.friction)
-    sim = b.build(dt="auto", local_damping=scn.packing.settle_damping)
-    sim.step(10)
-    t0 = time.perf_counter()
-    sim.step(steps)
-    wall = time.perf_counter() - t0
-    return {"elements": sim.elements.count, "steps": steps, "wall_s": wall,
-            "steps_per_s": steps / wall, "element_steps_per_s": sim.elements.count * steps / wall}
+    return b.build(dt="auto", local_damping=scn.packing.settle_damping)
 
 
-def _quick_case(steps: int) -> dict:
+def quick_bed():
+    """The quick example's bed (30 grains, 1,710 elements), lattice-packed: no settle first."""
     import granfrag as gf
 
     text = QUICK.read_text().replace('kind = "poured"', 'kind = "lattice"')
     with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as fh:
         fh.write(text)
     try:
-        sim = gf.build_simulation(gf.load_scenario(fh.name)).simulation
+        return gf.build_simulation(gf.load_scenario(fh.name)).simulation
     finally:
         os.unlink(fh.name)
+
+
+def _timed(sim, steps: int) -> dict:
     sim.step(10)
     t0 = time.perf_counter()
     sim.step(steps)
     wall = time.perf_counter() - t0
     return {"elements": sim.elements.count, "steps": steps, "wall_s": wall,
             "steps_per_s": steps / wall, "element_steps_per_s": sim.elements.count * steps / wall}
+
+
+def _settle_case(steps: int) -> dict:
+    return _timed(settle_bed(), steps)
+
+
+def _quick_case(steps: int) -> dict:
+    return _timed(quick_bed(), steps)
 
 
 def _paper_case(steps: int) -> dict:
     sys.path.insert(0, str(HERE))
     from bench_step import build_bed
 
-    sim = build_bed(424)
-    sim.step(10)
-    t0 = time.perf_counter()
-    sim.step(steps)
-    wall = time.perf_counter() - t0
-    return {"elements": sim.elements.count, "steps": steps, "wall_s": wall,
-            "steps_per_s": steps / wall, "element_steps_per_s": sim.elements.count * steps / wall}
+    return _timed(build_bed(424), steps)
 
 
 CASES = {"settle": _settle_case, "quick": _quick_case, "paper": _paper_case}
