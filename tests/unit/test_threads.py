@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numba
+import numpy as np
 import pytest
 
 import granfrag as gf
@@ -72,3 +73,51 @@ def test_small_systems_run_on_one_thread_and_restore_the_count():
     sim = _two_spheres()
     sim.step(10)
     assert numba.get_num_threads() == before
+
+
+def test_governor_follows_the_faster_count_and_probes_the_other():
+    """Synthetic slice timings: 2 threads at 1,000 steps/s, 1 thread at 3,000 (a busy machine):
+    the governor moves to 1 thread, spends 1 slice in 16 (a quarter long) probing 2, aims its
+    slices at target_s, and comes back to 2 threads when they become the faster."""
+    from granfrag.engine.governor import ThreadGovernor
+
+    speed = {1: 3000.0, 2: 1000.0}
+    g = ThreadGovernor(2, target_s=0.02, probe_every=16)
+    used = []
+    for _ in range(64):
+        t, k = g.next_slice(10**9)
+        g.record(t, k, k / speed[t])
+        used.append((t, k))
+    assert g.current == 1
+    late = used[32:]
+    assert sum(t == 2 for t, _ in late) == 2                     # slices 48 and 64 probe
+    assert all(k == 60 for t, k in late if t == 1)                # 0.02 s x 3000 steps/s
+    assert all(k == 15 for t, k in late if t == 2)                # a quarter slice
+    speed = {1: 1000.0, 2: 4000.0}                                # the machine is idle again
+    for _ in range(160):
+        t, k = g.next_slice(10**9)
+        g.record(t, k, k / speed[t])
+    assert g.current == 2
+    t, k = g.next_slice(5)
+    assert k <= 5                                                 # never past the run's end
+
+
+def test_governed_run_gives_the_bits_of_a_fixed_thread_count():
+    """A system above serial_below stepped under the governor equals the same system stepped on
+    one thread throughout, bit for bit (the governor changes only the speed)."""
+    def run(governed):
+        sim = _two_spheres()
+        sim.serial_below = 1 if governed else 0
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS if governed else 1)
+        try:
+            for _ in range(5):
+                sim.step(200)
+        finally:
+            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        return sim
+    a, b = run(True), run(False)
+    if numba.config.NUMBA_NUM_THREADS > 1:
+        assert a._governor is not None and a._governor.slices > 5
+    np.testing.assert_array_equal(a.elements.x, b.elements.x)
+    np.testing.assert_array_equal(a.elements.v, b.elements.v)
+    assert a.step_count == b.step_count == 1000

@@ -7,6 +7,7 @@ observers between chunks.  Physics lives in the kernels, output in observers.
 from __future__ import annotations
 
 import math
+import time
 from contextlib import contextmanager
 from typing import Callable, Sequence
 
@@ -17,6 +18,7 @@ from ..physics.bonds import MODE_NAMES, BondLaw
 from ..physics.contact import ContactLaw
 from ..physics.materials import Material, pair_tables
 from .energies import energies
+from .governor import ThreadGovernor
 from .integrator import advance, evaluate_forces
 from .clusters import Clusters, cluster_layout
 from .neighbours import PairList, bond_partners, build_pair_list
@@ -25,11 +27,12 @@ from .state import Bonds, Elements, Piston, Walls
 from .timestep import TimeStepLimits, resolve_time_step, time_step_limits
 
 
-#: Systems with fewer elements run their steps on one thread (:attr:`Simulation.serial_below`).
-#: Each stage of a step is a parallel region whose fork-join costs microseconds on an idle machine
-#: and up to a scheduler time slice on a busy one; below this size that is more than the work
-#: shared out (measured in benchmarks/bench_threading.py and bench_step.py, benchmarks/README.md).
-SERIAL_BELOW = 2000
+#: Systems with fewer elements run their steps on one thread (:attr:`Simulation.serial_below`);
+#: larger ones on one thread or all, whichever the :class:`~.governor.ThreadGovernor` measures
+#: faster.  Each stage of a step is a parallel region whose fork-join costs microseconds on an
+#: idle machine and up to a scheduler time slice on a busy one; below this size 2 threads did not
+#: beat 1 on the shared test machine (benchmarks/bench_busy.py, benchmarks/README.md).
+SERIAL_BELOW = 1000
 
 
 @contextmanager
@@ -68,8 +71,8 @@ class Simulation:
     step_count : int
         Steps taken.
     serial_below : int
-        Systems with fewer elements step on one thread (default :data:`SERIAL_BELOW`; 0: always
-        use numba's thread count).
+        Systems with fewer elements step on one thread, larger ones on the thread count measured
+        faster (default :data:`SERIAL_BELOW`); 0: always numba's thread count, as set.
     """
 
     def __init__(self, elements: Elements, bonds: Bonds, walls: Walls, piston: Piston,
@@ -106,6 +109,7 @@ class Simulation:
         self.pairs: PairList = build_pair_list(elements.x, elements.radius, skin, self._bond_lookup)
         self._pending = False  # a step stopped after its drift for a neighbour rebuild
         self.serial_below = SERIAL_BELOW
+        self._governor: ThreadGovernor | None = None
         self._evaluate(dt_spring=0.0)  # forces at t = 0 for the first half-kick
 
     # --- the loop -------------------------------------------------------------------------------
@@ -142,8 +146,24 @@ class Simulation:
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` time steps (compiled chunks between neighbour rebuilds)."""
-        with self._threads():
-            self._step(int(n))
+        threads = numba.get_num_threads()
+        if self.serial_below <= 0 or threads == 1 or self.elements.count < self.serial_below:
+            with self._threads():
+                self._step(int(n))
+            return
+        if self._governor is None or self._governor.threads != threads:
+            self._governor = ThreadGovernor(threads)
+        remaining = int(n)
+        try:
+            while remaining > 0:
+                use, k = self._governor.next_slice(remaining)
+                numba.set_num_threads(use)
+                t0 = time.perf_counter()
+                self._step(k)
+                self._governor.record(use, k, time.perf_counter() - t0)
+                remaining -= k
+        finally:
+            numba.set_num_threads(threads)
 
     def _step(self, remaining: int) -> None:
         while remaining > 0 or self._pending:
