@@ -5,7 +5,8 @@ compared.  Here every configuration advances its own bed by a short slice of ste
 ``--repeats`` rounds: (threads 1 or 2) x (machine ``idle`` as found, or ``busy``: one extra
 CPU-bound process started just before the slice and killed after it).  The figures are the medians
 of the rounds, with the load average (os.getloadavg) at each slice.  The beds run on all threads
-(``serial_below = 0``) unless ``--policy`` keeps granfrag's small-system rule.
+(``serial_below = 0``); ``--auto`` adds granfrag's own choice as a third count: one thread below
+engine.simulation.SERIAL_BELOW, else the thread governor (engine/governor.py).
 
 * ``--beds``: ``paper`` (benchmarks/bench_step.py, 24,168 elements), ``quick`` (the quick
   example's 30 grains, 1,710 elements), ``settle`` (its 30 poured spheres), or ``grains:N``
@@ -53,25 +54,28 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=7)
     p.add_argument("--slice-s", type=float, default=0.4, help="target wall time of one slice")
     p.add_argument("--no-busy", action="store_true", help="idle only")
-    p.add_argument("--policy", action="store_true", help="keep serial_below (granfrag's default)")
+    p.add_argument("--auto", action="store_true",
+                   help="also run granfrag's own choice (serial below SERIAL_BELOW, else the "
+                        "thread governor) as a third count")
     a = p.parse_args()
     import numba
 
     import granfrag
+    from granfrag.engine.simulation import SERIAL_BELOW
 
     report = {"benchmark": "busy_machine_side_by_side", "cpu_count": os.cpu_count(),
               "threading": None, "repeats": a.repeats, "beds": []}
     machines = ["idle"] if a.no_busy else ["idle", "busy"]
     for name in a.beds:
         sim = make_bed(name)
-        if not a.policy:
-            sim.serial_below = 0
+        sim.serial_below = 0
         n = sim.elements.count
         sim.step(20)
         t0 = time.perf_counter()
         sim.step(20)
         steps = max(10, int(a.slice_s * 20 / (time.perf_counter() - t0)))
-        configs = [(m, t) for m in machines for t in (1, 2)]
+        counts = (1, 2, "auto") if a.auto else (1, 2)
+        configs = [(m, t) for m in machines for t in counts]
         rates = {c: [] for c in configs}
         loads = {c: [] for c in configs}
         for _ in range(a.repeats):
@@ -81,7 +85,8 @@ def main() -> None:
                 try:
                     if hog:
                         time.sleep(0.05)  # let it start spinning
-                    numba.set_num_threads(t)
+                    numba.set_num_threads(2 if t == "auto" else t)
+                    sim.serial_below = SERIAL_BELOW if t == "auto" else 0
                     loads[(machine, t)].append(os.getloadavg()[0])
                     t0 = time.perf_counter()
                     sim.step(steps)
@@ -92,7 +97,7 @@ def main() -> None:
                         hog.kill()
                         hog.wait()
         med = {c: statistics.median(v) for c, v in rates.items()}
-        bed = {"bed": name, "elements": n, "steps_per_slice": steps, "serial_below": sim.serial_below,
+        bed = {"bed": name, "elements": n, "steps_per_slice": steps,
                "rows": [{"machine": m, "threads": t, "element_steps_per_s": med[(m, t)],
                          "all": rates[(m, t)], "load": loads[(m, t)]} for m, t in configs],
                "two_over_one_idle": med[("idle", 2)] / med[("idle", 1)]}
@@ -100,6 +105,12 @@ def main() -> None:
             bed["busy_over_idle_2_threads"] = med[("busy", 2)] / med[("idle", 2)]
             bed["busy_over_idle_1_thread"] = med[("busy", 1)] / med[("idle", 1)]
             bed["two_over_one_busy"] = med[("busy", 2)] / med[("busy", 1)]
+        if a.auto:
+            bed["auto_over_best_idle"] = med[("idle", "auto")] / max(med[("idle", 1)],
+                                                                     med[("idle", 2)])
+            if not a.no_busy:
+                bed["auto_busy_over_auto_idle"] = med[("busy", "auto")] / med[("idle", "auto")]
+                bed["auto_busy_over_2_idle"] = med[("busy", "auto")] / med[("idle", 2)]
         report["beds"].append(bed)
         print(json.dumps({k: v for k, v in bed.items() if k != "rows"}), file=sys.stderr)
     report["threading"] = granfrag.threads.describe()
