@@ -260,11 +260,11 @@ def info() -> None:
     folder = numba.config.CACHE_DIR or os.environ.get("NUMBA_CACHE_DIR") or "numba's default"
     note = "" if str(folder) == str(cache_dir()) else f" (NUMBA_CACHE_DIR; granfrag's own: {cache_dir()})"
     out.print(f"kernel cache: {folder}{note}", highlight=False)
-    in_use = threading_layer()
+    configured = numba.config.THREADING_LAYER
     t = threads.describe()
     out.print(f"numba threads: {numba.get_num_threads()} (of {numba.config.NUMBA_NUM_THREADS}); "
-              f"threading layer: {in_use} (chosen: {t['threading_layer']}, {t['chosen_by']}; "
-              f"override with {threads.ENV}=omp|tbb|workqueue); "
+              f"threading layer: {threading_layer()} (configured: {configured!r}) by "
+              f"{t['chosen_by']}, override with {threads.ENV}=omp|tbb|workqueue; "
               f"OMP_WAIT_POLICY={t['omp_wait_policy']}", highlight=False)
 
 
