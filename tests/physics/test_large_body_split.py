@@ -48,9 +48,16 @@ def _block_sim(threads, block, steps=1500):
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
 
-def test_units_of_a_phase_touch_disjoint_elements():
+@pytest.mark.parametrize("shuffled", [False, True])
+def test_units_of_a_phase_touch_disjoint_elements(shuffled):
+    """Row-by-row numbering gives slabs of consecutive indices; a shuffled numbering (bonds far
+    apart in index order) gives breadth-first slabs.  Either way every element is owned by one
+    slab and no two units of a phase touch the same element."""
     x = _fcc_block(5)
     pairs = touching_pairs(x, R)
+    if shuffled:
+        new = np.random.default_rng(3).permutation(len(x))
+        pairs = np.sort(new[pairs], axis=1)
     i, j = pairs[:, 0], pairs[:, 1]
     order = clusters.bond_order(len(x), i, j, block=100)
     i, j = i[order], j[order]
@@ -59,6 +66,11 @@ def test_units_of_a_phase_touch_disjoint_elements():
     units = len(c.element_start) - 1
     slabs = c.phase_start[1]
     assert slabs >= 4 and units - slabs == slabs - 1        # k slabs, k - 1 boundaries
+    sizes = np.diff(c.element_start[:slabs + 1])
+    assert sizes.min() >= 50 and sizes.sum() == len(x)       # at least block / 2 each
+    if not shuffled:                                          # consecutive index ranges
+        assert all(np.array_equal(np.sort(c.element_index[c.element_start[u]:c.element_start[u + 1]]),
+                                  np.arange(100 * u, 100 * u + sizes[u])) for u in range(slabs))
     owned = np.concatenate([c.element_index[c.element_start[u]:c.element_start[u + 1]]
                             for u in range(slabs)])
     assert np.array_equal(np.sort(owned), np.arange(len(x)))  # every element owned once

@@ -6,10 +6,13 @@ buffers to gather, and a fixed summation order (bond order) whatever the thread 
 elements are clusters of one.
 
 A cluster of more than :data:`BLOCK_ELEMENTS` elements (one large grain, a rock block) would keep
-one thread busy while the others wait, so it is cut into slabs: runs of consecutive levels of a
-breadth-first search from its first element.  A bond joins elements of the same or of adjacent
-levels, so it lies inside one slab or joins slab k to slab k + 1.  The bond pass then runs in up
-to three phases, each parallel over its work units, which own disjoint elements:
+one thread busy while the others wait, so it is cut into slabs of at least that many elements,
+such that every bond lies inside one slab or joins slab k to slab k + 1.  Where the cluster's
+bonds join elements less than a slab apart in its index order (a lattice filled row by row), the
+slabs are runs of consecutive indices, which keeps the memory access of the uncut cluster;
+otherwise they are runs of consecutive levels of a breadth-first search from its first element
+(a bond joins elements of the same or of adjacent levels).  The bond pass then runs in up to three
+phases, each parallel over its work units, which own disjoint elements:
 
 0. every unsplit cluster and every slab: zero its elements' rows, add its inner bonds;
 1. the bonds between slabs k and k + 1 for even k (each such boundary touches only its two slabs);
@@ -65,9 +68,29 @@ def connected_components(n, a, b):
 
 @njit(cache=True)
 def _slabs(n, label, bond_i, bond_j, big, block):
-    """Slab of each element (-1 outside the clusters flagged in ``big``): runs of consecutive
-    breadth-first levels from each big cluster's smallest element, at least ``block`` elements
-    each (a short last run joins the one before)."""
+    """Slab of each element (-1 outside the clusters flagged in ``big``), at least ``block``
+    elements each (a short last one joins the one before): runs of consecutive indices where no
+    bond of the cluster spans ``block`` or more of its elements in index order, else runs of
+    consecutive breadth-first levels from the cluster's smallest element."""
+    slab = np.full(n, -1, dtype=np.int64)
+    clusters = big.shape[0]
+    rank = np.zeros(n, dtype=np.int64)
+    size = np.zeros(clusters, dtype=np.int64)
+    for k in range(n):
+        if big[label[k]]:
+            rank[k] = size[label[k]]
+            size[label[k]] += 1
+    band = np.zeros(clusters, dtype=np.int64)
+    for b in range(bond_i.shape[0]):
+        c = label[bond_i[b]]
+        if big[c]:
+            band[c] = max(band[c], abs(rank[bond_i[b]] - rank[bond_j[b]]))
+    by_index = big & (band < block)
+    for k in range(n):
+        c = label[k]
+        if by_index[c]:
+            last = size[c] // block - 1 if size[c] % block < block // 2 else size[c] // block
+            slab[k] = min(rank[k] // block, max(last, 0))
     degree = np.zeros(n + 1, dtype=np.int64)
     for b in range(bond_i.shape[0]):
         if big[label[bond_i[b]]]:
@@ -82,11 +105,10 @@ def _slabs(n, label, bond_i, bond_j, big, block):
             fill[bond_i[b]] += 1
             adjacent[fill[bond_j[b]]] = bond_i[b]
             fill[bond_j[b]] += 1
-    slab = np.full(n, -1, dtype=np.int64)
     level = np.full(n, -1, dtype=np.int64)
     queue = np.empty(n, dtype=np.int64)
     for root in range(n):
-        if not big[label[root]] or level[root] >= 0:
+        if not big[label[root]] or by_index[label[root]] or level[root] >= 0:
             continue
         head, tail = 0, 1  # breadth-first search of root's cluster, in index order
         queue[0] = root
