@@ -133,6 +133,7 @@ def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool 
     grains = max(1, round(PAPER_GRAINS * fraction))
     t0 = time.perf_counter()
     sim = build_bed(grains, crush=crush)
+    sim.serial_below = 0  # the thread count asked for, throughout (no serial rule, no governor)
     t_build = time.perf_counter() - t0
     t0 = time.perf_counter()
     sim.step(1)
