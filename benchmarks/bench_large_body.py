@@ -7,7 +7,9 @@ slabs (engine/clusters.py, the default ``BLOCK_ELEMENTS``) and once whole, and t
 configurations (layout x threads) run in turn for ``--repeats`` rounds of ``--steps`` steps, so
 each sees the same drift of the machine's load; the figures are medians, with the load average
 (os.getloadavg) at each measurement.  The final states of every configuration are compared bit by
-bit for the cut layout (1 against 2 threads).
+bit for the cut layout (1 against 2 threads).  Then each stage of the step is timed alone, best of
+``--stage-repeats`` calls, twice per configuration (bench_step.stage_times): the minimum shows what
+the code does when the machine gives it both cores for a moment.
 
     python benchmarks/bench_large_body.py --cubes 30 --steps 40 --repeats 5
 """
@@ -55,6 +57,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=40)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--block", type=int, default=0, help="slab size (0: BLOCK_ELEMENTS)")
+    p.add_argument("--stage-repeats", type=int, default=15, help="best-of for the stage times")
     a = p.parse_args()
     import numba
 
@@ -81,6 +84,22 @@ def main() -> None:
             sim.step(a.steps)
             times[(layout, t)].append(time.perf_counter() - t0)
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    # best-of-N time of each stage (bench_step.stage_times): what the code does when the machine
+    # gives it both cores for a moment, much less noisy than the median on a shared machine
+    import sys
+
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from bench_step import stage_times
+
+    stages = {}
+    for _ in range(2):
+        for layout, t in configs:
+            numba.set_num_threads(t)
+            st = stage_times(sims[layout], repeats=a.stage_repeats)
+            key = f"{layout}_{t}"
+            stages[key] = ({k: min(v, stages[key][k]) for k, v in st.items()} if key in stages
+                           else st)
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     same = {}
     for t in (1, 2):  # rerun the cut block from its saved start on t threads, compare
         sim = build_block(a.cubes, clusters.BLOCK_ELEMENTS)
@@ -106,7 +125,9 @@ def main() -> None:
         "steps": a.steps, "repeats": a.repeats, "build_s_both": build_s,
         "threading": granfrag.threads.describe(), "cpu_count": os.cpu_count(),
         "speedup_2_over_1": {k: rate[(k, 2)] / rate[(k, 1)] for k in sims},
-        "same_bits_1_and_2_threads": bits, "rows": rows,
+        "same_bits_1_and_2_threads": bits, "rows": rows, "stage_ms_best": stages,
+        "bond_stage_speedup_2_over_1_best": {
+            k: stages[f"{k}_1"]["bonds"] / stages[f"{k}_2"]["bonds"] for k in sims},
         "note": "medians of alternating rounds; load = 1-min load average before each"},
         indent=2))
 
