@@ -9,7 +9,9 @@ asks for the layer it was measured fastest on:
 
 1. ``GRANFRAG_THREADING_LAYER`` (``omp``, ``tbb`` or ``workqueue``), when set;
 2. else ``NUMBA_THREADING_LAYER``, when the user set it;
-3. else the first available of :data:`PREFERENCE` (OpenMP; workqueue where libgomp is missing).
+3. else the first available of :data:`PREFERENCE`: OpenMP, then TBB, then workqueue (which
+   cannot run a region in the calling thread, so a small system pays a hand-off to a worker
+   thread at every stage: 11 times slower on the 30-sphere settle).
 
 For OpenMP it also sets ``OMP_WAIT_POLICY=passive`` unless the user set it: idle worker threads
 sleep instead of spinning, so a machine shared with other jobs is not burnt on busy-waiting (see
@@ -25,7 +27,7 @@ ENV = "GRANFRAG_THREADING_LAYER"
 #: Layers numba knows by name.
 LAYERS = ("omp", "tbb", "workqueue")
 #: granfrag's choice, best first (measured in benchmarks/bench_threading.py).
-PREFERENCE = ("omp", "workqueue")
+PREFERENCE = ("omp", "tbb", "workqueue")
 #: OpenMP settings granfrag gives when the user has not: sleep, don't spin, between regions.
 OMP_DEFAULTS = {"OMP_WAIT_POLICY": "passive"}
 
