@@ -123,6 +123,8 @@ def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, k
     unpacked from a tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside
     a prange loop.)"""
     broken = 0
+    # phases run one after another (clusters.py); the body keeps its indentation so that this
+    # change stays apart from edits of the bond law below (re-indent once those are merged)
     for phase in range(phase_start.shape[0] - 1):
       for cluster in prange(phase_start[phase], phase_start[phase + 1]):  # noqa: E111
         for q in range(element_start[cluster], element_start[cluster + 1]):
