@@ -20,7 +20,7 @@ from numba import njit, prange
 
 from ..physics.bonds import MODE_INTACT, failure_mode, rate_factor
 from ..physics.contact import hertz_mindlin_step
-from ..physics.tangent import rotate_into_plane
+from ..physics.tangent import rotate_into_plane, turn_about_normal
 from .state import WALL_PLANE
 
 
@@ -143,13 +143,22 @@ def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, k
                 nx = rx * inv_d
                 ny = ry * inv_d
                 nz = rz * inv_d
-                vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius)
+                # levers s r_i and s r_j, s = d / (r_i + r_j), as contacts use: they add up to d,
+                # so the torques balance the pair's moment and angular momentum is conserved to
+                # round-off however strained the bond (PHYSICS.md section 2, amended)
+                lever = d / (radius[i] + radius[j])
+                vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius, lever)
                 vn = vx * nx + vy * ny + vz * nz
                 tx = vx - vn * nx
                 ty = vy - vn * ny
                 tz = vz - vn * nz
                 fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
                 sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
+                # ... and turn it with the pair's mean spin about n (the twist that tilting n
+                # into the new plane cannot see)
+                spin = 0.5 * ((w[i, 0] + w[j, 0]) * nx + (w[i, 1] + w[j, 1]) * ny
+                              + (w[i, 2] + w[j, 2]) * nz)
+                sx, sy, sz = turn_about_normal(sx, sy, sz, nx, ny, nz, spin * dt)
                 sx -= ks * tx * dt
                 sy -= ks * ty * dt
                 sz -= ks * tz * dt
@@ -188,8 +197,9 @@ def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, k
                     force[b, 0] = fx
                     force[b, 1] = fy
                     force[b, 2] = fz
-                    _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, ny * fz - nz * fy,
-                                nz * fx - nx * fz, nx * fy - ny * fx,
+                    _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz,
+                                lever * (ny * fz - nz * fy), lever * (nz * fx - nx * fz),
+                                lever * (nx * fy - ny * fx),
                                 cn * vn * vn + cs * (tx * tx + ty * ty + tz * tz), dt)
                     continue
                 intact[b] = 0

@@ -3,8 +3,14 @@
 A bond joins elements i and j (n from i to j, d = |x_j - x_i|, rest length d0) with
 
     normal   F_n = k_n (d - d0), positive in tension                         (Jiang 2014 eq. 3)
-    shear    F_s <- rot(F_s) - k_s v_t dt, a 3-vector in the plane normal to n: the force j feels
-    torques  M_i = r_i n x F_on_i,  M_j = -r_j n x F_on_j
+    shear    F_s <- twist(rot(F_s)) - k_s v_t dt, a 3-vector in the plane normal to n: the force
+             j feels; rot() turns it into the new tangent plane, twist() about n by the pair's
+             mean spin (w_i + w_j)/2 . n dt, and v_t is the tangential part of
+             v_rel = (v_j - v_i) - s (r_i w_i + r_j w_j) x n
+    torques  M_i = s r_i n x F_on_i,  M_j = -s r_j n x F_on_j,  s = d / (r_i + r_j)
+
+(levers and twist as amended in PHYSICS.md section 2: the levers add up to d, so a strained bond
+conserves angular momentum to round-off, and a rigidly spinning bond carries its spring along)
 
 and fails by the Mohr-Coulomb rule with a tension cut-off and a compression cap (section 3):
 

@@ -30,3 +30,27 @@ def rotate_into_plane(sx, sy, sz, nx, ny, nz):
     else:
         return 0.0, 0.0, 0.0
     return (sx - proj * nx) * scale, (sy - proj * ny) * scale, (sz - proj * nz) * scale
+
+
+@njit(cache=True, inline="always")
+def turn_about_normal(sx, sy, sz, nx, ny, nz, theta):
+    """Turn the in-plane vector s by the angle theta [rad] about the unit normal n (Rodrigues):
+    s' = s cos(theta) + (n x s) sin(theta), s . n = 0 assumed (as after :func:`rotate_into_plane`).
+
+    This is the twist half of an objective shear spring (PHYSICS.md section 2, amended): the
+    spring turns with the pair's mean spin about n, theta = (w_i + w_j)/2 . n dt.  For
+    |theta| < 1e-2 (every ordinary step) the series cos = 1 - t^2/2 + t^4/24 and
+    sin = t - t^3/6 + t^5/120 are exact to round-off (next terms below 3e-18) and save the calls."""
+    if theta == 0.0:
+        return sx, sy, sz
+    t2 = theta * theta
+    if t2 < 1e-4:
+        c = 1.0 - t2 * (0.5 - t2 / 24.0)
+        s = theta * (1.0 - t2 * (1.0 / 6.0 - t2 / 120.0))
+    else:
+        c = math.cos(theta)
+        s = math.sin(theta)
+    cx = ny * sz - nz * sy
+    cy = nz * sx - nx * sz
+    cz = nx * sy - ny * sx
+    return sx * c + cx * s, sy * c + cy * s, sz * c + cz * s
