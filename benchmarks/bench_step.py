@@ -83,7 +83,7 @@ def stage_times(sim, repeats: int = 20) -> dict:
     from granfrag.engine.neighbours import build_pair_list
 
     el = sim.elements.kernel_args()
-    x, v, w, f, t, radius, mass, inertia, material, dissipated = el
+    x, v, w, f, t, radius, mass, inertia, material, dissipated, vp, wp = el
     p = sim.pairs
     e_star, g_star, alpha, mu, kt_model, kt_const = sim._contact_args()
     b = sim.bonds
@@ -96,20 +96,20 @@ def stage_times(sim, repeats: int = 20) -> dict:
                                                    np.zeros(n, dtype=np.int64))
 
     def gather(walls):
-        return forces.gather(x, v, w, f, t, radius, mass, inertia, material, dissipated,
+        return forces.gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated,
                              p.incidence_start, p.incidence_pair, p.incidence_sign, p.force, p.nxf,
                              p.power, *walls, sim.gravity, 0.0, kt_model, kt_const, 0.0, 0.0)
 
     out = {
         "integration": _best_of(lambda: integrator.kick_drift(
-            x, v, w, f, t, mass, inertia, 0.0, 0.0, p.reference_x), repeats),
+            x, v, w, f, t, mass, inertia, 0.0, 0.0, p.reference_x, vp, wp), repeats),
         "bonds": _best_of(lambda: forces.bond_forces(
-            x, v, w, f, t, radius, mass, material, dissipated, b.i, b.j, b.rest_length, b.kind,
+            x, v, w, vp, wp, f, t, radius, mass, material, dissipated, b.i, b.j, b.rest_length, b.kind,
             b.constants, b.rate_table, b.shear, b.intact, b.break_time, b.break_mode, b.break_fn,
-            b.break_fs, b.force, c.element_start, c.element_index, c.bond_start, e_star, g_star,
+            b.break_fs, b.force, b.break_energy, c.element_start, c.element_index, c.bond_start, e_star, g_star,
             alpha, mu, kt_model, kt_const, sim.time, 0.0), repeats),
         "contacts": _best_of(lambda: forces.contact_forces(
-            x, v, w, radius, mass, material, p.i, p.j, p.history, p.force, p.nxf, p.power,
+            x, v, w, vp, wp, radius, mass, material, p.i, p.j, p.history, p.force, p.nxf, p.power,
             e_star, g_star, alpha, mu, kt_model, kt_const, 0.0), repeats),
     }
     gather_all = _best_of(lambda: gather(walls), repeats)

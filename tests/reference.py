@@ -9,6 +9,13 @@ i to j, delta = r_i + r_j - d > 0:
 
     F_n  = max(K delta^1.5 + alpha sqrt(m* K) delta^0.25 d(delta)/dt, 0),   K = 4/3 E* sqrt(R*)
     xi  <- rot(xi) + v_t dt,   F_t = -k_t xi - alpha sqrt(m* k_t) v_t,       k_t = 8 G* sqrt(R* delta)
+
+discretised as the engine does (granfrag.physics.contact, module doc): the springs and the
+tangential dashpot take the half-step velocity v; the normal dashpot is the impulse
+(D(delta + dt/2 ddelta_p) - D(delta - dt/2 ddelta_p)) / dt of D = alpha sqrt(m* K) delta^1.25 / 1.25
+(overlaps below 0 taken as 0; the lower end 0 when there was no overlap a step ago), at the
+normal speed v_n = (v_p.n - dt/2 F_old.n / m* + dt/2 K delta^1.5 / m*) / (1 + dt/2 c_n / m*), v_p
+the predicted velocity and F_old the pair's force at the previous evaluation.
     |F_t| <= mu F_n, and when capped xi = -F_t / k_t
 
 The contact point lies on the centre line and divides it in the ratio r_i : r_j, so the levers are
@@ -44,7 +51,8 @@ def hertz_contact_time(m_star, v, e_star, r_star):
 
 
 def all_pairs_contact_forces(x, v, w, radius, mass, material, e_star, g_star, alpha, mu, history,
-                             dt, gravity=(0.0, 0.0, 0.0)):
+                             dt, gravity=(0.0, 0.0, 0.0), v_pred=None, w_pred=None,
+                             old_pair_force=None):
     """Force and torque on every element from every overlapping pair, by brute force.
 
     Parameters
@@ -65,6 +73,10 @@ def all_pairs_contact_forces(x, v, w, radius, mass, material, e_star, g_star, al
         Time step [s] of the spring increment v_t dt.
     gravity : 3 floats
         Gravitational acceleration [m/s^2].
+    v_pred, w_pred : (n, 3) float arrays, optional
+        Predicted velocities for the normal dashpot (default: v and w).
+    old_pair_force : (n, n, 3) float array, optional
+        Force on j of pair (i, j), i < j, at the previous evaluation (default 0).
 
     Returns
     -------
@@ -72,6 +84,8 @@ def all_pairs_contact_forces(x, v, w, radius, mass, material, e_star, g_star, al
         Total force [N] and torque [N m] on each element (gravity included).
     new_history : (n, n, 3) float array
         The updated tangential springs (zero for pairs not in contact).
+    pair_force : (n, n, 3) float array
+        The force on j of each pair (i, j), i < j (zero for pairs not in contact).
     """
     x = np.asarray(x, dtype=float)
     n = len(x)
@@ -89,14 +103,29 @@ def all_pairs_contact_forces(x, v, w, radius, mass, material, e_star, g_star, al
     v_rel = v[J] - v[I] - np.cross(arm, nrm)
     vn = np.sum(v_rel * nrm, axis=1)
     vt = v_rel - vn[:, None] * nrm
+    v_pred = v if v_pred is None or dt == 0 else v_pred
+    w_pred = w if w_pred is None or dt == 0 else w_pred
+    arm_p = a_i[:, None] * w_pred[I] + a_j[:, None] * w_pred[J]
+    vp_rel = v_pred[J] - v_pred[I] - np.cross(arm_p, nrm)
+    vpn = np.sum(vp_rel * nrm, axis=1)
     es = e_star[material[I], material[J]]
     gs = g_star[material[I], material[J]]
     r_star = reduced(radius[I], radius[J])
     m_star = reduced(mass[I], mass[J])
     # normal: Hertz spring + Tsuji dashpot, clipped at zero (no attraction)
     k_hertz = 4.0 / 3.0 * es * np.sqrt(r_star)
-    fn = k_hertz * delta**1.5 + alpha * np.sqrt(m_star * k_hertz) * delta**0.25 * (-vn)
-    fn = np.maximum(fn, 0.0)
+    c0 = alpha * np.sqrt(m_star * k_hertz)
+    if dt > 0:
+        f_old = np.zeros(len(I)) if old_pair_force is None else np.sum(old_pair_force[I, J] * nrm, axis=1)
+        h = 0.5 * dt
+        vpn = (vpn - h * f_old / m_star + h * k_hertz * delta**1.5 / m_star) / (
+            1.0 + h * c0 * delta**0.25 / m_star)
+        upper = np.maximum(delta - 0.5 * dt * vpn, 0.0)
+        lower = np.where(delta + dt * vn <= 0.0, 0.0, np.maximum(delta + 0.5 * dt * vpn, 0.0))
+        f_damp = c0 * (upper**1.25 - lower**1.25) / (1.25 * dt)
+    else:
+        f_damp = c0 * delta**0.25 * (-vn)
+    fn = np.maximum(k_hertz * delta**1.5 + f_damp, 0.0)
     # tangential spring: rotate into the tangent plane keeping its length, then increment
     xi = history[I, J].copy()
     length = np.sqrt(np.sum(xi * xi, axis=1))
@@ -122,7 +151,9 @@ def all_pairs_contact_forces(x, v, w, radius, mass, material, e_star, g_star, al
     np.add.at(torque, J, -a_j[:, None] * moment)  # lever -a_j n, force +f_pair
     new_history = np.zeros_like(history)
     new_history[I, J] = xi
-    return force, torque, new_history
+    pair_force = np.zeros_like(history)
+    pair_force[I, J] = f_pair
+    return force, torque, new_history, pair_force
 
 
 def history_matrix(n, pair_i, pair_j, pair_history):

@@ -161,3 +161,18 @@ def test_interrupted_run_keeps_outputs(tmp_path, monkeypatch):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     # the 4 grains sit in one layer (all "bottom" by layer_of): one grain drawn
     assert list(info["figure_grains"]) == ["bottom"]
+
+
+def test_outputs_on_the_step_nearest_to_the_times_asked(run_dir):
+    """Samples every 20 us and frames every 100 us land on the step nearest to each time asked
+    (|t - k interval| <= dt/2, never drifting with k), and none is skipped or doubled: 16 samples,
+    4 frames (io.recorder, module doc)."""
+    dt = json.loads((run_dir / "run.json").read_text())["dt_s"]
+    assert abs(2e-5 / dt - round(2e-5 / dt)) > 0.05  # the interval is no whole number of steps
+    with h5py.File(run_dir / "results.h5") as f:
+        t = f["series/time"][:]
+    assert len(t) == 16
+    assert np.all(np.abs(t - 2e-5 * np.arange(16)) <= 0.5 * dt * (1 + 1e-6))
+    frames = np.array([e[0] for e in read_pvd(run_dir / "bed.pvd")])
+    assert len(frames) == 4
+    assert np.all(np.abs(frames - 1e-4 * np.arange(4)) <= 0.5 * dt * (1 + 1e-6))

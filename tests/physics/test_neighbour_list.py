@@ -39,12 +39,13 @@ def _random_dense_system(seed, n=100, skin_fraction=0.05):
     return b.build(dt="auto", skin=skin_fraction * radius)
 
 
-def _reference(sim, x, v, w, history, dt):
+def _reference(sim, x, v, w, history, dt, v_pred=None, w_pred=None, old_pair_force=None):
     el = sim.elements
     e_star, g_star = sim.contact_tables
     law = sim.contact_law
     return all_pairs_contact_forces(x, v, w, el.radius, el.mass, el.material, e_star, g_star,
-                                    law.alpha, law.friction, history, dt, gravity=GRAVITY)
+                                    law.alpha, law.friction, history, dt, gravity=GRAVITY,
+                                    v_pred=v_pred, w_pred=w_pred, old_pair_force=old_pair_force)
 
 
 def _assert_close(engine, reference, what):
@@ -62,7 +63,7 @@ def test_forces_match_all_pairs_reference_through_rebuilds(seed):
     sim = _random_dense_system(seed)
     el, dt = sim.elements, sim.dt
     n = el.count
-    f, t, history = _reference(sim, el.x, el.v, el.w, np.zeros((n, n, 3)), 0.0)
+    f, t, history, pair_force = _reference(sim, el.x, el.v, el.w, np.zeros((n, n, 3)), 0.0)
     _assert_close(el.f, f, "force at t = 0")
     _assert_close(el.t, t, "torque at t = 0")
     contacts = len(sim.contact_forces()[0])
@@ -70,8 +71,11 @@ def test_forces_match_all_pairs_reference_through_rebuilds(seed):
     for step in range(150):
         v_half = el.v + (0.5 * dt / el.mass)[:, None] * el.f
         w_half = el.w + (0.5 * dt / el.inertia)[:, None] * el.t
+        v_pred = v_half + (0.5 * dt / el.mass)[:, None] * el.f
+        w_pred = w_half + (0.5 * dt / el.inertia)[:, None] * el.t
         sim.step(1)
-        f, t, history = _reference(sim, el.x, v_half, w_half, history, dt)
+        f, t, history, pair_force = _reference(sim, el.x, v_half, w_half, history, dt, v_pred,
+                                               w_pred, pair_force)
         _assert_close(el.f, f, f"force at step {step + 1}")
         _assert_close(el.t, t, f"torque at step {step + 1}")
     p = sim.pairs

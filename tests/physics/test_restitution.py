@@ -37,9 +37,10 @@ def test_restitution_sphere_sphere(target, speed):
     """Two equal glass spheres (R 5 mm) meet head-on at relative speed v in {0.2, 2} m/s, no gravity,
     no friction: e = (v_1' - v_0') / (v_0 - v_1) along the line of centres within 1 % of the
     ContactLaw's e in {0.2, 0.5, 0.9}; momentum is unchanged to round-off, and the kinetic energy
-    lost, (1 - e^2) m* v^2 / 2, is booked as dissipated, within 3e-3 relative, and so is
-    energies()["total"].  That bookkeeping is first order in dt (the dashpot power is taken at the
-    half-step velocity): measured 1.8e-3 at e = 0.2, 0.7e-3 at e = 0.5, halving when dt halves."""
+    lost, (1 - e^2) m* v^2 / 2, is booked as dissipated, within 1e-4 relative, and so is
+    energies()["total"].  That bookkeeping takes the dashpot power at the overlap rate predicted
+    at the time of the force (issue 12): measured 5e-5 at e = 0.2 and 2e-5 at e = 0.5, halving
+    when dt halves (at the half-step velocity it was 1.8e-3 at e = 0.2)."""
     b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0),
                          contact=gf.ContactLaw(restitution=target, friction=0.0))
     m = b.add_material(GLASS)
@@ -58,8 +59,8 @@ def test_restitution_sphere_sphere(target, speed):
     assert sim.momentum == pytest.approx(np.zeros(3), abs=1e-15 * mass * speed)
     energies = sim.energies()
     assert energies["dissipated"] == pytest.approx(
-        (1.0 - measured**2) * 0.25 * mass * speed**2, rel=3e-3)
-    assert energies["total"] == pytest.approx(e0, rel=3e-3)
+        (1.0 - measured**2) * 0.25 * mass * speed**2, rel=1e-4)
+    assert energies["total"] == pytest.approx(e0, rel=1e-4)
 
 
 @pytest.mark.parametrize("speed", [0.2, 2.0])
@@ -78,3 +79,43 @@ def test_restitution_sphere_plane(target, speed):
     x, v = sim.elements.x, sim.elements.v
     _run_until_apart(sim, lambda: RADIUS - float(x[0, 2]), max_steps=2 * STEPS_PER_CONTACT)
     assert v[0, 2] / speed == pytest.approx(target, rel=0.01)
+
+
+IRON = gf.Material(110e9, 0.26, 7200.0)  # cast iron
+
+
+def _rebound_at_auto_step(target, phase, radius=2.5e-3, speed=3.9):
+    """Rebound ratio v_z' / v of a cast-iron sphere on a rigid plane at dt = "auto", the first
+    touch falling ``phase`` (0 <= phase < 1) of a step after a step; and the elastic Hertz contact
+    time in steps."""
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0), contact=gf.ContactLaw(restitution=1.0, friction=0.0))
+    m = b.add_material(IRON)
+    b.add_elements([[0.0, 0.0, radius]], radii=radius, material=m, velocities=[[0.0, 0.0, -speed]])
+    b.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), material=gf.Material(math.inf, 0.3),
+                friction=0.0, restitution=target)
+    sim = b.build(dt="auto")
+    x, v = sim.elements.x, sim.elements.v
+    x[0, 2] = radius + speed * sim.dt * (3.0 + phase)  # touches between steps 3 and 4
+    mass = sim.elements.mass[0]
+    t_c = hertz_contact_time(mass, speed, IRON.young_modulus / (1 - IRON.poisson_ratio**2), radius)
+    touched = False
+    while sim.step_count < 1000:
+        sim.step(1)
+        touched = touched or radius - x[0, 2] > 0.0
+        if touched and radius - x[0, 2] < 0.0:
+            return v[0, 2] / speed, t_c / sim.dt
+    raise AssertionError("the sphere did not rebound")
+
+
+@pytest.mark.parametrize("target", [0.1, 0.3, 0.9, 0.95])
+def test_restitution_at_the_automatic_step_whatever_the_phase(target):
+    """Issue 12 point 2: a 2.5 mm cast-iron sphere (E 110 GPa, nu 0.26, rho 7200) hits a rigid
+    plane at 3.9 m/s at dt = "auto" (36 steps a contact); over 20 phases of the first touch within
+    a step the rebound is within 1 % of e.  Before the predicted-velocity, impulse-form dashpot
+    (physics.contact) the same runs gave -8.3 % to -1.8 % at e = 0.1 and -2.6 % to +0.1 % at
+    e = 0.3; now -0.8 % to -0.2 % and -0.1 % to 0.0 % (within 0.03 % at e = 0.9 and 0.95)."""
+    results = [_rebound_at_auto_step(target, phase) for phase in np.arange(20) / 20]
+    measured = np.array([r[0] for r in results])
+    steps = [r[1] for r in results]
+    assert 30 <= steps[0] <= 45
+    assert np.all(np.abs(measured / target - 1.0) < 0.01), measured / target - 1.0

@@ -2,7 +2,8 @@
 
 Kernel (docs/physics.md section 4), n from i to j, v the velocity of j's contact point relative to i's:
 
-    F_n = max(K delta^1.5 + alpha sqrt(m* K) delta^0.25 (-v.n), 0),   K = 4/3 E* sqrt(R*)
+    F_n = max(K delta^1.5 + F_d, 0),   K = 4/3 E* sqrt(R*),   F_d the impulse over the step of the
+          Tsuji dashpot alpha sqrt(m* K) delta^0.25 d(delta)/dt (module doc of physics.contact)
     xi <- rot(xi) + v_t dt,   F_t = -k_t xi - alpha sqrt(m* k_t) v_t,   k_t = 8 G* sqrt(R* delta)
     |F_t| > mu F_n  ->  F_t scaled to mu F_n, xi = -F_t / k_t
 """
@@ -24,16 +25,15 @@ K = 4.0 / 3.0 * E_STAR * math.sqrt(R_STAR)
 KT = 8.0 * G_STAR * math.sqrt(R_STAR * DELTA)
 
 
-def _call(v, alpha=0.0, mu=0.5, xi=None, n=(0.0, 0.0, 1.0), dt=DT, model=TANGENTIAL_MINDLIN, kt=0.0):
-    """One kernel call; returns (force on j, F_n, dissipated power, the spring after the step)."""
+def _call(v, alpha=0.0, mu=0.5, xi=None, n=(0.0, 0.0, 1.0), dt=DT, model=TANGENTIAL_MINDLIN, kt=0.0,
+          vp=None, f_old=0.0):
+    """One kernel call (predicted velocity ``vp``, default v); returns (force on j, F_n,
+    dissipated power, the spring after the step)."""
     xi = np.zeros(3) if xi is None else np.array(xi, dtype=float)
-    args = (*n, DELTA, *v, E_STAR, G_STAR, R_STAR, M_STAR, alpha, mu, model, kt)
-    if hasattr(contact, "hertz_mindlin_step"):  # scalar form: the spring goes in and comes out
-        fx, fy, fz, fn, power, *xi_new = contact.hertz_mindlin_step(*args, *xi, dt)
-        xi = np.array(xi_new)
-    else:  # array form: the spring is updated in place
-        fx, fy, fz, fn, power = contact.hertz_mindlin(*args, xi, dt)
-    return np.array([fx, fy, fz]), fn, power, xi
+    vp = v if vp is None else vp
+    args = (*n, DELTA, *v, *vp, f_old, E_STAR, G_STAR, R_STAR, M_STAR, alpha, mu, model, kt)
+    fx, fy, fz, fn, power, *xi_new = contact.hertz_mindlin_step(*args, *xi, dt)
+    return np.array([fx, fy, fz]), fn, power, np.array(xi_new)
 
 
 def test_normal_force_at_rest():
@@ -46,26 +46,61 @@ def test_normal_force_at_rest():
     assert np.all(xi == 0.0)
 
 
-def test_normal_dashpot_while_approaching():
-    """Approaching at 0.1 m/s (v.n = -0.1): F_n = K delta^1.5 + alpha sqrt(m* K) delta^0.25 0.1, and
-    the dissipated power is the dashpot's c_n (d delta/dt)^2, both to 1e-14."""
-    alpha = 0.4
-    _, fn, power, _ = _call((0.0, 0.0, -0.1), alpha=alpha)
+def _impulse(delta):
+    """D(delta) / alpha sqrt(m* K) = delta^1.25 / 1.25 (0 for delta <= 0)."""
+    return max(delta, 0.0) ** 1.25 / 1.25
+
+
+def _overlap_rate(vpn, alpha, f_old=0.0):
+    """d(delta)/dt at the time of the forces: -(v_p.n - h F_old.n / m* + h K delta^1.5 / m*) /
+    (1 + h c_n / m*), the prediction with the contact's own old force replaced by the new one."""
+    h = 0.5 * DT
     c_n = alpha * math.sqrt(M_STAR * K) * DELTA**0.25
-    assert fn == pytest.approx(K * DELTA**1.5 + c_n * 0.1, rel=1e-14)
-    assert power == pytest.approx(c_n * 0.1**2, rel=1e-12)
+    return -(vpn - h * f_old / M_STAR + h * K * DELTA**1.5 / M_STAR) / (1.0 + h * c_n / M_STAR)
+
+
+def test_normal_dashpot_while_approaching():
+    """Approaching at 0.1 m/s (v.n = -0.1, predicted -0.12, an old force of 0.3 N): F_d =
+    c0 (D(delta + r dt/2) - D(delta - r dt/2)) / dt with c0 = alpha sqrt(m* K) and r the overlap
+    rate of _overlap_rate (0.1200 m/s here), to 1e-14; that is the Tsuji dashpot c_n r
+    (c_n = c0 delta^0.25) to 2e-6 (-1.1e-6 = -(3/128) (dt r / delta)^2, the error of a centred
+    difference); the dissipated power is F_d r to 1e-12."""
+    alpha = 0.4
+    _, fn, power, _ = _call((0.0, 0.0, -0.1), alpha=alpha, vp=(0.0, 0.0, -0.12), f_old=0.3)
+    c0 = alpha * math.sqrt(M_STAR * K)
+    rate = _overlap_rate(-0.12, alpha, 0.3)
+    assert rate == pytest.approx(0.12, rel=1e-3)
+    f_damp = c0 * (_impulse(DELTA + 0.5 * rate * DT) - _impulse(DELTA - 0.5 * rate * DT)) / DT
+    assert fn == pytest.approx(K * DELTA**1.5 + f_damp, rel=1e-14)
+    assert f_damp == pytest.approx(c0 * DELTA**0.25 * rate, rel=2e-6)
+    assert power == pytest.approx(f_damp * rate, rel=1e-12)
+
+
+def test_normal_dashpot_in_the_first_step_of_a_contact():
+    """Approaching at 15 m/s, so that a step ago (delta - 15 dt = -5e-7 m) there was no overlap:
+    the contact began within the step and its whole impulse since then is delivered, F_d =
+    c0 D(delta + r dt/2) / dt (the lower end is 0, not delta - r dt/2 = 2.5e-7 m), to 1e-14."""
+    alpha = 0.4
+    _, fn, _, _ = _call((0.0, 0.0, -15.0), alpha=alpha)
+    rate = _overlap_rate(-15.0, alpha)
+    assert DELTA - 15.0 * DT < 0.0 < DELTA - 0.5 * rate * DT
+    c0 = alpha * math.sqrt(M_STAR * K)
+    assert fn == pytest.approx(K * DELTA**1.5 + c0 * _impulse(DELTA + 0.5 * rate * DT) / DT,
+                               rel=1e-14)
 
 
 def test_normal_force_clipped_at_zero():
     """Separating fast (v.n = +1 m/s, alpha = 0.4: the dashpot exceeds the spring): the total normal
     force is clipped to exactly 0 (no attraction), and the whole elastic force times the separation
-    speed counts as dissipated: power = K delta^1.5 * 1 m/s."""
+    speed counts as dissipated: power = K delta^1.5 * |d(delta)/dt| (1 m/s less 1e-4, see
+    _overlap_rate)."""
     c_n = 0.4 * math.sqrt(M_STAR * K) * DELTA**0.25
     assert c_n * 1.0 > K * DELTA**1.5  # the fixture is in the clipped regime
     f, fn, power, _ = _call((0.0, 0.0, 1.0), alpha=0.4)
     assert fn == 0.0
     assert np.all(f == 0.0)
-    assert power == pytest.approx(K * DELTA**1.5, rel=1e-12)
+    rate = _overlap_rate(1.0, 0.4)  # -0.99989 m/s: the implicit speed at t
+    assert power == pytest.approx(-K * DELTA**1.5 * rate, rel=1e-12)
 
 
 def test_tangential_spring_below_coulomb_limit():
@@ -80,8 +115,9 @@ def test_tangential_spring_below_coulomb_limit():
 
 def test_tangential_dashpot_is_not_stored():
     """With alpha = 0.3, F_t = -k_t xi - alpha sqrt(m* k_t) v_t, but the stored spring is still
-    v_t dt only (the dashpot is evaluated fresh, never accumulated)."""
-    f, _, _, xi = _call((1e-3, 0.0, 0.0), alpha=0.3, mu=10.0)
+    v_t dt only (the dashpot is evaluated fresh, never accumulated); the tangential dashpot takes
+    the half-step slip (the predicted one, 2e-3 m/s here, is for the normal dashpot only)."""
+    f, _, _, xi = _call((1e-3, 0.0, 0.0), alpha=0.3, mu=10.0, vp=(2e-3, 0.0, 0.0))
     c_t = 0.3 * math.sqrt(M_STAR * KT)
     assert xi[0] == pytest.approx(1e-3 * DT, rel=1e-14)
     assert f[0] == pytest.approx(-KT * 1e-3 * DT - c_t * 1e-3, rel=1e-13)

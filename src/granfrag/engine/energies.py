@@ -4,12 +4,20 @@
     elastic_contacts      = sum 2/5 K delta^2.5 + 1/2 k_t |xi|^2 (pairs and walls)
     elastic_bonds         = sum 1/2 k_n (d - d0)^2 + 1/2 |F_s|^2 / k_s
     gravitational         = -sum m g . x
-    piston                = 1/2 m_p v_p^2 - m_p g . x_p (the piston plate, when there is one)
+    piston                = 1/2 m_p v_p^2 - m_p g . x_p (a force-driven piston plate; a velocity-driven
+                            one is a moving wall)
     dissipated            = energy lost in dashpots, clipping, sliding and local damping
-    load_work             = work done by the piston's load since the start
+    released              = elastic energy of the bonds at failure, less the Hertz energy of the
+                            contact that took over (lost to the model: the springs vanish)
+    load_work             = work done by the piston's load since the start (force-driven piston)
+    wall_work             = work done on the elements by planes moved at a prescribed velocity
+                            (a velocity-driven piston included), trapezoid rule over each step
+    work                  = load_work + wall_work, the work done on the system
 
-``total`` = everything above but the load's work, minus it: conserved up to the integration
-error (and the work of walls moved at a prescribed velocity, which is not counted).
+``total`` = everything above but the work, minus the work: the energy balance, constant up to the
+integration error (O(dt^2) in the elastic parts, and the dashpot bookkeeping of
+physics.contact).  Its change since the start, compared with the work done, is the closure of the
+balance that the recorder writes into the time series (issue 12).
 """
 from __future__ import annotations
 
@@ -113,7 +121,8 @@ def energies(sim) -> dict[str, float]:
 
     gravitational = -float(np.sum(el.mass * (el.x @ sim.gravity)))
     piston = 0.0
-    if sim.piston.wall >= 0:
+    if sim.piston.wall >= 0 and sim.piston.mode == 0:  # a force-driven plate is a body; a
+        # velocity-driven one is a moving wall, whose work is in wall_work
         w = sim.piston.wall
         speed = float(wa.velocity[w] @ wa.normal[w])
         piston = 0.5 * sim.piston.mass * speed**2 - sim.piston.mass * float(wa.point[w] @ sim.gravity)
@@ -126,7 +135,11 @@ def energies(sim) -> dict[str, float]:
         "gravitational": gravitational,
         "piston": piston,
         "dissipated": dissipated,
+        "released": float(bo.break_energy.sum()),
     }
+    stored = sum(out.values())
     out["load_work"] = sim.load_work
-    out["total"] = sum(v for k, v in out.items() if k != "load_work") - out["load_work"]
+    out["wall_work"] = float(wa.work[:, 3].sum())
+    out["work"] = out["load_work"] + out["wall_work"]
+    out["total"] = stored - out["work"]
     return out

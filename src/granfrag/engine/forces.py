@@ -38,11 +38,13 @@ def _relative_velocity(i, j, nx, ny, nz, v, w, radius, lever=1.0):
 
 
 @njit(cache=True, inline="always")
-def _element_contact(i, j, x, v, w, radius, mass, material, e_star, g_star, alpha, mu, kt_model,
-                     kt_const, history, p, dt):
+def _element_contact(i, j, x, v, w, vp, wp, radius, mass, material, e_star, g_star, alpha, mu,
+                     kt_model, kt_const, history, p, old_force, dt):
     """Hertz-Mindlin contact of elements i and j whose tangential spring is ``history[p]``.
 
-    Updates the spring (reset when the elements are apart) and returns (force on j [N],
+    ``old_force[p]`` is the pair's force on j at the last evaluation (read for the dashpot's
+    prediction, see physics.contact).  Updates the spring (reset when the elements are apart) and
+    returns (force on j [N],
     s n x force with s = d / (r_i + r_j), dissipated power [W]).  Arrays are passed one by one and indexed here: a tuple
     unpacked or a row view taken inside a hot loop costs reference counting on every call."""
     rx = x[j, 0] - x[i, 0]
@@ -65,13 +67,15 @@ def _element_contact(i, j, x, v, w, radius, mass, material, e_star, g_star, alph
     # angular momentum is conserved (full radii as levers would create O(delta/r) spurious torque)
     s = d / reach
     vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius, s)
+    vpx, vpy, vpz = _relative_velocity(i, j, nx, ny, nz, vp, wp, radius, s)
     mi = material[i]
     mj = material[j]
     r_star = radius[i] * radius[j] / reach
     m_star = mass[i] * mass[j] / (mass[i] + mass[j])
     fx, fy, fz, fn, pw, history[p, 0], history[p, 1], history[p, 2] = hertz_mindlin_step(
-        nx, ny, nz, reach - d, vx, vy, vz, e_star[mi, mj], g_star[mi, mj], r_star, m_star, alpha,
-        mu, kt_model, kt_const, history[p, 0], history[p, 1], history[p, 2], dt)
+        nx, ny, nz, reach - d, vx, vy, vz, vpx, vpy, vpz,
+        old_force[p, 0] * nx + old_force[p, 1] * ny + old_force[p, 2] * nz, e_star[mi, mj], g_star[mi, mj], r_star,
+        m_star, alpha, mu, kt_model, kt_const, history[p, 0], history[p, 1], history[p, 2], dt)
     return (fx, fy, fz, s * (ny * fz - nz * fy), s * (nz * fx - nx * fz),
             s * (nx * fy - ny * fx), pw)
 
@@ -107,9 +111,9 @@ def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
 
 
 @njit(cache=True, parallel=True)
-def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, kind, constants,
+def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, bj, d0, kind, constants,
                 rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force,
-                element_start, element_index, bond_start, e_star, g_star, alpha, mu, kt_model,
+                break_energy, element_start, element_index, bond_start, e_star, g_star, alpha, mu, kt_model,
                 kt_const, time, dt):
     """Zero the force and torque of every element, then add the spring forces of the intact bonds,
     check their failure (docs/physics.md sections 2-3), and add the contact forces of broken ones.
@@ -191,29 +195,50 @@ def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, k
                     # dashpots are never stored
                     cn = constants[c, 2]
                     cs = constants[c, 3]
-                    fx = -fn * nx + sx - cn * vn * nx - cs * tx
-                    fy = -fn * ny + sy - cn * vn * ny - cs * ty
-                    fz = -fn * nz + sz - cn * vn * nz - cs * tz
+                    fx = -fn * nx + sx
+                    fy = -fn * ny + sy
+                    fz = -fn * nz + sz
+                    pw = 0.0
+                    if cn != 0.0 or cs != 0.0:  # dashpots at the predicted velocity
+                        px, py, pz = _relative_velocity(i, j, nx, ny, nz, vp, wp, radius, lever)
+                        if dt == 0.0:
+                            px, py, pz = vx, vy, vz
+                        pn = px * nx + py * ny + pz * nz
+                        px -= pn * nx
+                        py -= pn * ny
+                        pz -= pn * nz
+                        fx -= cn * pn * nx + cs * px
+                        fy -= cn * pn * ny + cs * py
+                        fz -= cn * pn * nz + cs * pz
+                        pw = cn * pn * pn + cs * (px * px + py * py + pz * pz)
                     force[b, 0] = fx
                     force[b, 1] = fy
                     force[b, 2] = fz
                     _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz,
                                 lever * (ny * fz - nz * fy), lever * (nz * fx - nx * fz),
-                                lever * (nx * fy - ny * fx),
-                                cn * vn * vn + cs * (tx * tx + ty * ty + tz * tz), dt)
+                                lever * (nx * fy - ny * fx), pw, dt)
                     continue
                 intact[b] = 0
                 break_time[b] = time
                 break_mode[b] = mode
                 break_fn[b] = fn
                 break_fs[b] = math.sqrt(fs2)
+                # the springs' energy is released, less the Hertz energy of the contact that
+                # takes over where the pair overlaps (its tangential spring starts at zero)
+                released = 0.5 * fn * fn / kn + (0.5 * fs2 / ks if ks > 0.0 else 0.0)
+                overlap = radius[i] + radius[j] - d
+                if overlap > 0.0:
+                    released -= (0.4 * 4.0 / 3.0 * e_star[material[i], material[j]]
+                                 * math.sqrt(radius[i] * radius[j] / (radius[i] + radius[j]))
+                                 * overlap * overlap * math.sqrt(overlap))
+                break_energy[b] = released
                 for a in range(3):
                     shear[b, a] = 0.0  # the contact replacing the bond starts without history
                 broken += 1
             # a broken bond (now or earlier) is an ordinary contact on the same record
-            fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, radius, mass, material,
-                                                          e_star, g_star, alpha, mu, kt_model,
-                                                          kt_const, shear, b, dt)
+            fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, vp, wp, radius, mass,
+                                                          material, e_star, g_star, alpha, mu,
+                                                          kt_model, kt_const, shear, b, force, dt)
             force[b, 0] = fx
             force[b, 1] = fy
             force[b, 2] = fz
@@ -222,14 +247,14 @@ def bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, k
 
 
 @njit(cache=True, parallel=True)
-def contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, force, nxf, power,
+def contact_forces(x, v, w, vp, wp, radius, mass, material, pair_i, pair_j, history, force, nxf, power,
                    e_star, g_star, alpha, mu, kt_model, kt_const, dt):
     """Hertz-Mindlin forces of every listed (unbonded) pair that overlaps; tangential history is
     dropped when a contact opens.  Stores the force on j, n x force and the dissipated power [W]."""
     for p in prange(pair_i.shape[0]):
-        fx, fy, fz, mx, my, mz, pw = _element_contact(pair_i[p], pair_j[p], x, v, w, radius, mass,
-                                                      material, e_star, g_star, alpha, mu,
-                                                      kt_model, kt_const, history, p, dt)
+        fx, fy, fz, mx, my, mz, pw = _element_contact(pair_i[p], pair_j[p], x, v, w, vp, wp, radius,
+                                                      mass, material, e_star, g_star, alpha, mu,
+                                                      kt_model, kt_const, history, p, force, dt)
         force[p, 0] = fx
         force[p, 1] = fy
         force[p, 2] = fz
@@ -240,8 +265,8 @@ def contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, for
 
 
 @njit(cache=True, inline="always")
-def _wall_contact(k, wi, x, v, w, radius, mass, material, kind, point, normal, wall_radius,
-                  velocity, e_star, g_star, friction, alpha, history, kt_model, kt_const, dt):
+def _wall_contact(k, wi, x, v, w, vp, wp, radius, mass, material, kind, point, normal, wall_radius,
+                  velocity, e_star, g_star, friction, alpha, history, wforce, kt_model, kt_const, dt):
     """Force on element k from wall wi, with the wall as body i (no radius, no spin).
 
     Updates the tangential spring ``history[k, wi]`` when touching and returns
@@ -289,22 +314,30 @@ def _wall_contact(k, wi, x, v, w, radius, mass, material, kind, point, normal, w
     vx = v[k, 0] - ux - r * (w[k, 1] * nz - w[k, 2] * ny)
     vy = v[k, 1] - uy - r * (w[k, 2] * nx - w[k, 0] * nz)
     vz = v[k, 2] - uz - r * (w[k, 0] * ny - w[k, 1] * nx)
+    # predicted velocity for the dashpots (the wall's own velocity is the prescribed or half-step one)
+    px = vp[k, 0] - ux - r * (wp[k, 1] * nz - wp[k, 2] * ny)
+    py = vp[k, 1] - uy - r * (wp[k, 2] * nx - wp[k, 0] * nz)
+    pz = vp[k, 2] - uz - r * (wp[k, 0] * ny - wp[k, 1] * nx)
     m = material[k]
     fx, fy, fz, fn, pw, history[k, wi, 0], history[k, wi, 1], history[k, wi, 2] = \
-        hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, e_star[wi, m], g_star[wi, m], r,
+        hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, px, py, pz,
+                           wforce[k, wi, 0] * nx + wforce[k, wi, 1] * ny + wforce[k, wi, 2] * nz,
+                           e_star[wi, m], g_star[wi, m], r,
                            mass[k], alpha[wi], friction[wi], kt_model, kt_const,
                            history[k, wi, 0], history[k, wi, 1], history[k, wi, 2], dt)
     return True, fx, fy, fz, nx, ny, nz, pw
 
 
 @njit(cache=True, parallel=True)
-def gather(x, v, w, f, t, radius, mass, inertia, material, dissipated, pinc_start, pinc_index,
+def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, pinc_start, pinc_index,
            pinc_sign, pforce, pnxf, pair_power, kind, point, normal, wall_radius, velocity, e_star,
            g_star, friction, alpha, history, wforce, touching, gravity, local_damping, kt_model,
            kt_const, dt, h):
     """Complete each element's force and torque (its bonds are already in f, t): its contact pairs
     in a fixed order, its walls, gravity and optional Cundall local damping; accumulate its
-    dissipated energy, then apply the closing half-kick v += h f/m, w += h T/I (h = 0: none)."""
+    dissipated energy, then apply the closing half-kick v += h f/m, w += h T/I (h = 0: none).
+    ``vp``, ``wp`` are read for the wall dashpots, then receive the acceleration without local
+    damping (see integrator.kick_drift)."""
     n_walls = kind.shape[0]
     for k in prange(x.shape[0]):
         r = radius[k]
@@ -327,8 +360,8 @@ def gather(x, v, w, f, t, radius, mass, inertia, material, dissipated, pinc_star
             pw += 0.5 * pair_power[p]
         for wi in range(n_walls):
             hit, gx, gy, gz, nx, ny, nz, wpw = _wall_contact(
-                k, wi, x, v, w, radius, mass, material, kind, point, normal, wall_radius, velocity,
-                e_star, g_star, friction, alpha, history, kt_model, kt_const, dt)
+                k, wi, x, v, w, vp, wp, radius, mass, material, kind, point, normal, wall_radius, velocity,
+                e_star, g_star, friction, alpha, history, wforce, kt_model, kt_const, dt)
             bit = np.int64(1) << wi
             if hit:
                 wforce[k, wi, 0] = gx
@@ -347,6 +380,14 @@ def gather(x, v, w, f, t, radius, mass, inertia, material, dissipated, pinc_star
             ty -= r * (nz * gx - nx * gz)
             tz -= r * (nx * gy - ny * gx)
             pw += wpw
+        # the smooth acceleration, kept for the dashpots' prediction (integrator.kick_drift turns
+        # it into v_pred): Cundall damping, which flips with sign(v), would poison it
+        vp[k, 0] = fx / mass[k]
+        vp[k, 1] = fy / mass[k]
+        vp[k, 2] = fz / mass[k]
+        wp[k, 0] = tx / inertia[k]
+        wp[k, 1] = ty / inertia[k]
+        wp[k, 2] = tz / inertia[k]
         if local_damping > 0.0:  # Cundall: F -= gamma |F| sign(v), per component
             # the damping force's power, gamma sum |F_a| |v_a| (+ rotation), is dissipated
             pw += local_damping * (abs(fx * v[k, 0]) + abs(fy * v[k, 1]) + abs(fz * v[k, 2])

@@ -6,8 +6,9 @@ One step (Allen & Tildesley 2017, 3.2.1; rotation of spheres needs no orientatio
     displacements add up to more than the skin] -> bond_forces -> contact_forces -> gather (walls, sum, closing half-kick)
     -> piston reaction and half-kick
 
-Velocity-dependent forces (dashpots, spring increments v_t dt) use the half-step velocity, which is
-the centred difference (x(t+dt) - x(t))/dt.  Many steps run inside one compiled call; it returns to
+Spring increments v_t dt use the half-step velocity, the centred difference (x(t+dt) - x(t))/dt;
+the dashpots use the velocity predicted at t + dt, v(t + dt/2) + dt/2 a(t), which kick_drift
+writes beside it (see :mod:`granfrag.physics.contact` for why).  Many steps run inside one compiled call; it returns to
 Python only when the neighbour list must be rebuilt or the chunk is done.
 """
 from __future__ import annotations
@@ -22,8 +23,12 @@ PISTON_VELOCITY = 1
 
 
 @njit(cache=True, parallel=True)
-def kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x):
-    """Opening half-kick and drift: v += h f/m, w += h T/I, x += dt v (h = dt/2).
+def kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, wp):
+    """Opening half-kick and drift: v += h f/m, w += h T/I, x += dt v (h = dt/2), and the
+    predicted velocities at the end of the step, vp = v + h a, wp = w + h alpha (for the dashpots),
+    with a, alpha the accelerations without Cundall local damping that forces.gather left in vp,
+    wp (that damping flips with sign(v) step by step, and extrapolating it would pump energy into
+    the two-step mode of a settling bed).
 
     Returns max_k |x_k - x_ref_k|^2 [m^2], the displacement since the last neighbour build."""
     d2max = 0.0
@@ -34,6 +39,8 @@ def kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x):
         for c in range(3):
             v[k, c] += a * f[k, c]
             w[k, c] += b * t[k, c]
+            vp[k, c] = v[k, c] + h * vp[k, c]
+            wp[k, c] = w[k, c] + h * wp[k, c]
             x[k, c] += dt * v[k, c]
             e = x[k, c] - reference_x[k, c]
             d2 += e * e
@@ -74,6 +81,38 @@ def interpolate(times, values, t):
 
 
 @njit(cache=True)
+def _wall_work(n, kind, velocity, wforce, touching, work, free_wall, dt):
+    """Work of the planes moved at a prescribed velocity u on the elements, summed in work[:, 3]
+    [J] by the trapezoid rule dt u . (F_old + F_new) / 2 (u the velocity of the drift just made),
+    F the plane's total force on the elements, kept in work[:, :3].  ``free_wall`` (a
+    force-driven piston) is skipped: it is a body whose energy is counted as such.  A serial sum
+    over the elements touching a moving plane: the same bits for any thread count."""
+    for wi in range(kind.shape[0]):
+        if kind[wi] != 0 or wi == free_wall:
+            continue
+        if velocity[wi, 0] == 0.0 and velocity[wi, 1] == 0.0 and velocity[wi, 2] == 0.0:
+            if work[wi, 0] != 0.0 or work[wi, 1] != 0.0 or work[wi, 2] != 0.0:
+                for c in range(3):
+                    work[wi, c] = 0.0  # a plane at rest does no work; forget its old force
+            continue
+        bit = np.int64(1) << wi
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        for k in range(n):
+            if touching[k] & bit:
+                fx += wforce[k, wi, 0]
+                fy += wforce[k, wi, 1]
+                fz += wforce[k, wi, 2]
+        work[wi, 3] += 0.5 * dt * ((work[wi, 0] + fx) * velocity[wi, 0]
+                                   + (work[wi, 1] + fy) * velocity[wi, 1]
+                                   + (work[wi, 2] + fz) * velocity[wi, 2])
+        work[wi, 0] = fx
+        work[wi, 1] = fy
+        work[wi, 2] = fz
+
+
+@njit(cache=True)
 def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston, piston_io,
                     gravity, local_damping, contact):
     """All forces and torques at the current positions, then the closing half-kick h (0: none).
@@ -81,25 +120,27 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
     Returns the number of bonds that broke.  ``piston_io`` receives [reaction along the piston
     normal [N], net force on the piston [N]] (its third entry is the load's work, see _move_walls).
     """
-    x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
+    x, v, w, f, t, radius, mass, inertia, material, dissipated, vp, wp = elements
     pair_i, pair_j, history, pforce, pnxf, ppower, inc_start, inc_index, inc_sign = pairs
     (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
-     break_fs, bforce) = bonds
+     break_fs, bforce, break_energy) = bonds
     e_star, g_star, alpha, mu, kt_model, kt_const = contact
     (w_kind, w_point, w_normal, w_radius, w_velocity, w_e_star, w_g_star, w_friction, w_alpha,
-     w_history, w_force, w_touching) = walls
+     w_history, w_force, w_touching, w_work) = walls
     # the parallel kernels take their arrays one by one (see forces.bond_forces)
-    broken = bond_forces(x, v, w, f, t, radius, mass, material, dissipated, bi, bj, d0, kind,
+    broken = bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, bj, d0, kind,
                          constants, rate_table, shear, intact, break_time, break_mode, break_fn,
-                         break_fs, bforce, clusters[0], clusters[1], clusters[2], e_star, g_star,
+                         break_fs, bforce, break_energy, clusters[0], clusters[1], clusters[2], e_star, g_star,
                          alpha, mu, kt_model, kt_const, time, dt)
-    contact_forces(x, v, w, radius, mass, material, pair_i, pair_j, history, pforce, pnxf, ppower,
+    contact_forces(x, v, w, vp, wp, radius, mass, material, pair_i, pair_j, history, pforce, pnxf, ppower,
                    e_star, g_star, alpha, mu, kt_model, kt_const, dt)
-    gather(x, v, w, f, t, radius, mass, inertia, material, dissipated, inc_start, inc_index,
+    gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, inc_start, inc_index,
            inc_sign, pforce, pnxf, ppower, w_kind, w_point, w_normal, w_radius, w_velocity,
            w_e_star, w_g_star, w_friction, w_alpha, w_history, w_force, w_touching, gravity,
            local_damping, kt_model, kt_const, dt, h)
     wall, p_mass, mode, times, values = piston
+    _wall_work(x.shape[0], w_kind, w_velocity, w_force, w_touching, w_work,
+               wall if mode == PISTON_FORCE else -1, dt)
     if wall >= 0:
         normal, wforce, touching = w_normal, w_force, w_touching
         bit = np.int64(1) << wall
@@ -158,7 +199,7 @@ def advance(n_steps, resume, time, dt, skin, elements, bonds, clusters, pairs,
     (steps completed or started, time [s], True if the neighbour list must be rebuilt first).
     ``counters[0]`` accumulates broken bonds.
     """
-    x, v, w, f, t, radius, mass, inertia, material, dissipated = elements
+    x, v, w, f, t, radius, mass, inertia, material, dissipated, vp, wp = elements
     h = 0.5 * dt
     if resume:
         counters[0] += evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
@@ -166,7 +207,7 @@ def advance(n_steps, resume, time, dt, skin, elements, bonds, clusters, pairs,
         _piston_half_kick(walls, piston, piston_io, h)
     for s in range(n_steps):
         _piston_half_kick(walls, piston, piston_io, h)
-        moved2 = kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x)
+        moved2 = kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, wp)
         _move_walls(walls, piston, piston_io, time, dt)
         time += dt
         if moved2 > 0.25 * skin * skin and two_largest_displacements(x, reference_x) > skin:

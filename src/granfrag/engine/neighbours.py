@@ -284,11 +284,15 @@ def build_pair_list(x: np.ndarray, radius: np.ndarray, skin: float, bond_lookup,
     empty_j = np.zeros(0, dtype=np.int64)
     if previous is None or previous.count == 0:
         old_rows, old_j, old_h = np.zeros(n + 1, np.int64), empty_j, np.zeros((0, 3))
+        old_f = old_h
     else:
         old_rows, old_j, old_h = previous.row_start, previous.j, previous.history
+        old_f = previous.force
     history = _carry_history(pair_i, pair_j, old_rows, old_j, old_h)
+    # the last forces too: the dashpot's prediction takes each contact's own old force out
+    force = _carry_history(pair_i, pair_j, old_rows, old_j, old_f)
     inc_start, inc_pair, inc_sign = incidence(n, pair_i, pair_j)
     p = len(pair_i)
     builds = 1 if previous is None else previous.builds + 1
-    return PairList(pair_i, pair_j, row_start, history, np.zeros((p, 3)), np.zeros((p, 3)),
+    return PairList(pair_i, pair_j, row_start, history, force, np.zeros((p, 3)),
                     np.zeros(p), inc_start, inc_pair, inc_sign, x.copy(), skin, builds)

@@ -29,6 +29,12 @@ class Elements:
         Grain id (-1 for a free element) and material id.
     dissipated : (n,) float64
         Energy dissipated in this element's contacts and bonds since the start [J] (half of each pair's).
+    v_pred, w_pred : (n, 3) float64
+        Scratch of the integrator, not part of the state: during a force evaluation the velocity
+        [m/s] and angular velocity [rad/s] predicted at its time, v(t - dt/2) + dt/2 a(t - dt),
+        for the dashpots (see :mod:`granfrag.physics.contact`); between evaluations the
+        accelerations a [m/s^2], alpha [rad/s^2] without local damping, from which the next
+        prediction is made.
     """
 
     x: np.ndarray
@@ -42,9 +48,15 @@ class Elements:
     f: np.ndarray = field(default=None)
     t: np.ndarray = field(default=None)
     dissipated: np.ndarray = field(default=None)
+    v_pred: np.ndarray = field(default=None)
+    w_pred: np.ndarray = field(default=None)
 
     def __post_init__(self) -> None:
         n = len(self.radius)
+        if self.v_pred is None:
+            self.v_pred = np.zeros((n, 3))
+        if self.w_pred is None:
+            self.w_pred = np.zeros((n, 3))
         if self.f is None:
             self.f = np.zeros((n, 3))
         if self.t is None:
@@ -57,9 +69,9 @@ class Elements:
         return len(self.radius)
 
     def kernel_args(self):
-        """(x, v, w, f, t, radius, mass, inertia, material, dissipated)."""
+        """(x, v, w, f, t, radius, mass, inertia, material, dissipated, v_pred, w_pred)."""
         return (self.x, self.v, self.w, self.f, self.t, self.radius, self.mass, self.inertia,
-                self.material, self.dissipated)
+                self.material, self.dissipated, self.v_pred, self.w_pred)
 
 
 #: Columns of Bonds.constants.
@@ -98,6 +110,9 @@ class Bonds:
         bonds.MODE_* code of the failure.
     force : (b, 3) float64
         Force on j [N] (bond, or contact once broken) at the last evaluation.
+    break_energy : (b,) float64
+        Elastic energy released at failure [J]: the springs' 1/2 k_n (d - d0)^2 + 1/2 |F_s|^2 / k_s
+        less the Hertz energy of the contact that takes over (0 while intact).
     """
 
     i: np.ndarray
@@ -113,6 +128,7 @@ class Bonds:
     break_fn: np.ndarray = field(default=None)
     break_fs: np.ndarray = field(default=None)
     force: np.ndarray = field(default=None)
+    break_energy: np.ndarray = field(default=None)
 
     def __post_init__(self) -> None:
         b = len(self.i)
@@ -120,7 +136,7 @@ class Bonds:
                 ("shear", (b, 3), np.float64, 0.0), ("intact", (b,), np.uint8, 1),
                 ("break_time", (b,), np.float64, np.nan), ("break_mode", (b,), np.int8, 0),
                 ("break_fn", (b,), np.float64, np.nan), ("break_fs", (b,), np.float64, np.nan),
-                ("force", (b, 3), np.float64, 0.0)):
+                ("force", (b, 3), np.float64, 0.0), ("break_energy", (b,), np.float64, 0.0)):
             if getattr(self, name) is None:
                 setattr(self, name, np.full(shape, fill, dtype=dtype))
 
@@ -147,10 +163,10 @@ class Bonds:
 
     def kernel_args(self):
         """(i, j, rest_length, kind, constants, rate_table, shear, intact, break_time, break_mode,
-        break_fn, break_fs, force)."""
+        break_fn, break_fs, force, break_energy)."""
         return (self.i, self.j, self.rest_length, self.kind, self.constants, self.rate_table,
                 self.shear, self.intact, self.break_time, self.break_mode, self.break_fn,
-                self.break_fs, self.force)
+                self.break_fs, self.force, self.break_energy)
 
 
 @dataclass
@@ -180,6 +196,10 @@ class Walls:
     touching : (n,) int64
         Bit w set while the element touches wall w: the kernels read one word per element and
         touch ``history`` and ``force`` only where it is set (at most 63 walls).
+    work : (k, 4) float64
+        Per wall: its total force on the elements at the last evaluation [N] (3) and the work it
+        has done on them by moving at a prescribed velocity since the start [J] (a force-driven
+        piston is a body of its own: its plane does no such work, see Piston).
     """
 
     kind: np.ndarray
@@ -194,12 +214,15 @@ class Walls:
     history: np.ndarray
     force: np.ndarray
     touching: np.ndarray = field(default=None)
+    work: np.ndarray = field(default=None)
 
     def __post_init__(self) -> None:
         if len(self.kind) > 63:
             raise ValueError(f"{len(self.kind)} walls: at most 63 are supported")
         if self.touching is None:
             self.touching = np.zeros(self.history.shape[0], dtype=np.int64)
+        if self.work is None:
+            self.work = np.zeros((len(self.kind), 4))
 
     @property
     def count(self) -> int:
@@ -207,9 +230,10 @@ class Walls:
 
     def kernel_args(self):
         """(kind, point, normal, radius, velocity, e_star, g_star, friction, alpha, history, force,
-        touching)."""
+        touching, work)."""
         return (self.kind, self.point, self.normal, self.radius, self.velocity, self.e_star,
-                self.g_star, self.friction, self.alpha, self.history, self.force, self.touching)
+                self.g_star, self.friction, self.alpha, self.history, self.force, self.touching,
+                self.work)
 
 
 @dataclass

@@ -10,6 +10,16 @@ grains.csv, the bond failures, the figures and run.json, and is called even when
 early (Ctrl-C, an unstable run), so every output written before the stop stays readable: the
 figures mark the stop on their time axes, the bed is drawn as it was at the stop, and run.json
 lists the snapshots the run never reached.
+
+Output times (DECISION, issue 12).  A sample, frame or snapshot asked for at time T is taken at the
+step nearest to T: :func:`run_with_outputs` runs the simulation in chunks that end on the step
+whose time is nearest to the next time due, so the state written is a real state of the run,
+at most dt/2 from T, and the offset never accumulates (the next time due is T + interval, not the
+time reached + interval); the run ends on the step nearest to its duration.  The row's ``time``
+column is the state's own time.  Neither shortening
+a step to land exactly on T (it would change the trajectory with the output settings) nor
+interpolating between steps (an interpolated state is no state of the run: its bonds, fragments and
+overlaps would not belong together) was taken.
 """
 from __future__ import annotations
 
@@ -25,7 +35,7 @@ import numpy as np
 
 from ..analysis.fragments import analyse_fragments
 from ..analysis.layers import layer_of
-from ..engine.energies import kinetic_energy
+from ..engine.energies import energies, kinetic_energy
 from ..engine.simulation import SimulationError
 from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
 from ..scenario.records import piston_load
@@ -38,7 +48,8 @@ SERIES = [("time", "s"), ("load", "N"), ("piston_velocity", "m/s"), ("piston_z",
           ("piston_displacement", "m"), ("reaction", "N"), ("broken_bonds", ""),
           ("broken_tension", ""), ("broken_compression", ""), ("broken_shear", ""),
           ("broken_grains", ""), ("fragments", ""), ("intact_fraction", ""),
-          ("kinetic_energy", "J"), ("max_overlap", "r")]
+          ("kinetic_energy", "J"), ("max_overlap", "r"), ("work", "J"), ("dissipated", "J"),
+          ("released", "J"), ("energy_error", "J")]
 GRAIN_COLUMNS = ["grain", "x0_m", "y0_m", "z0_m", "layer", "elements", "bonds", "intact_fraction",
                  "fragments", "largest_fraction", "detached", "first_break_s", "broken_s"]
 
@@ -104,6 +115,7 @@ class Recorder:
         self.layers = layer_of(setup.packing.centres)
         self.frames: list[tuple[float, int]] = []
         self.report = None
+        self.energy0 = None  # the energy balance at the first sample [J]
         el = self.sim.elements
         b = self.sim.bonds
         self.bonds_per_element = np.bincount(b.i, minlength=el.count) + np.bincount(b.j, minlength=el.count)
@@ -121,7 +133,17 @@ class Recorder:
 
     # --- what is due ------------------------------------------------------------------------
     def _due(self, t_next: float) -> bool:
+        """True from the step nearest to ``t_next`` on (ties go to the earlier step)."""
         return self.sim.time >= t_next - 0.5 * self.sim.dt
+
+    def next_due(self) -> float:
+        """The earliest time [s] at which a sample, frame or snapshot is due."""
+        times = [self.next_sample]
+        if "vtk" in self.kinds or "hdf5" in self.kinds:
+            times.append(self.next_frame)
+        if "figures" in self.kinds and self.snapshots:
+            times.append(self.snapshots[0])
+        return min(times)
 
     def __call__(self, sim) -> None:
         take_sample = self._due(self.next_sample)
@@ -167,6 +189,11 @@ class Recorder:
         modes = np.bincount(sim.bonds.break_mode.astype(np.int64), minlength=4)
         drive = float(piston_load(scn, sim.time))
         ke = sum(kinetic_energy(sim.elements))
+        # the energy balance (engine.energies): work done on the bed, dissipated, released by
+        # broken bonds, and the balance's error, its total's change since the first sample
+        en = energies(sim)
+        if self.energy0 is None:
+            self.energy0 = en["total"]
         return {"time": sim.time, "load": drive if scn.piston.drive != "velocity" else math.nan,
                 "piston_velocity": vp, "piston_z": z,
                 "piston_displacement": self.setup.piston_start - z, "reaction": -sim.piston.reaction,
@@ -175,7 +202,9 @@ class Recorder:
                 "broken_shear": int(modes[MODE_SHEAR]), "broken_grains": rep.broken_grains,
                 "fragments": int(rep.fragment_count.sum()),
                 "intact_fraction": float(rep.intact_bonds.sum() / max(rep.bond_count.sum(), 1)),
-                "kinetic_energy": ke, "max_overlap": sim.largest_overlap()[0]}
+                "kinetic_energy": ke, "max_overlap": sim.largest_overlap()[0],
+                "work": en["work"], "dissipated": en["dissipated"], "released": en["released"],
+                "energy_error": en["total"] - self.energy0}
 
     def _sample(self) -> None:
         rep, t = self.report, self.sim.time
@@ -366,14 +395,22 @@ def run_with_outputs(setup, out_dir, on_sample=None, reporter: Reporter | None =
 
     sim, scn = setup.simulation, setup.scenario
     rec = Recorder(setup, out_dir, on_sample, reporter)
-    every = max(1, int(round(scn.series_interval / sim.dt)))
     status, message = "finished", ""
     try:
         rec(sim)  # t = 0
         with rec.reporter.phase("run", total=scn.run.duration) as phase:
             progress = SimulationProgress(phase, extra=lambda s: {
                 "grains fragmented": rec.series["broken_grains"][-1]}, start_step=sim.step_count)
-            sim.run(until=scn.run.duration, observers=[rec], every=every, progress=progress)
+            # chunks that end on the step nearest to the next output time (module doc); the run
+            # ends on the step nearest to the duration too, where its last sample is due
+            start = sim.step_count
+            end = start + max(0, int(math.ceil((scn.run.duration - sim.time) / sim.dt
+                                               - 0.5 - 1e-9)))
+            while sim.step_count < end:
+                # the nearest step, the earlier one on a tie (as Recorder._due decides)
+                ahead = int(math.ceil((rec.next_due() - sim.time) / sim.dt - 0.5 - 1e-9))
+                sim.run(steps=min(max(ahead, 1), end - sim.step_count), observers=[rec])
+                progress(sim, sim.step_count - start, end - start)
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {sim.time:.6g} s"
     except SimulationError as exc:

@@ -11,6 +11,25 @@ For overlap delta = r_i + r_j - d > 0 along the unit normal n (from i to j):
 xi is the stored elastic tangential displacement [m]; rot() turns it into the current tangent plane
 keeping its length.  The dashpot term is never stored (eq. 6 read literally accumulates it).
 A wall is the body i with r_i = 0, w_i = 0, and R* = r_j, m* = m_j.
+
+The discrete dashpot (DECISION, issue 12).  Velocity Verlet evaluates forces at t with the
+half-step velocity v(t - dt/2), half a step late for a dashpot, and samples c_n ~ delta^0.25,
+which is not smooth where the contact begins: at the automatic step (30-50 steps a contact) the
+measured restitution then depended on where within a step the first touch fell (-8 % to -2 % of
+e = 0.1, -2.6 % to +0.1 % of e = 0.3).  Two changes make it second order and phase-free:
+
+* the dashpots take the predicted velocity at t, v_p = v(t - dt/2) + dt/2 a(t - dt) (the
+  integrator keeps it beside v); the springs are still incremented with the half-step velocity,
+  which is the exact centred difference of the positions;
+* the normal dashpot delivers over the step's kick window [t - dt/2, t + dt/2] the impulse of the
+  continuous law, D(delta) = alpha sqrt(m* K) delta^1.25 / 1.25 being the time integral of
+  c_n d(delta)/dt:  F_d = (D(delta + dt/2 ddelta_p) - D(delta - dt/2 ddelta_p)) / dt, each overlap
+  taken as 0 where negative, and the lower end 0 in the first step of a contact (delta - dt
+  ddelta_h <= 0, the contact began within the last step), so the impulse between the first touch
+  and the window is not lost.  Inside a contact F_d = c_n d(delta)/dt to O(dt^2).
+
+Measured: within 1 % of e for e in [0.1, 0.95] at the automatic step whatever the phase of the first
+touch (tests/physics/test_restitution.py), the error falling as dt^2.
 """
 from __future__ import annotations
 
@@ -68,8 +87,8 @@ class ContactLaw:
 
 
 @njit(cache=True, inline="always")
-def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
-                       alpha, mu, kt_model, kt_const, xi_x, xi_y, xi_z, dt):
+def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, vpx, vpy, vpz, f_old_n, e_star, g_star,
+                       r_star, m_star, alpha, mu, kt_model, kt_const, xi_x, xi_y, xi_z, dt):
     """Force on body j of one Hertz-Mindlin contact, and the updated tangential spring.
 
     A pure function of scalars (the kernels keep their springs in arrays and store the result).
@@ -81,7 +100,12 @@ def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_
     delta : float
         Overlap [m], > 0.
     vx, vy, vz : float
-        Velocity of j's contact point relative to i's [m/s].
+        Velocity of j's contact point relative to i's [m/s] at the half step (springs).
+    vpx, vpy, vpz : float
+        The same, predicted at the time of the forces [m/s] (dashpots; see the module doc).
+    f_old_n : float
+        This contact's normal force on j at the previous evaluation, along n [N] (0 if none): it
+        is taken out of the prediction and replaced by the new force, the dashpot implicitly.
     e_star, g_star, r_star, m_star : float
         Effective modulus [Pa], shear modulus [Pa], radius [m] and mass [kg].
     alpha, mu : float
@@ -104,18 +128,41 @@ def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_
     xi_x, xi_y, xi_z : float
         The tangential spring after this step [m].
     """
+    if dt == 0.0:  # a force evaluation without a step (t = 0): no prediction to use
+        vpx, vpy, vpz = vx, vy, vz
     vn = vx * nx + vy * ny + vz * nz
-    ddelta = -vn
+    vpn = vpx * nx + vpy * ny + vpz * nz
     sqrt_rd = math.sqrt(r_star * delta)
     # normal: Hertz spring + Tsuji dashpot, no attraction
     k_hertz = 4.0 / 3.0 * e_star * math.sqrt(r_star)
     f_elastic = k_hertz * delta * math.sqrt(delta)
-    c_n = alpha * math.sqrt(m_star * k_hertz) * math.sqrt(math.sqrt(delta))
-    fn = f_elastic + c_n * ddelta
+    c0 = alpha * math.sqrt(m_star * k_hertz)
+    ddelta = -vpn
+    if dt > 0.0 and c0 > 0.0:
+        # normal speed at t: the prediction with this contact's own old force replaced by its new
+        # one, v_n = v_other + h (f_elastic - c_n v_n) / m*, solved for v_n (trapezoidal in the
+        # dashpot, so stable at any c_n dt / m*; an explicit prediction is stable only below 1)
+        h = 0.5 * dt
+        c_n = c0 * math.sqrt(math.sqrt(delta))
+        ddelta = -(vpn - h * f_old_n / m_star + h * f_elastic / m_star) / (1.0 + h * c_n / m_star)
+        # the impulse of the continuous dashpot over the kick window, D = 0.8 c0 delta^1.25
+        upper = delta + h * ddelta
+        lower = delta - h * ddelta
+        if delta + dt * vn <= 0.0:  # no overlap a step ago: the contact began within this step
+            lower = 0.0
+        f_damp = 0.0
+        if upper > 0.0:
+            f_damp = 0.8 * c0 * upper * math.sqrt(math.sqrt(upper))
+        if lower > 0.0:
+            f_damp -= 0.8 * c0 * lower * math.sqrt(math.sqrt(lower))
+        f_damp /= dt
+    else:
+        f_damp = c0 * math.sqrt(math.sqrt(delta)) * ddelta
+    fn = f_elastic + f_damp
     if fn < 0.0:
         fn = 0.0
     power = (fn - f_elastic) * ddelta
-    # tangential relative velocity
+    # tangential relative velocity: half step (spring increment) and predicted (dashpot)
     tx = vx - vn * nx
     ty = vy - vn * ny
     tz = vz - vn * nz
@@ -153,13 +200,14 @@ def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_
 @njit(cache=True)
 def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
                   alpha, mu, kt_model, kt_const, xi, dt):
-    """:func:`hertz_mindlin_step` with the tangential spring ``xi`` (float64[3]) updated in place.
+    """:func:`hertz_mindlin_step` with the tangential spring ``xi`` (float64[3]) updated in place
+    and the predicted velocity equal to the half-step one.
 
     Returns (fx, fy, fz, fn, power): the force on j [N], the normal force [N], the dissipated
     power [W]."""
     fx, fy, fz, fn, power, xi[0], xi[1], xi[2] = hertz_mindlin_step(
-        nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star, alpha, mu, kt_model,
-        kt_const, xi[0], xi[1], xi[2], dt)
+        nx, ny, nz, delta, vx, vy, vz, vx, vy, vz, 0.0, e_star, g_star, r_star, m_star, alpha, mu,
+        kt_model, kt_const, xi[0], xi[1], xi[2], dt)
     return fx, fy, fz, fn, power
 
 
