@@ -42,8 +42,8 @@ def run_cli(tmp_path, *options):
 
 
 def test_log_lines_when_not_a_terminal(tmp_path):
-    """With --log-interval 0 a line follows every chunk of the run (one sample interval,
-    round(1e-5 / dt) steps): the fraction and the simulated time grow, the last line and the end
+    """With --log-interval 0 a line follows every chunk of the run (one sample interval, ending
+    on the step nearest to the next sample time: 10 chunks in 100 us): the fraction and the simulated time grow, the last line and the end
     line report the run's own step count."""
     lines, info = run_cli(tmp_path, "--log-interval", "0")
     for phase in ("packing", "building the bed", "run"):
@@ -53,8 +53,8 @@ def test_log_lines_when_not_a_terminal(tmp_path):
     assert all(rows), [s for s in lines if s.startswith("run: ")]
     fraction = [float(m.group(1)) for m in rows]
     t_ms = [float(m.group(2)) for m in rows]
-    every = round(1e-5 / info["dt_s"])
-    assert len(rows) == -(-info["steps"] // every)
+    assert len(rows) == 10
+    assert info["steps"] == round(1e-4 / info["dt_s"])
     assert fraction == sorted(fraction) and t_ms == sorted(t_ms)
     assert fraction[-1] == pytest.approx(100.0) and t_ms[-1] == pytest.approx(0.1, rel=0.01)
     assert int(rows[-1].group(3)) == info["steps"]

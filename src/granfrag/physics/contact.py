@@ -16,20 +16,27 @@ The discrete dashpot (DECISION, issue 12).  Velocity Verlet evaluates forces at 
 half-step velocity v(t - dt/2), half a step late for a dashpot, and samples c_n ~ delta^0.25,
 which is not smooth where the contact begins: at the automatic step (30-50 steps a contact) the
 measured restitution then depended on where within a step the first touch fell (-8 % to -2 % of
-e = 0.1, -2.6 % to +0.1 % of e = 0.3).  Two changes make it second order and phase-free:
+e = 0.1, -2.6 % to +0.1 % of e = 0.3).  Two changes make it phase-free and nearly exact:
 
-* the dashpots take the predicted velocity at t, v_p = v(t - dt/2) + dt/2 a(t - dt) (the
-  integrator keeps it beside v); the springs are still incremented with the half-step velocity,
-  which is the exact centred difference of the positions;
+* the normal dashpot takes the overlap rate at t, not at t - dt/2: the integrator keeps beside v
+  the predicted velocity v_p = v(t - dt/2) + dt/2 a(t - dt) (a without Cundall damping, which
+  flips with sign(v)), and this contact's own share of a(t - dt), its old force over m*, is
+  replaced by its new force with the dashpot taken implicitly:
+  v_n = (v_p.n - h F_old.n / m* + h K delta^1.5 / m*) / (1 + h c_n / m*), h = dt/2.  An explicit
+  prediction alone would be stable only for c_n dt / m* < 1 (the half-step one for < 2); the
+  implicit self-term is stable at any damping.  The springs are still incremented with the
+  half-step velocity, the exact centred difference of the positions, and the tangential dashpot
+  keeps it too (restitution is a normal matter);
 * the normal dashpot delivers over the step's kick window [t - dt/2, t + dt/2] the impulse of the
   continuous law, D(delta) = alpha sqrt(m* K) delta^1.25 / 1.25 being the time integral of
-  c_n d(delta)/dt:  F_d = (D(delta + dt/2 ddelta_p) - D(delta - dt/2 ddelta_p)) / dt, each overlap
-  taken as 0 where negative, and the lower end 0 in the first step of a contact (delta - dt
-  ddelta_h <= 0, the contact began within the last step), so the impulse between the first touch
-  and the window is not lost.  Inside a contact F_d = c_n d(delta)/dt to O(dt^2).
+  c_n d(delta)/dt:  F_d = (D(delta + h r) - D(delta - h r)) / dt with r = -v_n, each overlap taken
+  as 0 where negative, and the lower end 0 in the first step of a contact (no overlap a step ago:
+  the contact began within the step), so the impulse between the first touch and the window is
+  not lost.  Inside a contact F_d = c_n r to O(dt^2).
 
-Measured: within 1 % of e for e in [0.1, 0.95] at the automatic step whatever the phase of the first
-touch (tests/physics/test_restitution.py), the error falling as dt^2.
+Measured (tests/physics/test_restitution.py): a cast-iron sphere on a rigid plane at the
+automatic step (36 steps a contact), 20 phases of the first touch: -0.8 % to -0.2 % of e = 0.1,
+within 0.1 % of e = 0.3 and 0.03 % of e = 0.9 and 0.95.  The remaining error falls as dt^2.
 """
 from __future__ import annotations
 
