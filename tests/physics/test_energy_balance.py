@@ -1,4 +1,4 @@
-"""The energy balance closes on a breaking bed (PHYSICS.md sections 5 and 7; issue 12 point 4).
+"""The energy balance closes on a breaking bed (docs/physics.md sections 5 and 7; issue 12 point 4).
 
     kinetic + elastic (bonds, contacts) + gravitational + piston + dissipated + released
         - work of the load - work of walls at a prescribed velocity = constant

@@ -10,7 +10,7 @@ after thousands of steps.
 What remains is physical: the bonds must supply the centripetal force, so a grain that starts
 unstressed vibrates about a slightly stretched state, with bond forces of the order of the
 centrifugal load.  (Strictly zero forces are impossible at 1000 rad/s; the tests bound the forces
-by that load.)  The bond levers are s r_i and s r_j with s = d / (r_i + r_j) (PHYSICS.md section
+by that load.)  The bond levers are s r_i and s r_j with s = d / (r_i + r_j) (docs/physics.md section
 2, amended): they add up to d, so a rigid rotation leaves no tangential slip at all and the torques
 balance the pair's moment, which conserves angular momentum to round-off however strained the
 bonds are.  The stored shear spring also turns with the pair's mean spin about n (the twist).
@@ -145,7 +145,7 @@ def test_shear_spring_turns_with_the_mean_spin_about_the_bond():
     """The twist: a pair bonded along x, its shear spring 1 N along y, the elements spinning about
     the bond axis at w_i = 1000 and w_j = 3000 rad/s and otherwise at rest.  The spins about n add
     nothing to v_rel ((w x n) = 0), so in the first step the spring only turns, by the mean spin
-    2000 dt about x (PHYSICS.md section 2, amended): checked to round-off (1e-15), and so is its
+    2000 dt about x (docs/physics.md section 2, amended): checked to round-off (1e-15), and so is its
     length.  (Over many steps there is no simple closed form: the spring turns with the spins while
     the translational shear vibration of the centres keeps its plane in space, as a Foucault
     pendulum does.)"""

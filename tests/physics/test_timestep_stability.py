@@ -1,4 +1,4 @@
-"""Stability of the largest accepted time step for bonded grains (PHYSICS.md section 5; issue 12
+"""Stability of the largest accepted time step for bonded grains (docs/physics.md section 5; issue 12
 point 3).
 
 The check accepts dt <= 0.25 min(dt_R, dt_b), dt_b = min(sqrt(m / k_n), sqrt(0.4 m / k_s)).  Velocity

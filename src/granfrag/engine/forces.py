@@ -149,7 +149,7 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                 nz = rz * inv_d
                 # levers s r_i and s r_j, s = d / (r_i + r_j), as contacts use: they add up to d,
                 # so the torques balance the pair's moment and angular momentum is conserved to
-                # round-off however strained the bond (PHYSICS.md section 2, amended)
+                # round-off however strained the bond (docs/physics.md section 2, amended)
                 lever = d / (radius[i] + radius[j])
                 vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius, lever)
                 vn = vx * nx + vy * ny + vz * nz

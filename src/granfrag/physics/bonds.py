@@ -9,7 +9,7 @@ A bond joins elements i and j (n from i to j, d = |x_j - x_i|, rest length d0) w
              v_rel = (v_j - v_i) - s (r_i w_i + r_j w_j) x n
     torques  M_i = s r_i n x F_on_i,  M_j = -s r_j n x F_on_j,  s = d / (r_i + r_j)
 
-(levers and twist as amended in PHYSICS.md section 2: the levers add up to d, so a strained bond
+(levers and twist as amended in docs/physics.md section 2: the levers add up to d, so a strained bond
 conserves angular momentum to round-off, and a rigidly spinning bond carries its spring along)
 
 and fails by the Mohr-Coulomb rule with a tension cut-off and a compression cap (section 3):

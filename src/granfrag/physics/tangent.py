@@ -37,7 +37,7 @@ def turn_about_normal(sx, sy, sz, nx, ny, nz, theta):
     """Turn the in-plane vector s by the angle theta [rad] about the unit normal n (Rodrigues):
     s' = s cos(theta) + (n x s) sin(theta), s . n = 0 assumed (as after :func:`rotate_into_plane`).
 
-    This is the twist half of an objective shear spring (PHYSICS.md section 2, amended): the
+    This is the twist half of an objective shear spring (docs/physics.md section 2, amended): the
     spring turns with the pair's mean spin about n, theta = (w_i + w_j)/2 . n dt.  For
     |theta| < 1e-2 (every ordinary step) the series cos = 1 - t^2/2 + t^4/24 and
     sin = t - t^3/6 + t^5/120 are exact to round-off (next terms below 3e-18) and save the calls."""
