@@ -20,6 +20,7 @@ from ..physics.materials import Material, pair_tables
 from .energies import energies
 from .governor import ThreadGovernor
 from .integrator import advance, evaluate_forces
+from .checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from .clusters import Clusters, cluster_layout
 from .neighbours import PairList, bond_partners, build_pair_list
 from .safety import largest_overlap
@@ -237,6 +238,24 @@ class Simulation:
         ratio, i, j = largest_overlap(self.elements.x, self.elements.radius, p.i, p.j, b.i, b.j,
                                       b.intact, w.kind, w.point, w.normal, w.radius)
         return float(ratio), int(i), int(j)
+
+    # --- checkpoints ----------------------------------------------------------------------------
+    def save(self, path, extra: dict | None = None):
+        """Write the whole state to the HDF5 checkpoint ``path`` (atomically), so that
+        :meth:`load` continues bit for bit; ``extra`` holds the caller's own data (see
+        :mod:`granfrag.engine.checkpoint`).  Returns the path."""
+        return save_checkpoint(self, path, extra)
+
+    @classmethod
+    def load(cls, path) -> "Simulation":
+        """The simulation saved in the checkpoint ``path`` by :meth:`save`, ready to step on.
+
+        Raises :class:`~granfrag.engine.checkpoint.CheckpointError` for a file that is not a
+        checkpoint or is of another format version."""
+        sim, _ = load_checkpoint(path)
+        if not isinstance(sim, cls):
+            raise CheckpointError(f"{path}: holds a {type(sim).__name__}, not a {cls.__name__}")
+        return sim
 
     # --- read-back ------------------------------------------------------------------------------
     @property

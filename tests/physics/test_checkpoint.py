@@ -1,0 +1,147 @@
+"""Checkpoints of the engine: a saved and loaded simulation continues bit for bit.
+
+A tiny bed (4 grains of 13 elements) crushed by a piston at 10 m/s breaks its first bonds after
+step 350 of 700: run 700 steps straight, or 350, save, load (``Simulation.load``, a new object
+that shares nothing with the old one) and 350 more, with 1 and with 2 numba threads.  Positions,
+velocities, spins, bond springs and failure records, the neighbour list and a time series sampled
+every 70 steps must be identical (np.array_equal), not merely close.
+"""
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+
+import h5py
+import numba
+import numpy as np
+import pytest
+
+import granfrag as gf
+from granfrag.engine.checkpoint import CheckpointError, checkpoint_info, load_checkpoint
+from granfrag.scenario import parse_scenario
+from scenarios import TINY_BED
+
+CRUSH = TINY_BED + """
+[piston]
+mass = 0.01
+drive = "velocity"
+table = [[0.0, 10.0]]
+[run]
+duration = 3e-4
+seed = 5
+"""
+STEPS, EVERY = 700, 70
+
+
+@pytest.fixture(scope="module")
+def start(tmp_path_factory):
+    """A checkpoint of the bed at t = 0."""
+    path = tmp_path_factory.mktemp("ck") / "start.h5"
+    gf.build_simulation(parse_scenario(tomllib.loads(CRUSH))).simulation.save(path)
+    return path
+
+
+def _series(sim, steps):
+    rows = []
+    for _ in range(steps // EVERY):
+        sim.step(EVERY)
+        rows.append([sim.time, sim.walls.point[2, 2], sim.piston.reaction, sim.broken_bond_count,
+                     sim.energies()["kinetic_translational"], sim.energies()["dissipated"]])
+    return np.array(rows)
+
+
+def _same(a, b, where=""):
+    """Every field of two dataclass states, or two arrays, identical (NaN where NaN)."""
+    if dataclasses.is_dataclass(a):
+        for f in dataclasses.fields(a):
+            _same(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+        return
+    if isinstance(a, np.ndarray):
+        assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), where
+    else:
+        assert a == b or (a != a and b != b), where
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_resume_is_bit_for_bit(start, tmp_path, threads):
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"numba has {numba.config.NUMBA_NUM_THREADS} thread(s)")
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        straight = gf.Simulation.load(start)
+        s_straight = _series(straight, STEPS)
+        first = gf.Simulation.load(start)
+        s_first = _series(first, STEPS // 2)
+        first.save(tmp_path / "half.h5")
+        resumed = gf.Simulation.load(tmp_path / "half.h5")
+        del first
+        s_resumed = np.vstack([s_first, _series(resumed, STEPS // 2)])
+    finally:
+        numba.set_num_threads(before)
+    assert straight.broken_bond_count > 0 and s_first[-1, 3] == 0  # the bonds break after the save
+    assert np.array_equal(s_straight, s_resumed)
+    assert straight.step_count == resumed.step_count == STEPS and straight.time == resumed.time
+    for name in ("elements", "bonds", "walls", "piston", "pairs", "clusters"):
+        _same(getattr(straight, name), getattr(resumed, name), name)
+    assert straight.pairs.builds == resumed.pairs.builds > 1
+    for k, v in straight.broken_bonds().items():
+        assert np.array_equal(v, resumed.broken_bonds()[k]), k
+
+
+def test_every_attribute_round_trips(start, tmp_path):
+    """All attributes come back with their types, arrays shared between attributes stay shared,
+    and ``extra`` returns as saved."""
+    sim = gf.Simulation.load(start)
+    sim.step(30)
+    extra = {"run": {"series": {"time": np.arange(3) * 0.5, "count": [1, 2, 3]}, "title": "x",
+                     "none": None, "nan": float("nan")}}
+    sim.save(tmp_path / "c.h5", extra=extra)
+    back, ex = load_checkpoint(tmp_path / "c.h5")
+    assert sorted(vars(back)) == sorted(vars(sim))
+    for k, v in vars(sim).items():
+        assert type(vars(back)[k]) is type(v) or isinstance(v, (float, int)), k
+    assert np.array_equal(ex["run"]["series"]["time"], [0.0, 0.5, 1.0])
+    assert ex["run"]["series"]["count"] == [1, 2, 3] and ex["run"]["title"] == "x"
+    assert ex["run"]["none"] is None and np.isnan(ex["run"]["nan"])
+    sim.alias = sim.elements.x
+    sim.save(tmp_path / "d.h5")
+    b2 = gf.Simulation.load(tmp_path / "d.h5")
+    assert b2.alias is b2.elements.x
+    assert checkpoint_info(tmp_path / "d.h5")["versions"]["granfrag"] == gf.__version__
+
+
+def test_unstorable_state_keeps_the_old_checkpoint(start, tmp_path):
+    sim = gf.Simulation.load(start)
+    path = tmp_path / "c.h5"
+    sim.save(path)
+    before = path.read_bytes()
+    sim.handle = object()
+    with pytest.raises(CheckpointError, match=r"sim\.handle: object is not a storable"):
+        sim.save(path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["c.h5"]
+
+
+def test_refuses_other_versions_and_files(start, tmp_path):
+    other = tmp_path / "v99.h5"
+    other.write_bytes(start.read_bytes())
+    with h5py.File(other, "a") as f:
+        f.attrs["format_version"] = 99
+    with pytest.raises(CheckpointError, match="format version 99 .* reads version 1 only"):
+        gf.Simulation.load(other)
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"not hdf5 at all")
+    with pytest.raises(CheckpointError, match="not a readable HDF5 checkpoint"):
+        gf.Simulation.load(junk)
+    with h5py.File(tmp_path / "plain.h5", "w") as f:
+        f["x"] = 1
+    with pytest.raises(CheckpointError, match="not a granfrag checkpoint"):
+        gf.Simulation.load(tmp_path / "plain.h5")
+    with pytest.raises(CheckpointError, match="no such checkpoint"):
+        gf.Simulation.load(tmp_path / "absent.h5")
+    with h5py.File(other, "a") as f:
+        f.attrs["format_version"] = 1
+        del f["simulation/elements/x"]
+    with pytest.raises(CheckpointError, match="missing \\['x'\\]"):
+        gf.Simulation.load(other)
