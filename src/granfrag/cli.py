@@ -1,12 +1,16 @@
-"""The ``granfrag`` command: ``run``, ``validate``, ``sweep`` and ``info``.
+"""The ``granfrag`` command: ``run``, ``resume``, ``validate``, ``sweep`` and ``info``.
 
-Errors in a scenario print one clean line per problem (no traceback) and exit with status 2; a run
-stopped by Ctrl-C exits with 130 and one that went unstable with 3, both after finishing the outputs
-written so far.  Long phases report their progress (:mod:`granfrag.io.progress`): a bar on a
-terminal, plain log lines otherwise; ``-q`` silences both.
+Errors in a scenario, or an output folder that cannot take the run, print one clean line per
+problem (plain text, no traceback) and exit with status 2 before any work; a run stopped by Ctrl-C
+(SIGINT) exits with 130, one stopped by SIGTERM with 143, both after a checkpoint and after
+finishing the outputs written so far; one that went unstable exits with 3.  Long phases report
+their progress (:mod:`granfrag.io.progress`): a bar on a terminal, plain log lines otherwise;
+``-q`` silences both.  The process ends as soon as its outputs are flushed (:func:`main`).
 """
 from __future__ import annotations
 
+import os
+import sys
 import time
 from pathlib import Path
 from typing import Optional
@@ -19,6 +23,9 @@ from typer.core import TyperCommand, TyperGroup
 EXIT_SCENARIO = 2
 EXIT_FAILED = 3
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+EXIT_STATUS = {"interrupted": EXIT_INTERRUPTED, "terminated": EXIT_TERMINATED,
+               "failed": EXIT_FAILED}
 #: Width of the output when it is not a terminal (a pipe, a file): wide enough that no table wraps.
 PIPE_WIDTH = 200
 
@@ -52,9 +59,12 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, cls=_Group,
 
 
 def _console(stderr: bool = False) -> Console:
-    """A console on stdout (or stderr); wide when it is not a terminal, so tables do not wrap."""
-    c = Console(stderr=stderr)
-    return c if c.is_terminal else Console(stderr=stderr, width=PIPE_WIDTH)
+    """A console on stdout (or stderr); wide when it is not a terminal, so tables do not wrap.
+    User text (file names, scenario values) never turns into emoji or highlighting; messages on
+    stderr are never broken into lines."""
+    kw = {"stderr": stderr, "emoji": False, "highlight": False, "soft_wrap": stderr}
+    c = Console(**kw)
+    return c if c.is_terminal else Console(width=PIPE_WIDTH, **kw)
 
 
 def _version(value: bool) -> None:
@@ -77,7 +87,7 @@ def _load(path: Path):
     try:
         return load_scenario(path)
     except ScenarioError as exc:
-        _console(stderr=True).print(str(exc), markup=False, highlight=False)
+        _console(stderr=True).print(str(exc), markup=False)
         raise typer.Exit(EXIT_SCENARIO)
 
 
@@ -107,27 +117,50 @@ def validate(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     packing = grain_centres(scn, dry=True)
     stops = predicted_stops(scn, d)
     verdict = "valid, but expected to stop early (see below)" if stops else "valid"
-    table = Table(title=f"{file}: {verdict}" + (f" ({scn.title})" if scn.title else ""),
-                  show_header=False)
+    from rich.text import Text
+
+    shown = scn.title if len(scn.title) <= 200 else scn.title[:197] + "..."
+    title = f"{file}: {verdict}" + (f" ({shown})" if scn.title else "")
+    table = Table(title=Text(title), show_header=False)
     table.add_column("quantity", style="bold")
     table.add_column("value")
     for k, v in d.lines():
-        table.add_row(k, v)
+        table.add_row(Text(k), Text(v))
     kind = scn.packing.kind
     table.add_row("packing", f"{kind}: fraction {packing.fraction:.3f}, bed top {packing.height:.4g} m"
                   + (" (loose column before pouring)" if kind == "poured" else ""))
     out.print(table)
     for w in d.warnings:
-        out.print(f"[yellow]warning:[/yellow] {w}", highlight=False, soft_wrap=True)
+        out.print(Text.assemble(("warning: ", "yellow"), w), soft_wrap=True)
     for s in stops:
-        out.print(f"[bold red]this run is expected to stop early:[/bold red] {s}", highlight=False,
+        out.print(Text.assemble(("this run is expected to stop early: ", "bold red"), s),
                   soft_wrap=True)
+
+
+def _report(result, sim, out, console, err) -> None:
+    steps_rate = result.steps / max(result.wall_time, 1e-9)
+    console.print(f"{result.status}: t = {result.sim_time:.6g} s, {result.steps} steps in "
+                  f"{result.wall_time:.1f} s ({steps_rate:.0f} steps/s, "
+                  f"{steps_rate * sim.elements.count:.3g} element-steps/s); "
+                  f"{int((sim.bonds.intact == 0).sum())} bonds broken; outputs in {out}/",
+                  markup=False)
+    if result.status in ("interrupted", "terminated"):
+        err.print(result.message, markup=False)
+        raise typer.Exit(EXIT_STATUS[result.status])
+    if result.status == "failed":
+        err.print(f"the run failed: {result.message}", markup=False)
+        raise typer.Exit(EXIT_FAILED)
+    if result.signal:  # the run finished, a stop signal came during the figures
+        err.print(result.message, markup=False)
+        raise typer.Exit(EXIT_TERMINATED if result.signal == "SIGTERM" else EXIT_INTERRUPTED)
 
 
 @app.command(cls=_Command)
 def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file"),
         output: Optional[Path] = typer.Option(None, "-o", "--output", metavar="DIR",
                                               help="results folder (default: <file stem>_output)"),
+        overwrite: bool = typer.Option(False, "--overwrite",
+                                       help="replace the previous run in the results folder"),
         quiet: bool = typer.Option(False, "-q", "--quiet",
                                    help="no progress (neither bar nor log lines)"),
         log_interval: float = typer.Option(10.0, "--log-interval", metavar="SECONDS",
@@ -135,16 +168,22 @@ def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML fil
                                                 "is not a terminal")) -> None:
     """Run a scenario and write results.h5, CSV, ParaView frames, figures and run.json."""
     from .geometry.packing import PackingError
+    from .io.outdir import OutputDirError, check_output_dir
     from .io.progress import Reporter, SimulationProgress
     from .io.recorder import run_with_outputs
     from .scenario import ScenarioError, build_simulation, grain_centres
 
     console, err = _console(), _console(stderr=True)
     if not log_interval >= 0.0:
-        err.print(f"--log-interval = {log_interval}: must be >= 0 seconds", highlight=False)
+        err.print(f"--log-interval = {log_interval}: must be >= 0 seconds", markup=False)
         raise typer.Exit(EXIT_SCENARIO)
     scn = _load(file)
     out = output or Path(f"{file.stem}_output")
+    try:
+        check_output_dir(out, overwrite)
+    except OutputDirError as exc:
+        err.print(str(exc), markup=False)
+        raise typer.Exit(EXIT_SCENARIO)
     reporter = Reporter(console, quiet=quiet, interval=log_interval)
     t0 = time.time()
     try:
@@ -161,26 +200,63 @@ def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML fil
         with reporter.phase("building the bed"):
             setup = build_simulation(scn, packing)
     except (ScenarioError, PackingError, ValueError) as exc:
-        err.print(f"cannot build {file}: {exc}", markup=False, highlight=False)
+        err.print(f"cannot build {file}: {exc}", markup=False)
         raise typer.Exit(EXIT_SCENARIO)
     sim = setup.simulation
     console.print(f"{file}: {setup.grains.count} grains, {sim.elements.count} elements, "
                   f"{sim.bonds.count} bonds; packing {setup.packing.kind} (fraction "
                   f"{setup.packing.fraction:.3f}); dt {sim.dt:.3g} s; built in {time.time() - t0:.1f} s",
-                  highlight=False)
-    result = run_with_outputs(setup, out, reporter=reporter)
-    steps_rate = result.steps / max(result.wall_time, 1e-9)
-    console.print(f"{result.status}: t = {result.sim_time:.6g} s, {result.steps} steps in "
-                  f"{result.wall_time:.1f} s ({steps_rate:.0f} steps/s, "
-                  f"{steps_rate * sim.elements.count:.3g} element-steps/s); "
-                  f"{int((sim.bonds.intact == 0).sum())} bonds broken; outputs in {out}/",
-                  highlight=False)
-    if result.status == "interrupted":
-        err.print(result.message, markup=False)
-        raise typer.Exit(EXIT_INTERRUPTED)
-    if result.status == "failed":
-        err.print(f"the run failed: {result.message}", markup=False, highlight=False)
-        raise typer.Exit(EXIT_FAILED)
+                  markup=False)
+    try:
+        result = run_with_outputs(setup, out, reporter=reporter, overwrite=overwrite)
+    except OutputDirError as exc:  # the folder changed while the bed was built
+        err.print(str(exc), markup=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    _report(result, sim, out, console, err)
+
+
+@app.command(cls=_Command)
+def resume(folder: Path = typer.Argument(..., metavar="DIR",
+                                         help="results folder of a run with a checkpoint.h5"),
+           until: Optional[float] = typer.Option(None, "--until", metavar="SECONDS",
+                                                 help="run on to this time [s] (default: the "
+                                                      "run's own end)"),
+           quiet: bool = typer.Option(False, "-q", "--quiet",
+                                      help="no progress (neither bar nor log lines)"),
+           log_interval: float = typer.Option(10.0, "--log-interval", metavar="SECONDS",
+                                              help="seconds between progress lines when the "
+                                                   "output is not a terminal")) -> None:
+    """Continue a stopped run from its checkpoint, writing on into the same outputs."""
+    import math
+
+    from .engine.checkpoint import CheckpointError
+    from .io.progress import Reporter
+    from .io.resume import ResumeError, load_setup, resume_with_outputs
+    from .scenario import ScenarioError
+
+    console, err = _console(), _console(stderr=True)
+    if until is not None and not (math.isfinite(until) and until > 0):
+        err.print(f"--until = {until!r}: must be a finite time > 0 s", markup=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    if not log_interval >= 0.0:
+        err.print(f"--log-interval = {log_interval}: must be >= 0 seconds", markup=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    try:
+        setup, state = load_setup(folder / "checkpoint.h5")
+    except (CheckpointError, ScenarioError) as exc:
+        err.print(f"cannot resume {folder}: {exc}", markup=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    sim = setup.simulation
+    end = until if until is not None else float(state.get("until", setup.scenario.run.duration))
+    console.print(f"{folder}: resuming at t = {sim.time:.6g} s (step {sim.step_count}) up to "
+                  f"t = {end:.6g} s", markup=False)
+    reporter = Reporter(console, quiet=quiet, interval=log_interval)
+    try:
+        result = resume_with_outputs(folder, until, reporter=reporter, loaded=(setup, state))
+    except (ResumeError, CheckpointError, ScenarioError, FileNotFoundError) as exc:
+        err.print(f"cannot resume {folder}: {exc}", markup=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    _report(result, sim, folder, console, err)
 
 
 @app.command(cls=_Command)
@@ -285,7 +361,32 @@ def threading_layer() -> str:
 
 
 def main() -> None:  # pragma: no cover
-    app()
+    """The console entry point: run the command, flush every output, then end the process at
+    once (``os._exit``): numba's thread pool, the progress thread and the interpreter's shutdown
+    would otherwise keep a finished run alive for seconds."""
+    code = 0
+    try:
+        app()
+    except SystemExit as exc:
+        if exc.code is None:
+            code = 0
+        elif isinstance(exc.code, int):
+            code = exc.code
+        else:
+            print(exc.code, file=sys.stderr)
+            code = 1
+    except KeyboardInterrupt:
+        code = EXIT_INTERRUPTED
+    except BaseException:
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    finally:
+        os._exit(code)
 
 
 if __name__ == "__main__":  # pragma: no cover

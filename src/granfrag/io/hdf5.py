@@ -10,14 +10,17 @@ Layout (SI units; every dataset's ``unit`` attribute says which)::
     /frames/<k>             attrs time; x (n,3), v (n,3), fragment (n,), intact_bonds (n,)
     /breaks/<field>         bond, i, j, grain, time, mode (tension 1, compression 2, shear 3), fn, fs
 
-The file is opened, appended to and closed at every write, so a run stopped at any moment leaves
-a readable file.  Samples are buffered and written in batches (at each frame, every
-``FLUSH_EVERY`` samples and at the end): one h5py resize per dataset and batch instead of one per
-sample keeps the outputs at a few per cent of the run.  timeseries.csv has every sample at once.
+Every write is atomic: the file is copied to a temporary name, appended to there and renamed over
+the old one, so a run killed at any moment (kill -9 included) leaves the previous complete file or
+the new one, never a damaged one.  Samples are buffered and written in batches (at each frame, every
+``FLUSH_EVERY`` samples, at each checkpoint and at the end), which keeps the copies few.
 """
 from __future__ import annotations
 
 import json
+import os
+import shutil
+from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
@@ -41,6 +44,21 @@ def _append(group, name: str, rows: np.ndarray, unit: str = "") -> None:
     ds[start:] = rows
 
 
+@contextmanager
+def atomic_update(path):
+    """An h5py file open for appending whose changes replace ``path`` only once all are made."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    shutil.copyfile(path, tmp)
+    try:
+        with h5py.File(tmp, "a") as f:
+            yield f
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 class HDF5Writer:
     """Writes results.h5 for a :class:`~granfrag.scenario.Setup` (see the module docstring)."""
 
@@ -49,8 +67,11 @@ class HDF5Writer:
         self._rows: list[dict] = []
         self._grains: list[tuple] = []
         self._units: dict = {}
+        if setup is None:  # reopen: see :meth:`reopen`
+            return
         sim = setup.simulation
-        with h5py.File(self.path, "w") as f:
+        tmp = self.path.with_name(f".{self.path.name}.tmp")
+        with h5py.File(tmp, "w") as f:
             f.attrs["scenario"] = json.dumps(setup.scenario.raw)
             f.attrs["granfrag_version"] = version
             f.attrs["status"] = "running"
@@ -72,6 +93,32 @@ class HDF5Writer:
             f.create_group("series")
             f.create_group("grains")
             f.create_group("frames")
+        os.replace(tmp, self.path)
+
+    @classmethod
+    def reopen(cls, path, samples: int, frames: int) -> "HDF5Writer":
+        """Continue the results.h5 of a checkpointed run: keep its first ``samples`` samples and
+        ``frames`` frames (those the checkpoint knows), drop later ones and the breaks table."""
+        self = cls(path, None, "")
+        if not self.path.is_file():
+            raise FileNotFoundError(f"{self.path}: the run's results.h5 is missing")
+        with atomic_update(self.path) as f:
+            for group in ("series", "grains"):
+                for ds in f[group].values():
+                    if ds.shape[0] > samples:
+                        ds.resize(samples, axis=0)
+            for key in list(f["frames"]):
+                if int(key) >= frames:
+                    del f["frames"][key]
+            if "breaks" in f:
+                del f["breaks"]
+            f.attrs["status"] = "running"
+        return self
+
+    @property
+    def buffered(self) -> int:
+        """Samples not yet written."""
+        return len(self._rows)
 
     def sample(self, row: dict, units: dict, report) -> None:
         """Buffer one time-series row and the per-grain measures of ``report``."""
@@ -87,39 +134,54 @@ class HDF5Writer:
         """Write the buffered samples."""
         if not self._rows:
             return
-        with h5py.File(self.path, "a") as f:
-            s = f["series"]
-            for k in self._rows[0]:
-                _append(s, k, np.array([r[k] for r in self._rows], dtype=np.float64),
-                        self._units.get(k, ""))
-            g = f["grains"]
-            columns = list(zip(*self._grains))
-            _append(g, "time", np.array(columns[0], dtype=np.float64), "s")
-            for name, values in zip(("intact_fraction", "fragment_count", "largest_fraction",
-                                     "detached"), columns[1:]):
-                _append(g, name, np.stack(values))
+        with atomic_update(self.path) as f:
+            self._write_buffered(f)
+        self._clear()
+
+    def _write_buffered(self, f) -> None:
+        """Append the buffered samples to the open file ``f`` (the caller clears the buffer once
+        the file has been replaced)."""
+        if not self._rows:
+            return
+        s = f["series"]
+        for k in self._rows[0]:
+            _append(s, k, np.array([r[k] for r in self._rows], dtype=np.float64),
+                    self._units.get(k, ""))
+        g = f["grains"]
+        columns = list(zip(*self._grains))
+        _append(g, "time", np.array(columns[0], dtype=np.float64), "s")
+        for name, values in zip(("intact_fraction", "fragment_count", "largest_fraction",
+                                 "detached"), columns[1:]):
+            _append(g, name, np.stack(values))
+
+    def _clear(self) -> None:
         self._rows.clear()
         self._grains.clear()
 
     def frame(self, k: int, sim, report, intact_bonds: np.ndarray) -> None:
-        self.flush()
-        with h5py.File(self.path, "a") as f:
+        with atomic_update(self.path) as f:
+            self._write_buffered(f)
             g = f["frames"].create_group(f"{k:05d}")
             g.attrs["time"] = sim.time
             g["x"] = sim.elements.x
             g["v"] = sim.elements.v
             g["fragment"] = report.element_fragment
             g["intact_bonds"] = intact_bonds
+        self._clear()
 
-    def finish(self, sim, status: str) -> None:
-        self.flush()
+    def finish(self, sim, status: str, breaks: bool = True) -> None:
+        """Write the buffered samples, the bond failures (``breaks``: the state is finite) and
+        the run's status."""
         b = sim.broken_bonds()
-        with h5py.File(self.path, "a") as f:
-            if "breaks" in f:
-                del f["breaks"]
-            g = f.create_group("breaks")
-            for k in ("bond", "i", "j", "grain", "time", "fn", "fs"):
-                g[k] = np.asarray(b[k])
-            g["mode"] = sim.bonds.break_mode[b["bond"]].astype(np.int8)
-            g.attrs["modes"] = "1 tension, 2 compression, 3 shear"
+        with atomic_update(self.path) as f:
+            self._write_buffered(f)
             f.attrs["status"] = status
+            if breaks:
+                if "breaks" in f:
+                    del f["breaks"]
+                g = f.create_group("breaks")
+                for k in ("bond", "i", "j", "grain", "time", "fn", "fs"):
+                    g[k] = np.asarray(b[k])
+                g["mode"] = sim.bonds.break_mode[b["bond"]].astype(np.int8)
+                g.attrs["modes"] = "1 tension, 2 compression, 3 shear"
+        self._clear()

@@ -7,12 +7,20 @@ results.h5, and rewrites bed.pvd, container.pvd and grains.csv; at each snapshot
 copy of the positions and damage, drawn as figures/snapshot_<t>ms.png at the end (<t> the time
 asked for; matplotlib never holds up the run).  :meth:`Recorder.finish` writes the last sample,
 grains.csv, the bond failures, the figures and run.json, and is called even when the run stops
-early (Ctrl-C, an unstable run), so every output written before the stop stays readable: the
+early (Ctrl-C, SIGTERM, an unstable run), so every output written before the stop stays readable: the
 figures mark the stop on their time axes, the bed is drawn as it was at the stop, and run.json
 lists the snapshots the run never reached.
+Every file is written atomically (a temporary file renamed over the old one).
+
+Checkpoints: every ``output.checkpoint_interval`` of simulated time, and when a stop signal
+arrives, the recorder writes checkpoint.h5: the simulation's whole state
+(:mod:`granfrag.engine.checkpoint`) with, under /extra, what this layer needs to continue (the
+scenario, the packing and grains, and the recorder's own state: samples, frames, schedules).
+:func:`granfrag.io.resume.resume_with_outputs` continues such a run and its outputs bit for bit.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import platform
@@ -32,8 +40,12 @@ from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
 from ..scenario.records import piston_load
 from . import vtk
 from .csv import SeriesCSV, write_table
-from .hdf5 import HDF5Writer
+from .hdf5 import FLUSH_EVERY, HDF5Writer
+from .outdir import check_output_dir, clear_previous_run
 from .progress import Reporter, SimulationProgress
+from .signals import StopFlag, StopRequested, catch_stop_signals
+
+CHECKPOINT = "checkpoint.h5"
 
 SERIES = [("time", "s"), ("load", "N"), ("piston_velocity", "m/s"), ("piston_z", "m"),
           ("piston_displacement", "m"), ("reaction", "N"), ("broken_bonds", ""),
@@ -58,7 +70,9 @@ def versions() -> dict:
 
 @dataclass
 class RunResult:
-    """How a run ended: ``status`` is "finished", "interrupted" or "failed"; ``message`` says why."""
+    """How a run ended: ``status`` is "finished", "interrupted" (SIGINT, Ctrl-C), "terminated"
+    (SIGTERM) or "failed"; ``message`` says why; ``signal`` names a stop signal that arrived
+    (also one that only cut the figures short), else None."""
 
     status: str
     message: str
@@ -67,12 +81,20 @@ class RunResult:
     steps: int
     sim_time: float
     files: list[str] = field(default_factory=list)
+    signal: str | None = None
+    checkpoint: Path | None = None
+
+
+def _fields(obj) -> dict:
+    """The dataclass fields of ``obj`` as a dict (every field: new ones are carried)."""
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
 
 
 class Recorder:
     """Writes the outputs of a :class:`~granfrag.scenario.Setup` into ``out_dir`` (see module doc)."""
 
-    def __init__(self, setup, out_dir, on_sample=None, reporter: Reporter | None = None):
+    def __init__(self, setup, out_dir, on_sample=None, reporter: Reporter | None = None,
+                 stop: StopFlag | None = None, state: dict | None = None):
         from .._version import __version__
 
         self.setup = setup
@@ -82,9 +104,14 @@ class Recorder:
         self.kinds = set(scn.output.outputs)
         self.on_sample = on_sample
         self.reporter = reporter or Reporter(quiet=True)
+        self.stop = stop
         self.out.mkdir(parents=True, exist_ok=True)
         self.started = wallclock.time()
         self.steps0 = self.sim.step_count
+        self.checkpoint_interval = getattr(scn.output, "checkpoint_interval", None)
+        self.next_checkpoint = self.checkpoint_interval or math.inf
+        self.checkpoint_path: Path | None = None
+        self.until = scn.run.duration
         if "figures" in self.kinds:
             (self.out / "figures").mkdir(exist_ok=True)
         if "vtk" in self.kinds:
@@ -111,25 +138,108 @@ class Recorder:
         g = setup.grains
         self.first_break = np.full(g.count, np.nan)
         self.broken_at = np.full(g.count, np.nan)
+        if state is not None:
+            self._restore(state)
+            return
         self.h5 = HDF5Writer(self.out / "results.h5", setup, __version__) if "hdf5" in self.kinds else None
-        self.csv = SeriesCSV(self.out / "timeseries.csv", [f"{k}_{u.replace('/', '_')}" if u else k
-                                                           for k, u in SERIES]) if "csv" in self.kinds else None
+        self.csv = SeriesCSV(self.out / "timeseries.csv", self._csv_columns()) if "csv" in self.kinds else None
         self.write_run_json("running", "")
         if "vtk" in self.kinds:
             z1 = setup.piston_start * 1.2
             pts, quads = vtk.cylinder_surface(scn.container.diameter / 2.0, 0.0, z1)
             vtk.write_vtp(self.out / "frames" / "cylinder.vtp", pts, polys=quads)
 
+    @staticmethod
+    def _csv_columns() -> list[str]:
+        return [f"{k}_{u.replace('/', '_')}" if u else k for k, u in SERIES]
+
+    # --- checkpoints ------------------------------------------------------------------------
+    def state(self) -> dict:
+        """What a resumed recorder needs (stored in the checkpoint's /extra/recorder)."""
+        g = self.setup.grains.count
+        snaps = self.snapshot_states
+        return {
+            "series": {k: np.array(v) for k, v in self.series.items()},
+            "grain_times": np.array(self.grain_times, dtype=np.float64),
+            "grain_intact": np.array(self.grain_intact, dtype=np.float64).reshape(-1, g),
+            "grain_fragments": np.array(self.grain_fragments, dtype=np.int64).reshape(-1, g),
+            "next_sample": self.next_sample, "next_frame": self.next_frame,
+            "next_checkpoint": self.next_checkpoint,
+            "snapshots": np.array(self.snapshots, dtype=np.float64),
+            "snapshot_states": [dict(snap) for snap in snaps],
+            "frame_times": np.array([f[0] for f in self.frames], dtype=np.float64),
+            "first_break": self.first_break, "broken_at": self.broken_at,
+            "wall_time": wallclock.time() - self.started, "steps0": self.steps0,
+            "until": self.until,
+        }
+
+    def setup_state(self) -> dict:
+        """The scenario and what was built from it, to rebuild the Setup without packing again."""
+        times, values = self.scn._load
+        return {"scenario": json.dumps(self.scn.raw),
+                "scenario_file": str(self.scn.source) if self.scn.source else "",
+                "load_times": times, "load_values": values,
+                "packing": _fields(self.setup.packing), "grains": _fields(self.setup.grains),
+                "piston_wall": self.setup.piston_wall, "piston_start": self.setup.piston_start}
+
+    def write_checkpoint(self) -> Path:
+        """Flush every output, then write checkpoint.h5 (atomically) for this moment."""
+        if self.h5 is not None:
+            self.h5.flush()
+        if self.csv is not None:
+            self.csv.flush()
+        self.checkpoint_path = self.sim.save(
+            self.out / CHECKPOINT, extra={"run": self.setup_state(), "recorder": self.state()})
+        return self.checkpoint_path
+
+    def _restore(self, st: dict) -> None:
+        """Continue from the recorder state ``st`` of a checkpoint: the samples, frames and
+        schedules come back, and the files are cut back to what the checkpoint knew."""
+        self.series = {k: np.asarray(st["series"][k]).tolist() for k, _ in SERIES}
+        self.grain_times = st["grain_times"].tolist()
+        self.grain_intact = list(st["grain_intact"])
+        self.grain_fragments = list(st["grain_fragments"])
+        self.next_sample, self.next_frame = st["next_sample"], st["next_frame"]
+        self.next_checkpoint = st["next_checkpoint"]
+        self.snapshots = st["snapshots"].tolist()
+        self.snapshot_states = [dict(snap) for snap in st["snapshot_states"]]
+        for stale in (self.out / "figures").glob("snapshot_stopped_*"):  # of the stopped run
+            stale.unlink()
+        self.frames = [(t, k) for k, t in enumerate(st["frame_times"].tolist())]
+        self.first_break, self.broken_at = st["first_break"], st["broken_at"]
+        self.started = wallclock.time() - st["wall_time"]
+        self.steps0 = st["steps0"]
+        self.report = analyse_fragments(self.sim)
+        samples = len(self.grain_times)
+        self.h5 = (HDF5Writer.reopen(self.out / "results.h5", samples, len(self.frames))
+                   if "hdf5" in self.kinds else None)
+        self.csv = None
+        if "csv" in self.kinds:
+            self.csv = SeriesCSV(self.out / "timeseries.csv", self._csv_columns())
+            self.csv.restore([{c: self.series[k][q] for c, (k, _) in zip(self.csv.columns, SERIES)}
+                              for q in range(samples)])
+        if "vtk" in self.kinds:
+            k = len(self.frames)
+            for p in (self.out / "frames").glob("*_*.vtp"):
+                stem = p.stem.rpartition("_")[2]
+                if stem.isdigit() and int(stem) >= k:
+                    p.unlink()
+            self._write_collections()
+        self.write_run_json("running", "")
+
     # --- what is due ------------------------------------------------------------------------
     def _due(self, t_next: float) -> bool:
         return self.sim.time >= t_next - 0.5 * self.sim.dt
 
     def __call__(self, sim) -> None:
+        if self.stop is not None:
+            self.stop.check()
         take_sample = self._due(self.next_sample)
         take_frame = "vtk" in self.kinds or "hdf5" in self.kinds
         take_frame = take_frame and self._due(self.next_frame)
         take_snap = "figures" in self.kinds and self.snapshots and self._due(self.snapshots[0])
-        if not (take_sample or take_frame or take_snap):
+        take_checkpoint = self._due(self.next_checkpoint)
+        if not (take_sample or take_frame or take_snap or take_checkpoint):
             return
         self.report = analyse_fragments(sim)
         if take_sample:
@@ -142,6 +252,10 @@ class Recorder:
                 self.next_frame += self.scn.frame_interval
         while take_snap and self.snapshots and self._due(self.snapshots[0]):
             self._snapshot(self.snapshots.pop(0))
+        if take_checkpoint:
+            while self._due(self.next_checkpoint):
+                self.next_checkpoint += self.checkpoint_interval
+            self.write_checkpoint()
         if self.on_sample is not None and take_sample:
             self.on_sample(self)
 
@@ -194,6 +308,8 @@ class Recorder:
             self.h5.sample(row, dict(SERIES), rep)
         if self.csv is not None:
             self.csv.append({c: row[k] for c, (k, _) in zip(self.csv.columns, SERIES)})
+            if len(self.csv.lines) % FLUSH_EVERY == 0:
+                self.csv.flush()
 
     def write_grains_csv(self) -> None:
         rep, c, layers = self.report, self.setup.packing.centres, self.layers
@@ -211,6 +327,7 @@ class Recorder:
         if self.h5 is not None:
             self.h5.frame(k, sim, rep, intact)
         if self.csv is not None:
+            self.csv.flush()
             self.write_grains_csv()
         if "vtk" not in self.kinds:
             return
@@ -223,6 +340,9 @@ class Recorder:
         z, _ = self.piston_state()
         pts, poly = vtk.disc_surface(self.scn.container.diameter / 2.0, z)
         vtk.write_vtp(self.out / "frames" / f"piston_{k:05d}.vtp", pts, polys=poly, field_data=fd)
+        self._write_collections()
+
+    def _write_collections(self) -> None:
         vtk.write_pvd(self.out / "bed.pvd", [(t, 0, f"frames/bed_{j:05d}.vtp") for t, j in self.frames])
         entries = []
         for t, j in self.frames:
@@ -271,23 +391,30 @@ class Recorder:
                               "missing_s": self.snapshots_missing},
                 "figure_grains": self.chosen_grains,
                 "figures": self.figure_files}
+        info["until_s"] = self.until
+        info["checkpoint"] = self.checkpoint_path.name if self.checkpoint_path else None
+        self.last_message = message
         path = self.out / "run.json"
-        tmp = path.with_name("run.json.tmp")
+        tmp = path.with_name(".run.json.tmp")
         tmp.write_text(json.dumps(info, indent=2, default=float))
         tmp.replace(path)
 
     def finish(self, status: str, message: str = "") -> None:
-        """Final sample (if the state is finite), bond failures, figures, run.json."""
+        """Final sample (if the state is finite), bond failures, figures, run.json.
+
+        results.h5 and run.json get the same status whatever happens meanwhile: a stop signal
+        during the figures cuts them short and says so in run.json's message."""
         sane = bool(np.all(np.isfinite(self.sim.elements.x)))
         if sane and (not self.grain_times or self.grain_times[-1] < self.sim.time):
             self.report = analyse_fragments(self.sim)
             self._sample()
-        if self.csv is not None and self.report is not None:
-            self.write_grains_csv()
+        if self.csv is not None:
+            self.csv.flush()
+            if self.report is not None:
+                self.write_grains_csv()
         if self.h5 is not None:
-            self.h5.flush()  # the buffered samples hold finite values even when the state does not
-            if sane:
-                self.h5.finish(self.sim, status)
+            # the buffered samples hold finite values even when the state does not
+            self.h5.finish(self.sim, status, breaks=sane)
         if status != "finished":
             self.stopped_at = float(self.sim.time if sane or not self.grain_times
                                     else self.grain_times[-1])
@@ -305,6 +432,10 @@ class Recorder:
                 try:
                     with self.reporter.phase("figures"):
                         failed = self.figures()
+                except KeyboardInterrupt:  # a second stop signal: run.json still agrees
+                    failed = []
+                    message = ((message + "; " if message else "")
+                               + "figures cut short by a stop signal")
                 except Exception as exc:  # a figure must never hide the run's own outcome
                     failed = [repr(exc)]
                 if failed:
@@ -358,30 +489,79 @@ class Recorder:
         return failed
 
 
-def run_with_outputs(setup, out_dir, on_sample=None, reporter: Reporter | None = None) -> RunResult:
+def run_with_outputs(setup, out_dir, on_sample=None, reporter: Reporter | None = None, *,
+                     overwrite: bool = False, stop: StopFlag | None = None,
+                     handle_signals: bool = True, check_folder: bool = True) -> RunResult:
     """Run ``setup`` for the scenario's duration, writing every output into ``out_dir``.
 
     ``on_sample(recorder)`` is called after each sample; ``reporter`` (a
     :class:`~granfrag.io.progress.Reporter`) shows the progress of the run and of the figures.
-    Ctrl-C and :class:`~granfrag.engine.simulation.SimulationError` stop the run; the outputs
-    written so far are completed (figures, run.json) and the result says how it ended."""
+    The folder is checked first (:func:`granfrag.io.outdir.check_output_dir`: a folder holding a
+    previous run is refused unless ``overwrite``, which clears that run's files).  SIGINT
+    (Ctrl-C) and SIGTERM stop the run at the next chunk with a checkpoint (``handle_signals``,
+    in the main thread; or set ``stop`` yourself); a :class:`~granfrag.engine.simulation.SimulationError`
+    stops it too.  The outputs written so far are completed (figures, run.json) and the result
+    says how it ended.  ``check_folder=False`` leaves the folder to the caller (a parameter
+    study keeps its own files there and clears the rest itself)."""
+    out = Path(out_dir)
+    if check_folder:
+        check_output_dir(out, overwrite)
+        clear_previous_run(out)
+    with _signals(stop, handle_signals) as flag:
+        rec = Recorder(setup, out, on_sample, reporter, stop=flag)
+        return drive(rec, setup.scenario.run.duration, flag)
 
-    sim, scn = setup.simulation, setup.scenario
-    rec = Recorder(setup, out_dir, on_sample, reporter)
+
+def _signals(stop, handle_signals):
+    if handle_signals:
+        return catch_stop_signals(stop)
+    from contextlib import nullcontext
+
+    return nullcontext(stop or StopFlag())
+
+
+def drive(rec: Recorder, until: float, flag: StopFlag | None = None) -> RunResult:
+    """Run ``rec.sim`` up to time ``until`` [s] with ``rec`` observing, then finish the outputs.
+
+    Observers are called on a grid of steps fixed from step 0 (a resumed run keeps the grid of
+    the run it continues, so it samples at the same steps)."""
+    sim, scn = rec.sim, rec.scn
+    rec.until = until
     every = max(1, int(round(scn.series_interval / sim.dt)))
-    status, message = "finished", ""
+    status, message, signal_name = "finished", "", None
     try:
-        rec(sim)  # t = 0
-        with rec.reporter.phase("run", total=scn.run.duration) as phase:
-            progress = SimulationProgress(phase, extra=lambda s: {
+        rec(sim)  # t = 0, or whatever was due when a checkpoint was written
+        t0 = sim.time
+        first = (-sim.step_count) % every
+        left = max(0, int(math.ceil((until - sim.time) / sim.dt - 1e-9)))
+        with rec.reporter.phase("run", total=until) as phase:
+            shown = SimulationProgress(phase, extra=lambda s: {
                 "grains fragmented": rec.series["broken_grains"][-1]}, start_step=sim.step_count)
-            sim.run(until=scn.run.duration, observers=[rec], every=every, progress=progress)
+
+            def progress(s, done, total):  # the fraction of the time left at the start
+                shown(s, s.time - t0, until - t0)
+
+            if first and left:
+                sim.run(steps=min(first, left), observers=[rec], every=first, progress=progress)
+            sim.run(until=until, observers=[rec], every=every, progress=progress)
+    except StopRequested as exc:
+        status, signal_name = exc.status, exc.signal_name
+        message = f"{exc.status} by {signal_name} at t = {sim.time:.6g} s"
+        try:
+            rec.write_checkpoint()
+            message += f"; checkpoint written: continue with `granfrag resume {rec.out}`"
+        except Exception as err:  # the outputs must still be closed
+            message += f"; no checkpoint: {err}"
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {sim.time:.6g} s"
+        if rec.checkpoint_path is not None:
+            message += f"; the last checkpoint ({rec.checkpoint_path.name}) can be resumed"
     except SimulationError as exc:
         status, message = "failed", str(exc)
     finally:
         rec.finish(status, message)
+    if flag is not None and flag.signal_name and signal_name is None:
+        signal_name = flag.signal_name
     files = sorted(str(p.relative_to(rec.out)) for p in rec.out.rglob("*") if p.is_file())
-    return RunResult(status, message, rec.out, wallclock.time() - rec.started,
-                     sim.step_count - rec.steps0, sim.time, files)
+    return RunResult(status, rec.last_message, rec.out, wallclock.time() - rec.started,
+                     sim.step_count - rec.steps0, sim.time, files, signal_name, rec.checkpoint_path)

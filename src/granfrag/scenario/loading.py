@@ -115,6 +115,10 @@ def _cross_checks(scn: Scenario) -> list[tuple[str, Any, str]]:
     if o.frame_interval is not None and o.frame_interval < scn.series_interval * (1 - 1e-9):
         problems.append(("output.frame_interval", o.frame_interval,
                          f"must be >= output.interval = {scn.series_interval:g} s"))
+    if o.checkpoint_interval is not None and o.checkpoint_interval < scn.series_interval * (1 - 1e-9):
+        problems.append(("output.checkpoint_interval", o.checkpoint_interval,
+                         f"must be >= output.interval = {scn.series_interval:g} s (checkpoints "
+                         "are written between samples' chunks)"))
     for k, t in enumerate(o.snapshot_times or []):
         if not 0 <= t <= scn.run.duration:
             problems.append((f"output.snapshot_times[{k}]", t,

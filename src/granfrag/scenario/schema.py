@@ -163,6 +163,9 @@ class OutputConfig(_Table):
     outputs: list[Literal["hdf5", "csv", "vtk", "figures"]] = Field(
         default_factory=lambda: list(OUTPUT_KINDS))
     snapshot_times: Optional[list[float]] = None
+    checkpoint_interval: Optional[float] = Field(
+        None, gt=0, description="checkpoint.h5 every this much simulated time [s]; default: only "
+                                "when a run is stopped by SIGINT or SIGTERM")
 
 
 class Scenario(_Table):

@@ -127,7 +127,7 @@ def execute_run(folder: str, threads: int) -> dict:
         return row
     set_threads(used)  # build_simulation applies run.threads; the study's choice stands
     try:
-        result = run_with_outputs(setup, folder)
+        result = run_with_outputs(setup, folder, check_folder=False)  # _clear did the clearing
     except SimulationError as exc:  # run_with_outputs catches these; kept for safety
         row.update(status="failed", message=str(exc))
         return row
