@@ -1,0 +1,69 @@
+"""Stopping a real `granfrag run` process with SIGTERM and with SIGINT (as a batch scheduler or a
+user would): the process ends promptly with 143 or 130, run.json and results.h5 say
+"terminated"/"interrupted" alike, the breaks table, figures and a loadable checkpoint are there.
+
+The SIGINT case starts the process with SIGINT ignored, as a shell does for a job started with
+``&`` from a script; granfrag must still stop on it.
+"""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import pytest
+
+import granfrag as gf
+from scenarios import TINY_BED
+
+LONG = 'title = "long"\n' + TINY_BED + """
+[piston]
+mass = 0.01
+drive = "velocity"
+table = [[0.0, 2.0]]
+[run]
+duration = 5e-3
+[output]
+interval = 1e-5
+frame_interval = 5e-5
+snapshot_times = [0.0]
+"""
+
+
+def _start(tmp_path, ignore_sigint=False):
+    (tmp_path / "long.toml").write_text(LONG)
+    pre = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if ignore_sigint else None
+    proc = subprocess.Popen([sys.executable, "-m", "granfrag.cli", "run", "long.toml", "-o", "out",
+                             "-q"], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, preexec_fn=pre)
+    deadline = time.time() + 120
+    while not (tmp_path / "out" / "frames" / "bed_00001.vtp").exists():
+        assert proc.poll() is None, proc.communicate()[0]
+        assert time.time() < deadline, "the run never reached its second frame"
+        time.sleep(0.2)
+    return proc
+
+
+@pytest.mark.parametrize("sig, status, code", [(signal.SIGTERM, "terminated", 143),
+                                               (signal.SIGINT, "interrupted", 130)])
+def test_stop_signal(tmp_path, sig, status, code):
+    proc = _start(tmp_path, ignore_sigint=sig == signal.SIGINT)
+    sent = time.time()
+    proc.send_signal(sig)
+    output, _ = proc.communicate(timeout=120)
+    waited = time.time() - sent
+    assert proc.returncode == code, output
+    assert waited < 60, f"{waited:.1f} s from the signal to the end of the process"
+    out = tmp_path / "out"
+    info = json.loads((out / "run.json").read_text())
+    with h5py.File(out / "results.h5") as f:
+        assert f.attrs["status"] == info["status"] == status
+        assert "breaks" in f and len(f["series/time"]) >= 5
+    assert "granfrag resume" in info["message"] and "granfrag resume" in output
+    assert (out / "figures" / "load_piston.png").stat().st_size > 0
+    sim = gf.Simulation.load(out / "checkpoint.h5")
+    assert sim.time == pytest.approx(info["simulated_time_s"]) and sim.time >= 5e-5
+    assert not list(out.rglob("*.tmp"))
