@@ -81,11 +81,24 @@ def _main(version: bool = typer.Option(False, "--version", callback=_version, is
     """DEM simulation of the impact fragmentation of granular beds (Jiang et al. 2014)."""
 
 
-def _load(path: Path):
+MAX_MEMORY_HELP = "refuse scenarios whose estimated memory exceeds this many GiB"
+
+
+def _max_memory(gib: float) -> float:
+    import math
+
+    if not (math.isfinite(gib) and gib > 0):
+        _console(stderr=True).print(f"--max-memory = {gib!r}: must be a finite number of GiB > 0",
+                                    markup=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    return gib * 2 ** 30
+
+
+def _load(path: Path, max_memory_gib: float = 16.0):
     from .scenario import ScenarioError, load_scenario
 
     try:
-        return load_scenario(path)
+        return load_scenario(path, max_memory=_max_memory(max_memory_gib))
     except ScenarioError as exc:
         _console(stderr=True).print(str(exc), markup=False)
         raise typer.Exit(EXIT_SCENARIO)
@@ -107,26 +120,32 @@ def predicted_stops(scn, derived) -> list[str]:
 
 
 @app.command(cls=_Command)
-def validate(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file")) -> None:
+def validate(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file"),
+             max_memory: float = typer.Option(16.0, "--max-memory", metavar="GIB",
+                                              help=MAX_MEMORY_HELP)) -> None:
     """Check a scenario and print what it implies (counts, stiffnesses, masses, dt, failure strains)."""
     from .scenario import derived_quantities, grain_centres
+    from .scenario.budget import estimate
 
     out = _console()
-    scn = _load(file)
+    scn = _load(file, max_memory)
     d = derived_quantities(scn)
     packing = grain_centres(scn, dry=True)
     stops = predicted_stops(scn, d)
     verdict = "valid, but expected to stop early (see below)" if stops else "valid"
     from rich.text import Text
 
-    shown = scn.title if len(scn.title) <= 200 else scn.title[:197] + "..."
-    title = f"{file}: {verdict}" + (f" ({shown})" if scn.title else "")
+    from .scenario.errors import cut
+
+    title = f"{file}: {verdict}" + (f" ({cut(scn.title, 200)})" if scn.title else "")
     table = Table(title=Text(title), show_header=False)
     table.add_column("quantity", style="bold")
     table.add_column("value")
     for k, v in d.lines():
         table.add_row(Text(k), Text(v))
     kind = scn.packing.kind
+    table.add_row("estimated memory", f"{estimate(scn).memory / 2 ** 30:.3g} GiB "
+                                      f"(limit {max_memory:g} GiB, --max-memory)")
     table.add_row("packing", f"{kind}: fraction {packing.fraction:.3f}, bed top {packing.height:.4g} m"
                   + (" (loose column before pouring)" if kind == "poured" else ""))
     out.print(table)
@@ -161,6 +180,7 @@ def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML fil
                                               help="results folder (default: <file stem>_output)"),
         overwrite: bool = typer.Option(False, "--overwrite",
                                        help="replace the previous run in the results folder"),
+        max_memory: float = typer.Option(16.0, "--max-memory", metavar="GIB", help=MAX_MEMORY_HELP),
         quiet: bool = typer.Option(False, "-q", "--quiet",
                                    help="no progress (neither bar nor log lines)"),
         log_interval: float = typer.Option(10.0, "--log-interval", metavar="SECONDS",
@@ -177,7 +197,7 @@ def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML fil
     if not log_interval >= 0.0:
         err.print(f"--log-interval = {log_interval}: must be >= 0 seconds", markup=False)
         raise typer.Exit(EXIT_SCENARIO)
-    scn = _load(file)
+    scn = _load(file, max_memory)
     out = output or Path(f"{file.stem}_output")
     try:
         check_output_dir(out, overwrite)

@@ -49,13 +49,18 @@ def test_lattice_layers():
 
 
 def test_does_not_fit_says_why():
-    """50 grains cannot be placed in a cylinder 3R high (a jammed monolayer holds about 12)."""
+    """50 grains cannot be placed in a cylinder 6R high (they would fill 0.44 of it, above the
+    jamming fraction 0.38 of random sequential addition), and not at all in one 3R high (0.89,
+    above the densest packing of spheres: refused before any trial)."""
     with pytest.raises(PackingError) as info:
-        random_packing(50, R, RC, 3 * R, seed=0)
+        random_packing(50, R, RC, 6 * R, seed=0)
     e = info.value
     assert e.key == "packing.height" and "fits only" in e.rule and "of grains.count = 50" in e.rule
     n = int(e.rule.split("fits only ")[1].split()[0])
     assert 5 <= n < 50
+    with pytest.raises(PackingError) as info:
+        random_packing(50, R, RC, 3 * R, seed=0)
+    assert info.value.key == "packing.height" and "would fill 0.889" in info.value.rule
 
 
 def test_cylinder_too_narrow():

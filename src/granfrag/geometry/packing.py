@@ -34,6 +34,7 @@ from ..physics.materials import Material
 
 POURED_FRACTION = 0.15      # fraction of the loose column the grains are dropped from
 RSA_TRIALS_PER_GRAIN = 4000  # random sequential addition gives up after count x this many trials
+RSA_MAX_FRACTION = 0.45     # ... and at once when asked for more (it jams near 0.38 in bulk)
 
 
 class PackingError(ValueError):
@@ -151,6 +152,13 @@ def random_packing(count: int, radius: float, cylinder_radius: float, height: fl
                            f"must exceed a grain's diameter {2 * radius:g} m")
     if height < 2.0 * radius:
         raise PackingError(key, height, f"must be at least a grain's diameter {2 * radius:g} m")
+    wanted = count * 4.0 / 3.0 * math.pi * radius ** 3 / (math.pi * cylinder_radius ** 2 * height)
+    if wanted > RSA_MAX_FRACTION:
+        raise PackingError(key, height, (
+            f"grains.count = {count} grains would fill {wanted:.3g} of a cylinder {height:g} m "
+            f"high; random sequential addition jams near 0.38 (it gives up above "
+            f"{RSA_MAX_FRACTION:g}): raise packing.height (or lower packing.fraction), widen "
+            "container.diameter or use fewer grains"))
     rng = np.random.default_rng(seed)
     s2 = (2.0 * radius + gap) ** 2
     placed = np.empty((count, 3))

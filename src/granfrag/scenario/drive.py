@@ -10,8 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ScenarioError
-from .schema import Scenario
+from .errors import ScenarioError, cut
+from .schema import MAX_FORCE, MAX_MODULUS, MAX_TIME, Scenario
+
+MAX_FILE_BYTES = 64 * 2 ** 20
+#: Largest |value| of the drive table and its unit, by piston.drive.
+MAX_DRIVE = {"force": (MAX_FORCE, "N"), "pressure": (MAX_MODULUS, "Pa"), "velocity": (1.0e4, "m/s")}
 
 
 def read_load_table(scn: Scenario, problems: list | None) -> tuple[np.ndarray, np.ndarray]:
@@ -38,10 +42,18 @@ def read_load_table(scn: Scenario, problems: list | None) -> tuple[np.ndarray, n
         base = scn.source.parent if scn.source is not None else Path.cwd()
         path = (base / p.file) if not Path(p.file).is_absolute() else Path(p.file)
         try:
-            with open(path, newline="") as fh:
+            size = path.stat().st_size
+            if size > MAX_FILE_BYTES:
+                return fail(key, p.file, f"{size} bytes: a load table of at most "
+                                         f"{MAX_FILE_BYTES // 2 ** 20} MiB is read")
+            with open(path, newline="", encoding="utf-8") as fh:
                 lines = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
         except OSError as exc:
-            return fail(key, p.file, f"cannot read {path}: {exc.strerror or exc}")
+            return fail(key, p.file, f"cannot read {cut(str(path))}: {exc.strerror or exc}")
+        except UnicodeDecodeError as exc:
+            return fail(key, p.file, f"not UTF-8 text (offset {exc.start}): save it as UTF-8")
+        except csv.Error as exc:
+            return fail(key, p.file, f"not a CSV file ({exc})")
         rows = []
         for k, r in enumerate(lines):
             try:
@@ -51,7 +63,7 @@ def read_load_table(scn: Scenario, problems: list | None) -> tuple[np.ndarray, n
             except ValueError:
                 if k == 0 and not rows:  # a header line
                     continue
-                return fail(key, p.file, f"line {k + 1} ({','.join(r)!r}) is not two numeric "
+                return fail(key, p.file, f"line {k + 1} ({cut(','.join(r))!r}) is not two numeric "
                                          "columns: time [s], value")
     if len(rows) < 1:
         return fail(key, p.file if p.file else rows, "needs at least one row [time s, value]")
@@ -64,6 +76,11 @@ def read_load_table(scn: Scenario, problems: list | None) -> tuple[np.ndarray, n
                                          f"after {a[k - 1, 0]:g} s)")
     if a[0, 0] < 0:
         return fail(key, p.file or rows, "times must be >= 0 s")
+    if a[-1, 0] > MAX_TIME:
+        return fail(key, p.file or rows, f"times must be <= {MAX_TIME:g} s")
+    bound = MAX_DRIVE[p.drive]
+    if np.any(np.abs(a[:, 1]) > bound[0]):
+        return fail(key, p.file or rows, f"a {p.drive} must lie within +-{bound[0]:g} {bound[1]}")
     if p.drive != "velocity" and np.any(a[:, 1] < 0):
         return fail(key, p.file or rows, f"a {p.drive} must be >= 0 (it pushes the piston down)")
     return a[:, 0].copy(), a[:, 1].copy()

@@ -8,14 +8,20 @@ from typing import Any
 MISSING = object()
 
 
+#: Longest excerpt of a value or key shown in a message (characters).
+SHOW_CHARS = 60
+
+
+def cut(text: str, limit: int = SHOW_CHARS) -> str:
+    """``text`` cut to ``limit`` characters, saying how long it was."""
+    return text if len(text) <= limit else f"{text[:limit - 3]}... ({len(text)} characters)"
+
+
 def show(value) -> str:
-    """A short printable form of a scenario value (long values are cut)."""
-    if isinstance(value, str):
-        return repr(value)
+    """A short printable form of a scenario value (long values are cut to an excerpt)."""
     if isinstance(value, dict):
-        return "{" + ", ".join(sorted(value)) + "}"
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+        return cut("{" + ", ".join(sorted(map(str, value))) + "}")
+    return cut(repr(value))
 
 
 class ScenarioError(ValueError):
@@ -30,6 +36,7 @@ class ScenarioError(ValueError):
         head = f"invalid scenario {self.source}" if self.source else "invalid scenario"
         lines = [f"{head}: {len(self.problems)} problem{'s' if len(self.problems) != 1 else ''}"]
         for key, value, rule in self.problems:
+            key, rule = cut(str(key), 2 * SHOW_CHARS), cut(str(rule), 8 * SHOW_CHARS)
             lines.append(f"  {key} = {show(value)}: {rule}" if value is not MISSING
                          else f"  {key}: {rule}")
         return "\n".join(lines)

@@ -16,9 +16,10 @@ from pydantic import ValidationError
 
 from ..geometry.packing import PackingError
 from . import records
+from .budget import budget_problems, step_problems
 from .derived import derived_quantities
 from .drive import read_load_table
-from .errors import MISSING, ScenarioError
+from .errors import MISSING, ScenarioError, cut
 from .packing import grain_centres
 from .schema import Scenario
 
@@ -29,7 +30,7 @@ def _dotted(loc) -> str:
         if isinstance(part, int):
             out += f"[{part}]"
         else:
-            out += ("." if out else "") + str(part)
+            out += ("." if out else "") + cut(str(part), 40)
     return out
 
 
@@ -104,6 +105,10 @@ def _cross_checks(scn: Scenario) -> list[tuple[str, Any, str]]:
     if scn.packing.kind == "lattice" and scn.packing.height is not None:
         problems.append(("packing.height", scn.packing.height,
                          "not used with packing.kind = 'lattice' (layers are stacked as needed)"))
+    if scn.run.skin is not None and scn.run.skin > 4.0 * g.element_radius:
+        problems.append(("run.skin", scn.run.skin,
+                         f"must be <= 4 x grains.element_radius = {4 * g.element_radius:g} m (the "
+                         "neighbour list grows as the cube of the skin; 0.1-0.5 r is usual)"))
     if scn.packing.kind == "poured" and not any(scn.run.gravity):
         problems.append(("run.gravity", scn.run.gravity,
                          "packing.kind = 'poured' drops the grains under gravity: it must be non-zero"))
@@ -132,10 +137,13 @@ def _cross_checks(scn: Scenario) -> list[tuple[str, Any, str]]:
     return problems
 
 
-def parse_scenario(data: dict, source: str | Path | None = None, check_geometry: bool = True) -> Scenario:
+def parse_scenario(data: dict, source: str | Path | None = None, check_geometry: bool = True,
+                   max_memory: float | None = None) -> Scenario:
     """Validate the tables ``data`` (as parsed from TOML); raise :class:`ScenarioError` on any problem.
 
-    ``check_geometry`` also fills one grain and tries the packing, so that the dt limit and the
+    The counts and memory the run needs are estimated before anything is built and checked against
+    the limits of :mod:`granfrag.scenario.budget` (``max_memory`` in bytes, default 16 GiB).
+    ``check_geometry`` then fills one grain and tries the packing, so that the dt limit and the
     room in the cylinder are checked before any run (it needs the geometry package)."""
     try:
         scn = Scenario.model_validate(data)
@@ -146,6 +154,9 @@ def parse_scenario(data: dict, source: str | Path | None = None, check_geometry:
     problems = _cross_checks(scn)
     if problems:
         raise ScenarioError(problems, source)
+    problems = budget_problems(scn, max_memory)
+    if problems:
+        raise ScenarioError(problems, source)
     if check_geometry:
         problems = _geometry_checks(scn)
         if problems:
@@ -153,7 +164,8 @@ def parse_scenario(data: dict, source: str | Path | None = None, check_geometry:
     return scn
 
 
-def load_scenario(path: str | Path, check_geometry: bool = True) -> Scenario:
+def load_scenario(path: str | Path, check_geometry: bool = True,
+                  max_memory: float | None = None) -> Scenario:
     """Read and validate a scenario TOML file.
 
     Raises
@@ -169,25 +181,39 @@ def load_scenario(path: str | Path, check_geometry: bool = True) -> Scenario:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except OSError as exc:
         raise ScenarioError([("file", str(path), f"cannot read: {exc.strerror or exc}")]) from None
     try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError([("file", str(path), f"not UTF-8 text (byte 0x{raw[exc.start]:02x} at "
+                                                 f"offset {exc.start}): save it as UTF-8")],
+                            path) from None
+    try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([("file", str(path), f"not valid TOML: {exc}")], path) from None
-    return parse_scenario(data, path, check_geometry)
+        raise ScenarioError([("file", str(path), f"not valid TOML: {cut(str(exc), 200)}")],
+                            path) from None
+    return parse_scenario(data, path, check_geometry, max_memory)
 
 
 def _geometry_checks(scn: Scenario) -> list[tuple[str, Any, str]]:
     """The checks that need the geometry: the dt limit and room for the grains."""
     problems = []
+    too_far = "the values are too large or too small to compute with"
     try:
-        derived_quantities(scn)
+        d = derived_quantities(scn)
     except ValueError as exc:
         problems.append(("run.dt", scn.run.dt, str(exc)))
+    except (ArithmeticError, MemoryError) as exc:
+        problems.append(("grains", MISSING, f"{too_far} ({type(exc).__name__}: {exc})"))
+    else:
+        problems += step_problems(scn, d.dt)
     try:
         grain_centres(scn, dry=True)
     except PackingError as exc:
         problems.append((exc.key, exc.value, exc.rule))
+    except (ArithmeticError, MemoryError) as exc:
+        problems.append(("packing", MISSING, f"{too_far} ({type(exc).__name__}: {exc})"))
     return problems

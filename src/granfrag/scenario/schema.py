@@ -20,6 +20,26 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator
 
 RIGID = "rigid"
 
+# Magnitude bounds (SI), far beyond any granular material or crusher, that keep every product and
+# quotient of the run's arithmetic finite: a value outside them is a typo or a unit slip.
+MAX_LENGTH = 1.0e3        # m
+MIN_LENGTH = 1.0e-9       # m (element and grain radii)
+MAX_MODULUS = 1.0e15      # Pa (diamond: 1.2e12)
+MAX_DENSITY = 1.0e6       # kg/m^3 (osmium: 2.3e4)
+MIN_DENSITY = 1.0e-3      # kg/m^3
+MAX_FORCE = 1.0e15        # N (bond strengths, stiffness x length)
+MAX_STIFFNESS = 1.0e18    # N/m
+MIN_MASS, MAX_MASS = 1.0e-15, 1.0e12   # kg (piston)
+MAX_TIME = 1.0e6          # s
+MAX_SNAPSHOTS = 100       # snapshot figures
+MAX_GRAVITY = 1.0e6       # m/s^2
+
+def _at_least(v: float, bound: float, unit: str) -> float:
+    if v < bound:
+        raise ValueError(f"must be >= {bound:g} {unit} (a smaller value is a unit slip)")
+    return v
+
+
 # --- the schema --------------------------------------------------------------------------------
 class _Table(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
@@ -28,9 +48,14 @@ class _Table(BaseModel):
 class MaterialConfig(_Table):
     """``[material]``: the grains' solid."""
 
-    young_modulus: float = Field(gt=0, description="E [Pa]")
+    young_modulus: float = Field(gt=0, le=MAX_MODULUS, description="E [Pa]")
     poisson_ratio: float = Field(gt=-1.0, lt=0.5, description="nu [-]")
-    density: float = Field(gt=0, description="rho [kg/m^3] of the grain")
+    density: float = Field(gt=0, le=MAX_DENSITY, description="rho [kg/m^3] of the grain")
+
+    @field_validator("density")
+    @classmethod
+    def _not_tiny(cls, v):
+        return _at_least(v, MIN_DENSITY, "kg/m^3")
 
 
 class BondConfig(_Table):
@@ -38,11 +63,13 @@ class BondConfig(_Table):
 
     stiffness: Literal["elastic", "ratio", "explicit"] = "elastic"
     shear_ratio: Optional[float] = Field(None, gt=0, description="k_s/k_n (stiffness = 'ratio')")
-    normal_stiffness: Optional[float] = Field(None, gt=0, description="k_n [N/m] ('explicit')")
-    shear_stiffness: Optional[float] = Field(None, gt=0, description="k_s [N/m] ('explicit')")
-    tensile_strength: float = Field(gt=0, description="F_t0 [N]")
-    compressive_strength: float = Field(gt=0, description="F_c0 [N]")
-    cohesion: float = Field(gt=0, description="F_coh0 [N]")
+    normal_stiffness: Optional[float] = Field(None, gt=0, le=MAX_STIFFNESS,
+                                              description="k_n [N/m] ('explicit')")
+    shear_stiffness: Optional[float] = Field(None, gt=0, le=MAX_STIFFNESS,
+                                             description="k_s [N/m] ('explicit')")
+    tensile_strength: float = Field(gt=0, le=MAX_FORCE, description="F_t0 [N]")
+    compressive_strength: float = Field(gt=0, le=MAX_FORCE, description="F_c0 [N]")
+    cohesion: float = Field(gt=0, le=MAX_FORCE, description="F_coh0 [N]")
     friction_angle_deg: Union[float, Literal["derived"]] = "derived"
     rate_dependent: bool = True
     rate_unit: float = Field(1.0e-6, gt=0, description="strain rate at x = 0 [1/s]")
@@ -64,18 +91,24 @@ class ContactConfig(_Table):
     restitution: float = Field(0.5, gt=0, le=1)
     friction: float = Field(0.1, ge=0)
     tangential: Literal["mindlin", "constant"] = "mindlin"
-    tangential_stiffness: Optional[float] = Field(None, gt=0, description="k_t [N/m] ('constant')")
+    tangential_stiffness: Optional[float] = Field(None, gt=0, le=MAX_STIFFNESS,
+                                                  description="k_t [N/m] ('constant')")
 
 
 class GrainsConfig(_Table):
     """``[grains]``: spherical grains filled with equal elements."""
 
     count: int = Field(gt=0)
-    radius: float = Field(gt=0, description="R [m]")
-    element_radius: float = Field(gt=0, description="r [m]")
+    radius: float = Field(gt=0, le=MAX_LENGTH, description="R [m]")
+    element_radius: float = Field(gt=0, le=MAX_LENGTH, description="r [m]")
     lattice: Literal["hcp", "fcc", "cubic"] = "hcp"
     orientation: Literal["random", "aligned"] = "random"
     element_density: Literal["grain", "material"] = "grain"
+
+    @field_validator("radius", "element_radius")
+    @classmethod
+    def _not_tiny(cls, v):
+        return _at_least(v, MIN_LENGTH, "m")
 
 
 class PackingConfig(_Table):
@@ -83,10 +116,11 @@ class PackingConfig(_Table):
 
     kind: Literal["lattice", "random", "poured"] = "random"
     seed: Optional[int] = Field(None, ge=0, description="default: run.seed")
-    height: Optional[float] = Field(None, gt=0, description="region filled [m]; default from fraction")
+    height: Optional[float] = Field(None, gt=0, le=MAX_LENGTH,
+                                    description="region filled [m]; default from fraction")
     fraction: float = Field(0.3, gt=0, lt=0.55, description="target fraction giving the default height")
-    gap: float = Field(0.0, ge=0, description="least clearance between grains [m]")
-    settle_time: float = Field(1.0, gt=0, description="'poured': most settling time [s]")
+    gap: float = Field(0.0, ge=0, le=MAX_LENGTH, description="least clearance between grains [m]")
+    settle_time: float = Field(1.0, gt=0, le=MAX_TIME, description="'poured': most settling time [s]")
     settle_damping: float = Field(0.3, ge=0, lt=1, description="'poured': Cundall local damping")
     settle_speed: float = Field(0.02, gt=0, description="'poured': settled below this speed [m/s]")
 
@@ -112,7 +146,7 @@ class WallConfig(_Table):
 class ContainerConfig(_Table):
     """``[container]``: a vertical cylinder on a bottom plane, closed by the piston."""
 
-    diameter: float = Field(gt=0, description="inner diameter [m]")
+    diameter: float = Field(gt=0, le=MAX_LENGTH, description="inner diameter [m]")
     bottom: WallConfig = WallConfig()
     cylinder: WallConfig = WallConfig()
     piston: WallConfig = WallConfig()
@@ -121,26 +155,38 @@ class ContainerConfig(_Table):
 class PistonConfig(_Table):
     """``[piston]``: a rigid plate of mass m_p driven by a load table or a prescribed velocity."""
 
-    mass: float = Field(gt=0, description="m_p [kg]")
+    mass: float = Field(gt=0, le=MAX_MASS, description="m_p [kg]")
     drive: Literal["force", "pressure", "velocity"] = "force"
     table: Optional[list[list[float]]] = None
     file: Optional[str] = None
-    gap: float = Field(0.0, ge=0, description="initial gap above the highest grain [m]")
+    gap: float = Field(0.0, ge=0, le=MAX_LENGTH, description="initial gap above the highest grain [m]")
+
+    @field_validator("mass")
+    @classmethod
+    def _not_tiny(cls, v):
+        return _at_least(v, MIN_MASS, "kg")
 
 
 class RunConfig(_Table):
     """``[run]``: time integration."""
 
     dt: Union[float, Literal["auto"]] = "auto"
-    duration: float = Field(gt=0, description="simulated time [s]")
+    duration: float = Field(gt=0, le=MAX_TIME, description="simulated time [s]")
     threads: int = Field(0, ge=0, description="numba threads (0: all)")
     seed: int = Field(0, ge=0)
     gravity: list[float] = Field(default_factory=lambda: [0.0, 0.0, -9.81], min_length=3,
                                  max_length=3)
     local_damping: float = Field(0.0, ge=0, lt=1)
-    skin: Optional[float] = Field(None, gt=0, description="Verlet skin [m]")
+    skin: Optional[float] = Field(None, gt=0, le=MAX_LENGTH, description="Verlet skin [m]")
     max_overlap: float = Field(0.5, gt=0, le=2,
                                description="stop when a contact overlaps more than this x r")
+
+    @field_validator("gravity")
+    @classmethod
+    def _gravity(cls, v):
+        if not all(abs(c) <= MAX_GRAVITY for c in v):
+            raise ValueError(f"each component must lie in [-{MAX_GRAVITY:g}, {MAX_GRAVITY:g}] m/s^2")
+        return v
 
     @field_validator("dt", mode="before")
     @classmethod
@@ -162,7 +208,7 @@ class OutputConfig(_Table):
     frame_interval: Optional[float] = Field(None, gt=0, description="frames [s]; default duration/10")
     outputs: list[Literal["hdf5", "csv", "vtk", "figures"]] = Field(
         default_factory=lambda: list(OUTPUT_KINDS))
-    snapshot_times: Optional[list[float]] = None
+    snapshot_times: Optional[list[float]] = Field(None, max_length=MAX_SNAPSHOTS)
     checkpoint_interval: Optional[float] = Field(
         None, gt=0, description="checkpoint.h5 every this much simulated time [s]; default: only "
                                 "when a run is stopped by SIGINT or SIGTERM")
