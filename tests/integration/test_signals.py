@@ -67,3 +67,34 @@ def test_stop_signal(tmp_path, sig, status, code):
     sim = gf.Simulation.load(out / "checkpoint.h5")
     assert sim.time == pytest.approx(info["simulated_time_s"]) and sim.time >= 5e-5
     assert not list(out.rglob("*.tmp"))
+
+
+def test_kill_leaves_every_file_whole(tmp_path):
+    """kill -9 in the middle of the run (just after the second frame, while the next samples and
+    frames are being written): every output file left is complete and readable (results.h5 and
+    run.json still say "running"); only temporary files may be left beside them."""
+    import xml.etree.ElementTree as ET
+
+    from granfrag.io.csv import read_csv
+
+    proc = _start(tmp_path)
+    time.sleep(0.7)
+    proc.kill()
+    proc.communicate(timeout=60)
+    out = tmp_path / "out"
+    files = [p for p in out.rglob("*") if p.is_file() and not p.name.endswith(".tmp")]
+    assert {"results.h5", "run.json", "timeseries.csv", "bed.pvd"} <= {p.name for p in files}
+    for p in files:
+        if p.suffix == ".h5":
+            with h5py.File(p) as f:
+                assert f.attrs["status"] == "running" and len(f["frames"]) >= 2
+                f.visititems(lambda name, obj: obj[()] if isinstance(obj, h5py.Dataset) else None)
+        elif p.suffix == ".json":
+            assert json.loads(p.read_text())["status"] == "running"
+        elif p.suffix == ".csv":
+            header, rows = read_csv(p)
+            assert rows and all(len(r) == len(header) for r in rows)
+        elif p.suffix in (".vtp", ".pvd"):
+            ET.parse(p)
+        elif p.suffix == ".png":
+            assert p.read_bytes()[-8:] == b"IEND\xaeB`\x82"
