@@ -170,7 +170,8 @@ def _report(result, sim, out, console, err) -> None:
         err.print(f"the run failed: {result.message}", markup=False)
         raise typer.Exit(EXIT_FAILED)
     if result.signal:  # the run finished, a stop signal came during the figures
-        err.print(result.message, markup=False)
+        err.print(f"{result.signal} received after the run had finished: its outputs are complete"
+                  + (f" ({result.message})" if result.message else ""), markup=False)
         raise typer.Exit(EXIT_TERMINATED if result.signal == "SIGTERM" else EXIT_INTERRUPTED)
 
 

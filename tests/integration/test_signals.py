@@ -98,3 +98,27 @@ def test_kill_leaves_every_file_whole(tmp_path):
             ET.parse(p)
         elif p.suffix == ".png":
             assert p.read_bytes()[-8:] == b"IEND\xaeB`\x82"
+
+
+def test_stop_during_the_figures_keeps_the_files_agreeing(tmp_path, monkeypatch):
+    """A second Ctrl-C while the figures are drawn (the first one set the flag): the run had
+    finished, so run.json and results.h5 both say "finished", run.json says the figures were cut
+    short, and the exit status is 130."""
+    from typer.testing import CliRunner
+
+    from granfrag.cli import app
+    from granfrag.io.recorder import Recorder
+
+    def figures(self):
+        self.stop.request("SIGINT")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Recorder, "figures", figures)
+    (tmp_path / "short.toml").write_text(LONG.replace("duration = 5e-3", "duration = 2e-5"))
+    res = CliRunner().invoke(app, ["run", str(tmp_path / "short.toml"), "-o",
+                                   str(tmp_path / "out"), "-q"])
+    assert res.exit_code == 130, res.output
+    info = json.loads((tmp_path / "out" / "run.json").read_text())
+    with h5py.File(tmp_path / "out" / "results.h5") as f:
+        assert f.attrs["status"] == info["status"] == "finished"
+    assert "figures cut short" in info["message"] and "outputs are complete" in res.output

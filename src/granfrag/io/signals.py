@@ -61,8 +61,9 @@ def catch_stop_signals(flag: StopFlag | None = None):
             raise KeyboardInterrupt(f"second stop signal ({name})")
         flag.request(name)
         try:
-            sys.stderr.write(f"granfrag: {name} received: stopping after the current chunk of "
-                             f"steps, with a checkpoint ({name} again stops at once)\n")
+            sys.stderr.write(f"granfrag: {name} received: stopping at the next safe point (after "
+                             f"the current chunk of steps, with a checkpoint); {name} again stops "
+                             "at once\n")
             sys.stderr.flush()
         except (OSError, ValueError):
             pass
