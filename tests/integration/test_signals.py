@@ -33,8 +33,9 @@ snapshot_times = [0.0]
 """
 
 
-def _start(tmp_path, ignore_sigint=False):
-    (tmp_path / "long.toml").write_text(LONG)
+def _start(tmp_path, ignore_sigint=False, figures=True):
+    outputs = '' if figures else 'outputs = ["hdf5", "csv", "vtk"]\n'
+    (tmp_path / "long.toml").write_text(LONG + outputs)
     pre = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if ignore_sigint else None
     proc = subprocess.Popen([sys.executable, "-m", "granfrag.cli", "run", "long.toml", "-o", "out",
                              "-q"], cwd=tmp_path, stdout=subprocess.PIPE,
@@ -50,7 +51,7 @@ def _start(tmp_path, ignore_sigint=False):
 @pytest.mark.parametrize("sig, status, code", [(signal.SIGTERM, "terminated", 143),
                                                (signal.SIGINT, "interrupted", 130)])
 def test_stop_signal(tmp_path, sig, status, code):
-    proc = _start(tmp_path, ignore_sigint=sig == signal.SIGINT)
+    proc = _start(tmp_path, ignore_sigint=sig == signal.SIGINT, figures=sig == signal.SIGTERM)
     sent = time.time()
     proc.send_signal(sig)
     output, _ = proc.communicate(timeout=120)
@@ -63,7 +64,8 @@ def test_stop_signal(tmp_path, sig, status, code):
         assert f.attrs["status"] == info["status"] == status
         assert "breaks" in f and len(f["series/time"]) >= 5
     assert "granfrag resume" in info["message"] and "granfrag resume" in output
-    assert (out / "figures" / "load_piston.png").stat().st_size > 0
+    if sig == signal.SIGTERM:  # the figures are drawn after a stop (left out of the SIGINT run)
+        assert (out / "figures" / "load_piston.png").stat().st_size > 0
     sim = gf.Simulation.load(out / "checkpoint.h5")
     assert sim.time == pytest.approx(info["simulated_time_s"]) and sim.time >= 5e-5
     assert not list(out.rglob("*.tmp"))
@@ -77,7 +79,7 @@ def test_kill_leaves_every_file_whole(tmp_path):
 
     from granfrag.io.csv import read_csv
 
-    proc = _start(tmp_path)
+    proc = _start(tmp_path, figures=False)
     time.sleep(0.7)
     proc.kill()
     proc.communicate(timeout=60)

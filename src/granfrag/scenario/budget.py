@@ -15,8 +15,8 @@ grain's history at every sample and a copy of the bed at every snapshot.
   ``granfrag run/validate --max-memory GIB`` raises it);
 * a random or poured packing asks for more than :data:`MAX_RSA_GRAINS` grains (random sequential
   addition costs O(N^2) trials: use ``packing.kind = "lattice"``);
-* the run needs more than :data:`MAX_STEPS` time steps, or the recorder more than
-  :data:`MAX_SAMPLES` samples.
+* the run (or the settling of a poured packing) needs more than :data:`MAX_STEPS` time steps,
+  or the recorder more than :data:`MAX_SAMPLES` samples; an output interval is shorter than dt.
 """
 from __future__ import annotations
 
@@ -118,6 +118,12 @@ def step_problems(scn: Scenario, dt: float) -> list[tuple]:
         problems.append(("run.duration", scn.run.duration,
                          f"needs {steps:.3g} time steps of run.dt = {dt:.3g} s, above the limit "
                          f"of {MAX_STEPS:.3g}"))
+    if scn.packing.kind == "poured":  # the settling steps single spheres of the grain radius
+        settle = scn.packing.settle_time / (dt * scn.grains.radius / scn.grains.element_radius)
+        if not settle <= MAX_STEPS:
+            problems.append(("packing.settle_time", scn.packing.settle_time,
+                             f"needs about {settle:.3g} time steps to settle the grains, above "
+                             f"the limit of {MAX_STEPS:.3g}"))
     o = scn.output
     for key, value in (("output.interval", o.interval), ("output.frame_interval", o.frame_interval),
                        ("output.checkpoint_interval", getattr(o, "checkpoint_interval", None))):
