@@ -1,5 +1,5 @@
 """Stopping a real `granfrag run` process with SIGTERM and with SIGINT (as a batch scheduler or a
-user would): the process ends promptly with 143 or 130, run.json and results.h5 say
+user would): the process ends promptly with 143 or 130 (and within seconds of its last output), run.json and results.h5 say
 "terminated"/"interrupted" alike, the breaks table, figures and a loadable checkpoint are there.
 
 The SIGINT case starts the process with SIGINT ignored, as a shell does for a job started with
@@ -55,10 +55,13 @@ def test_stop_signal(tmp_path, sig, status, code):
     sent = time.time()
     proc.send_signal(sig)
     output, _ = proc.communicate(timeout=120)
-    waited = time.time() - sent
+    ended = time.time()
+    waited = ended - sent
     assert proc.returncode == code, output
     assert waited < 60, f"{waited:.1f} s from the signal to the end of the process"
     out = tmp_path / "out"
+    lag = ended - (out / "run.json").stat().st_mtime
+    assert lag < 10.0, f"the process lived {lag:.1f} s after its last output"  # os._exit
     info = json.loads((out / "run.json").read_text())
     with h5py.File(out / "results.h5") as f:
         assert f.attrs["status"] == info["status"] == status

@@ -224,3 +224,14 @@ def test_process_refuses(tmp_path, name):
     _check(proc.stdout + proc.stderr, case[3])
     assert not (tmp_path / "out").exists()
     assert time.perf_counter() - t0 < 30.0
+
+
+def test_messages_are_plain_text(tmp_path):
+    """Text that rich would turn into an emoji or a style comes out as written."""
+    (tmp_path / "bad.toml").write_bytes(edit(grains__lattice=":x: [bold]b[/bold]"))
+    res = CliRunner().invoke(app, ["validate", str(tmp_path / "bad.toml")])
+    assert res.exit_code == 2
+    assert "grains.lattice = ':x: [bold]b[/bold]'" in res.output and "\u274c" not in res.output
+    (tmp_path / "ok.toml").write_bytes(edit(title=":x: [red]t[/red]"))
+    res = CliRunner().invoke(app, ["validate", str(tmp_path / "ok.toml")])
+    assert res.exit_code == 0 and ":x: [red]t[/red]" in res.output
