@@ -37,7 +37,9 @@ STEPS, EVERY = 700, 70
 def start(tmp_path_factory):
     """A checkpoint of the bed at t = 0."""
     path = tmp_path_factory.mktemp("ck") / "start.h5"
-    gf.build_simulation(parse_scenario(tomllib.loads(CRUSH))).simulation.save(path)
+    sim = gf.build_simulation(parse_scenario(tomllib.loads(CRUSH))).simulation
+    sim.serial_below = 0  # so small a bed would step on one thread whatever numba is given
+    sim.save(path)
     return path
 
 
@@ -93,14 +95,16 @@ def test_every_attribute_round_trips(start, tmp_path):
     """All attributes come back with their types, arrays shared between attributes stay shared,
     and ``extra`` returns as saved."""
     sim = gf.Simulation.load(start)
+    sim.serial_below = 1  # the thread governor steps it (with 2 threads): a transient attribute
     sim.step(30)
     extra = {"run": {"series": {"time": np.arange(3) * 0.5, "count": [1, 2, 3]}, "title": "x",
                      "none": None, "nan": float("nan")}}
     sim.save(tmp_path / "c.h5", extra=extra)
     back, ex = load_checkpoint(tmp_path / "c.h5")
-    assert sorted(vars(back)) == sorted(vars(sim))
+    assert sorted(vars(back)) == sorted(vars(sim)) and back._governor is None
     for k, v in vars(sim).items():
-        assert type(vars(back)[k]) is type(v) or isinstance(v, (float, int)), k
+        if k not in gf.Simulation.CHECKPOINT_TRANSIENT:
+            assert type(vars(back)[k]) is type(v) or isinstance(v, (float, int)), k
     assert np.array_equal(ex["run"]["series"]["time"], [0.0, 0.5, 1.0])
     assert ex["run"]["series"]["count"] == [1, 2, 3] and ex["run"]["title"] == "x"
     assert ex["run"]["none"] is None and np.isnan(ex["run"]["nan"])

@@ -7,7 +7,9 @@ positions and pending-rebuild flag (restored, not rebuilt), the clusters, the la
 records, the time, step, counters and any random generator.  Nothing is listed by hand: the
 attributes of the simulation and the fields of each dataclass it holds are walked, so state added
 to the engine later is carried without a change here (an attribute of a type this module cannot
-store stops :func:`save` with a message naming it).
+store stops :func:`save` with a message naming it).  Only the attributes the class names in
+``CHECKPOINT_TRANSIENT`` (wall-clock helpers such as the thread governor, which never change a
+result) are stored as None and rebuilt on demand.
 
 Layout (format ``granfrag-checkpoint``, :data:`FORMAT_VERSION`)::
 
@@ -156,8 +158,9 @@ def save_checkpoint(sim, path, extra: dict | None = None) -> Path:
             f.attrs["granfrag_version"] = versions["granfrag"]
             f.attrs["versions"] = json.dumps(versions)
             f.attrs["saved_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-            writer.group(f, "simulation", "object", vars(sim).items(), _type_name(sim, "sim"),
-                         "sim")
+            transient = set(getattr(type(sim), "CHECKPOINT_TRANSIENT", ()))
+            items = [(k, None if k in transient else v) for k, v in vars(sim).items()]
+            writer.group(f, "simulation", "object", items, _type_name(sim, "sim"), "sim")
             writer.group(f, "extra", "dict", (extra or {}).items(), where="extra")
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())

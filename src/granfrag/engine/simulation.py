@@ -240,6 +240,10 @@ class Simulation:
         return float(ratio), int(i), int(j)
 
     # --- checkpoints ----------------------------------------------------------------------------
+    #: Attributes a checkpoint stores as None: they measure wall time and never change a result
+    #: (the thread governor is rebuilt at the next step).
+    CHECKPOINT_TRANSIENT = ("_governor",)
+
     def save(self, path, extra: dict | None = None):
         """Write the whole state to the HDF5 checkpoint ``path`` (atomically), so that
         :meth:`load` continues bit for bit; ``extra`` holds the caller's own data (see
