@@ -20,4 +20,6 @@ element_radius = 1e-3
 kind = "lattice"
 [container]
 diameter = 14e-3
+[bed]
+prepare = false    # the clusters as packed: these tests are about outputs, not beds
 """

@@ -175,6 +175,51 @@ def _report(result, sim, out, console, err) -> None:
         raise typer.Exit(EXIT_TERMINATED if result.signal == "SIGTERM" else EXIT_INTERRUPTED)
 
 
+def _max_speed(sim) -> str:
+    return f"{float((sim.elements.v ** 2).sum(axis=1).max()) ** 0.5:.3g} m/s"
+
+
+def _build(file: Path, scn, reporter, err, bed_file: Optional[Path] = None, **kwargs):
+    """Pack (or pour), prepare or reuse the bed, and build the Setup, with progress; a problem exits
+    with EXIT_SCENARIO and a one-line message."""
+    from .geometry.bed import BedFileError
+    from .geometry.packing import PackingError
+    from .io.progress import SimulationProgress
+    from .scenario import ScenarioError, build_simulation, grain_centres
+    from .scenario.bed import BedPreparationError
+
+    try:
+        if scn.bed.prepare:
+            b = scn.bed
+            with reporter.phase("preparing the bed", total=b.settle_time, bound=True) as phase:
+                settling = SimulationProgress(phase, extra=lambda s: {
+                    "max speed": f"{_max_speed(s)} (at rest below {b.settle_speed:g})"})
+                return build_simulation(scn, bed_file=bed_file, progress=settling, **kwargs)
+        p = scn.packing
+        if p.kind == "poured":
+            with reporter.phase("pouring", total=p.settle_time, bound=True) as phase:
+                settling = SimulationProgress(phase, extra=lambda s: {
+                    "max speed": f"{_max_speed(s)} (settled below {p.settle_speed:g})"})
+                packing = grain_centres(scn, progress=settling)
+        else:
+            with reporter.phase("packing"):
+                packing = grain_centres(scn)
+        with reporter.phase("building the bed"):
+            return build_simulation(scn, packing, **kwargs)
+    except (ScenarioError, PackingError, BedPreparationError, BedFileError, ValueError) as exc:
+        err.print(f"cannot build {file}: {exc}", markup=False, highlight=False)
+        raise typer.Exit(EXIT_SCENARIO)
+
+
+def _bed_line(bed, note: str) -> str:
+    s = bed.statistics
+    return (f"{note}; bed: {s['grains']} grains, mean coordination {s['coordination']:.2f}, "
+            f"{s['loose_grains']} without contact, packing fraction {s['packing_fraction']:.3f}, "
+            f"floor carries {s['floor_force_ratio']:.3f} of the weight, residual kinetic energy "
+            f"{s['kinetic_energy']:.3g} J, largest overlap {s['max_overlap']:.3g} r, bond load "
+            f"{s['bond_load_ratio']:.3g} of the quasi-static strength")
+
+
 @app.command(cls=_Command)
 def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file"),
         output: Optional[Path] = typer.Option(None, "-o", "--output", metavar="DIR",
@@ -186,13 +231,14 @@ def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML fil
                                    help="no progress (neither bar nor log lines)"),
         log_interval: float = typer.Option(10.0, "--log-interval", metavar="SECONDS",
                                            help="seconds between progress lines when the output "
-                                                "is not a terminal")) -> None:
+                                                "is not a terminal"),
+        bed: Optional[Path] = typer.Option(None, "--bed", metavar="BEDFILE",
+                                           help="prepared bed to start from (written there if "
+                                                "absent; default: [bed] file, or the cache)")) -> None:
     """Run a scenario and write results.h5, CSV, ParaView frames, figures and run.json."""
-    from .geometry.packing import PackingError
     from .io.outdir import OutputDirError, check_output_dir
-    from .io.progress import Reporter, SimulationProgress
+    from .io.progress import Reporter
     from .io.recorder import run_with_outputs
-    from .scenario import ScenarioError, build_simulation, grain_centres
 
     console, err = _console(), _console(stderr=True)
     if not log_interval >= 0.0:
@@ -207,27 +253,14 @@ def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML fil
         raise typer.Exit(EXIT_SCENARIO)
     reporter = Reporter(console, quiet=quiet, interval=log_interval)
     t0 = time.time()
-    try:
-        p = scn.packing
-        if p.kind == "poured":
-            with reporter.phase("pouring", total=p.settle_time, bound=True) as phase:
-                settling = SimulationProgress(phase, extra=lambda s: {
-                    "max speed": f"{float((s.elements.v ** 2).sum(axis=1).max()) ** 0.5:.3g} m/s "
-                                 f"(settled below {p.settle_speed:g})"})
-                packing = grain_centres(scn, progress=settling)
-        else:
-            with reporter.phase("packing"):
-                packing = grain_centres(scn)
-        with reporter.phase("building the bed"):
-            setup = build_simulation(scn, packing)
-    except (ScenarioError, PackingError, ValueError) as exc:
-        err.print(f"cannot build {file}: {exc}", markup=False)
-        raise typer.Exit(EXIT_SCENARIO)
+    setup = _build(file, scn, reporter, err, bed)
     sim = setup.simulation
     console.print(f"{file}: {setup.grains.count} grains, {sim.elements.count} elements, "
                   f"{sim.bonds.count} bonds; packing {setup.packing.kind} (fraction "
                   f"{setup.packing.fraction:.3f}); dt {sim.dt:.3g} s; built in {time.time() - t0:.1f} s",
                   markup=False)
+    if setup.bed is not None:
+        console.print(_bed_line(setup.bed, setup.packing.note), markup=False)
     try:
         result = run_with_outputs(setup, out, reporter=reporter, overwrite=overwrite)
     except OutputDirError as exc:  # the folder changed while the bed was built
@@ -338,6 +371,109 @@ def sweep(file: Path = typer.Argument(..., metavar="STUDY", help="study TOML fil
     console.print(f"{outcome.ran} runs in {outcome.wall_time:.1f} s ({counts}); "
                   f"{outcome.skipped} skipped; table {out / 'study.csv'}, summary {out / 'study.md'}",
                   highlight=False)
+
+
+@app.command(cls=_Command)
+def prepare(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file"),
+            output: Optional[Path] = typer.Option(None, "-o", "--output", metavar="BEDFILE",
+                                                  help="bed file to write (default: [bed] file, "
+                                                       "or the user cache)"),
+            quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress"),
+            log_interval: float = typer.Option(10.0, "--log-interval", metavar="SECONDS",
+                                               help="seconds between progress lines when the "
+                                                    "output is not a terminal")) -> None:
+    """Prepare the scenario's bed (clusters settled in contact) and save it for later runs."""
+    from .io.progress import Reporter
+    from .scenario.bed import bed_file_of, cache_path
+
+    console, err = _console(), _console(stderr=True)
+    scn = _load(file)
+    if not scn.bed.prepare:
+        err.print(f"{file}: bed.prepare = false: this scenario uses no prepared bed", highlight=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    reporter = Reporter(console, quiet=quiet, interval=log_interval)
+    setup = _build(file, scn, reporter, err, output)
+    where = output or bed_file_of(scn) or cache_path(scn)
+    console.print(_bed_line(setup.bed, setup.packing.note), highlight=False)
+    console.print(f"bed file: {where}", highlight=False)
+
+
+@app.command(cls=_Command)
+def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file"),
+             speed: list[float] = typer.Option([0.05, 0.1], "--speed", metavar="M/S",
+                                               help="piston speed (repeat for several)"),
+             until: float = typer.Option(0.10, "--until", metavar="FRACTION",
+                                         help="stop at this fraction of bonds broken"),
+             output: Optional[Path] = typer.Option(None, "-o", "--output", metavar="DIR",
+                                                   help="folder for capacity.csv, .json, .png "
+                                                        "(default: <file stem>_capacity)"),
+             quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress"),
+             log_interval: float = typer.Option(10.0, "--log-interval", metavar="SECONDS",
+                                                help="seconds between progress lines")) -> None:
+    """Crush the prepared bed quasi-statically at constant piston speeds: load against travel, and
+    the load at the first broken bond and at 1 % and 10 % of the bonds broken."""
+    import json
+
+    from .io.progress import Reporter, SimulationProgress
+    from .scenario.capacity import LEVELS, crush, speed_dependence
+    from .viz.capacity import plot_capacity
+
+    console, err = _console(), _console(stderr=True)
+    if not speed or any(not (v > 0 and v < 1e3) for v in speed):
+        err.print(f"--speed = {speed}: each speed must be a number of m/s in (0, 1000)",
+                  highlight=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    if not 0 < until < 1:
+        err.print(f"--until = {until}: must be a fraction in (0, 1)", highlight=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    scn = _load(file)
+    if not scn.bed.prepare:
+        err.print(f"{file}: bed.prepare = false: the capacity is measured on a prepared bed",
+                  highlight=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    out = output or Path(f"{file.stem}_capacity")
+    out.mkdir(parents=True, exist_ok=True)
+    reporter = Reporter(console, quiet=quiet, interval=log_interval)
+    bed = _build(file, scn, reporter, err).bed
+    curves = []
+    for v in speed:
+        with reporter.phase(f"crushing at {v:g} m/s", total=1.0, bound=True) as phase:
+            report = SimulationProgress(phase, extra=lambda s: {
+                "broken": f"{s.broken_bond_count / max(s.bonds.count, 1):.2%}"})
+            curves.append(crush(scn, bed, v, until_broken=until,
+                                progress=lambda s, done, total: report(s, done, total)))
+    spread = speed_dependence(curves)
+    rows = ["speed_m_s,travel_m,reaction_N,broken_fraction,time_s"]
+    for c in curves:
+        rows += [f"{c.speed:.9g},{a:.9g},{b:.9g},{f:.9g},{t:.9g}"
+                 for a, b, f, t in zip(c.travel, c.reaction, c.broken_fraction, c.time)]
+    _write_text(out / "capacity.csv", "\n".join(rows) + "\n")
+    summary = {"scenario": str(file), "curves": [c.summary() for c in curves],
+               "speed_spread": spread}
+    _write_text(out / "capacity.json", json.dumps(summary, indent=2) + "\n")
+    plot_capacity(curves, out / "capacity.png", title=scn.title)
+    table = Table(title=f"{file}: bed capacity", show_header=True)
+    table.add_column("level")
+    for c in curves:
+        table.add_column(f"load at {c.speed:g} m/s [N]", justify="right")
+        table.add_column("travel [mm]", justify="right")
+    table.add_column("spread", justify="right")
+    for name, _ in LEVELS:
+        cells = []
+        for c in curves:
+            cells += [f"{c.loads[name]:.4g}", f"{c.travels[name] * 1e3:.3g}"]
+        table.add_row(name, *cells, f"{spread[name]:.1%}")
+    console.print(table)
+    console.print(f"outputs in {out}/", highlight=False)
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (a temporary file renamed over it)."""
+    import os
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 @app.command(cls=_Command)

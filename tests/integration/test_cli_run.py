@@ -109,14 +109,14 @@ def test_grains_csv_and_run_json(run_dir):
 
 def test_python_api(tmp_path):
     """gf.load_scenario + gf.build_simulation give the CLI's bed: 4 x 13 elements, the piston
-    plane at the top of the highest grain (piston.gap = 0)."""
+    plane on the top of the highest element (piston.gap = 0)."""
     (tmp_path / "tiny.toml").write_text(TINY)
     scn = gf.load_scenario(tmp_path / "tiny.toml")
     setup = gf.build_simulation(scn)
     sim = setup.simulation
     assert sim.elements.count == 4 * 13
-    top = setup.packing.centres[:, 2].max() + 3e-3
-    assert sim.walls.point[setup.piston_wall, 2] == pytest.approx(top)
+    top = sim.elements.x[:, 2].max() + 1e-3
+    assert sim.walls.point[setup.piston_wall, 2] == pytest.approx(top, rel=1e-15)
 
 
 def test_interrupted_run_keeps_outputs(tmp_path, monkeypatch):

@@ -29,7 +29,7 @@ TINY = 'title = "tiny crush"\n' + TINY_BED + """
 [piston]
 mass = 0.01
 drive = "velocity"
-table = [[0.0, 10.0]]
+table = [[0.0, 20.0]]
 [run]
 duration = 3e-4
 seed = 5
@@ -48,10 +48,14 @@ def runs(tmp_path_factory):
     scn = gf.load_scenario(d / "tiny.toml")
     straight = run_with_outputs(gf.build_simulation(scn), d / "straight", handle_signals=False)
     assert straight.status == "finished"
+    with h5py.File(d / "straight" / "results.h5") as f:
+        breaks = np.sort(f["breaks/time"][()])
+    assert breaks.size >= 2 and breaks[0] < breaks[-1]
+    t_stop = float(breaks[breaks.size // 2 - 1])  # a stop with bonds breaking on both sides
     flag = StopFlag()
 
     def stop_at(rec):
-        if rec.sim.time > 1.9e-4:
+        if rec.sim.time > t_stop:
             flag.request("SIGTERM")
 
     stopped = run_with_outputs(gf.build_simulation(scn), d / "resumed", stop_at, stop=flag,
@@ -65,15 +69,15 @@ def runs(tmp_path_factory):
         resumed = resume_with_outputs(d / "resumed", handle_signals=False)
     finally:
         numba.set_num_threads(before)
-    return d, straight, stopped, info, h5_status, resumed
+    return d, straight, stopped, info, h5_status, resumed, t_stop
 
 
 def test_stop_writes_a_checkpoint(runs):
-    _, _, stopped, info, h5_status, _ = runs
+    _, _, stopped, info, h5_status, _, t_stop = runs
     assert stopped.status == "terminated" and stopped.signal == "SIGTERM"
     assert info["status"] == h5_status == "terminated"
     assert "granfrag resume" in info["message"] and info["checkpoint"] == "checkpoint.h5"
-    assert 1.9e-4 < stopped.sim_time < 2.3e-4
+    assert t_stop < stopped.sim_time < t_stop + 4e-5  # at the next sample (every 2e-5 s)
 
 
 def _h5_items(path):
@@ -86,12 +90,12 @@ def _h5_items(path):
 
 
 def test_resumed_outputs_equal_the_straight_run(runs):
-    d, straight, _, _, _, resumed = runs
+    d, straight, _, _, _, resumed, t_stop = runs
     assert resumed.status == "finished" and resumed.sim_time == straight.sim_time
     a, b = _h5_items(d / "straight" / "results.h5"), _h5_items(d / "resumed" / "results.h5")
     assert sorted(a) == sorted(b)
     assert len(a["series/time"]) == 16 and a["breaks/time"].size > 0
-    assert b["breaks/time"].min() < 1.9e-4 < b["breaks/time"].max()  # breaks on both sides
+    assert b["breaks/time"].min() <= t_stop < b["breaks/time"].max()  # breaks on both sides
     for k in a:
         assert np.array_equal(a[k], b[k], equal_nan=np.asarray(a[k]).dtype.kind == "f"), k
     for name in ("timeseries.csv", "grains.csv", "bed.pvd", "container.pvd"):
@@ -137,6 +141,6 @@ def test_resume_until_extends_the_run(runs, tmp_path):
         t = f["series/time"][:]
         assert f.attrs["status"] == "finished"
     dt = json.loads((ext / "run.json").read_text())["dt_s"]
-    assert 4e-4 <= t[-1] < 4e-4 + dt and len(t) == 21
+    assert abs(t[-1] - 4e-4) <= 0.5 * dt * (1 + 1e-9) and len(t) == 21  # the step nearest 4e-4
     assert np.all(np.diff(t) > 0) and t[15] == pytest.approx(3e-4, abs=dt)
     assert json.loads((ext / "run.json").read_text())["until_s"] == 4e-4

@@ -65,8 +65,9 @@ def test_derived_quantities_by_hand(tmp_path):
 
 
 def test_paper_warns():
-    """The paper's strengths break bonds only at 41 % strain and 1.6 r overlaps: warned."""
-    d = derived_quantities(load_scenario(ROOT / "examples" / "paper_2014.toml"))
+    """The paper's strengths read as forces break bonds only at 41 % strain and 1.6 r overlaps:
+    warned (examples/paper_2014_as_printed.toml; paper_2014.toml reads them per radius)."""
+    d = derived_quantities(load_scenario(ROOT / "examples" / "paper_2014_as_printed.toml"))
     assert d.failure_strain["tension"] == pytest.approx(0.408, abs=0.002)
     assert d.overlap_ratio["tension"] > 1.5
     assert any("strain of 0.408" in w for w in d.warnings)

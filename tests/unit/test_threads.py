@@ -37,7 +37,8 @@ def test_the_chosen_layer_is_the_one_in_use():
 _PROBE = ("import json, numba, granfrag as gf, numpy as np\n"
           "from granfrag.engine.integrator import kick_drift\n"
           "z = np.zeros((4, 3)); o = np.ones(4)\n"
-          "kick_drift(z, z.copy(), z.copy(), z.copy(), z.copy(), o, o, 0.0, 0.0, z.copy())\n"
+          "kick_drift(z, z.copy(), z.copy(), z.copy(), z.copy(), o, o, 0.0, 0.0, z.copy(),\n"
+          "           z.copy(), z.copy())\n"
           "print(json.dumps([numba.threading_layer(), gf.threads.describe()]))\n")
 
 

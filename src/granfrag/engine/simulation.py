@@ -261,6 +261,38 @@ class Simulation:
             raise CheckpointError(f"{path}: holds a {type(sim).__name__}, not a {cls.__name__}")
         return sim
 
+    def restore_springs(self, bond_shear, pair_i, pair_j, pair_history, wall_history,
+                        wall_touching, walls=None) -> None:
+        """Start from stored spring states instead of unstressed ones (a prepared bed).
+
+        ``bond_shear`` (b, 3) [N] are the bonds' shear springs in the order of ``self.bonds``;
+        ``pair_i < pair_j`` (p,) with ``pair_history`` (p, 3) [m] the tangential springs of element
+        contacts (pairs no longer near each other are ignored); ``wall_history`` (n, k, 3) [m] and
+        ``wall_touching`` (n,) the element-wall springs and contact bits of walls ``walls``
+        (default: the first k).  The forces are then evaluated anew, as at t = 0."""
+        self.bonds.shear[:] = np.asarray(bond_shear, dtype=float).reshape(self.bonds.count, 3)
+        pair_i = np.asarray(pair_i, dtype=np.int64)
+        pair_j = np.asarray(pair_j, dtype=np.int64)
+        n = self.elements.count
+        order = np.lexsort((pair_j, pair_i))
+        pair_i, pair_j = pair_i[order], pair_j[order]
+        history = np.asarray(pair_history, dtype=float).reshape(-1, 3)[order]
+        stored = PairList(pair_i, pair_j, np.searchsorted(pair_i, np.arange(n + 1)).astype(np.int64),
+                          history, history, history, np.zeros(len(pair_i)), np.zeros(1, np.int64),
+                          pair_i, np.zeros(0), self.elements.x, self.skin)
+        self.pairs = build_pair_list(self.elements.x, self.elements.radius, self.skin,
+                                     self._bond_lookup, previous=stored)
+        self.pairs.builds = 1
+        wall_history = np.asarray(wall_history, dtype=float)
+        walls = range(wall_history.shape[1]) if walls is None else list(walls)
+        bits = 0
+        for k, w in enumerate(walls):
+            self.walls.history[:, w, :] = wall_history[:, k, :]
+            bits |= 1 << w
+        touching = np.asarray(wall_touching, dtype=np.int64)
+        self.walls.touching[:] = (self.walls.touching & ~bits) | (touching & bits)
+        self._evaluate(dt_spring=0.0)
+
     # --- read-back ------------------------------------------------------------------------------
     @property
     def forces(self) -> np.ndarray:

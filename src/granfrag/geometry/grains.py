@@ -113,7 +113,7 @@ def _bonds_below(builder, element: int) -> int:
 def add_grains(builder, centres, grain_radius: float, element_radius: float, material: int,
                bond_law: BondLaw, lattice: str = "hcp", orientation: str = "random", seed: int = 0,
                grain_density: float | None = None, element_density: str = "grain",
-               velocities=None) -> GrainSet:
+               velocities=None, rotations=None, state=None) -> GrainSet:
     """Add bonded grains to a :class:`~granfrag.engine.builder.SystemBuilder`.
 
     Parameters
@@ -139,6 +139,13 @@ def add_grains(builder, centres, grain_radius: float, element_radius: float, mat
         "material" gives each element rho 4/3 pi r^3.
     velocities : (g, 3) or (3,) array [m/s], optional
         Translational velocity of each grain (all its elements).
+    rotations : (g, 3, 3) array, optional
+        The lattice orientation of each grain, instead of drawing it from ``orientation``/``seed``.
+    state : dict, optional
+        A stored state of the same grains (a prepared bed): ``x``, ``v``, ``w`` (g k, 3) element
+        positions [m], velocities [m/s] and angular velocities [rad/s] in grain-major order, and
+        ``rest_length`` (g b,) the bond rest lengths [m] in the order bonds are made here (grain by
+        grain, template pair by pair).  ``centres`` then only label the grains.
 
     Returns
     -------
@@ -169,12 +176,17 @@ def add_grains(builder, centres, grain_radius: float, element_radius: float, mat
     else:
         m_el = rho * 4.0 / 3.0 * math.pi * r**3
 
-    if orientation == "random":
+    if rotations is not None:
+        rot = np.array(rotations, dtype=float).reshape(g, 3, 3)
+    elif orientation == "random":
         rot = random_rotations(np.random.default_rng(seed), g)
     else:
         rot = np.broadcast_to(np.eye(3), (g, 3, 3)).copy()
     x = (centres[:, None, :] + np.einsum("gij,kj->gki", rot, template)).reshape(-1, 3)
-    v = None
+    v = w = rest = None
+    if state is not None:
+        x, v, w = (np.asarray(state[name], dtype=float).reshape(g * k, 3) for name in ("x", "v", "w"))
+        rest = np.asarray(state["rest_length"], dtype=float).reshape(g * b)
     if velocities is not None:
         vel = np.asarray(velocities, dtype=float)
         vel = np.broadcast_to(vel, (g, 3)) if vel.ndim == 1 else vel
@@ -185,12 +197,12 @@ def add_grains(builder, centres, grain_radius: float, element_radius: float, mat
     gid0 = _next_grain_id(builder)
     grain_ids = np.arange(gid0, gid0 + g, dtype=np.int64)
     first_bond0 = _bonds_below(builder, builder.element_count)
-    ids = builder.add_elements(x, radii=r, material=material, velocities=v,
+    ids = builder.add_elements(x, radii=r, material=material, velocities=v, angular_velocities=w,
                                masses=np.full(g * k, m_el), grain=np.repeat(grain_ids, k))
     first = ids[0] + k * np.arange(g, dtype=np.int64)
     all_pairs = (pairs[None, :, :] + first[:, None, None]).reshape(-1, 2)
     if b:
-        builder.add_bonds(all_pairs, bond_law)
+        builder.add_bonds(all_pairs, bond_law, rest_length=rest)
     return GrainSet(grain_ids=grain_ids, first_element=first, element_count=np.full(g, k, np.int64),
                     first_bond=first_bond0 + b * np.arange(g, dtype=np.int64),
                     bond_count=np.full(g, b, np.int64), centres=centres.copy(), rotations=rot,

@@ -184,6 +184,7 @@ class Recorder:
             "first_break": self.first_break, "broken_at": self.broken_at,
             "wall_time": wallclock.time() - self.started, "steps0": self.steps0,
             "until": self.until,
+            "energy0": math.nan if self.energy0 is None else self.energy0,
         }
 
     def setup_state(self) -> dict:
@@ -222,6 +223,8 @@ class Recorder:
         self.first_break, self.broken_at = st["first_break"], st["broken_at"]
         self.started = wallclock.time() - st["wall_time"]
         self.steps0 = st["steps0"]
+        energy0 = float(st.get("energy0", math.nan))
+        self.energy0 = None if math.isnan(energy0) else energy0
         self.report = analyse_fragments(self.sim)
         samples = len(self.grain_times)
         self.h5 = (HDF5Writer.reopen(self.out / "results.h5", samples, len(self.frames))
@@ -409,6 +412,8 @@ class Recorder:
                 "packing": {"kind": self.setup.packing.kind,
                             "fraction": self.setup.packing.fraction,
                             "height_m": self.setup.packing.height, "note": self.setup.packing.note},
+                "bed": (None if getattr(self.setup, "bed", None) is None
+                        else self.setup.bed.statistics),
                 "dt_s": self.sim.dt, "steps": steps, "simulated_time_s": self.sim.time,
                 "wall_time_s": wall,
                 "element_steps_per_s": self.sim.elements.count * steps / wall if wall > 0 else None,

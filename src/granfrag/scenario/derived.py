@@ -15,6 +15,7 @@ import numpy as np
 from ..engine.builder import SystemBuilder
 from ..engine.timestep import resolve_time_step, time_step_limits
 from ..geometry.grains import add_grains
+from ..physics.bonds import polynomial_minimum, rate_factor
 from ..physics.materials import effective_moduli
 from . import records
 from .schema import Scenario
@@ -47,6 +48,9 @@ class Derived:
     overlap_ratio: dict[str, float]
     load_peak: float
     load_unit: str
+    strength_basis: str = "force"
+    strengths: dict[str, float] = field(default_factory=dict)
+    rate_factors: dict[float, tuple[float, float, float]] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
     def lines(self) -> list[tuple[str, str]]:
@@ -63,12 +67,36 @@ class Derived:
                    f"{self.dt_rayleigh:.4g} s, bond min(sqrt(m/k_n), sqrt(0.4 m/k_s)) "
                    f"{self.dt_bond:.4g} s)"),
             ("steps", f"{self.steps}"),
-            ("bond strain at failure F/(k_n d0)",
-             ", ".join(f"{k} {v:.3g}" for k, v in f.items())),
+            ("bond strengths F0 (" + BASIS_TEXT[self.strength_basis] + ")",
+             ", ".join(f"{k} {v:.4g} N" for k, v in self.strengths.items())),
+            ("bond strain at failure F0/(k d0)",
+             ", ".join(f"{k} {v:.3g}" for k, v in f.items()) + " (shear against k_s)"),
+            ("rate factors phi_t, phi_c, sqrt(phi_t phi_c)",
+             "; ".join(f"{rate:g}/s: {pt:.3g}, {pc:.3g}, {ps:.3g}"
+                       for rate, (pt, pc, ps) in self.rate_factors.items())),
             ("Hertz overlap at bond strength / r",
              ", ".join(f"{k} {v:.3g}" for k, v in o.items())),
             ("peak piston drive", f"{self.load_peak:.4g} {self.load_unit}"),
         ]
+
+
+BASIS_TEXT = {"force": "strength_basis = force: F0 = f",
+              "per_radius": "strength_basis = per_radius: F0 = f r",
+              "per_area": "strength_basis = per_area: F0 = f r^2"}
+
+#: Bond strain rates [1/s] at which ``validate`` shows the rate factors of eq. 8.
+SHOWN_RATES = (1.0, 10.0, 100.0)
+
+
+def rate_factors(law, rate: float) -> tuple[float, float, float]:
+    """(phi_t, phi_c, sqrt(phi_t phi_c)) of Jiang 2014 eq. 8 at bond strain rate ``rate`` [1/s]
+    (1 each when the law is rate independent)."""
+    if not law.rate_dependent:
+        return 1.0, 1.0, 1.0
+    x = math.log10(rate / law.rate_unit)
+    pt = rate_factor(x, *law.phi_tension, polynomial_minimum(law.phi_tension))
+    pc = rate_factor(x, *law.phi_compression, polynomial_minimum(law.phi_compression))
+    return float(pt), float(pc), math.sqrt(pt * pc)
 
 
 def hertz_overlap(force: float, e_star: float, r_star: float) -> float:
@@ -116,7 +144,9 @@ def derived_quantities(scn: Scenario) -> Derived:
     d = Derived(n_e, n_b, n_e * scn.grains.count, n_b * scn.grains.count, kn, ks, e_eff, nu_eff,
                 gm, float(el.mass.mean()), dt, limits.stable_limit, limits.rayleigh, limits.bond,
                 int(math.ceil(scn.run.duration / dt - 1e-9)), strain, overlap,
-                float(np.max(np.abs(values))), "m/s" if scn.piston.drive == "velocity" else "N")
+                float(np.max(np.abs(values))), "m/s" if scn.piston.drive == "velocity" else "N",
+                scn.bond.strength_basis, strengths,
+                {rate: rate_factors(law, rate) for rate in SHOWN_RATES})
     for k, v in strain.items():
         if v > MAX_FAILURE_STRAIN:
             d.warnings.append(

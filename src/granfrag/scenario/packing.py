@@ -12,13 +12,17 @@ from . import records
 from .schema import Scenario
 
 
-def grain_centres(scn: Scenario, dry: bool = False, progress=None) -> Packing:
-    """The packing a scenario asks for.
+def grain_centres(scn: Scenario, dry: bool = False, progress=None,
+                  radius: float | None = None) -> Packing:
+    """The packing a scenario asks for, of spheres of the grain radius or of ``radius`` [m] (the
+    bed preparation packs the clusters' real extent).
 
     ``dry=True`` only checks that it can be made (for ``poured``: the loose column it is dropped
     from), without running the engine.  ``progress`` is handed to the settling of a poured
     packing (:func:`~granfrag.geometry.packing.settle`)."""
     p, g = scn.packing, scn.grains
+    if radius is not None:
+        g = g.model_copy(update={"radius": float(radius)})
     rc = scn.container.diameter / 2.0
     seed = scn.packing_seed
     if p.kind == "lattice":

@@ -34,16 +34,40 @@ def wall_material(scn: Scenario, name: str) -> Material:
     return Material(e, w.poisson_ratio, 1.0)
 
 
-def bond_law(scn: Scenario) -> BondLaw:
-    """The bond springs and Mohr-Coulomb strengths of ``[bond]`` (docs/physics.md sections 2-3)."""
+#: Power of the element radius r in F0 = f r^p for each ``bond.strength_basis``.
+STRENGTH_POWER = {"force": 0, "per_radius": 1, "per_area": 2}
+
+
+def strength_scale(scn: Scenario) -> float:
+    """r^p [m^p]: the factor turning the printed strengths f into static bond strengths F0 [N].
+
+    Jiang 2014 eq. 8 writes F = phi f r: read so, "per_radius" gives F0 = f r (f in N/m);
+    "per_area" gives F0 = f r^2 (f in Pa), which keeps the failure strain F0 / (k_n 2r) the same at
+    any element size since k_n grows as E r; "force" takes f as the force itself
+    (docs/physics.md section 3)."""
+    return scn.grains.element_radius ** STRENGTH_POWER[scn.bond.strength_basis]
+
+
+def bond_strengths(scn: Scenario) -> dict[str, float]:
+    """The static strengths F_t0, F_c0, F_coh0 [N] after the strength basis."""
+    scale = strength_scale(scn)
     b = scn.bond
+    return {"tension": b.tensile_strength * scale, "compression": b.compressive_strength * scale,
+            "shear": b.cohesion * scale}
+
+
+def bond_law(scn: Scenario) -> BondLaw:
+    """The bond springs and Mohr-Coulomb strengths of ``[bond]`` (docs/physics.md sections 2-3),
+    the strengths scaled by :func:`strength_scale`."""
+    b = scn.bond
+    f = bond_strengths(scn)
     return BondLaw(stiffness=b.stiffness, young_modulus=scn.material.young_modulus,
                    poisson_ratio=scn.material.poisson_ratio,
                    shear_ratio=b.shear_ratio if b.shear_ratio is not None else 0.1,
                    normal_stiffness=b.normal_stiffness or 0.0,
                    shear_stiffness=b.shear_stiffness or 0.0,
-                   tensile_strength=b.tensile_strength,
-                   compressive_strength=b.compressive_strength, cohesion=b.cohesion,
+                   tensile_strength=f["tension"], compressive_strength=f["compression"],
+                   cohesion=f["shear"],
                    friction_angle=(None if b.friction_angle_deg == "derived"
                                    else math.radians(b.friction_angle_deg)),
                    rate_dependent=b.rate_dependent, rate_unit=b.rate_unit,

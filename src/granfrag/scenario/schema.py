@@ -28,6 +28,7 @@ MAX_MODULUS = 1.0e15      # Pa (diamond: 1.2e12)
 MAX_DENSITY = 1.0e6       # kg/m^3 (osmium: 2.3e4)
 MIN_DENSITY = 1.0e-3      # kg/m^3
 MAX_FORCE = 1.0e15        # N (bond strengths, stiffness x length)
+MAX_STRENGTH = 1.0e21     # f of any strength basis: N, N/m or Pa (1e15 N on a 1e-6 m element)
 MAX_STIFFNESS = 1.0e18    # N/m
 MIN_MASS, MAX_MASS = 1.0e-15, 1.0e12   # kg (piston)
 MAX_TIME = 1.0e6          # s
@@ -67,9 +68,11 @@ class BondConfig(_Table):
                                               description="k_n [N/m] ('explicit')")
     shear_stiffness: Optional[float] = Field(None, gt=0, le=MAX_STIFFNESS,
                                              description="k_s [N/m] ('explicit')")
-    tensile_strength: float = Field(gt=0, le=MAX_FORCE, description="F_t0 [N]")
-    compressive_strength: float = Field(gt=0, le=MAX_FORCE, description="F_c0 [N]")
-    cohesion: float = Field(gt=0, le=MAX_FORCE, description="F_coh0 [N]")
+    strength_basis: Literal["force", "per_radius", "per_area"] = "force"
+    tensile_strength: float = Field(gt=0, le=MAX_STRENGTH,
+                                    description="f_t: F_t0 = f_t r^p [N], p by strength_basis")
+    compressive_strength: float = Field(gt=0, le=MAX_STRENGTH, description="f_c: F_c0 = f_c r^p [N]")
+    cohesion: float = Field(gt=0, le=MAX_STRENGTH, description="f_coh: F_coh0 = f_coh r^p [N]")
     friction_angle_deg: Union[float, Literal["derived"]] = "derived"
     rate_dependent: bool = True
     rate_unit: float = Field(1.0e-6, gt=0, description="strain rate at x = 0 [1/s]")
@@ -125,6 +128,23 @@ class PackingConfig(_Table):
     settle_speed: float = Field(0.02, gt=0, description="'poured': settled below this speed [m/s]")
 
 
+class BedConfig(_Table):
+    """``[bed]``: preparing the bed of bonded clusters, settled in contact, before the load starts."""
+
+    prepare: bool = Field(True, description="settle the clusters (false: clusters float in their "
+                                            "packed spheres, as packed)")
+    file: Optional[str] = Field(None, description="bed file to reuse, or to write once prepared")
+    cache: bool = Field(True, description="keep prepared beds in the user cache folder")
+    settle_damping: float = Field(0.3, ge=0, lt=1, description="Cundall local damping while settling")
+    settle_speed: float = Field(2.0e-3, gt=0, description="at rest once every element stays slower "
+                                "[m/s] over quiet_time")
+    quiet_time: float = Field(2.0e-3, gt=0, description="[s]: see settle_speed")
+    settle_time: float = Field(0.5, gt=0, description="most settling time [s]")
+    min_time: float = Field(5.0e-3, ge=0, description="least settling time [s]")
+    max_bond_load: float = Field(0.5, gt=0, le=1, description="refuse a bed whose weight loads a "
+                                 "bond beyond this fraction of its quasi-static strength")
+
+
 class WallConfig(_Table):
     """One wall's material and contact coefficients (default: steel, frictionless)."""
 
@@ -159,7 +179,7 @@ class PistonConfig(_Table):
     drive: Literal["force", "pressure", "velocity"] = "force"
     table: Optional[list[list[float]]] = None
     file: Optional[str] = None
-    gap: float = Field(0.0, ge=0, le=MAX_LENGTH, description="initial gap above the highest grain [m]")
+    gap: float = Field(0.0, ge=0, le=MAX_LENGTH, description="initial gap above the highest element [m]")
 
     @field_validator("mass")
     @classmethod
@@ -223,6 +243,7 @@ class Scenario(_Table):
     contact: ContactConfig = ContactConfig()
     grains: GrainsConfig
     packing: PackingConfig = PackingConfig()
+    bed: BedConfig = BedConfig()
     container: ContainerConfig
     piston: PistonConfig
     run: RunConfig

@@ -1,0 +1,212 @@
+"""The prepared bed a scenario asks for: made once, saved, and reused by every run that asks again.
+
+:func:`prepare_bed` makes the bed of docs/physics.md section 5 (see
+:mod:`granfrag.geometry.settle`): spheres of the clusters' real extent packed as ``[packing]``
+says, each filled with its cluster, the clusters dropped onto each other, then settled under gravity
+with local and kinetic damping at the largest stable time step until at rest.  :func:`obtain_bed` returns the
+bed for a scenario: read from ``[bed] file`` (or ``--bed``) or from the user cache
+(``~/.cache/granfrag/beds/<key hash>.h5``) when one made from the same keys exists, else prepared
+and written there.  A bed file made from other keys is refused, naming each key that differs.
+
+>>> import granfrag as gf                                    # doctest: +SKIP
+>>> bed, note = obtain_bed(gf.load_scenario("examples/quick.toml"))   # doctest: +SKIP
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time as wallclock
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..engine.builder import SystemBuilder
+from ..geometry.bed import BED_VERSION, Bed, BedFileError, key_differences, read_bed, write_bed
+from ..geometry.grains import add_grains
+from ..geometry.lattice import sphere_lattice
+from ..geometry.settle import bed_statistics, cluster_extent, drop_clusters, settle_until_at_rest
+from . import records
+from .packing import grain_centres
+from .schema import Scenario
+
+#: Tables (and run keys) of a scenario that a prepared bed depends on.
+BED_TABLES = ("material", "bond", "contact", "grains", "packing", "container")
+BED_RUN_KEYS = ("gravity", "seed")
+#: [bed] keys that only say where the bed is kept.
+BED_STORAGE_KEYS = ("file", "cache")
+
+
+class BedPreparationError(ValueError):
+    """The bed could not be prepared as asked; ``key``, ``value``, ``rule`` say which setting to change."""
+
+    def __init__(self, key: str, value, rule: str):
+        self.key, self.value, self.rule = key, value, rule
+        super().__init__(f"{key} = {value!r}: {rule}")
+
+
+def bed_key(scn: Scenario) -> dict:
+    """The scenario keys a prepared bed depends on, as plain JSON data (with the bed format version)."""
+    key = {name: getattr(scn, name).model_dump(mode="json") for name in BED_TABLES}
+    key["bed"] = {k: v for k, v in scn.bed.model_dump(mode="json").items()
+                  if k not in BED_STORAGE_KEYS}
+    key["run"] = {k: getattr(scn.run, k) for k in BED_RUN_KEYS}
+    key["bed_version"] = BED_VERSION
+    return json.loads(json.dumps(key, sort_keys=True))
+
+
+def cache_path(scn: Scenario) -> Path:
+    """Where the user cache keeps the bed of ``scn``'s keys."""
+    digest = hashlib.sha1(json.dumps(bed_key(scn), sort_keys=True).encode()).hexdigest()[:16]
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "granfrag" / "beds" / f"bed-{digest}.h5"
+
+
+def bed_file_of(scn: Scenario) -> Optional[Path]:
+    """``[bed] file`` resolved against the scenario file's folder (None when not set)."""
+    if scn.bed.file is None:
+        return None
+    path = Path(scn.bed.file)
+    if not path.is_absolute():
+        path = (scn.source.parent if scn.source is not None else Path.cwd()) / path
+    return path
+
+
+def _preparation_builder(scn: Scenario, gravity) -> tuple[SystemBuilder, int]:
+    b = SystemBuilder(gravity=tuple(gravity), contact=records.contact_law(scn))
+    return b, b.add_material(records.material_record(scn))
+
+
+def add_container(b: SystemBuilder, scn: Scenario) -> None:
+    """The floor (wall 0, normal +z at z = 0) and the cylinder (wall 1) of ``[container]``."""
+    c = scn.container
+    b.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), records.wall_material(scn, "bottom"),
+                friction=c.bottom.friction, restitution=c.bottom.restitution)
+    b.add_cylinder(c.diameter / 2.0, records.wall_material(scn, "cylinder"),
+                   friction=c.cylinder.friction, restitution=c.cylinder.restitution)
+
+
+def bond_order_map(first: np.ndarray, template_pairs: np.ndarray, bonds) -> np.ndarray:
+    """Index into ``bonds`` (a built Simulation's Bonds) of each bond in add_grains order."""
+    n_key = int(max(bonds.j.max(), bonds.i.max())) + 1 if bonds.count else 1
+    pairs = (template_pairs[None, :, :] + first[:, None, None]).reshape(-1, 2)
+    want = np.minimum(pairs[:, 0], pairs[:, 1]) * n_key + np.maximum(pairs[:, 0], pairs[:, 1])
+    have = bonds.i * n_key + bonds.j
+    order = np.argsort(have, kind="stable")
+    where = order[np.searchsorted(have, want, sorter=order)]
+    assert np.array_equal(have[where], want), "bond lists differ"
+    return where
+
+
+def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float], None]] = None
+                ) -> Bed:
+    """Prepare the settled bed of ``scn`` (module docstring); ``progress(sim, time, settle_time)``
+    is called as the settle goes on (a ``Simulation.run`` progress callback).  Raises :class:`BedPreparationError` if the bed does not come to
+    rest within ``bed.settle_time`` or its weight loads a bond beyond ``bed.max_bond_load``."""
+    t_start = wallclock.perf_counter()
+    g, bed_cfg = scn.grains, scn.bed
+    template = sphere_lattice(g.radius, g.element_radius, g.lattice)
+    extent = cluster_extent(template, g.element_radius)
+    packing = grain_centres(scn, radius=extent)
+    law = records.bond_law(scn)
+    # the clusters at the packed centres, with the orientations a run would give them
+    scratch, mat = _preparation_builder(scn, scn.run.gravity)
+    grains = add_grains(scratch, packing.centres, g.radius, g.element_radius, mat, law,
+                        lattice=g.lattice, orientation=g.orientation, seed=scn.run.seed,
+                        element_density=g.element_density)
+    x0 = np.concatenate(scratch._x)
+    x, drops = drop_clusters(x0, grains.first_element, grains.element_count, g.element_radius)
+    t = grains.template
+    rest = np.linalg.norm(t[grains.template_pairs[:, 1]] - t[grains.template_pairs[:, 0]], axis=1)
+    state = {"x": x, "v": np.zeros_like(x), "w": np.zeros_like(x),
+             "rest_length": np.tile(rest, grains.count)}
+    b, mat = _preparation_builder(scn, scn.run.gravity)
+    add_grains(b, packing.centres, g.radius, g.element_radius, mat, law, lattice=g.lattice,
+               seed=scn.run.seed, element_density=g.element_density, rotations=grains.rotations,
+               state=state)
+    add_container(b, scn)
+    sim = b.build(dt="auto", local_damping=bed_cfg.settle_damping)
+    sim.dt = sim.limits.stable_limit  # the largest step the engine accepts
+    result = settle_until_at_rest(sim, bed_cfg.settle_speed, bed_cfg.settle_time,
+                                  min_time=bed_cfg.min_time, quiet_time=bed_cfg.quiet_time,
+                                  progress=progress)
+    stats = bed_statistics(sim, g.radius, scn.container.diameter / 2.0)
+    if not result.converged:
+        raise BedPreparationError(
+            "bed.settle_time", bed_cfg.settle_time,
+            f"the bed still moves at {result.max_speed:.3g} m/s > bed.settle_speed = "
+            f"{bed_cfg.settle_speed:g} m/s after {result.time:.4g} s; raise bed.settle_time or "
+            "bed.settle_damping")
+    if stats["broken_bonds"] or stats["bond_load_ratio"] > bed_cfg.max_bond_load:
+        raise BedPreparationError(
+            "bed.max_bond_load", bed_cfg.max_bond_load,
+            f"settling loads a bond to {stats['bond_load_ratio']:.3g} of its quasi-static strength "
+            f"({stats['broken_bonds']} broken): the bonds are too weak to carry the bed's weight")
+    order = bond_order_map(grains.first_element, grains.template_pairs, sim.bonds)
+    p = sim.pairs
+    keep = np.any(p.history != 0.0, axis=1)
+    walls = [0, 1]
+    stats.update({
+        "cluster_extent": extent, "packed_fraction": packing.fraction,
+        "mean_drop": float(drops.mean()), "settle_time": result.time, "settle_steps": result.steps,
+        "settle_dt": sim.dt, "kinetic_damping_resets": result.resets, "wall_time": wallclock.perf_counter() - t_start,
+        "packing_note": packing.note})
+    return Bed(x=sim.elements.x.copy(), v=sim.elements.v.copy(), w=sim.elements.w.copy(),
+               grain=sim.elements.grain.copy(), rotations=grains.rotations.copy(),
+               rest_length=sim.bonds.rest_length[order].copy(),
+               bond_shear=sim.bonds.shear[order].copy(), pair_i=p.i[keep].copy(),
+               pair_j=p.j[keep].copy(), pair_history=p.history[keep].copy(),
+               wall_history=sim.walls.history[:, walls, :].copy(),
+               wall_touching=sim.walls.touching.copy(), key=bed_key(scn), statistics=stats)
+
+
+def check_bed(bed: Bed, scn: Scenario, source) -> None:
+    """Refuse ``bed`` (read from ``source``) unless it was made from ``scn``'s keys."""
+    differences = key_differences(bed_key(scn), bed.key)
+    if differences:
+        raise BedFileError(f"bed file {source} was prepared for another scenario: "
+                           + "; ".join(differences[:8])
+                           + (f" (and {len(differences) - 8} more)" if len(differences) > 8 else ""))
+
+
+def obtain_bed(scn: Scenario, path: str | Path | None = None,
+               progress: Optional[Callable[[object, float, float], None]] = None) -> tuple[Bed, str]:
+    """The bed for ``scn`` and a note of where it came from (module docstring).
+
+    ``path`` (or ``[bed] file``) names a bed file: read and checked if it exists, else written once
+    prepared.  Without one, the user cache is used when ``[bed] cache`` is true."""
+    path = Path(path) if path is not None else bed_file_of(scn)
+    cached = cache_path(scn) if scn.bed.cache else None
+    for candidate, named in ((path, True), (cached, False)):
+        if candidate is not None and candidate.exists():
+            try:
+                bed = read_bed(candidate)
+                check_bed(bed, scn, candidate)
+            except BedFileError:
+                if named:
+                    raise
+                continue  # a stale or foreign cache entry: prepare anew
+            return bed, f"bed reused from {candidate}"
+        if named and candidate is not None:
+            break
+    t0 = wallclock.perf_counter()
+    bed = prepare_bed(scn, progress)
+    written = [str(write_bed(bed, target)) for target in (path, cached) if target is not None]
+    s = bed.statistics
+    note = (f"bed prepared in {wallclock.perf_counter() - t0:.1f} s (settled {s['settle_time'] * 1e3:.3g} "
+            f"ms); coordination {s['coordination']:.2f}, fraction {s['packing_fraction']:.3f}"
+            + (f"; saved to {', '.join(written)}" if written else ""))
+    return bed, note
+
+
+def grain_centroids(bed: Bed) -> np.ndarray:
+    """(g, 3) mean element position of each grain [m]."""
+    g = bed.grain_count
+    counts = np.bincount(bed.grain, minlength=g).astype(float)
+    return np.column_stack([np.bincount(bed.grain, weights=bed.x[:, a], minlength=g) / counts
+                            for a in range(3)])
+
+
+__all__ = ["bed_key", "cache_path", "prepare_bed", "obtain_bed", "check_bed", "add_container",
+           "bond_order_map", "grain_centroids", "BedPreparationError", "BedFileError"]

@@ -1,0 +1,107 @@
+"""The bed's capacity: a prepared bed crushed quasi-statically by a piston at a constant slow speed.
+
+The piston of the scenario is driven at a prescribed speed v [m/s] (downward) instead of its load
+table, from its start on the highest element, and the bed's reaction on it is recorded against the
+piston's travel until a given fraction of the bonds has broken (or a travel limit).  The loads at
+which the first bond, 1 % and 10 % of the bonds have broken characterise the bed; the impact load
+of a scenario is then set relative to them (docs/physics.md section 5, AMENDED).  A load that does
+not depend on v (compare two speeds) is quasi-static; what remains of a dependence is the strain
+rate factor of eq. 8, which the model keeps at any speed.
+"""
+from __future__ import annotations
+
+import math
+import time as wallclock
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..geometry.bed import Bed
+from .build import build_simulation
+from .schema import Scenario
+
+#: Fractions of broken bonds at which the capacity reports the load.
+LEVELS = (("first break", 0.0), ("1 % broken", 0.01), ("10 % broken", 0.10))
+
+
+@dataclass
+class CapacityCurve:
+    """One quasi-static crush: piston travel [m], reaction [N], broken-bond fraction, time [s]."""
+
+    speed: float
+    travel: np.ndarray
+    reaction: np.ndarray
+    broken_fraction: np.ndarray
+    time: np.ndarray
+    bonds: int
+    wall_time: float
+    steps: int
+    loads: dict = field(default_factory=dict)
+    travels: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        return {"speed_m_s": self.speed, "bonds": self.bonds, "steps": self.steps,
+                "wall_time_s": self.wall_time,
+                "load_N": dict(self.loads), "travel_m": dict(self.travels),
+                "peak_reaction_N": float(np.max(self.reaction)) if len(self.reaction) else 0.0}
+
+
+def _levels(curve: CapacityCurve) -> None:
+    """The reaction [N] (the largest so far, the bed's strength up to there) and travel [m] at the
+    sample where each fraction of :data:`LEVELS` is first exceeded (nan if never)."""
+    peak = np.maximum.accumulate(curve.reaction) if len(curve.reaction) else curve.reaction
+    for name, level in LEVELS:
+        hit = np.flatnonzero(curve.broken_fraction > level)
+        curve.loads[name] = float(peak[hit[0]]) if hit.size else math.nan
+        curve.travels[name] = float(curve.travel[hit[0]]) if hit.size else math.nan
+
+
+def velocity_driven(scn: Scenario, speed: float) -> Scenario:
+    """``scn`` with its piston driven down at ``speed`` [m/s] (a constant prescribed velocity)."""
+    piston = scn.piston.model_copy(update={"drive": "velocity", "table": [[0.0, float(speed)]],
+                                           "file": None})
+    out = scn.model_copy(update={"piston": piston})
+    out._source, out._raw = scn._source, scn._raw
+    out._load = (np.array([0.0]), np.array([float(speed)]))
+    return out
+
+
+def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
+          max_travel: float | None = None, samples_per_mm: float = 200.0,
+          progress: Optional[Callable[[object, float, float], None]] = None) -> CapacityCurve:
+    """Crush the prepared ``bed`` of ``scn`` at ``speed`` [m/s] until ``until_broken`` of its bonds
+    are broken or the piston has travelled ``max_travel`` [m] (default: a fifth of the bed's
+    height); ``progress(sim, travel, max_travel)`` is called at every sample."""
+    setup = build_simulation(velocity_driven(scn, speed), bed=bed)
+    sim = setup.simulation
+    z0 = setup.piston_start
+    max_travel = 0.2 * z0 if max_travel is None else float(max_travel)
+    every = max(1, int(round(1e-3 / samples_per_mm / speed / sim.dt)))
+    # the bed's upward push on the piston plate [N] (the engine's reaction is along the plate's
+    # normal, which points down into the bed)
+    travel, reaction, broken, times = [0.0], [-sim.piston.reaction], [0.0], [0.0]
+    n_bonds = max(sim.bonds.count, 1)
+    t0 = wallclock.perf_counter()
+    while travel[-1] < max_travel and broken[-1] < until_broken:
+        sim.step(every)
+        travel.append(z0 - float(sim.walls.point[setup.piston_wall, 2]))
+        reaction.append(-sim.piston.reaction)
+        broken.append(sim.broken_bond_count / n_bonds)
+        times.append(sim.time)
+        if progress is not None:
+            progress(sim, travel[-1], max_travel)
+    curve = CapacityCurve(float(speed), np.array(travel), np.array(reaction), np.array(broken),
+                          np.array(times), sim.bonds.count, wallclock.perf_counter() - t0,
+                          sim.step_count)
+    _levels(curve)
+    return curve
+
+
+def speed_dependence(curves: list[CapacityCurve]) -> dict:
+    """Relative spread (max - min) / mean of each level's load over the speeds."""
+    out = {}
+    for name, _ in LEVELS:
+        loads = np.array([c.loads[name] for c in curves])
+        out[name] = float(np.ptp(loads) / np.mean(loads)) if np.all(np.isfinite(loads)) else math.nan
+    return out

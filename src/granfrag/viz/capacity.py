@@ -1,0 +1,41 @@
+"""The capacity figure: the bed's reaction against piston travel in a quasi-static crush, one curve
+per piston speed, with the loads at the first broken bond and at 1 % and 10 % of the bonds broken."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+MARKERS = {"first break": "o", "1 % broken": "s", "10 % broken": "^"}
+
+
+def plot_capacity(curves, path, title: str = "") -> None:
+    """Reaction [N] and broken-bond fraction [%] against piston travel [mm]; written atomically."""
+    fig, (a, b) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    for c in curves:
+        line, = a.plot(c.travel * 1e3, c.reaction, lw=1.2, label=f"piston at {c.speed:g} m/s")
+        b.plot(c.travel * 1e3, c.broken_fraction * 100.0, lw=1.2, color=line.get_color())
+        for name, marker in MARKERS.items():
+            if np.isfinite(c.loads.get(name, np.nan)):
+                a.plot(c.travels[name] * 1e3, c.loads[name], marker, color=line.get_color(),
+                       mfc="white", ms=7)
+    for name, marker in MARKERS.items():
+        a.plot([], [], marker, color="0.3", mfc="white", label=name)
+    a.set_ylabel("bed reaction on the piston [N]")
+    a.set_title(("bed capacity" + (f": {title}" if title else "")), fontsize="medium")
+    a.legend(fontsize="small")
+    a.grid(alpha=0.3)
+    b.set_ylabel("bonds broken [%]")
+    b.set_xlabel("piston travel [mm]")
+    b.grid(alpha=0.3)
+    fig.tight_layout()
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)

@@ -1,0 +1,151 @@
+"""A prepared bed is a bed (docs/physics.md sections 5 and 7): settled clusters resting on each
+other and on the floor, at rest, carrying their weight, with no bond broken or much loaded; saved
+and read back bit for bit; refused for another scenario; the piston starting on the highest element.
+
+The reduced bed: 10 grains of 13 elements (R/r = 3) in a 20 mm cylinder, ordered layers of 7 and 3,
+with friction 0.5 between elements and with the walls: on frictionless walls a bottom layer with room
+to spread slides and spins for seconds before it jams, a slow test of nothing more.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from scenarios import TINY_BED
+
+import granfrag as gf
+from granfrag.geometry.bed import BedFileError, read_bed, write_bed
+from granfrag.geometry.settle import cluster_extent, drop_clusters, grain_contacts
+from granfrag.scenario import parse_scenario
+from granfrag.scenario.bed import check_bed, obtain_bed, prepare_bed
+
+REDUCED = (TINY_BED.replace("count = 4", "count = 10")
+           .replace("diameter = 14e-3", "diameter = 20e-3")
+           .replace("prepare = false    # the clusters as packed: these tests are about outputs, not beds",
+                    "cache = false") + """
+[contact]
+friction = 0.5
+[container.bottom]
+friction = 0.5
+[container.cylinder]
+friction = 0.5
+[piston]
+mass = 0.01
+table = [[0.0, 0.0], [1e-3, 50.0]]
+[run]
+duration = 1e-4
+""")
+
+
+def scenario(text: str = REDUCED):
+    return parse_scenario(tomllib.loads(text))
+
+
+@pytest.fixture(scope="module")
+def prepared():
+    scn = scenario()
+    return scn, prepare_bed(scn)
+
+
+def test_cluster_extent_and_drop_by_hand():
+    """R_ext = max|c| + r; two single elements (clusters of one) fall onto the floor and onto each
+    other: the upper one, 1.2 r off the axis of the lower, stops at a height sqrt(4 - 1.44) r above it."""
+    assert cluster_extent(np.array([[0.0, 0.0, 0.0], [0.0, 2.0, 0.0]]), 1.0) == 3.0
+    r = 1.0
+    x = np.array([[0.0, 0.0, 5.0], [1.2, 0.0, 9.0]])
+    moved, drops = drop_clusters(x, np.array([0, 1]), np.array([1, 1]), r)
+    assert moved[0, 2] == pytest.approx(r)
+    assert moved[1, 2] == pytest.approx(r + math.sqrt(4.0 - 1.44))
+    assert drops.tolist() == pytest.approx([4.0, 9.0 - r - math.sqrt(4.0 - 1.44)])
+
+
+def test_every_grain_touches_a_neighbour_or_a_wall(prepared):
+    scn, bed = prepared
+    sim = gf.build_simulation(scn, bed=bed).simulation
+    pairs, walls = grain_contacts(sim)
+    touching = np.zeros(scn.grains.count, dtype=bool)
+    touching[pairs.ravel()] = True
+    assert np.all(touching | (walls != 0)), bed.statistics
+    assert bed.statistics["loose_grains"] == 0
+    assert bed.statistics["coordination"] > 1.0  # the top layer rests on the bottom one
+
+
+def test_bed_is_at_rest_and_its_contacts_carry_the_weight(prepared):
+    """At rest the floor carries the whole weight M g (the walls are frictionless, so the cylinder
+    carries none), within 2 %; the kinetic energy left is below 1e-6 M g R."""
+    scn, bed = prepared
+    s = bed.statistics
+    assert s["max_speed"] < scn.bed.settle_speed
+    assert s["floor_force_ratio"] == pytest.approx(1.0, abs=0.02)
+    mass = 2500 * 4 / 3 * math.pi * (3e-3) ** 3 * scn.grains.count
+    assert s["kinetic_energy"] < 1e-6 * mass * 9.81 * 3e-3
+    assert s["max_overlap"] < 0.05
+
+
+def test_preparation_breaks_no_bond_and_loads_them_lightly(prepared):
+    _, bed = prepared
+    assert bed.statistics["broken_bonds"] == 0
+    assert bed.statistics["bond_load_ratio"] < 0.1
+
+
+def test_piston_starts_touching_the_highest_element(prepared):
+    scn, bed = prepared
+    setup = gf.build_simulation(scn, bed=bed)
+    top = float(np.max(bed.x[:, 2])) + scn.grains.element_radius
+    assert setup.piston_start == top
+    assert setup.simulation.walls.point[setup.piston_wall, 2] == top
+    gap = scenario(REDUCED.replace("mass = 0.01", "mass = 0.01\ngap = 1e-3"))
+    assert gf.build_simulation(gap, bed=bed).piston_start == pytest.approx(top + 1e-3, abs=1e-15)
+
+
+def test_bed_file_round_trips_bit_for_bit_and_runs_the_same(prepared, tmp_path):
+    scn, bed = prepared
+    back = read_bed(write_bed(bed, tmp_path / "bed.h5"))
+    assert back.same_bits(bed) and back.statistics == bed.statistics
+    runs = []
+    for b in (bed, back):
+        sim = gf.build_simulation(scn, bed=b).simulation
+        sim.step(300)
+        runs.append((sim.elements.x.copy(), sim.elements.v.copy(), sim.bonds.shear.copy()))
+    for a, b in zip(*runs):
+        assert np.array_equal(a, b)
+
+
+def test_a_bed_for_another_scenario_is_refused(prepared, tmp_path):
+    scn, bed = prepared
+    other = scenario(REDUCED.replace("density = 2500", "density = 2600"))
+    with pytest.raises(BedFileError, match=r"material\.density = 2500\.0 in the bed file, 2600\.0"):
+        check_bed(bed, other, "bed.h5")
+    path = write_bed(bed, tmp_path / "bed.h5")
+    with pytest.raises(BedFileError, match="material.density"):
+        obtain_bed(other, path)
+
+
+def test_a_saved_bed_is_reused(prepared, tmp_path, monkeypatch):
+    """A run naming an existing bed file reads it instead of preparing (seconds, not minutes)."""
+    scn, bed = prepared
+    path = write_bed(bed, tmp_path / "bed.h5")
+    monkeypatch.setattr("granfrag.scenario.bed.prepare_bed",
+                        lambda *a, **k: pytest.fail("prepared again"))
+    again, note = obtain_bed(scn, path)
+    assert again.same_bits(bed) and "reused" in note
+
+
+def test_capacity_is_the_same_at_two_slow_speeds(prepared):
+    """The quasi-static crush of the reduced bed at 0.04 and 0.08 m/s: the load at the first broken
+    bond agrees within 10 % (what remains is eq. 8's rate factor, a few per cent per doubling of the
+    rate), and the bed carries it only after the piston has closed the bed's gaps.  (The 1 % level
+    is 4 of the bed's 360 bonds, a count of single failures here; ``granfrag capacity`` compares it
+    on a full bed.)"""
+    from granfrag.scenario.capacity import crush, speed_dependence
+
+    scn, bed = prepared
+    curves = [crush(scn, bed, v, until_broken=0.005, max_travel=0.6 * bed.top) for v in (0.04, 0.08)]
+    spread = speed_dependence(curves)
+    assert spread["first break"] < 0.10, (spread, [c.loads for c in curves])
+    for c in curves:
+        assert c.loads["first break"] > 10.0  # N: far above the bed's weight (0.07 N)
+        assert c.travels["first break"] > 0.0
+        assert c.reaction[0] < 0.01 * c.loads["first break"]
