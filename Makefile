@@ -16,7 +16,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 demo: $(STAMP)
-	$(BIN)/granfrag run examples/quick.toml -o demo_output
+	$(BIN)/granfrag run examples/quick.toml -o demo_output --overwrite
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_step.py
