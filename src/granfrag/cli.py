@@ -414,6 +414,7 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     the load at the first broken bond and at 1 % and 10 % of the bonds broken."""
     import json
 
+    from .io.atomic import write_text
     from .io.progress import Reporter, SimulationProgress
     from .scenario.capacity import LEVELS, crush, speed_dependence
     from .viz.capacity import plot_capacity
@@ -447,10 +448,10 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     for c in curves:
         rows += [f"{c.speed:.9g},{a:.9g},{b:.9g},{f:.9g},{t:.9g}"
                  for a, b, f, t in zip(c.travel, c.reaction, c.broken_fraction, c.time)]
-    _write_text(out / "capacity.csv", "\n".join(rows) + "\n")
+    write_text(out / "capacity.csv", "\n".join(rows) + "\n")
     summary = {"scenario": str(file), "curves": [c.summary() for c in curves],
                "speed_spread": spread}
-    _write_text(out / "capacity.json", json.dumps(summary, indent=2) + "\n")
+    write_text(out / "capacity.json", json.dumps(summary, indent=2) + "\n")
     plot_capacity(curves, out / "capacity.png", title=scn.title)
     table = Table(title=f"{file}: bed capacity", show_header=True)
     table.add_column("level")
@@ -465,15 +466,6 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
         table.add_row(name, *cells, f"{spread[name]:.1%}")
     console.print(table)
     console.print(f"outputs in {out}/", highlight=False)
-
-
-def _write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (a temporary file renamed over it)."""
-    import os
-
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 @app.command(cls=_Command)

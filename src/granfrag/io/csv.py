@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 from pathlib import Path
+
+from .atomic import write_text
 
 
 class SeriesCSV:
@@ -36,7 +37,7 @@ class SeriesCSV:
         """Write the file if rows were added since the last write."""
         if self._written == len(self.lines):
             return
-        _atomic_text(self.path, _line(self.columns) + "".join(self.lines))
+        write_text(self.path, _line(self.columns) + "".join(self.lines))
         self._written = len(self.lines)
 
 
@@ -44,17 +45,6 @@ def _line(cells) -> str:
     buf = io.StringIO()
     csv.writer(buf).writerow(cells)
     return buf.getvalue()
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        with open(tmp, "w", newline="", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _fmt(v) -> str:
@@ -67,7 +57,7 @@ def write_table(path, columns: list[str], rows) -> None:
     """Write ``rows`` (sequences in ``columns`` order) to ``path`` atomically."""
     lines = [_line(columns)]
     lines += [_line([v if isinstance(v, str) else _fmt(v) for v in r]) for r in rows]
-    _atomic_text(Path(path), "".join(lines))
+    write_text(Path(path), "".join(lines))
 
 
 def read_csv(path) -> tuple[list[str], list[list[str]]]:

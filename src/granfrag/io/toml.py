@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import json
 import math
-import os
-from pathlib import Path
+
+from .atomic import write_text
 
 
 def _value(v) -> str:
@@ -57,7 +57,4 @@ def dumps(data: dict) -> str:
 
 def write(path, data: dict) -> None:
     """Write ``data`` as TOML to ``path`` atomically (temporary file + rename)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(dumps(data))
-    os.replace(tmp, path)
+    write_text(path, dumps(data))

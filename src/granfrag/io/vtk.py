@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import base64
 import math
-import os
-from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
+
+from .atomic import write_text
 
 _TYPES = {np.dtype("float64"): "Float64", np.dtype("float32"): "Float32",
           np.dtype("int64"): "Int64", np.dtype("int32"): "Int32", np.dtype("uint8"): "UInt8",
@@ -42,13 +42,6 @@ def _array(name: str, a: np.ndarray) -> str:
     comps = 1 if a.ndim == 1 else a.shape[1]
     return (f'<DataArray type="{_TYPES[a.dtype]}" Name={quoteattr(name)} '
             f'NumberOfComponents="{comps}" format="binary">{_encode(a)}</DataArray>')
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def write_vtp(path, points, point_data: dict | None = None, polys=None, field_data: dict | None = None) -> None:
@@ -94,7 +87,7 @@ def write_vtp(path, points, point_data: dict | None = None, polys=None, field_da
         offs = np.cumsum([len(p) for p in polys]).astype(np.int64)
     parts.append(f"<{cells}>{_array('connectivity', conn)}{_array('offsets', offs)}</{cells}>")
     parts += ["</Piece>", "</PolyData>", "</VTKFile>", ""]
-    _atomic_write(path, "\n".join(parts))
+    write_text(path, "\n".join(parts))
 
 
 def cylinder_surface(radius: float, z0: float, z1: float, segments: int = 48):
@@ -122,7 +115,7 @@ def write_pvd(path, entries) -> None:
     lines += [f'<DataSet timestep="{t:.9g}" group="" part="{part}" file={quoteattr(str(f))}/>'
               for t, part, f in entries]
     lines += ["</Collection>", "</VTKFile>", ""]
-    _atomic_write(path, "\n".join(lines))
+    write_text(path, "\n".join(lines))
 
 
 def read_pvd(path) -> list[tuple[float, int, str]]:

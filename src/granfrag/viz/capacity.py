@@ -2,14 +2,11 @@
 per piston speed, with the loads at the first broken bond and at 1 % and 10 % of the bonds broken."""
 from __future__ import annotations
 
-import os
-from pathlib import Path
+import numpy as np
 
-import matplotlib
+from .save import save_figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402  (the Agg backend is chosen in .save)
 
 MARKERS = {"first break": "o", "1 % broken": "s", "10 % broken": "^"}
 
@@ -34,8 +31,4 @@ def plot_capacity(curves, path, title: str = "") -> None:
     b.set_xlabel("piston travel [mm]")
     b.grid(alpha=0.3)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
+    save_figure(fig, path, dpi=110)
