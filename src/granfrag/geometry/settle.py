@@ -31,6 +31,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from ..engine.energies import kinetic_energy
 from ..engine.state import BOND_TAN_PHI
 
 
@@ -108,11 +109,6 @@ class SettleResult:
     converged: bool
 
 
-def _kinetic_energy(el) -> float:
-    return 0.5 * float(np.dot(el.mass, np.einsum("ij,ij->i", el.v, el.v))
-                       + np.dot(el.inertia, np.einsum("ij,ij->i", el.w, el.w)))
-
-
 def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0.0,
                          quiet_time: float = 2.0e-3, check_steps: int = 25,
                          progress: Optional[Callable[[object, float, float], None]] = None
@@ -134,7 +130,7 @@ def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0
     settled faster.)"""
     t0 = wallclock.perf_counter()
     el = sim.elements
-    previous = _kinetic_energy(el)
+    previous = sum(kinetic_energy(el))
     quiet_since, resets, window_max, vmax = sim.time, 0, 0.0, math.inf
     next_report = sim.time
     while sim.time < max_time:
@@ -144,7 +140,7 @@ def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0
             quiet_since, window_max = sim.time, 0.0
         else:
             window_max = max(window_max, vmax)
-        energy = _kinetic_energy(el)
+        energy = sum(kinetic_energy(el))
         if energy < previous:
             el.v[:] = 0.0
             el.w[:] = 0.0
@@ -211,8 +207,6 @@ def bed_statistics(sim, grain_radius: float, cylinder_radius: float, floor_wall:
     top = float(np.max(el.x[:, 2] + el.radius))
     weight = float(el.mass.sum() * np.linalg.norm(sim.gravity))
     floor = float(sim.walls.force[:, floor_wall, 2].sum())
-    kin_t = 0.5 * float(np.sum(el.mass * np.einsum("ij,ij->i", el.v, el.v)))
-    kin_r = 0.5 * float(np.sum(el.inertia * np.einsum("ij,ij->i", el.w, el.w)))
     return {
         "grains": g,
         "coordination": float(per_grain.mean()) if g else 0.0,
@@ -222,7 +216,7 @@ def bed_statistics(sim, grain_radius: float, cylinder_radius: float, floor_wall:
         / (math.pi * cylinder_radius ** 2 * top),
         "bed_top": top,
         "floor_force_ratio": floor / weight if weight > 0 else math.nan,
-        "kinetic_energy": kin_t + kin_r,
+        "kinetic_energy": sum(kinetic_energy(el)),
         "max_speed": float(np.sqrt(np.max(np.einsum("ij,ij->i", el.v, el.v)))),
         "max_overlap": sim.largest_overlap()[0],
         "bond_load_ratio": bond_load_ratio(sim),
