@@ -1,0 +1,29 @@
+"""Small breaking beds built with the low-level builder, shared by the physics tests."""
+from __future__ import annotations
+
+import granfrag as gf
+from granfrag.geometry import add_grains
+from granfrag.geometry.packing import lattice_packing
+
+
+def breaking_bed(drive: str = "velocity"):
+    """8 grains of 57 elements (R = 2 mm, r = 0.4 mm) with weak bonds (F_t0 = 2 N) in ordered layers
+    in a 13 mm steel cylinder, under a piston 2 mm above the highest grain centre: driven down at
+    5 m/s (``drive = "velocity"``) or by a load rising to 200 N over 0.1 ms (``"force"``).
+    ``max_overlap`` is 1 r: these beds check bookkeeping, not contact validity."""
+    law = gf.BondLaw(stiffness="elastic", young_modulus=1e9, poisson_ratio=0.2,
+                     tensile_strength=2.0, compressive_strength=6.0, cohesion=3.0)
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, -9.81),
+                         contact=gf.ContactLaw(restitution=0.5, friction=0.1))
+    mat = b.add_material(gf.Material(1e9, 0.2, 2500.0))
+    packing = lattice_packing(8, 2e-3, 6.5e-3)
+    add_grains(b, packing.centres, 2e-3, 0.4e-3, mat, law, seed=7)
+    steel = gf.Material(200e9, 0.3, 7800.0)
+    b.add_plane((0, 0, 0), (0, 0, 1), steel)
+    b.add_cylinder(6.5e-3, steel, friction=0.2)
+    top = b.add_plane((0, 0, packing.centres[:, 2].max() + 2e-3), (0, 0, -1), steel)
+    if drive == "velocity":
+        b.set_piston(top, 0.01, [0.0], [5.0], mode="velocity")
+    else:  # a load rising to 200 N over 0.1 ms
+        b.set_piston(top, 0.01, [0.0, 1e-4], [0.0, 200.0], mode="force")
+    return b.build(dt="auto", max_overlap=1.0)
