@@ -98,7 +98,7 @@ def stage_times(sim, repeats: int = 20) -> dict:
     def gather(walls):
         return forces.gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated,
                              p.incidence_start, p.incidence_pair, p.incidence_sign, p.force, p.nxf,
-                             p.power, *walls, sim.gravity, 0.0, kt_model, kt_const, 0.0, 0.0)
+                             p.power, *walls, sim.gravity, 0.0, kt_model, kt_const, 0.0, 0.0, False, x)
 
     out = {
         "integration": _best_of(lambda: integrator.kick_drift(

@@ -333,17 +333,43 @@ def _wall_contact(k, wi, x, v, w, vp, wp, radius, mass, material, kind, point, n
     return True, fx, fy, fz, nx, ny, nz, pw
 
 
+@njit(cache=True, inline="always")
+def kick_drift_element(k, x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, wp):
+    """integrator.kick_drift for element k (here so that :func:`gather` can make it too); returns
+    its |x_k - x_ref_k|^2 [m^2]."""
+    a = h / mass[k]
+    b = h / inertia[k]
+    d2 = 0.0
+    for c in range(3):
+        v[k, c] += a * f[k, c]
+        w[k, c] += b * t[k, c]
+        vp[k, c] = v[k, c] + h * vp[k, c]
+        wp[k, c] = w[k, c] + h * wp[k, c]
+        x[k, c] += dt * v[k, c]
+        e = x[k, c] - reference_x[k, c]
+        d2 += e * e
+    return d2
+
+
 @njit(cache=True, parallel=True)
 def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, pinc_start, pinc_index,
            pinc_sign, pforce, pnxf, pair_power, kind, point, normal, wall_radius, velocity, e_star,
            g_star, friction, alpha, history, wforce, touching, gravity, local_damping, kt_model,
-           kt_const, dt, h):
+           kt_const, dt, h, drift, reference_x):
     """Complete each element's force and torque (its bonds are already in f, t): its contact pairs
     in a fixed order, its walls, gravity and optional Cundall local damping; accumulate its
     dissipated energy, then apply the closing half-kick v += h f/m, w += h T/I (h = 0: none).
     ``vp``, ``wp`` are read for the wall dashpots, then receive the acceleration without local
-    damping (see integrator.kick_drift)."""
+    damping (see integrator.kick_drift).
+
+    With ``drift`` each element then makes at once the next step's opening kick and drift
+    (:func:`kick_drift_element`, displacement from ``reference_x``): one parallel region a
+    step instead of two.  An element's gather reads and writes its own rows only (the pair forces
+    are complete), and its kick and drift need its own force only, so every element goes through
+    the same operations as with the two kernels one after the other: the same bits.  Returns
+    max_k |x_k - x_ref_k|^2 [m^2] after that drift (0 without it)."""
     n_walls = kind.shape[0]
+    d2max = 0.0
     for k in prange(x.shape[0]):
         r = radius[k]
         fx = f[k, 0] + mass[k] * gravity[0]
@@ -419,3 +445,7 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
             w[k, 0] += c * tx
             w[k, 1] += c * ty
             w[k, 2] += c * tz
+        if drift:
+            d2max = max(d2max, kick_drift_element(k, x, v, w, f, t, mass, inertia, h, dt,
+                                                  reference_x, vp, wp))
+    return d2max

@@ -10,13 +10,18 @@ Spring increments v_t dt use the half-step velocity, the centred difference (x(t
 the dashpots use the velocity predicted at t + dt, v(t + dt/2) + dt/2 a(t), which kick_drift
 writes beside it (see :mod:`granfrag.physics.contact` for why).  Many steps run inside one compiled call; it returns to
 Python only when the neighbour list must be rebuilt or the chunk is done.
+
+Every parallel kernel is a region whose fork-join costs a thread wake-up where idle threads sleep
+(OMP_WAIT_POLICY=passive, granfrag.threads), so within a compiled chunk the gather of one step
+and the kick and drift of the next run as one region (forces.gather with drift): element by element the
+same operations, so the same bits.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
 
-from .forces import bond_forces, contact_forces, gather
+from .forces import bond_forces, contact_forces, gather, kick_drift_element
 
 PISTON_FORCE = 0
 PISTON_VELOCITY = 1
@@ -33,18 +38,8 @@ def kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, wp):
     Returns max_k |x_k - x_ref_k|^2 [m^2], the displacement since the last neighbour build."""
     d2max = 0.0
     for k in prange(x.shape[0]):
-        a = h / mass[k]
-        b = h / inertia[k]
-        d2 = 0.0
-        for c in range(3):
-            v[k, c] += a * f[k, c]
-            w[k, c] += b * t[k, c]
-            vp[k, c] = v[k, c] + h * vp[k, c]
-            wp[k, c] = w[k, c] + h * wp[k, c]
-            x[k, c] += dt * v[k, c]
-            e = x[k, c] - reference_x[k, c]
-            d2 += e * e
-        d2max = max(d2max, d2)
+        d2max = max(d2max, kick_drift_element(k, x, v, w, f, t, mass, inertia, h, dt,
+                                              reference_x, vp, wp))
     return d2max
 
 
@@ -120,6 +115,18 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
     Returns the number of bonds that broke.  ``piston_io`` receives [reaction along the piston
     normal [N], net force on the piston [N]] (its third entry is the load's work, see _move_walls).
     """
+    x = elements[0]
+    broken, _ = _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston,
+                                 piston_io, gravity, local_damping, contact, False, x)
+    return broken
+
+
+@njit(cache=True)
+def _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston, piston_io,
+                     gravity, local_damping, contact, drift, reference_x):
+    """:func:`evaluate_forces`; with ``drift`` the gather also makes the next step's opening
+    kick and drift (see :func:`~.forces.gather`).  Returns (bonds broken, max_k |x_k - x_ref_k|^2
+    [m^2] after that drift, 0 without it)."""
     x, v, w, f, t, radius, mass, inertia, material, dissipated, vp, wp = elements
     pair_i, pair_j, history, pforce, pnxf, ppower, inc_start, inc_index, inc_sign = pairs
     (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
@@ -134,10 +141,11 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
                          clusters[3], e_star, g_star, alpha, mu, kt_model, kt_const, time, dt)
     contact_forces(x, v, w, vp, wp, radius, mass, material, pair_i, pair_j, history, pforce, pnxf, ppower,
                    e_star, g_star, alpha, mu, kt_model, kt_const, dt)
-    gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, inc_start, inc_index,
-           inc_sign, pforce, pnxf, ppower, w_kind, w_point, w_normal, w_radius, w_velocity,
-           w_e_star, w_g_star, w_friction, w_alpha, w_history, w_force, w_touching, gravity,
-           local_damping, kt_model, kt_const, dt, h)
+    moved2 = gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated,
+                    inc_start, inc_index, inc_sign, pforce, pnxf, ppower, w_kind, w_point,
+                    w_normal, w_radius, w_velocity, w_e_star, w_g_star, w_friction, w_alpha,
+                    w_history, w_force, w_touching, gravity, local_damping, kt_model, kt_const, dt,
+                    h, drift, reference_x)
     wall, p_mass, mode, times, values = piston
     _wall_work(x.shape[0], w_kind, w_velocity, w_force, w_touching, w_work,
                wall if mode == PISTON_FORCE else -1, dt)
@@ -155,7 +163,7 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
         load = interpolate(times, values, time) if mode == PISTON_FORCE else 0.0
         piston_io[0] = reaction
         piston_io[1] = load + reaction + weight
-    return broken
+    return broken, moved2
 
 
 @njit(cache=True)
@@ -201,18 +209,29 @@ def advance(n_steps, resume, time, dt, skin, elements, bonds, clusters, pairs,
     """
     x, v, w, f, t, radius, mass, inertia, material, dissipated, vp, wp = elements
     h = 0.5 * dt
+    # the opening kick and drift of a step is made by the gather of the step before
+    # (forces.gather with drift) whenever both are in this call: one parallel region a step fewer
+    drifted = False
+    moved2 = 0.0
     if resume:
-        counters[0] += evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
-                                       piston, piston_io, gravity, local_damping, contact)
+        drifted = n_steps > 0
+        broken, moved2 = _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
+                                          piston, piston_io, gravity, local_damping, contact,
+                                          drifted, reference_x)
+        counters[0] += broken
         _piston_half_kick(walls, piston, piston_io, h)
     for s in range(n_steps):
         _piston_half_kick(walls, piston, piston_io, h)
-        moved2 = kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, wp)
+        if not drifted:
+            moved2 = kick_drift(x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, wp)
         _move_walls(walls, piston, piston_io, time, dt)
         time += dt
         if moved2 > 0.25 * skin * skin and two_largest_displacements(x, reference_x) > skin:
             return s + 1, time, True
-        counters[0] += evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
-                                       piston, piston_io, gravity, local_damping, contact)
+        drifted = s + 1 < n_steps
+        broken, moved2 = _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
+                                          piston, piston_io, gravity, local_damping, contact,
+                                          drifted, reference_x)
+        counters[0] += broken
         _piston_half_kick(walls, piston, piston_io, h)
     return n_steps, time, False
