@@ -94,11 +94,13 @@ def stage_times(sim, repeats: int = 20) -> dict:
              wa.friction, wa.alpha, wa.history, wa.force, wa.touching)
     no_walls = tuple(a[:0] for a in walls[:9]) + (np.zeros((n, 0, 3)), np.zeros((n, 0, 3)),
                                                    np.zeros(n, dtype=np.int64))
+    no_pairs = (p.i[:0], p.j[:0], p.history[:0], p.force[:0], p.nxf[:0], p.power[:0])
 
     def gather(walls):
         return forces.gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated,
                              p.incidence_start, p.incidence_pair, p.incidence_sign, p.force, p.nxf,
-                             p.power, *walls, sim.gravity, 0.0, kt_model, kt_const, 0.0, 0.0, False, x)
+                             p.power, *walls, sim.gravity, 0.0, kt_model, kt_const, 0.0, 0.0,
+                             False, x)
 
     out = {
         "integration": _best_of(lambda: integrator.kick_drift(
@@ -108,7 +110,7 @@ def stage_times(sim, repeats: int = 20) -> dict:
             b.constants, b.rate_table, b.shear, b.intact, b.break_time, b.break_mode, b.break_fn,
             b.break_fs, b.force, b.break_energy, c.element_start, c.element_index, c.bond_start,
             c.phase_start, e_star, g_star,
-            alpha, mu, kt_model, kt_const, sim.time, 0.0), repeats),
+            alpha, mu, kt_model, kt_const, sim.time, 0.0, *no_pairs), repeats),
         "contacts": _best_of(lambda: forces.contact_forces(
             x, v, w, vp, wp, radius, mass, material, p.i, p.j, p.history, p.force, p.nxf, p.power,
             e_star, g_star, alpha, mu, kt_model, kt_const, 0.0), repeats),

@@ -114,9 +114,16 @@ def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
 def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, bj, d0, kind, constants,
                 rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force,
                 break_energy, element_start, element_index, bond_start, phase_start, e_star, g_star,
-                alpha, mu, kt_model, kt_const, time, dt):
+                alpha, mu, kt_model, kt_const, time, dt, pair_i, pair_j, phistory, pforce, pnxf,
+                ppower):
     """Zero the force and torque of every element, then add the spring forces of the intact bonds,
     check their failure (docs/physics.md sections 2-3), and add the contact forces of broken ones.
+
+    The unbonded contact pairs ``pair_i``, ``pair_j`` (:func:`contact_forces`, with their
+    ``phistory``, ``pforce``, ``pnxf``, ``ppower``) are evaluated in the same parallel region,
+    spread over the units of phase 0 in proportion to their count: one fork-join a step fewer.
+    A pair writes its own rows only and reads no array the bonds write, so the result is the same
+    bits as the two kernels one after the other.
 
     Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
     sums its bonds in stored order.  A cluster too large for one thread comes as slabs and the
@@ -127,10 +134,25 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
     unpacked from a tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside
     a prange loop.)"""
     broken = 0
+    n_pairs = pair_i.shape[0]
+    n_first = max(phase_start[1] - phase_start[0], 1)
     # phases run one after another (clusters.py); the body keeps its indentation so that this
     # change stays apart from edits of the bond law below (re-indent once those are merged)
     for phase in range(phase_start.shape[0] - 1):
       for cluster in prange(phase_start[phase], phase_start[phase + 1]):  # noqa: E111
+        if phase == 0:  # this unit's share of the contact pairs
+            u = cluster - phase_start[0]
+            for p in range(n_pairs * u // n_first, n_pairs * (u + 1) // n_first):
+                fx, fy, fz, mx, my, mz, pw = _element_contact(
+                    pair_i[p], pair_j[p], x, v, w, vp, wp, radius, mass, material, e_star,
+                    g_star, alpha, mu, kt_model, kt_const, phistory, p, pforce, dt)
+                pforce[p, 0] = fx
+                pforce[p, 1] = fy
+                pforce[p, 2] = fz
+                pnxf[p, 0] = mx
+                pnxf[p, 1] = my
+                pnxf[p, 2] = mz
+                ppower[p] = pw
         for q in range(element_start[cluster], element_start[cluster + 1]):
             k = element_index[q]
             for a in range(3):

@@ -3,25 +3,27 @@
 One step (Allen & Tildesley 2017, 3.2.1; rotation of spheres needs no orientation):
 
     kick_drift (half-kick, drift, displacement check) -> [refresh neighbours once the two largest
-    displacements add up to more than the skin] -> bond_forces -> contact_forces -> gather (walls, sum, closing half-kick)
-    -> piston reaction and half-kick
+    displacements add up to more than the skin] -> bond_forces (with the contact pairs) -> gather
+    (walls, sum, closing half-kick) -> piston reaction and half-kick
 
 Spring increments v_t dt use the half-step velocity, the centred difference (x(t+dt) - x(t))/dt;
 the dashpots use the velocity predicted at t + dt, v(t + dt/2) + dt/2 a(t), which kick_drift
-writes beside it (see :mod:`granfrag.physics.contact` for why).  Many steps run inside one compiled call; it returns to
-Python only when the neighbour list must be rebuilt or the chunk is done.
+writes beside it (see :mod:`granfrag.physics.contact` for why).  Many steps run inside one
+compiled call; it returns to Python only when the neighbour list must be rebuilt or the chunk is
+done.
 
 Every parallel kernel is a region whose fork-join costs a thread wake-up where idle threads sleep
-(OMP_WAIT_POLICY=passive, granfrag.threads), so within a compiled chunk the gather of one step
-and the kick and drift of the next run as one region (forces.gather with drift): element by element the
-same operations, so the same bits.
+(OMP_WAIT_POLICY=passive, see granfrag.threads: about 75 us a region on the 2-core test VM), so a
+step runs two regions, not four: the bond pass takes the unbonded contact pairs along, and within
+a compiled chunk the gather of one step makes the kick and drift of the next (forces.gather with
+``drift``).  Element by element and pair by pair the operations are the same, so are the bits.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
 
-from .forces import bond_forces, contact_forces, gather, kick_drift_element
+from .forces import bond_forces, gather, kick_drift_element
 
 PISTON_FORCE = 0
 PISTON_VELOCITY = 1
@@ -138,9 +140,8 @@ def _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, pisto
     broken = bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, bj, d0, kind,
                          constants, rate_table, shear, intact, break_time, break_mode, break_fn,
                          break_fs, bforce, break_energy, clusters[0], clusters[1], clusters[2],
-                         clusters[3], e_star, g_star, alpha, mu, kt_model, kt_const, time, dt)
-    contact_forces(x, v, w, vp, wp, radius, mass, material, pair_i, pair_j, history, pforce, pnxf, ppower,
-                   e_star, g_star, alpha, mu, kt_model, kt_const, dt)
+                         clusters[3], e_star, g_star, alpha, mu, kt_model, kt_const, time, dt,
+                         pair_i, pair_j, history, pforce, pnxf, ppower)  # and the contact pairs
     moved2 = gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated,
                     inc_start, inc_index, inc_sign, pforce, pnxf, ppower, w_kind, w_point,
                     w_normal, w_radius, w_velocity, w_e_star, w_g_star, w_friction, w_alpha,
