@@ -160,13 +160,14 @@ class Simulation:
                 use, k = self._governor.next_slice(remaining)
                 numba.set_num_threads(use)
                 t0 = time.perf_counter()
-                self._step(k)
+                self._step(k, check=False)  # checked once below, not every slice (0.3 ms)
                 self._governor.record(use, k, time.perf_counter() - t0)
                 remaining -= k
         finally:
             numba.set_num_threads(threads)
+        self._check_sane()
 
-    def _step(self, remaining: int) -> None:
+    def _step(self, remaining: int, check: bool = True) -> None:
         while remaining > 0 or self._pending:
             self._counters[0] = 0
             done, self.time, rebuild = advance(
@@ -183,7 +184,8 @@ class Simulation:
                 self._check_sane()
                 self._rebuild()
         self.piston.reaction = float(self._piston_io[0])
-        self._check_sane()
+        if check:
+            self._check_sane()
 
     def run(self, steps: int | None = None, until: float | None = None,
             observers: Sequence[Callable[["Simulation"], None]] = (), every: int = 0,
