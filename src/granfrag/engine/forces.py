@@ -277,7 +277,9 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
 def contact_forces(x, v, w, vp, wp, radius, mass, material, pair_i, pair_j, history, force, nxf, power,
                    e_star, g_star, alpha, mu, kt_model, kt_const, dt):
     """Hertz-Mindlin forces of every listed (unbonded) pair that overlaps; tangential history is
-    dropped when a contact opens.  Stores the force on j, n x force and the dissipated power [W]."""
+    dropped when a contact opens.  Stores the force on j, n x force and the dissipated power [W].
+    (The time step evaluates the pairs inside :func:`bond_forces`, in the same parallel region;
+    this kernel does the same on its own, e.g. to time the stage.)"""
     for p in prange(pair_i.shape[0]):
         fx, fy, fz, mx, my, mz, pw = _element_contact(pair_i[p], pair_j[p], x, v, w, vp, wp, radius,
                                                       mass, material, e_star, g_star, alpha, mu,
