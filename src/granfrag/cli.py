@@ -184,6 +184,7 @@ def _build(file: Path, scn, reporter, err, bed_file: Optional[Path] = None, **kw
     with EXIT_SCENARIO and a one-line message."""
     from .geometry.bed import BedFileError
     from .geometry.packing import PackingError
+    from .geometry.settle import rms_speed
     from .io.progress import SimulationProgress
     from .scenario import ScenarioError, build_simulation, grain_centres
     from .scenario.bed import BedPreparationError
@@ -191,9 +192,10 @@ def _build(file: Path, scn, reporter, err, bed_file: Optional[Path] = None, **kw
     try:
         if scn.bed.prepare:
             b = scn.bed
-            with reporter.phase("preparing the bed", total=b.settle_time, bound=True) as phase:
+            with reporter.phase("preparing the bed", total=2.0 * b.settle_time, bound=True) as phase:
                 settling = SimulationProgress(phase, extra=lambda s: {
-                    "max speed": f"{_max_speed(s)} (at rest below {b.settle_speed:g})"})
+                    "rms speed": f"{rms_speed(s.elements):.3g} m/s (at rest below "
+                                 f"{b.settle_speed:g})"})
                 return build_simulation(scn, bed_file=bed_file, progress=settling, **kwargs)
         p = scn.packing
         if p.kind == "poured":

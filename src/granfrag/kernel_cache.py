@@ -18,8 +18,9 @@ import os
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
-#: Sub-packages that hold compiled kernels (editing the CLI or the output code keeps the cache).
-KERNEL_PACKAGES = ("engine", "physics", "analysis", "geometry")
+#: Sub-packages that hold compiled kernels, or constants frozen into them (editing the CLI, the
+#: output code or geometry/, which only calls kernels and is imported by none, keeps the cache).
+KERNEL_PACKAGES = ("engine", "physics", "analysis")
 
 
 def source_fingerprint(package: Path = PACKAGE) -> str:

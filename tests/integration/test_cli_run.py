@@ -107,6 +107,24 @@ def test_grains_csv_and_run_json(run_dir):
     assert info["threading"]["in_use"] == info["threading"]["threading_layer"]  # issue 13
 
 
+def test_layers_csv_counts_the_breaks_per_third(run_dir):
+    """layers.csv: at a sixth, ..., six sixths of the 300 us run, the three thirds hold the 4 grains
+    and all their bonds, and their broken bonds add up to the failures recorded by then."""
+    header, rows = read_csv(run_dir / "layers.csv")
+    col = {name: header.index(name) for name in header}
+    with h5py.File(run_dir / "results.h5") as f:
+        break_times = f["breaks/time"][:]
+    times = sorted({float(r[col["time_s"]]) for r in rows})
+    assert times == pytest.approx([k * 3e-4 / 6 for k in range(1, 7)])
+    for t in times:
+        at = [r for r in rows if float(r[col["time_s"]]) == t]
+        assert [r[col["layer"]] for r in at] == ["bottom", "middle", "top"]
+        assert sum(int(r[col["grains"]]) for r in at) == 4
+        assert sum(int(r[col["bonds"]]) for r in at) == 4 * 36
+        assert sum(int(r[col["broken_bonds"]]) for r in at) == int(np.sum(break_times <= t))
+    assert sum(int(r[col["broken_bonds"]]) for r in rows if float(r[col["time_s"]]) == times[-1]) > 0
+
+
 def test_python_api(tmp_path):
     """gf.load_scenario + gf.build_simulation give the CLI's bed: 4 x 13 elements, the piston
     plane on the top of the highest element (piston.gap = 0)."""

@@ -63,7 +63,7 @@ def test_overwrite_clears_the_previous_run(first):
     out = first / "out"
     res = _run(first / "csv.toml", "-o", out, "--overwrite")
     assert res.exit_code == 0, res.output
-    assert sorted(_files(out)) == ["grains.csv", "run.json", "timeseries.csv"]
+    assert sorted(_files(out)) == ["grains.csv", "layers.csv", "run.json", "timeseries.csv"]
     assert json.loads((out / "run.json").read_text())["title"] == "short"
 
 

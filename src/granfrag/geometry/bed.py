@@ -21,7 +21,7 @@ import h5py
 import numpy as np
 
 BED_FORMAT = "granfrag-bed"
-BED_VERSION = 1
+BED_VERSION = 2
 
 #: Array fields of :class:`Bed`, in the order they are stored.
 ARRAYS = ("x", "v", "w", "grain", "rotations", "rest_length", "bond_shear", "pair_i", "pair_j",

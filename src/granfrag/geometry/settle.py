@@ -32,7 +32,10 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..engine.energies import kinetic_energy
-from ..engine.state import BOND_TAN_PHI
+from ..engine.state import (BOND_CN, BOND_COHESION, BOND_COHESION_FLOOR, BOND_COMPRESSIVE,
+                            BOND_COMPRESSIVE_FLOOR, BOND_CS, BOND_KN, BOND_KS, BOND_TAN_PHI,
+                            BOND_TENSILE, BOND_TENSILE_FLOOR)
+from ..engine.timestep import SAFE_FRACTION
 
 
 def cluster_extent(template: np.ndarray, element_radius: float) -> float:
@@ -98,8 +101,9 @@ def drop_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, element_r
 
 @dataclass
 class SettleResult:
-    """How a settle ended: simulated time [s], steps, the fastest element [m/s] over the last
-    quiet window, velocity resets by kinetic damping, wall time [s], whether it came to rest."""
+    """How a settle ended: simulated time [s], steps, the largest root-mean-square speed [m/s]
+    over the last quiet window, velocity resets by kinetic damping, wall time [s], whether it
+    came to rest."""
 
     time: float
     steps: int
@@ -109,39 +113,48 @@ class SettleResult:
     converged: bool
 
 
+def rms_speed(el) -> float:
+    """Root-mean-square speed of the elements [m/s], sqrt(2 T / M) with T their kinetic energy
+    (translation and spin) and M their mass."""
+    return math.sqrt(2.0 * sum(kinetic_energy(el)) / float(el.mass.sum()))
+
+
 def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0.0,
                          quiet_time: float = 2.0e-3, check_steps: int = 25,
+                         kinetic_damping: bool = False,
                          progress: Optional[Callable[[object, float, float], None]] = None
                          ) -> SettleResult:
-    """Step ``sim`` to static equilibrium by dynamic relaxation with kinetic damping.
+    """Step ``sim`` until the bed is at rest: its root-mean-square speed (:func:`rms_speed`) has
+    stayed below ``speed`` [m/s] at every check (every ``check_steps`` steps) over the last
+    ``quiet_time`` [s], after at least ``min_time`` [s]; at the latest at ``max_time`` [s].
+    ``progress(sim, time, max_time)`` is called about every 0.2 ms of simulated time.
 
-    Every ``check_steps`` steps the kinetic energy is compared with the previous check; when it has
-    fallen, the system has just passed a peak of kinetic energy and every velocity and spin is set
-    to zero (Cundall's kinetic damping, as in dynamic relaxation: Cundall 1976; Underwood 1983),
-    which drains the energy of the slow rigid motions of whole clusters (toppling, rocking) that
-    Cundall's local damping, proportional to the unbalanced force, barely touches.  The bed is at
-    rest once every element has stayed slower than ``speed`` [m/s] at every check over the last
-    ``quiet_time`` [s] (an unbalanced cluster starting from rest exceeds it well within that time),
-    after at least ``min_time`` [s]; at the latest at ``max_time`` [s].  ``progress(sim, time,
-    max_time)`` is called about every 0.2 ms of simulated time.
+    The criterion is on the energy of the whole bed, not on its fastest element: a bed whose
+    kinetic energy is below (1/2) M speed^2 cannot move its mass by more than speed x quiet_time
+    over the window, while a lone grain rolling off the free surface (which, with a Coulomb
+    friction of 0.1, takes tens of ms to find its pocket) would hold back a criterion on the
+    fastest element long after the bed that carries the load is still.  The fastest element is
+    reported (:func:`bed_statistics`).
 
-    (Zeroing per grain, when that grain's energy falls, was tried: it stops grains while their
-    neighbours still push them, and neither a 10-grain nor a 30-grain bed on frictionless walls
-    settled faster.)"""
+    ``kinetic_damping``: while the bed is not quiet, every velocity and spin is zeroed whenever
+    the kinetic energy fell since the previous check (Cundall's kinetic damping for dynamic
+    relaxation: Cundall 1976; Underwood 1983), which drains the bed's elastic oscillations in a
+    few quarter periods where local damping takes many periods.  No reset happens once the speed
+    is below ``speed``, so the quiet window is one the bed keeps by itself."""
     t0 = wallclock.perf_counter()
     el = sim.elements
     previous = sum(kinetic_energy(el))
-    quiet_since, resets, window_max, vmax = sim.time, 0, 0.0, math.inf
+    quiet_since, resets, window_max, rms = sim.time, 0, 0.0, math.inf
     next_report = sim.time
     while sim.time < max_time:
         sim.step(check_steps)
-        vmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", el.v, el.v))))
-        if vmax >= speed:
+        energy = sum(kinetic_energy(el))
+        rms = math.sqrt(2.0 * energy / float(el.mass.sum()))
+        if rms >= speed:
             quiet_since, window_max = sim.time, 0.0
         else:
-            window_max = max(window_max, vmax)
-        energy = sum(kinetic_energy(el))
-        if energy < previous:
+            window_max = max(window_max, rms)
+        if kinetic_damping and energy < previous and rms >= speed:
             el.v[:] = 0.0
             el.w[:] = 0.0
             resets += 1
@@ -153,8 +166,164 @@ def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0
         if sim.time >= min_time and sim.time - quiet_since >= quiet_time:
             return SettleResult(sim.time, sim.step_count, window_max, resets,
                                 wallclock.perf_counter() - t0, True)
-    return SettleResult(sim.time, sim.step_count, vmax, resets, wallclock.perf_counter() - t0,
+    return SettleResult(sim.time, sim.step_count, rms, resets, wallclock.perf_counter() - t0,
                         False)
+
+
+class BondHold:
+    """Hold every bond of a simulation unbreakable (its strengths and their floors times 1e12) until
+    :meth:`release`, which puts the exact strengths back.
+
+    A bed is settled with its bonds held, as a bonded-particle model installs its bonds only once
+    the assembly is at rest (Potyondy & Cundall 2004): the fast path to rest (softened springs
+    stiffened again, velocities zeroed) has transients that a bed set down gently would not have.
+    What is kept is judged at rest with the real strengths (:func:`bond_load_ratio`)."""
+
+    COLUMNS = (BOND_TENSILE, BOND_COMPRESSIVE, BOND_COHESION, BOND_TENSILE_FLOOR,
+               BOND_COMPRESSIVE_FLOOR, BOND_COHESION_FLOOR)
+
+    def __init__(self, sim):
+        self.sim = sim
+        self.strengths = sim.bonds.constants[:, self.COLUMNS].copy()
+        sim.bonds.constants[:, self.COLUMNS] = self.strengths * 1.0e12
+
+    def release(self) -> None:
+        self.sim.bonds.constants[:, self.COLUMNS] = self.strengths
+
+
+class Softening:
+    """Soften a simulation's springs in place for a preparation, and put back its exact values.
+
+    ``set(factor, gravity_factor)`` divides the Hertz-Mindlin moduli E*, G* of every element pair
+    and wall by ``factor`` and the bond springs and dashpots by the bond factor
+    S = max(1, factor (dt_R / dt_b)^2), which keeps the bonds' period above the softened contacts'
+    Rayleigh time, so that dt = SAFE_FRACTION dt_R sqrt(factor) is stable; gravity is multiplied
+    by ``gravity_factor``.  The ratio of the settling time under gravity to the contact time grows
+    as sqrt(stiffness), so a bed softened 10 times settles in sqrt(10) times fewer steps; the
+    static equilibrium of the real model is then reached from the softened one by
+    :meth:`restore` and a final settle (docs/physics.md section 5).  ``restore()`` puts back the
+    moduli, bond constants, gravity and dt bit for bit."""
+
+    def __init__(self, sim):
+        self.sim = sim
+        self.e_star, self.g_star = (t.copy() for t in sim.contact_tables)
+        self.wall_e, self.wall_g = sim.walls.e_star.copy(), sim.walls.g_star.copy()
+        self.bond_constants = sim.bonds.constants.copy()
+        self.gravity, self.dt = sim.gravity.copy(), sim.dt
+        limits = sim.limits
+        self.ratio = (limits.rayleigh / limits.bond) ** 2 if math.isfinite(limits.bond) else 0.0
+
+    def bond_factor(self, factor: float) -> float:
+        """The bond factor S that goes with a contact factor (class docstring)."""
+        return max(1.0, float(factor) * self.ratio)
+
+    def set(self, factor: float, gravity_factor: float = 1.0,
+            bond_factor: Optional[float] = None) -> None:
+        """Soften contacts by ``factor`` and bonds by ``bond_factor`` (default
+        :meth:`bond_factor`), gravity times ``gravity_factor``; dt the stable one for them."""
+        sim, factor = self.sim, float(factor)
+        e_star, g_star = sim.contact_tables
+        e_star[...] = self.e_star / factor
+        g_star[...] = self.g_star / factor
+        sim.walls.e_star[...] = self.wall_e / factor
+        sim.walls.g_star[...] = self.wall_g / factor
+        bond_factor = self.bond_factor(factor) if bond_factor is None else float(bond_factor)
+        for column in (BOND_KN, BOND_KS, BOND_CN, BOND_CS):
+            sim.bonds.constants[:, column] = self.bond_constants[:, column] / bond_factor
+        sim.gravity = self.gravity * float(gravity_factor)
+        limits = sim.limits
+        sim.dt = SAFE_FRACTION * min(limits.rayleigh * math.sqrt(factor),
+                                     limits.bond * math.sqrt(bond_factor))
+
+    def restore(self) -> None:
+        sim = self.sim
+        e_star, g_star = sim.contact_tables
+        e_star[...], g_star[...] = self.e_star, self.g_star
+        sim.walls.e_star[...], sim.walls.g_star[...] = self.wall_e, self.wall_g
+        sim.bonds.constants[...] = self.bond_constants
+        sim.gravity, sim.dt = self.gravity.copy(), self.dt
+
+
+def _kinetic_damping_steps(sim, steps: int, previous: float, check_steps: int) -> tuple[float, int]:
+    """Step ``steps`` steps, zeroing every velocity at each check where the kinetic energy fell
+    (a peak just passed); returns the last energy and the number of resets."""
+    el, resets, done = sim.elements, 0, 0
+    while done < steps:
+        k = min(check_steps, steps - done)
+        sim.step(k)
+        done += k
+        energy = sum(kinetic_energy(el))
+        if energy < previous:
+            el.v[:] = 0.0
+            el.w[:] = 0.0
+            resets += 1
+            energy = 0.0
+        previous = energy
+    return previous, resets
+
+
+@dataclass
+class CompactionResult:
+    """How the softened compaction ended: simulated time [s], steps, resets, the sinking of the
+    bed's centre of mass over the last window [m], wall time [s], and whether it stopped sinking."""
+
+    time: float
+    steps: int
+    resets: int
+    sinking: float
+    wall_time: float
+    converged: bool
+
+
+def compact_softened(sim, softening: Softening, factor: float, gravity_factor: float,
+                     max_time: float, min_time: float = 1.0e-2, window: float = 5.0e-3,
+                     sink: float = 5.0e-3, ramp_stages: int = 10, ramp_time: float = 2.0e-3,
+                     check_steps: int = 25,
+                     progress: Optional[Callable[[object, float, float], None]] = None
+                     ) -> CompactionResult:
+    """Let a bed compact under ``gravity_factor`` g with springs softened by ``factor``
+    (:class:`Softening`), no local damping and kinetic damping, until its centre of mass moves less
+    than ``sink`` element radii over each of two windows of ``window`` [s] in a row (after
+    ``min_time``; at the latest at ``max_time``); then bring stiffness and gravity back to the model's in ``ramp_stages``
+    geometric stages of ``ramp_time`` each (with the simulation's local damping), and restore the
+    exact values.  The fastest settling is the loose bed's collapse, a fall of millimetres driven
+    by gravity: softening makes its steps larger, more gravity makes it shorter, and neither is
+    left in the bed once restored.  ``progress(sim, time, max_time)`` is called about every ms."""
+    t0 = wallclock.perf_counter()
+    el, r = sim.elements, float(np.min(sim.elements.radius))
+    local = sim.local_damping
+    mass = el.mass / el.mass.sum()
+    start = sim.time
+    softening.set(factor, gravity_factor)
+    sim.local_damping = 0.0
+    heights = [(sim.time, float(mass @ el.x[:, 2]))]
+    energy, resets, converged = sum(kinetic_energy(el)), 0, False
+    sinking = math.inf
+    chunk = max(check_steps, int(round(1.0e-3 / sim.dt / check_steps)) * check_steps)
+    while sim.time - start < max_time:
+        energy, n = _kinetic_damping_steps(sim, chunk, energy, check_steps)
+        resets += n
+        heights.append((sim.time, float(mass @ el.x[:, 2])))
+        if progress is not None:
+            progress(sim, sim.time - start, max_time)
+        past = [z for t, z in heights if t <= sim.time - window]
+        older = [z for t, z in heights if t <= sim.time - 2.0 * window]
+        if older and sim.time - start >= min_time:
+            sinking = past[-1] - heights[-1][1]
+            if max(abs(sinking), abs(older[-1] - past[-1])) < sink * r:
+                converged = True  # two windows in a row, so a rebound is not taken for rest
+                break
+    sim.local_damping = local
+    bond_factor = softening.bond_factor(factor)
+    for stage in range(1, ramp_stages + 1):
+        left = 1.0 - stage / ramp_stages  # geometric in the stiffness, linear in gravity
+        softening.set(factor ** left, 1.0 + (gravity_factor - 1.0) * left, bond_factor ** left)
+        energy, n = _kinetic_damping_steps(sim, max(1, int(ramp_time / sim.dt)), energy,
+                                           check_steps)
+        resets += n
+    softening.restore()
+    return CompactionResult(sim.time - start, sim.step_count, resets, sinking,
+                            wallclock.perf_counter() - t0, converged)
 
 
 def grain_contacts(sim) -> tuple[np.ndarray, np.ndarray]:
@@ -197,7 +366,7 @@ def bed_statistics(sim, grain_radius: float, cylinder_radius: float, floor_wall:
     touching a wall; ``loose_grains``: grains touching neither; ``packing_fraction``:
     g 4/3 pi R^3 / (pi R_c^2 z_top), z_top the top of the highest element; ``floor_force_ratio``:
     the floor's vertical force over the bed's weight (1 when the contacts carry the weight at rest);
-    ``kinetic_energy`` [J]; ``max_speed`` [m/s]; ``max_overlap`` (over r); ``bond_load_ratio``.
+    ``kinetic_energy`` [J]; ``max_speed`` (the fastest element) and ``rms_speed`` [m/s]; ``max_overlap`` (over r); ``bond_load_ratio``.
     """
     el = sim.elements
     pairs, wall_touch = grain_contacts(sim)
@@ -218,6 +387,7 @@ def bed_statistics(sim, grain_radius: float, cylinder_radius: float, floor_wall:
         "floor_force_ratio": floor / weight if weight > 0 else math.nan,
         "kinetic_energy": sum(kinetic_energy(el)),
         "max_speed": float(np.sqrt(np.max(np.einsum("ij,ij->i", el.v, el.v)))),
+        "rms_speed": rms_speed(el),
         "max_overlap": sim.largest_overlap()[0],
         "bond_load_ratio": bond_load_ratio(sim),
         "broken_bonds": int(np.count_nonzero(sim.bonds.intact == 0)),

@@ -44,7 +44,7 @@ import numpy as np
 
 from .. import threads
 from ..analysis.fragments import analyse_fragments
-from ..analysis.layers import layer_of
+from ..analysis.layers import breakage_by_layer, layer_of
 from ..engine.energies import energies, kinetic_energy
 from ..engine.simulation import SimulationError
 from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
@@ -66,6 +66,8 @@ SERIES = [("time", "s"), ("load", "N"), ("piston_velocity", "m/s"), ("piston_z",
           ("released", "J"), ("energy_error", "J")]
 GRAIN_COLUMNS = ["grain", "x0_m", "y0_m", "z0_m", "layer", "elements", "bonds", "intact_fraction",
                  "fragments", "largest_fraction", "detached", "first_break_s", "broken_s"]
+LAYER_COLUMNS = ["time_s", "layer", "grains", "fragmented_grains", "bonds", "broken_bonds",
+                 "broken_fraction"]
 
 
 def versions() -> dict:
@@ -353,6 +355,20 @@ class Recorder:
                  int(rep.fragment_count[q]), rep.largest_fraction[q], int(rep.detached[q]),
                  self.first_break[q], self.broken_at[q]] for q in range(rep.grain_count)]
         write_table(self.out / "grains.csv", GRAIN_COLUMNS, rows)
+        self.write_layers_csv()
+
+    def write_layers_csv(self) -> None:
+        """layers.csv: broken bonds and fragmented grains per third of the bed at a sixth, two
+        sixths, ... of the run's duration (up to the time reached)."""
+        el, bonds = self.sim.elements, self.sim.bonds
+        times = [k * self.setup.scenario.run.duration / 6.0 for k in range(1, 7)]
+        times = [t for t in times if t <= self.sim.time + 0.5 * self.sim.dt]  # the nearest step
+        grain = el.grain[bonds.i]
+        own = grain >= 0
+        rows = breakage_by_layer(self.layers, grain[own], bonds.break_time[own], self.broken_at,
+                                 times)
+        write_table(self.out / "layers.csv", LAYER_COLUMNS, [[r[c] for c in LAYER_COLUMNS]
+                                                             for r in rows])
 
     def _frame(self) -> None:
         k = len(self.frames)

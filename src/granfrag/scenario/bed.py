@@ -26,7 +26,9 @@ from ..engine.builder import SystemBuilder
 from ..geometry.bed import BED_VERSION, Bed, BedFileError, key_differences, read_bed, write_bed
 from ..geometry.grains import add_grains
 from ..geometry.lattice import sphere_lattice
-from ..geometry.settle import bed_statistics, cluster_extent, drop_clusters, settle_until_at_rest
+from ..geometry.separate import separate_clusters
+from ..geometry.settle import (BondHold, Softening, bed_statistics, cluster_extent, compact_softened,
+                               drop_clusters, settle_until_at_rest)
 from . import records
 from .packing import grain_centres
 from .schema import Scenario
@@ -78,6 +80,16 @@ def _preparation_builder(scn: Scenario, gravity) -> tuple[SystemBuilder, int]:
     return b, b.add_material(records.material_record(scn))
 
 
+def _frictionless(scn: Scenario) -> Scenario:
+    """``scn`` with frictionless contacts and walls, for the sphere pour that only places grains:
+    frictionless spheres pour densest, the closest start to the clusters' dense bed."""
+    c = scn.container
+    walls = {name: getattr(c, name).model_copy(update={"friction": 0.0})
+             for name in ("bottom", "cylinder")}
+    return scn.model_copy(update={"contact": scn.contact.model_copy(update={"friction": 0.0}),
+                                  "container": c.model_copy(update=walls)})
+
+
 def add_container(b: SystemBuilder, scn: Scenario) -> None:
     """The floor (wall 0, normal +z at z = 0) and the cylinder (wall 1) of ``[container]``."""
     c = scn.container
@@ -106,9 +118,10 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
     rest within ``bed.settle_time`` or its weight loads a bond beyond ``bed.max_bond_load``."""
     t_start = wallclock.perf_counter()
     g, bed_cfg = scn.grains, scn.bed
+    rc = scn.container.diameter / 2.0
     template = sphere_lattice(g.radius, g.element_radius, g.lattice)
     extent = cluster_extent(template, g.element_radius)
-    packing = grain_centres(scn, radius=extent)
+    packing = grain_centres(_frictionless(scn), radius=bed_cfg.pack_ratio * extent)
     law = records.bond_law(scn)
     # the clusters at the packed centres, with the orientations a run would give them
     scratch, mat = _preparation_builder(scn, scn.run.gravity)
@@ -116,7 +129,15 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                         lattice=g.lattice, orientation=g.orientation, seed=scn.run.seed,
                         element_density=g.element_density)
     x0 = np.concatenate(scratch._x)
-    x, drops = drop_clusters(x0, grains.first_element, grains.element_count, g.element_radius)
+    x, separation = separate_clusters(x0, grains.first_element, grains.element_count,
+                                      g.element_radius, rc)
+    if not separation.converged:
+        raise BedPreparationError(
+            "bed.pack_ratio", bed_cfg.pack_ratio,
+            f"the clusters packed as spheres of {bed_cfg.pack_ratio:g} x their extent are jammed "
+            f"(elements still overlap by {separation.max_overlap:.3g} r after "
+            f"{separation.iterations} separation passes); raise bed.pack_ratio towards 1")
+    x, drops = drop_clusters(x, grains.first_element, grains.element_count, g.element_radius)
     t = grains.template
     rest = np.linalg.norm(t[grains.template_pairs[:, 1]] - t[grains.template_pairs[:, 0]], axis=1)
     state = {"x": x, "v": np.zeros_like(x), "w": np.zeros_like(x),
@@ -128,30 +149,52 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
     add_container(b, scn)
     sim = b.build(dt="auto", local_damping=bed_cfg.settle_damping)
     sim.dt = sim.limits.stable_limit  # the largest step the engine accepts
-    result = settle_until_at_rest(sim, bed_cfg.settle_speed, bed_cfg.settle_time,
-                                  min_time=bed_cfg.min_time, quiet_time=bed_cfg.quiet_time,
-                                  progress=progress)
+    span = 2.0 * bed_cfg.settle_time  # compaction, then the settle of the model itself
+
+    def compacting(sim, t, _):
+        if progress is not None:
+            progress(sim, t, span)
+
+    hold = BondHold(sim)  # before Softening, whose restore() then keeps the bonds held
+    compaction = compact_softened(sim, Softening(sim), bed_cfg.softening,
+                                  bed_cfg.compaction_gravity, bed_cfg.settle_time,
+                                  progress=compacting)
+    t_model = sim.time
+
+    def settling(sim, t, _):
+        if progress is not None:
+            progress(sim, bed_cfg.settle_time + t - t_model, span)
+
+    result = settle_until_at_rest(sim, bed_cfg.settle_speed, t_model + bed_cfg.settle_time,
+                                  min_time=t_model + bed_cfg.min_time,
+                                  quiet_time=bed_cfg.quiet_time, kinetic_damping=True,
+                                  progress=settling)
+    hold.release()
     stats = bed_statistics(sim, g.radius, scn.container.diameter / 2.0)
     if not result.converged:
         raise BedPreparationError(
             "bed.settle_time", bed_cfg.settle_time,
-            f"the bed still moves at {result.max_speed:.3g} m/s > bed.settle_speed = "
-            f"{bed_cfg.settle_speed:g} m/s after {result.time:.4g} s; raise bed.settle_time or "
-            "bed.settle_damping")
-    if stats["broken_bonds"] or stats["bond_load_ratio"] > bed_cfg.max_bond_load:
+            f"the bed still moves at a root-mean-square speed of {result.max_speed:.3g} m/s > "
+            f"bed.settle_speed = {bed_cfg.settle_speed:g} m/s after {result.time:.4g} s; raise "
+            "bed.settle_time or bed.settle_damping")
+    if stats["bond_load_ratio"] > bed_cfg.max_bond_load:
         raise BedPreparationError(
             "bed.max_bond_load", bed_cfg.max_bond_load,
-            f"settling loads a bond to {stats['bond_load_ratio']:.3g} of its quasi-static strength "
-            f"({stats['broken_bonds']} broken): the bonds are too weak to carry the bed's weight")
+            f"at rest, the bed's weight loads a bond to {stats['bond_load_ratio']:.3g} of its "
+            "quasi-static strength: the bonds are too weak to carry the bed's weight")
     order = bond_order_map(grains.first_element, grains.template_pairs, sim.bonds)
     p = sim.pairs
     keep = np.any(p.history != 0.0, axis=1)
     walls = [0, 1]
     stats.update({
-        "cluster_extent": extent, "packed_fraction": packing.fraction,
-        "mean_drop": float(drops.mean()), "settle_time": result.time, "settle_steps": result.steps,
-        "settle_dt": sim.dt, "kinetic_damping_resets": result.resets, "wall_time": wallclock.perf_counter() - t_start,
-        "packing_note": packing.note})
+        "cluster_extent": extent, "packed_radius": bed_cfg.pack_ratio * extent,
+        "packed_fraction": packing.fraction, "separation_passes": separation.iterations,
+        "mean_separation_move": separation.mean_move, "mean_drop": float(drops.mean()),
+        "compaction_time": compaction.time, "compaction_wall_time": compaction.wall_time,
+        "compaction_converged": compaction.converged, "settle_time": result.time - t_model,
+        "settle_steps": result.steps, "settle_dt": sim.dt,
+        "kinetic_damping_resets": result.resets + compaction.resets,
+        "wall_time": wallclock.perf_counter() - t_start, "packing_note": packing.note})
     return Bed(x=sim.elements.x.copy(), v=sim.elements.v.copy(), w=sim.elements.w.copy(),
                grain=sim.elements.grain.copy(), rotations=grains.rotations.copy(),
                rest_length=sim.bonds.rest_length[order].copy(),

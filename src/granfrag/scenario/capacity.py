@@ -72,9 +72,12 @@ def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
           progress: Optional[Callable[[object, float, float], None]] = None) -> CapacityCurve:
     """Crush the prepared ``bed`` of ``scn`` at ``speed`` [m/s] until ``until_broken`` of its bonds
     are broken or the piston has travelled ``max_travel`` [m] (default: a fifth of the bed's
-    height); ``progress(sim, travel, max_travel)`` is called at every sample."""
+    height); ``progress(sim, travel, max_travel)`` is called at every sample.  The crush steps at the
+    largest time step the engine accepts (0.25 of the critical one), not at ``[run] dt``: a
+    quasi-static crush has no impact wave to resolve."""
     setup = build_simulation(velocity_driven(scn, speed), bed=bed)
     sim = setup.simulation
+    sim.dt = sim.limits.stable_limit  # quasi-static: no wave to resolve, dt need only be stable
     z0 = setup.piston_start
     max_travel = 0.2 * z0 if max_travel is None else float(max_travel)
     every = max(1, int(round(1e-3 / samples_per_mm / speed / sim.dt)))

@@ -135,9 +135,15 @@ class BedConfig(_Table):
                                             "packed spheres, as packed)")
     file: Optional[str] = Field(None, description="bed file to reuse, or to write once prepared")
     cache: bool = Field(True, description="keep prepared beds in the user cache folder")
+    pack_ratio: float = Field(0.9, gt=0.5, le=1, description="pour spheres of this fraction of "
+                              "the cluster's extent, then push the clusters apart (docs/physics.md 5)")
+    softening: float = Field(10.0, ge=1, le=1000, description="contact stiffness divided by this "
+                             "while the bed compacts (bonds as much as keeps dt stable)")
+    compaction_gravity: float = Field(1.0, ge=1, le=10, description="gravity while the bed "
+                                      "compacts, in multiples of [run] gravity")
     settle_damping: float = Field(0.3, ge=0, lt=1, description="Cundall local damping while settling")
-    settle_speed: float = Field(2.0e-3, gt=0, description="at rest once every element stays slower "
-                                "[m/s] over quiet_time")
+    settle_speed: float = Field(2.0e-3, gt=0, description="at rest once the elements' root-mean-"
+                                "square speed stays below this [m/s] over quiet_time")
     quiet_time: float = Field(2.0e-3, gt=0, description="[s]: see settle_speed")
     settle_time: float = Field(0.5, gt=0, description="most settling time [s]")
     min_time: float = Field(5.0e-3, ge=0, description="least settling time [s]")

@@ -1,0 +1,104 @@
+"""Pushing rigid clusters apart until no element of one overlaps an element of another or a wall.
+
+A bed of clusters packed as spheres of the cluster's full extent R_ext = max|c| + r is far looser
+than the clusters can pack: between its facets an hcp cluster's surface lies up to 0.25 R_ext
+inside that sphere, so neighbouring clusters nest into each other's hollows and such a bed sinks by
+a fifth of its height under gravity (docs/physics.md section 5).  Packing spheres of a smaller
+radius starts close to the dense bed, but then neighbouring clusters overlap where their corners
+meet.  :func:`separate_clusters` removes those overlaps by pure geometry, moving each cluster as a
+rigid body (translation only, orientations kept):
+
+    u_q = sum over overlapping pairs (a in q, b in p) of -(2r - |x_b - x_a|) / 2 * n_ab
+          + the push out of the floor and the cylinder,
+
+applied with an under-relaxation ``relax`` (a Jacobi iteration of the linear complementarity
+problem of non-penetration, as in the geometric packing methods of Jodrey & Tory 1985 and
+Lubachevsky & Stillinger 1990), until the deepest overlap is below ``tolerance`` r.  Candidate
+pairs come from a k-d tree (scipy) kept for as many iterations as the moves stay within its skin.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class Separation:
+    """How a separation ended: iterations, the deepest overlap left (over r), converged or not,
+    and the mean and largest rigid move of a cluster [m]."""
+
+    iterations: int
+    max_overlap: float
+    converged: bool
+    mean_move: float
+    max_move: float
+
+
+def separate_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, element_radius: float,
+                      cylinder_radius: float, floor: float = 0.0, tolerance: float = 1.0e-4,
+                      relax: float = 0.6, max_iterations: int = 5000
+                      ) -> tuple[np.ndarray, Separation]:
+    """Move rigid clusters apart until no two elements of different clusters, and no element and
+    the floor (z = ``floor``) or the cylinder wall (radius ``cylinder_radius`` about the z axis),
+    overlap by more than ``tolerance`` r (module docstring).
+
+    Parameters
+    ----------
+    x : (n, 3) float64
+        Element centres [m], grain-major: cluster q is ``first[q] : first[q] + count[q]``.
+    first, count : (g,) int64
+    element_radius : float
+        r [m] (equal elements).
+    cylinder_radius : float
+        Inner radius of the container [m].
+
+    Returns
+    -------
+    (x, Separation)
+        The moved centres (a copy) and how it ended.
+    """
+    x = np.array(x, dtype=float, copy=True)
+    r = float(element_radius)
+    first = np.asarray(first, dtype=np.int64)
+    count = np.asarray(count, dtype=np.int64)
+    g = len(first)
+    grain = np.repeat(np.arange(g), count)
+    start = x.copy()
+    skin = 0.5 * r
+    reference, pairs = None, None
+    worst = np.inf
+    for iteration in range(max_iterations + 1):
+        if reference is None or np.max(np.abs(x - reference)) > 0.5 * skin:
+            reference = x.copy()
+            found = cKDTree(x).query_pairs(2.0 * r + skin, output_type="ndarray")
+            pairs = found[grain[found[:, 0]] != grain[found[:, 1]]]
+        a, b = pairs[:, 0], pairs[:, 1]
+        d = x[b] - x[a]
+        dist = np.linalg.norm(d, axis=1)
+        depth = 2.0 * r - dist
+        hit = depth > 0.0
+        a, b, depth = a[hit], b[hit], depth[hit]
+        n = d[hit] / dist[hit, None]
+        push = np.zeros((g, 3))
+        np.add.at(push, grain[a], -0.5 * depth[:, None] * n)
+        np.add.at(push, grain[b], 0.5 * depth[:, None] * n)
+        below = np.maximum(floor + r - np.minimum.reduceat(x[:, 2], first), 0.0)
+        push[:, 2] += below
+        radial = np.hypot(x[:, 0], x[:, 1])
+        outside = radial + r - cylinder_radius
+        out = np.maximum(np.maximum.reduceat(outside, first), 0.0)
+        deepest = (outside == out[grain]) & (outside > 0.0)  # each cluster's farthest element
+        inward = np.zeros((g, 2))
+        np.add.at(inward, grain[deepest], x[deepest, :2] / radial[deepest, None])
+        norm = np.maximum(np.linalg.norm(inward, axis=1), 1e-300)
+        push[:, :2] -= out[:, None] * inward / norm[:, None]
+        worst = max(float(depth.max()) if len(depth) else 0.0, float(below.max()),
+                    float(out.max())) / r
+        if worst <= tolerance:
+            break
+        x += relax * push[grain]
+    moves = np.linalg.norm((x - start)[first], axis=1)
+    return x, Separation(iteration, worst, worst <= tolerance, float(moves.mean()),
+                         float(moves.max()))
