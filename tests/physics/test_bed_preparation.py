@@ -156,3 +156,21 @@ def test_capacity_is_the_same_at_two_slow_speeds():
         assert c.loads["first break"] > 10.0  # N: far above the bed's weight (8 mN)
         assert c.travels["first break"] > 0.0
         assert c.reaction[0] < 0.01 * c.loads["first break"]
+
+
+def test_bonds_the_weight_broke_start_the_run_broken(prepared):
+    """A bond saved broken in the bed (mode 1, tension) is broken at t = 0 of the run built from it,
+    with its mode and a break time of 0; every other bond is intact."""
+    import dataclasses
+
+    from granfrag.physics.bonds import MODE_TENSION
+    from granfrag.scenario.bed import bond_order_map
+
+    scn, bed = prepared
+    mode = bed.bond_mode.copy()
+    mode[7] = MODE_TENSION
+    setup = gf.build_simulation(scn, bed=dataclasses.replace(bed, bond_mode=mode))
+    b = setup.simulation.bonds
+    k = bond_order_map(setup.grains.first_element, setup.grains.template_pairs, b)[7]
+    assert b.intact[k] == 0 and b.break_mode[k] == MODE_TENSION and b.break_time[k] == 0.0
+    assert np.count_nonzero(b.intact == 0) == 1

@@ -24,8 +24,8 @@ BED_FORMAT = "granfrag-bed"
 BED_VERSION = 2
 
 #: Array fields of :class:`Bed`, in the order they are stored.
-ARRAYS = ("x", "v", "w", "grain", "rotations", "rest_length", "bond_shear", "pair_i", "pair_j",
-          "pair_history", "wall_history", "wall_touching")
+ARRAYS = ("x", "v", "w", "grain", "rotations", "rest_length", "bond_shear", "bond_mode", "pair_i",
+          "pair_j", "pair_history", "wall_history", "wall_touching")
 
 
 class BedFileError(ValueError):
@@ -48,6 +48,9 @@ class Bed:
         Bond rest lengths d0 [m], in add_grains order.
     bond_shear : (b, 3) float64
         Bond shear spring forces [N], same order.
+    bond_mode : (b,) int8
+        0 for an intact bond, else how the bed's own weight broke it (the engine's failure mode),
+        same order.
     pair_i, pair_j : (p,) int64; pair_history : (p, 3) float64
         Element contacts with a tangential spring [m] (i < j).
     wall_history : (n, k, 3) float64; wall_touching : (n,) int64
@@ -66,6 +69,7 @@ class Bed:
     rotations: np.ndarray
     rest_length: np.ndarray
     bond_shear: np.ndarray
+    bond_mode: np.ndarray
     pair_i: np.ndarray
     pair_j: np.ndarray
     pair_history: np.ndarray

@@ -160,6 +160,7 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                                   bed_cfg.compaction_gravity, bed_cfg.settle_time,
                                   progress=compacting)
     t_model = sim.time
+    hold.release()  # the bed's own weight may now break a bond, as it would in the loaded run
 
     def settling(sim, t, _):
         if progress is not None:
@@ -169,7 +170,6 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                                   min_time=t_model + bed_cfg.min_time,
                                   quiet_time=bed_cfg.quiet_time, kinetic_damping=True,
                                   progress=settling)
-    hold.release()
     stats = bed_statistics(sim, g.radius, scn.container.diameter / 2.0)
     if not result.converged:
         raise BedPreparationError(
@@ -177,6 +177,11 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
             f"the bed still moves at a root-mean-square speed of {result.max_speed:.3g} m/s > "
             f"bed.settle_speed = {bed_cfg.settle_speed:g} m/s after {result.time:.4g} s; raise "
             "bed.settle_time or bed.settle_damping")
+    if stats["broken_bonds"] > bed_cfg.max_broken * sim.bonds.count:
+        raise BedPreparationError(
+            "bed.max_broken", bed_cfg.max_broken,
+            f"at rest, the bed's own weight has broken {stats['broken_bonds']} of its "
+            f"{sim.bonds.count} bonds: the bonds are too weak to carry the bed's weight")
     if stats["bond_load_ratio"] > bed_cfg.max_bond_load:
         raise BedPreparationError(
             "bed.max_bond_load", bed_cfg.max_bond_load,
@@ -198,7 +203,9 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
     return Bed(x=sim.elements.x.copy(), v=sim.elements.v.copy(), w=sim.elements.w.copy(),
                grain=sim.elements.grain.copy(), rotations=grains.rotations.copy(),
                rest_length=sim.bonds.rest_length[order].copy(),
-               bond_shear=sim.bonds.shear[order].copy(), pair_i=p.i[keep].copy(),
+               bond_shear=sim.bonds.shear[order].copy(),
+               bond_mode=np.where(sim.bonds.intact[order] == 0, sim.bonds.break_mode[order],
+                                  0).astype(np.int8), pair_i=p.i[keep].copy(),
                pair_j=p.j[keep].copy(), pair_history=p.history[keep].copy(),
                wall_history=sim.walls.history[:, walls, :].copy(),
                wall_touching=sim.walls.touching.copy(), key=bed_key(scn), statistics=stats)

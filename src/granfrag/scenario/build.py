@@ -116,4 +116,8 @@ def build_simulation(scn: Scenario, packing: Packing | None = None, bed: Bed | N
         shear[order] = bed.bond_shear
         sim.restore_springs(shear, bed.pair_i, bed.pair_j, bed.pair_history, bed.wall_history,
                             bed.wall_touching, walls=[WALL_BOTTOM, WALL_CYLINDER])
+        broken = order[bed.bond_mode != 0]  # broken by the bed's own weight, before the load
+        sim.bonds.intact[broken] = 0
+        sim.bonds.break_mode[broken] = bed.bond_mode[bed.bond_mode != 0]
+        sim.bonds.break_time[broken] = 0.0
     return Setup(sim, scn, packing, grains, wall, z0, bed)

@@ -147,6 +147,8 @@ class BedConfig(_Table):
     quiet_time: float = Field(2.0e-3, gt=0, description="[s]: see settle_speed")
     settle_time: float = Field(0.5, gt=0, description="most settling time [s]")
     min_time: float = Field(5.0e-3, ge=0, description="least settling time [s]")
+    max_broken: float = Field(1.0e-4, ge=0, lt=1, description="refuse a bed whose own weight "
+                              "breaks more than this fraction of its bonds while it settles")
     max_bond_load: float = Field(0.5, gt=0, le=1, description="refuse a bed whose weight loads a "
                                  "bond beyond this fraction of its quasi-static strength")
 
