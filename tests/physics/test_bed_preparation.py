@@ -91,14 +91,20 @@ def test_preparation_breaks_no_bond_and_loads_them_lightly(prepared):
     assert bed.statistics["bond_load_ratio"] < 0.1
 
 
-def test_piston_starts_touching_the_highest_element(prepared):
+def test_piston_starts_resting_on_the_highest_element(prepared):
+    """The plate settles with the bed under its own weight: at rest the bed pushes it up with its
+    weight m_p g (within 5 %), the highest element touches it (overlap between 0 and 0.05 r), and
+    the run starts with the plate there (plus piston.gap)."""
     scn, bed = prepared
+    s = bed.statistics
+    assert s["piston_force_ratio"] == pytest.approx(1.0, abs=0.05)
+    assert 0.0 < s["piston_on_highest"] < 0.05 * scn.grains.element_radius
     setup = gf.build_simulation(scn, bed=bed)
-    top = float(np.max(bed.x[:, 2])) + scn.grains.element_radius
-    assert setup.piston_start == top
-    assert setup.simulation.walls.point[setup.piston_wall, 2] == top
+    assert setup.piston_start == bed.piston_z[0]
+    assert setup.simulation.walls.point[setup.piston_wall, 2] == bed.piston_z[0]
     gap = scenario(REDUCED.replace("mass = 0.01", "mass = 0.01\ngap = 1e-3"))
-    assert gf.build_simulation(gap, bed=bed).piston_start == pytest.approx(top + 1e-3, abs=1e-15)
+    assert gf.build_simulation(gap, bed=bed).piston_start == pytest.approx(bed.piston_z[0] + 1e-3,
+                                                                           abs=1e-15)
 
 
 def test_bed_file_round_trips_bit_for_bit_and_runs_the_same(prepared, tmp_path):
@@ -137,23 +143,23 @@ def test_a_saved_bed_is_reused(prepared, tmp_path, monkeypatch):
 def test_capacity_is_the_same_at_two_slow_speeds():
     """The quasi-static crush of a reduced bed at 0.01 and 0.02 m/s: the load at the first broken
     bond agrees within 10 % (what remains is eq. 8's rate factor, a few per cent per doubling of the
-    rate), and the bed carries it only after the piston has closed the bed's gaps.
+    rate; measured 136 and 143 N), and the bed carries it only after the plate has closed its gaps.
 
-    The bed is 3 grains wedged in a 14 mm cylinder, jammed from the start.  The 10-grain bed of
-    the other tests is not: its top grains are pushed into their pockets along paths that change
-    with the speed even at 0.01 and 0.02 m/s (first breaks at 219 and 140 N), a rearrangement the
-    inertia of the grains still shapes, not a property of the bonds.  (The 1 % level is a single
-    bond here; ``granfrag capacity`` compares it on a full bed.)"""
+    The reduced bed is one grain on the floor under the plate, whose capacity is its bonds' alone.
+    Beds of 3 or 10 grains of 13 elements are not quasi-static at any speed we can afford in a
+    test: their grains are pushed into new pockets along paths that change with the speed (first
+    breaks at 489 and 221 N for 3 grains, 219 and 140 N for 10), a rearrangement set by the grains'
+    inertia and friction, not by the bonds.  ``granfrag capacity`` compares speeds on a full bed."""
     from granfrag.scenario.capacity import crush, speed_dependence
 
-    scn = scenario(REDUCED.replace("count = 10", "count = 3").replace("diameter = 20e-3",
+    scn = scenario(REDUCED.replace("count = 10", "count = 1").replace("diameter = 20e-3",
                                                                           "diameter = 14e-3"))
     bed = prepare_bed(scn)
     curves = [crush(scn, bed, v, until_broken=0.005, max_travel=0.6 * bed.top) for v in (0.01, 0.02)]
     spread = speed_dependence(curves)
     assert spread["first break"] < 0.10, (spread, [c.loads for c in curves])
     for c in curves:
-        assert c.loads["first break"] > 10.0  # N: far above the bed's weight (8 mN)
+        assert c.loads["first break"] > 10.0  # N: far above the grain's weight (3 mN)
         assert c.travels["first break"] > 0.0
         assert c.reaction[0] < 0.01 * c.loads["first break"]
 

@@ -25,7 +25,7 @@ BED_VERSION = 2
 
 #: Array fields of :class:`Bed`, in the order they are stored.
 ARRAYS = ("x", "v", "w", "grain", "rotations", "rest_length", "bond_shear", "bond_mode", "pair_i",
-          "pair_j", "pair_history", "wall_history", "wall_touching")
+          "pair_j", "pair_history", "wall_history", "wall_touching", "piston_z")
 
 
 class BedFileError(ValueError):
@@ -55,7 +55,9 @@ class Bed:
         Element contacts with a tangential spring [m] (i < j).
     wall_history : (n, k, 3) float64; wall_touching : (n,) int64
         Element-wall tangential springs [m] and the bitmask of walls each element touches, for the
-        bed's k walls (floor and cylinder).
+        bed's k = 3 walls (floor, cylinder, piston plate).
+    piston_z : (1,) float64
+        Height of the piston plate resting on the bed under its own weight [m].
     key : dict
         The scenario keys the bed was made from (see ``granfrag.scenario.bed.bed_key``).
     statistics : dict
@@ -75,6 +77,7 @@ class Bed:
     pair_history: np.ndarray
     wall_history: np.ndarray
     wall_touching: np.ndarray
+    piston_z: np.ndarray
     key: dict = field(default_factory=dict)
     statistics: dict = field(default_factory=dict)
 

@@ -113,6 +113,23 @@ class SettleResult:
     converged: bool
 
 
+def _motion_energy(sim) -> float:
+    """Kinetic energy [J] of the elements and of a force-driven piston plate, if any."""
+    energy = sum(kinetic_energy(sim.elements))
+    piston = sim.piston
+    if piston is not None and piston.wall >= 0:
+        v = sim.walls.velocity[piston.wall]
+        energy += 0.5 * piston.mass * float(v @ v)
+    return energy
+
+
+def _stop_everything(sim) -> None:
+    """Zero every velocity and spin, the piston plate's too (a kinetic-damping reset)."""
+    sim.elements.v[:] = 0.0
+    sim.elements.w[:] = 0.0
+    sim.walls.velocity[:] = 0.0
+
+
 def rms_speed(el) -> float:
     """Root-mean-square speed of the elements [m/s], sqrt(2 T / M) with T their kinetic energy
     (translation and spin) and M their mass."""
@@ -143,20 +160,19 @@ def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0
     is below ``speed``, so the quiet window is one the bed keeps by itself."""
     t0 = wallclock.perf_counter()
     el = sim.elements
-    previous = sum(kinetic_energy(el))
+    previous = _motion_energy(sim)
     quiet_since, resets, window_max, rms = sim.time, 0, 0.0, math.inf
     next_report = sim.time
     while sim.time < max_time:
         sim.step(check_steps)
-        energy = sum(kinetic_energy(el))
-        rms = math.sqrt(2.0 * energy / float(el.mass.sum()))
+        energy = _motion_energy(sim)
+        rms = rms_speed(el)
         if rms >= speed:
             quiet_since, window_max = sim.time, 0.0
         else:
             window_max = max(window_max, rms)
         if kinetic_damping and energy < previous and rms >= speed:
-            el.v[:] = 0.0
-            el.w[:] = 0.0
+            _stop_everything(sim)
             resets += 1
             energy = 0.0
         previous = energy
@@ -252,10 +268,9 @@ def _kinetic_damping_steps(sim, steps: int, previous: float, check_steps: int) -
         k = min(check_steps, steps - done)
         sim.step(k)
         done += k
-        energy = sum(kinetic_energy(el))
+        energy = _motion_energy(sim)
         if energy < previous:
-            el.v[:] = 0.0
-            el.w[:] = 0.0
+            _stop_everything(sim)
             resets += 1
             energy = 0.0
         previous = energy
@@ -297,7 +312,7 @@ def compact_softened(sim, softening: Softening, factor: float, gravity_factor: f
     softening.set(factor, gravity_factor)
     sim.local_damping = 0.0
     heights = [(sim.time, float(mass @ el.x[:, 2]))]
-    energy, resets, converged = sum(kinetic_energy(el)), 0, False
+    energy, resets, converged = _motion_energy(sim), 0, False
     sinking = math.inf
     chunk = max(check_steps, int(round(1.0e-3 / sim.dt / check_steps)) * check_steps)
     while sim.time - start < max_time:
@@ -365,7 +380,8 @@ def bed_statistics(sim, grain_radius: float, cylinder_radius: float, floor_wall:
     ``coordination``: mean number of other grains each grain touches; ``wall_contacts``: grains
     touching a wall; ``loose_grains``: grains touching neither; ``packing_fraction``:
     g 4/3 pi R^3 / (pi R_c^2 z_top), z_top the top of the highest element; ``floor_force_ratio``:
-    the floor's vertical force over the bed's weight (1 when the contacts carry the weight at rest);
+    the floor's vertical force over the weight of the bed and of a piston plate resting on it (1
+    when the contacts carry the weight at rest);
     ``kinetic_energy`` [J]; ``max_speed`` (the fastest element) and ``rms_speed`` [m/s]; ``max_overlap`` (over r); ``bond_load_ratio``.
     """
     el = sim.elements
@@ -374,7 +390,10 @@ def bed_statistics(sim, grain_radius: float, cylinder_radius: float, floor_wall:
     per_grain = np.bincount(pairs.ravel(), minlength=g) if len(pairs) else np.zeros(g, np.int64)
     loose = int(np.count_nonzero((per_grain == 0) & (wall_touch == 0)))
     top = float(np.max(el.x[:, 2] + el.radius))
-    weight = float(el.mass.sum() * np.linalg.norm(sim.gravity))
+    mass = float(el.mass.sum())
+    if sim.piston is not None and sim.piston.wall >= 0:
+        mass += sim.piston.mass  # a plate resting on the bed
+    weight = mass * float(np.linalg.norm(sim.gravity))
     floor = float(sim.walls.force[:, floor_wall, 2].sum())
     return {
         "grains": g,

@@ -54,6 +54,7 @@ def bed_key(scn: Scenario) -> dict:
     key["bed"] = {k: v for k, v in scn.bed.model_dump(mode="json").items()
                   if k not in BED_STORAGE_KEYS}
     key["run"] = {k: getattr(scn.run, k) for k in BED_RUN_KEYS}
+    key["piston"] = {"mass": scn.piston.mass}  # the plate rests on the bed as it settles
     key["bed_version"] = BED_VERSION
     return json.loads(json.dumps(key, sort_keys=True))
 
@@ -97,6 +98,17 @@ def add_container(b: SystemBuilder, scn: Scenario) -> None:
                 friction=c.bottom.friction, restitution=c.bottom.restitution)
     b.add_cylinder(c.diameter / 2.0, records.wall_material(scn, "cylinder"),
                    friction=c.cylinder.friction, restitution=c.cylinder.restitution)
+
+
+def add_resting_piston(b: SystemBuilder, scn: Scenario, z: float) -> int:
+    """The piston plate (wall 2, normal -z) at height ``z`` [m], of ``[piston] mass``, with no load:
+    it settles onto the bed under its own weight, as a plate laid on a bed in a test rig does, so
+    that the loaded run starts with the plate on the bed, not above a loose top layer."""
+    c = scn.container
+    wall = b.add_plane((0.0, 0.0, z), (0.0, 0.0, -1.0), records.wall_material(scn, "piston"),
+                       friction=c.piston.friction, restitution=c.piston.restitution)
+    b.set_piston(wall, scn.piston.mass, [0.0], [0.0], mode="force")
+    return wall
 
 
 def bond_order_map(first: np.ndarray, template_pairs: np.ndarray, bonds) -> np.ndarray:
@@ -147,6 +159,7 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                seed=scn.run.seed, element_density=g.element_density, rotations=grains.rotations,
                state=state)
     add_container(b, scn)
+    add_resting_piston(b, scn, float(np.max(x[:, 2])) + g.element_radius)
     sim = b.build(dt="auto", local_damping=bed_cfg.settle_damping)
     sim.dt = sim.limits.stable_limit  # the largest step the engine accepts
     span = 2.0 * bed_cfg.settle_time  # compaction, then the settle of the model itself
@@ -171,6 +184,10 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                                   quiet_time=bed_cfg.quiet_time, kinetic_damping=True,
                                   progress=settling)
     stats = bed_statistics(sim, g.radius, scn.container.diameter / 2.0)
+    top = float(np.max(sim.elements.x[:, 2])) + g.element_radius
+    stats.update({"piston_z": float(sim.walls.point[2, 2]), "piston_on_highest": top - float(
+        sim.walls.point[2, 2]), "piston_force_ratio": float(-sim.piston.reaction) / (
+        scn.piston.mass * float(np.linalg.norm(sim.gravity)))})
     if not result.converged:
         raise BedPreparationError(
             "bed.settle_time", bed_cfg.settle_time,
@@ -190,7 +207,7 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
     order = bond_order_map(grains.first_element, grains.template_pairs, sim.bonds)
     p = sim.pairs
     keep = np.any(p.history != 0.0, axis=1)
-    walls = [0, 1]
+    walls = [0, 1, 2]
     stats.update({
         "cluster_extent": extent, "packed_radius": bed_cfg.pack_ratio * extent,
         "packed_fraction": packing.fraction, "separation_passes": separation.iterations,
@@ -208,7 +225,8 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                                   0).astype(np.int8), pair_i=p.i[keep].copy(),
                pair_j=p.j[keep].copy(), pair_history=p.history[keep].copy(),
                wall_history=sim.walls.history[:, walls, :].copy(),
-               wall_touching=sim.walls.touching.copy(), key=bed_key(scn), statistics=stats)
+               wall_touching=sim.walls.touching.copy(),
+               piston_z=np.array([sim.walls.point[2, 2]]), key=bed_key(scn), statistics=stats)
 
 
 def check_bed(bed: Bed, scn: Scenario, source) -> None:

@@ -70,7 +70,8 @@ def build_simulation(scn: Scenario, packing: Packing | None = None, bed: Bed | N
     With ``[bed] prepare = true`` (the default) the grains start from the settled bed of
     :func:`granfrag.scenario.bed.obtain_bed` (``bed`` given, or read from ``bed_file``, or prepared);
     otherwise the clusters are placed in the spheres of ``packing`` (default: the scenario's) as
-    packed.  The piston plane starts ``piston.gap`` above the top of the highest element."""
+    packed.  The piston plane starts ``piston.gap`` above the top of the highest element, or, on a
+    prepared bed, above where the plate came to rest on the bed under its own weight."""
     if scn.run.threads:
         import numba
 
@@ -102,6 +103,8 @@ def build_simulation(scn: Scenario, packing: Packing | None = None, bed: Bed | N
     c = scn.container
     x = np.concatenate(b._x)
     top = float(np.max(x[:, 2])) + g.element_radius
+    if bed is not None:  # the plate as it rests on the prepared bed
+        top = float(bed.piston_z[0])
     z0 = top + scn.piston.gap
     wall = b.add_plane((0.0, 0.0, z0), (0.0, 0.0, -1.0), records.wall_material(scn, "piston"),
                        friction=c.piston.friction, restitution=c.piston.restitution)
@@ -115,7 +118,7 @@ def build_simulation(scn: Scenario, packing: Packing | None = None, bed: Bed | N
         shear = np.empty_like(bed.bond_shear)
         shear[order] = bed.bond_shear
         sim.restore_springs(shear, bed.pair_i, bed.pair_j, bed.pair_history, bed.wall_history,
-                            bed.wall_touching, walls=[WALL_BOTTOM, WALL_CYLINDER])
+                            bed.wall_touching, walls=[WALL_BOTTOM, WALL_CYLINDER, WALL_PISTON])
         broken = order[bed.bond_mode != 0]  # broken by the bed's own weight, before the load
         sim.bonds.intact[broken] = 0
         sim.bonds.break_mode[broken] = bed.bond_mode[bed.bond_mode != 0]
