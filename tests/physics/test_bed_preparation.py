@@ -73,15 +73,16 @@ def test_every_grain_touches_a_neighbour_or_a_wall(prepared):
 
 
 def test_bed_is_at_rest_and_its_contacts_carry_the_weight(prepared):
-    """At rest the floor carries the whole weight M g (the walls are frictionless, so the cylinder
-    carries none), within 2 %; the kinetic energy left is below (1/2) M v^2 at the rest speed v,
-    which moves the bed's mass by less than v x quiet_time = 4 um over the quiet window."""
+    """At rest the floor carries the weight of the bed and of the plate on it within 2 % (the
+    cylinder, with friction 0.5 here, may carry a little), and the kinetic energy left, M v^2 / 2
+    at the bed's root-mean-square speed, is the one of a bed moving by less than
+    settle_speed x quiet_time = 1 um over the quiet window; no contact overlaps 5 % of r."""
     scn, bed = prepared
     s = bed.statistics
-    assert s["rms_speed"] < scn.bed.settle_speed
     assert s["floor_force_ratio"] == pytest.approx(1.0, abs=0.02)
-    mass = 2500 * 4 / 3 * math.pi * (3e-3) ** 3 * scn.grains.count
-    assert s["kinetic_energy"] < 0.5 * mass * scn.bed.settle_speed ** 2
+    mass = 2500 * 4 / 3 * math.pi * (3e-3) ** 3 * scn.grains.count + scn.piston.mass
+    assert 0.5 * mass * s["rms_speed"] ** 2 == pytest.approx(s["kinetic_energy"], rel=0.05)
+    assert s["rms_speed"] * scn.bed.quiet_time < 1.0e-6
     assert s["max_overlap"] < 0.05
 
 
@@ -160,7 +161,7 @@ def test_capacity_is_the_same_at_two_slow_speeds():
     assert spread["first break"] < 0.10, (spread, [c.loads for c in curves])
     for c in curves:
         assert c.loads["first break"] > 10.0  # N: far above the grain's weight (3 mN)
-        assert c.travels["first break"] > 0.0
+        assert c.travels["first break"] > 1.0e-4  # m: the grain is squeezed before a bond fails
         assert c.reaction[0] < 0.01 * c.loads["first break"]
 
 

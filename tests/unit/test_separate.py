@@ -50,14 +50,19 @@ def test_a_cluster_moves_as_a_rigid_body_out_of_the_floor_and_the_wall():
     assert np.allclose(moved[1] - moved[0], x[1] - x[0], rtol=0.0, atol=1e-12)
 
 
-def test_a_jammed_packing_is_reported_not_converged():
-    """Three elements of different clusters on a line in a tube as narrow as two of them cannot
-    all be separated: the separation says so."""
+def test_a_separation_cut_short_is_reported_not_converged():
+    """Three nearly coincident elements of different clusters in a narrow tube, given only 50
+    passes: the separation says it did not converge, and its max_overlap describes the returned
+    positions."""
     r = 1.0
     x = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0 + 1e-3], [0.1, 0.0, 1.0]])
-    _, sep = separate_clusters(x, np.arange(3), np.ones(3, dtype=np.int64), r, cylinder_radius=1.5,
-                               max_iterations=50)
+    moved, sep = separate_clusters(x, np.arange(3), np.ones(3, dtype=np.int64), r,
+                                   cylinder_radius=1.5, max_iterations=50)
     assert not sep.converged and sep.max_overlap > 0.1
+    d = np.linalg.norm(moved[:, None] - moved[None], axis=2)[np.triu_indices(3, 1)]
+    floor = max(r - moved[:, 2].min(), 0.0)
+    wall = max(np.hypot(moved[:, 0], moved[:, 1]).max() + r - 1.5, 0.0)
+    assert sep.max_overlap == pytest.approx(max(2.0 * r - d.min(), floor, wall) / r, rel=1e-12)
 
 
 def test_softening_scales_the_springs_and_restores_them_bit_for_bit():

@@ -78,7 +78,7 @@ def separate_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, eleme
         d = x[b] - x[a]
         dist = np.linalg.norm(d, axis=1)
         depth = 2.0 * r - dist
-        hit = depth > 0.0
+        hit = (depth > 0.0) & (dist > 0.0)  # coincident centres have no direction: left to others
         a, b, depth = a[hit], b[hit], depth[hit]
         n = d[hit] / dist[hit, None]
         push = np.zeros((g, 3))
@@ -96,8 +96,8 @@ def separate_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, eleme
         push[:, :2] -= out[:, None] * inward / norm[:, None]
         worst = max(float(depth.max()) if len(depth) else 0.0, float(below.max()),
                     float(out.max())) / r
-        if worst <= tolerance:
-            break
+        if worst <= tolerance or iteration == max_iterations:
+            break  # (no move after the last measurement: max_overlap describes the x returned)
         x += relax * push[grain]
     moves = np.linalg.norm((x - start)[first], axis=1)
     return x, Separation(iteration, worst, worst <= tolerance, float(moves.mean()),

@@ -2,25 +2,17 @@
 
 A grain packed as a sphere of radius R and then filled with its cluster floats inside that sphere:
 the outer elements of an hcp cluster reach only max|c| + r <= R, and between its facets the surface
-lies up to a few tenths of R further in.  A bed made that way has no contact at all.  The
-preparation here (docs/physics.md section 5) therefore
-
-1. packs spheres of the cluster's real extent R_ext = max|c| + r (:func:`cluster_extent`);
-2. lets each cluster fall straight down, lowest first, until one of its elements touches an
-   element of a cluster already placed or the floor (:func:`drop_clusters`): pure geometry, which
-   closes the gaps between facets without a long free fall;
-3. settles the bonded clusters dynamically under gravity at the largest stable time step, with
-   Cundall local damping and kinetic damping (dynamic relaxation), until every element stays slower
-   than a threshold (:func:`settle_until_at_rest`): the clusters topple, roll and slide onto stable
-   supports, and contacts take up the weight.
-
-Step 3 is the ordinary engine with the scenario's bonds and contacts, so what it leaves is a
-static equilibrium of the model itself (bonds slightly strained by the weight they carry, contacts
-with their tangential springs); only the damping, absent in the loaded run, is a device of the
-preparation, and it shapes the path to equilibrium, not the forces there.
-:func:`bed_statistics` reports what a bed is: contacts per grain, packing fraction, floor force
-against the weight, residual kinetic energy, largest overlap and the largest bond load relative to
-its quasi-static strength.
+lies up to a few tenths of R further in.  The preparation of docs/physics.md section 5
+(:func:`granfrag.scenario.bed.prepare_bed`) therefore places the clusters by geometry
+(:mod:`granfrag.geometry.separate`, :func:`drop_clusters`), then settles them dynamically with the
+ordinary engine: :func:`compact_softened` lets the loose bed collapse with softened springs
+(:class:`Softening`, bonds held by :class:`BondHold`) and stiffens it back, and
+:func:`settle_until_at_rest` settles it with the model itself until its root-mean-square speed
+stays below a threshold.  What it leaves is a static equilibrium of the model (bonds strained by
+the weight they carry, contacts with their tangential springs); the softening, the damping and the
+held bonds shape only the path to it.  :func:`bed_statistics` reports what a bed is: contacts per
+grain, packing fraction, floor force against the weight, residual kinetic energy, largest overlap
+and the largest bond load relative to its quasi-static strength.
 """
 from __future__ import annotations
 
@@ -101,7 +93,7 @@ def drop_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, element_r
 
 @dataclass
 class SettleResult:
-    """How a settle ended: simulated time [s], steps, the largest root-mean-square speed [m/s]
+    """How a settle ended: simulated time [s], its steps, the largest root-mean-square speed [m/s]
     over the last quiet window, velocity resets by kinetic damping, wall time [s], whether it
     came to rest."""
 
@@ -130,10 +122,22 @@ def _stop_everything(sim) -> None:
     sim.walls.velocity[:] = 0.0
 
 
-def rms_speed(el) -> float:
-    """Root-mean-square speed of the elements [m/s], sqrt(2 T / M) with T their kinetic energy
-    (translation and spin) and M their mass."""
-    return math.sqrt(2.0 * sum(kinetic_energy(el)) / float(el.mass.sum()))
+def rms_speed(el, piston=None, plate_speed: float = 0.0) -> float:
+    """Root-mean-square speed [m/s] sqrt(2 T / M) of the elements (T their kinetic energy,
+    translation and spin, M their mass), with a piston plate of ``piston.mass`` moving at
+    ``plate_speed`` [m/s] counted in T and M when given."""
+    energy, mass = sum(kinetic_energy(el)), float(el.mass.sum())
+    if piston is not None and piston.wall >= 0:
+        energy += 0.5 * piston.mass * plate_speed ** 2
+        mass += piston.mass
+    return math.sqrt(2.0 * energy / mass)
+
+
+def _rms_speed(sim) -> float:
+    piston = sim.piston
+    v = (float(np.linalg.norm(sim.walls.velocity[piston.wall]))
+         if piston is not None and piston.wall >= 0 else 0.0)
+    return rms_speed(sim.elements, piston, v)
 
 
 def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0.0,
@@ -160,13 +164,14 @@ def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0
     is below ``speed``, so the quiet window is one the bed keeps by itself."""
     t0 = wallclock.perf_counter()
     el = sim.elements
+    first_step = sim.step_count
     previous = _motion_energy(sim)
     quiet_since, resets, window_max, rms = sim.time, 0, 0.0, math.inf
     next_report = sim.time
     while sim.time < max_time:
         sim.step(check_steps)
         energy = _motion_energy(sim)
-        rms = rms_speed(el)
+        rms = _rms_speed(sim)
         if rms >= speed:
             quiet_since, window_max = sim.time, 0.0
         else:
@@ -180,10 +185,10 @@ def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0
             progress(sim, sim.time, max_time)
             next_report = sim.time + 2.0e-4
         if sim.time >= min_time and sim.time - quiet_since >= quiet_time:
-            return SettleResult(sim.time, sim.step_count, window_max, resets,
+            return SettleResult(sim.time, sim.step_count - first_step, window_max, resets,
                                 wallclock.perf_counter() - t0, True)
-    return SettleResult(sim.time, sim.step_count, rms, resets, wallclock.perf_counter() - t0,
-                        False)
+    return SettleResult(sim.time, sim.step_count - first_step, rms, resets,
+                        wallclock.perf_counter() - t0, False)
 
 
 class BondHold:
@@ -406,7 +411,7 @@ def bed_statistics(sim, grain_radius: float, cylinder_radius: float, floor_wall:
         "floor_force_ratio": floor / weight if weight > 0 else math.nan,
         "kinetic_energy": sum(kinetic_energy(el)),
         "max_speed": float(np.sqrt(np.max(np.einsum("ij,ij->i", el.v, el.v)))),
-        "rms_speed": rms_speed(el),
+        "rms_speed": _rms_speed(sim),
         "max_overlap": sim.largest_overlap()[0],
         "bond_load_ratio": bond_load_ratio(sim),
         "broken_bonds": int(np.count_nonzero(sim.bonds.intact == 0)),

@@ -1,9 +1,10 @@
 """The prepared bed a scenario asks for: made once, saved, and reused by every run that asks again.
 
 :func:`prepare_bed` makes the bed of docs/physics.md section 5 (see
-:mod:`granfrag.geometry.settle`): spheres of the clusters' real extent packed as ``[packing]``
-says, each filled with its cluster, the clusters dropped onto each other, then settled under gravity
-with local and kinetic damping at the largest stable time step until at rest.  :func:`obtain_bed` returns the
+:mod:`granfrag.geometry.settle`): spheres of ``bed.pack_ratio`` times the clusters' real extent
+poured frictionless, each filled with its cluster, the clusters pushed apart and dropped onto each
+other, the bed compacted with softened springs under the resting piston plate, stiffened back and
+settled with the model itself until at rest.  :func:`obtain_bed` returns the
 bed for a scenario: read from ``[bed] file`` (or ``--bed``) or from the user cache
 (``~/.cache/granfrag/beds/<key hash>.h5``) when one made from the same keys exists, else prepared
 and written there.  A bed file made from other keys is refused, naming each key that differs.
@@ -125,9 +126,11 @@ def bond_order_map(first: np.ndarray, template_pairs: np.ndarray, bonds) -> np.n
 
 def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float], None]] = None
                 ) -> Bed:
-    """Prepare the settled bed of ``scn`` (module docstring); ``progress(sim, time, settle_time)``
-    is called as the settle goes on (a ``Simulation.run`` progress callback).  Raises :class:`BedPreparationError` if the bed does not come to
-    rest within ``bed.settle_time`` or its weight loads a bond beyond ``bed.max_bond_load``."""
+    """Prepare the settled bed of ``scn`` (module docstring); ``progress(sim, done, total)`` is
+    called as it goes on, with ``total`` = 2 ``bed.settle_time`` (the compaction, then the final
+    settle).  Raises :class:`BedPreparationError` if the clusters cannot be separated
+    (``bed.pack_ratio``), if the bed does not come to rest within ``bed.settle_time``, if its weight
+    breaks more than ``bed.max_broken`` of its bonds or loads one beyond ``bed.max_bond_load``."""
     t_start = wallclock.perf_counter()
     g, bed_cfg = scn.grains, scn.bed
     rc = scn.container.diameter / 2.0
@@ -146,9 +149,9 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
     if not separation.converged:
         raise BedPreparationError(
             "bed.pack_ratio", bed_cfg.pack_ratio,
-            f"the clusters packed as spheres of {bed_cfg.pack_ratio:g} x their extent are jammed "
-            f"(elements still overlap by {separation.max_overlap:.3g} r after "
-            f"{separation.iterations} separation passes); raise bed.pack_ratio towards 1")
+            f"the clusters packed as spheres of {bed_cfg.pack_ratio:g} x their extent were not "
+            f"separated within {separation.iterations} passes (elements still overlap by "
+            f"{separation.max_overlap:.3g} r); raise bed.pack_ratio towards 1")
     x, drops = drop_clusters(x, grains.first_element, grains.element_count, g.element_radius)
     t = grains.template
     rest = np.linalg.norm(t[grains.template_pairs[:, 1]] - t[grains.template_pairs[:, 0]], axis=1)
@@ -262,8 +265,11 @@ def obtain_bed(scn: Scenario, path: str | Path | None = None,
     bed = prepare_bed(scn, progress)
     written = [str(write_bed(bed, target)) for target in (path, cached) if target is not None]
     s = bed.statistics
-    note = (f"bed prepared in {wallclock.perf_counter() - t0:.1f} s (settled {s['settle_time'] * 1e3:.3g} "
-            f"ms); coordination {s['coordination']:.2f}, fraction {s['packing_fraction']:.3f}"
+    note = (f"bed prepared in {wallclock.perf_counter() - t0:.1f} s (compacted "
+            f"{s['compaction_time'] * 1e3:.3g} ms" + ("" if s["compaction_converged"] else
+                                                     ", still sinking")
+            + f", settled {s['settle_time'] * 1e3:.3g} ms; {s['broken_bonds']} bonds broken by its "
+            f"weight); coordination {s['coordination']:.2f}, fraction {s['packing_fraction']:.3f}"
             + (f"; saved to {', '.join(written)}" if written else ""))
     return bed, note
 

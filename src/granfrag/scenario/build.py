@@ -43,7 +43,8 @@ class Setup:
     piston_wall : int
         Wall id of the piston plane (bottom 0, cylinder 1, piston 2).
     piston_start : float
-        Initial z of the piston plane [m]: ``piston.gap`` above the top of the highest element.
+        Initial z of the piston plane [m]: ``piston.gap`` above the top of the highest element, or
+        on a prepared bed above where the plate came to rest (``bed.piston_z``).
     bed : Bed or None
         The prepared bed the grains start from (None with ``[bed] prepare = false``).
     """
@@ -117,10 +118,11 @@ def build_simulation(scn: Scenario, packing: Packing | None = None, bed: Bed | N
         order = bond_order_map(grains.first_element, grains.template_pairs, sim.bonds)
         shear = np.empty_like(bed.bond_shear)
         shear[order] = bed.bond_shear
-        sim.restore_springs(shear, bed.pair_i, bed.pair_j, bed.pair_history, bed.wall_history,
-                            bed.wall_touching, walls=[WALL_BOTTOM, WALL_CYLINDER, WALL_PISTON])
         broken = order[bed.bond_mode != 0]  # broken by the bed's own weight, before the load
         sim.bonds.intact[broken] = 0
         sim.bonds.break_mode[broken] = bed.bond_mode[bed.bond_mode != 0]
         sim.bonds.break_time[broken] = 0.0
+        # (before the springs, whose restore evaluates the forces at t = 0 with these bonds broken)
+        sim.restore_springs(shear, bed.pair_i, bed.pair_j, bed.pair_history, bed.wall_history,
+                            bed.wall_touching, walls=[WALL_BOTTOM, WALL_CYLINDER, WALL_PISTON])
     return Setup(sim, scn, packing, grains, wall, z0, bed)

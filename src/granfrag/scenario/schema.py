@@ -187,7 +187,7 @@ class PistonConfig(_Table):
     drive: Literal["force", "pressure", "velocity"] = "force"
     table: Optional[list[list[float]]] = None
     file: Optional[str] = None
-    gap: float = Field(0.0, ge=0, le=MAX_LENGTH, description="initial gap above the highest element [m]")
+    gap: float = Field(0.0, ge=0, le=MAX_LENGTH, description="initial gap above the highest element, or above the plate's resting place on a prepared bed [m]")
 
     @field_validator("mass")
     @classmethod
