@@ -58,6 +58,9 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--block", type=int, default=0, help="slab size (0: BLOCK_ELEMENTS)")
     p.add_argument("--stage-repeats", type=int, default=15, help="best-of for the stage times")
+    p.add_argument("--no-governor", action="store_true",
+                   help="step on exactly the thread count asked (serial_below = 0), without the "
+                        "ThreadGovernor's one-thread probe slices")
     a = p.parse_args()
     import numba
 
@@ -71,6 +74,8 @@ def main() -> None:
             "whole": build_block(a.cubes, 10**12)}
     build_s = time.perf_counter() - t0
     for sim in sims.values():
+        if a.no_governor:
+            sim.serial_below = 0
         sim.step(2)  # load the kernels, settle caches
     configs = [(layout, t) for layout in sims for t in (1, 2)]
     times = {c: [] for c in configs}
@@ -128,6 +133,7 @@ def main() -> None:
         "same_bits_1_and_2_threads": bits, "rows": rows, "stage_ms_best": stages,
         "bond_stage_speedup_2_over_1_best": {
             k: stages[f"{k}_1"]["bonds"] / stages[f"{k}_2"]["bonds"] for k in sims},
+        "governor": not a.no_governor,
         "note": "medians of alternating rounds; load = 1-min load average before each"},
         indent=2))
 
