@@ -163,7 +163,6 @@ def settle_until_at_rest(sim, speed: float, max_time: float, min_time: float = 0
     few quarter periods where local damping takes many periods.  No reset happens once the speed
     is below ``speed``, so the quiet window is one the bed keeps by itself."""
     t0 = wallclock.perf_counter()
-    el = sim.elements
     first_step = sim.step_count
     previous = _motion_energy(sim)
     quiet_since, resets, window_max, rms = sim.time, 0, 0.0, math.inf
@@ -268,7 +267,7 @@ class Softening:
 def _kinetic_damping_steps(sim, steps: int, previous: float, check_steps: int) -> tuple[float, int]:
     """Step ``steps`` steps, zeroing every velocity at each check where the kinetic energy fell
     (a peak just passed); returns the last energy and the number of resets."""
-    el, resets, done = sim.elements, 0, 0
+    resets, done = 0, 0
     while done < steps:
         k = min(check_steps, steps - done)
         sim.step(k)

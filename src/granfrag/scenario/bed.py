@@ -101,14 +101,19 @@ def add_container(b: SystemBuilder, scn: Scenario) -> None:
                    friction=c.cylinder.friction, restitution=c.cylinder.restitution)
 
 
-def add_resting_piston(b: SystemBuilder, scn: Scenario, z: float) -> int:
-    """The piston plate (wall 2, normal -z) at height ``z`` [m], of ``[piston] mass``, with no load:
-    it settles onto the bed under its own weight, as a plate laid on a bed in a test rig does, so
-    that the loaded run starts with the plate on the bed, not above a loose top layer."""
+def add_piston(b: SystemBuilder, scn: Scenario, z: float, times, values,
+               mode: str = "force") -> int:
+    """The piston plate of ``[container.piston]`` and ``[piston] mass`` (wall 2 after
+    :func:`add_container`, normal -z) at height ``z`` [m], driven by the table ``times``,
+    ``values`` (``mode`` as in ``SystemBuilder.set_piston``); returns its wall id.
+
+    The bed preparation lays it with no load (``[0.0], [0.0]``): it settles onto the bed under its
+    own weight, as a plate laid on a bed in a test rig does, so that the loaded run starts with the
+    plate on the bed, not above a loose top layer."""
     c = scn.container
     wall = b.add_plane((0.0, 0.0, z), (0.0, 0.0, -1.0), records.wall_material(scn, "piston"),
                        friction=c.piston.friction, restitution=c.piston.restitution)
-    b.set_piston(wall, scn.piston.mass, [0.0], [0.0], mode="force")
+    b.set_piston(wall, scn.piston.mass, times, values, mode=mode)
     return wall
 
 
@@ -162,7 +167,7 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                seed=scn.run.seed, element_density=g.element_density, rotations=grains.rotations,
                state=state)
     add_container(b, scn)
-    add_resting_piston(b, scn, float(np.max(x[:, 2])) + g.element_radius)
+    plate = add_piston(b, scn, float(np.max(x[:, 2])) + g.element_radius, [0.0], [0.0])
     sim = b.build(dt="auto", local_damping=bed_cfg.settle_damping)
     sim.dt = sim.limits.stable_limit  # the largest step the engine accepts
     span = 2.0 * bed_cfg.settle_time  # compaction, then the settle of the model itself
@@ -186,11 +191,12 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                                   min_time=t_model + bed_cfg.min_time,
                                   quiet_time=bed_cfg.quiet_time, kinetic_damping=True,
                                   progress=settling)
-    stats = bed_statistics(sim, g.radius, scn.container.diameter / 2.0)
+    stats = bed_statistics(sim, g.radius, rc)
     top = float(np.max(sim.elements.x[:, 2])) + g.element_radius
-    stats.update({"piston_z": float(sim.walls.point[2, 2]), "piston_on_highest": top - float(
-        sim.walls.point[2, 2]), "piston_force_ratio": float(-sim.piston.reaction) / (
-        scn.piston.mass * float(np.linalg.norm(sim.gravity)))})
+    plate_z = float(sim.walls.point[plate, 2])
+    stats.update({"piston_z": plate_z, "piston_on_highest": top - plate_z,
+                  "piston_force_ratio": float(-sim.piston.reaction) / (
+                      scn.piston.mass * float(np.linalg.norm(sim.gravity)))})
     if not result.converged:
         raise BedPreparationError(
             "bed.settle_time", bed_cfg.settle_time,
@@ -210,7 +216,7 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
     order = bond_order_map(grains.first_element, grains.template_pairs, sim.bonds)
     p = sim.pairs
     keep = np.any(p.history != 0.0, axis=1)
-    walls = [0, 1, 2]
+    walls = [0, 1, plate]
     stats.update({
         "cluster_extent": extent, "packed_radius": bed_cfg.pack_ratio * extent,
         "packed_fraction": packing.fraction, "separation_passes": separation.iterations,
@@ -229,7 +235,7 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                pair_j=p.j[keep].copy(), pair_history=p.history[keep].copy(),
                wall_history=sim.walls.history[:, walls, :].copy(),
                wall_touching=sim.walls.touching.copy(),
-               piston_z=np.array([sim.walls.point[2, 2]]), key=bed_key(scn), statistics=stats)
+               piston_z=np.array([plate_z]), key=bed_key(scn), statistics=stats)
 
 
 def check_bed(bed: Bed, scn: Scenario, source) -> None:
@@ -283,4 +289,5 @@ def grain_centroids(bed: Bed) -> np.ndarray:
 
 
 __all__ = ["bed_key", "cache_path", "prepare_bed", "obtain_bed", "check_bed", "add_container",
+           "add_piston",
            "bond_order_map", "grain_centroids", "BedPreparationError", "BedFileError"]

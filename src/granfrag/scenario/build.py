@@ -23,7 +23,8 @@ from ..geometry.bed import Bed
 from ..geometry.grains import GrainSet, add_grains
 from ..geometry.packing import Packing
 from . import records
-from .bed import add_container, bond_order_map, check_bed, grain_centroids, obtain_bed
+from .bed import (add_container, add_piston, bond_order_map, check_bed, grain_centroids,
+                  obtain_bed)
 from .packing import grain_centres
 from .schema import Scenario
 
@@ -101,17 +102,14 @@ def build_simulation(scn: Scenario, packing: Packing | None = None, bed: Bed | N
                         element_density=g.element_density,
                         rotations=None if bed is None else bed.rotations, state=state)
     add_container(b, scn)
-    c = scn.container
     x = np.concatenate(b._x)
     top = float(np.max(x[:, 2])) + g.element_radius
     if bed is not None:  # the plate as it rests on the prepared bed
         top = float(bed.piston_z[0])
     z0 = top + scn.piston.gap
-    wall = b.add_plane((0.0, 0.0, z0), (0.0, 0.0, -1.0), records.wall_material(scn, "piston"),
-                       friction=c.piston.friction, restitution=c.piston.restitution)
     times, values = records.load_table(scn)
-    b.set_piston(wall, scn.piston.mass, times, values,
-                 mode="velocity" if scn.piston.drive == "velocity" else "force")
+    wall = add_piston(b, scn, z0, times, values,
+                      mode="velocity" if scn.piston.drive == "velocity" else "force")
     sim = b.build(dt=scn.run.dt, skin=scn.run.skin, local_damping=scn.run.local_damping,
                   max_overlap=scn.run.max_overlap)
     if bed is not None:
