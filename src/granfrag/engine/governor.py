@@ -7,13 +7,17 @@ one (benchmarks/bench_busy.py).  The machine's load changes while a run goes on,
 setting chosen in advance is right: the :class:`ThreadGovernor` measures.  The run is cut into
 slices of steps of about :attr:`~ThreadGovernor.target_s` seconds; most run on the count that is
 faster so far, and one slice in :attr:`~ThreadGovernor.probe_every` (a quarter as long) runs on
-the other, so the estimate follows the machine.  Each count's speed is an exponential moving
+the other, so the estimate follows the machine.  A probe is at least one step: where a slice has
+fewer than four steps (one step of a large body may take longer than a slice), probes come that
+much more rarely, so they never take more than about 1/64 of the steps.  Each count's speed is an exponential moving
 average of its slices' steps per second.
 
 The kernels give the same bits for any thread count, so the governor changes the wall time only,
 never a result.
 """
 from __future__ import annotations
+
+import math
 
 
 class ThreadGovernor:
@@ -46,10 +50,16 @@ class ThreadGovernor:
     def _other(self) -> int:
         return 1 if self.current != 1 else self.threads
 
+    def probe_period(self) -> int:
+        """Slices from one probe to the next: ``probe_every``, or more where a quarter slice is
+        less than one step (the probe is one step, and one in ``4 probe_every`` steps is kept)."""
+        quarter = self.slice_steps / 4.0
+        return self.probe_every if quarter >= 1.0 else math.ceil(self.probe_every / quarter)
+
     def next_slice(self, remaining: int) -> tuple[int, int]:
         """(threads, steps) of the next slice of a run with ``remaining`` steps left."""
         self.slices += 1
-        if self.rate[self._other()] is None or self.slices % self.probe_every == 0:
+        if self.rate[self._other()] is None or self.slices % self.probe_period() == 0:
             return self._other(), max(1, min(remaining, self.slice_steps // 4))
         return self.current, max(1, min(remaining, self.slice_steps))
 

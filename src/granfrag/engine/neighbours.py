@@ -16,8 +16,9 @@ import numpy as np
 from numba import njit, prange
 
 
-#: Partners per element stored in the first pass of a build (equal spheres have at most ~20
-#: within r_i + r_j + skin; more costs a second pass, never a wrong list).
+#: Partners per element stored in the first pass of a build (each pair is found once, from the
+#: element that comes first in cell order: equal spheres have at most ~10 such partners within
+#: r_i + r_j + skin; more costs a second pass, never a wrong list).
 ROW_CAPACITY = 32
 
 
@@ -70,10 +71,15 @@ def _cell_grid(x, cell_size, n_cells_max):
     most ``n_cells_max`` (the count is formed in floating point, so a far-flung element cannot
     overflow it)."""
     lo = np.empty(3)
-    extent = np.empty(3)
+    hi = np.empty(3)
     for a in range(3):
-        lo[a] = x[:, a].min()
-        extent[a] = x[:, a].max() - lo[a]
+        lo[a] = x[0, a]
+        hi[a] = x[0, a]
+    for k in range(1, x.shape[0]):  # one pass over the positions, not six strided ones
+        for a in range(3):
+            lo[a] = min(lo[a], x[k, a])
+            hi[a] = max(hi[a], x[k, a])
+    extent = hi - lo
     size = cell_size
     while True:
         cells = 1.0
@@ -88,15 +94,25 @@ def _cell_grid(x, cell_size, n_cells_max):
     return lo, dims, size
 
 
-@njit(cache=True)
-def _bin(x, lo, dims, size):
+@njit(cache=True, parallel=True)
+def _cell_of(x, lo, dims, size):
+    """Cell index (z * ny + y) * nx + x of every element."""
     n = x.shape[0]
     cell = np.empty(n, dtype=np.int64)
-    for k in range(n):
+    for k in prange(n):
         cx = min(int((x[k, 0] - lo[0]) / size), dims[0] - 1)
         cy = min(int((x[k, 1] - lo[1]) / size), dims[1] - 1)
         cz = min(int((x[k, 2] - lo[2]) / size), dims[2] - 1)
         cell[k] = (cz * dims[1] + cy) * dims[0] + cx
+    return cell
+
+
+@njit(cache=True)
+def _bin(x, lo, dims, size):
+    """Counting sort of the elements by cell: (cell of each element, CSR start of each cell,
+    members in cell order); the members of a cell stay in index order."""
+    n = x.shape[0]
+    cell = _cell_of(x, lo, dims, size)
     n_cells = dims[0] * dims[1] * dims[2]
     start = np.zeros(n_cells + 1, dtype=np.int64)
     for k in range(n):
@@ -112,74 +128,115 @@ def _bin(x, lo, dims, size):
 
 
 @njit(cache=True, parallel=True)
-def _neighbour_rows(x, radius, skin, lo, dims, size, cell, start, members, bond_start, bond_other,
-                    capacity):
-    """One pass of the cell search: for each element i, its unbonded partners j > i closer than
-    r_i + r_j + skin, sorted, in row i of a (n, capacity) buffer.  Returns (counts, buffer); a row
-    whose count exceeds ``capacity`` was counted in full but not stored (the caller retries)."""
+def _forward_rows(x, radius, skin, dims, start, members, bond_start, bond_other, capacity):
+    """One pass of the cell search over each pair once: the element at cell-sorted position p
+    against the later positions q > p in its own cell and its 13 forward neighbour cells (those of
+    larger cell index: the rest of its x-row, the next y-row, the three y-rows of the next
+    z-layer), five contiguous runs of the sorted positions.  Returns (counts, buffer): row p holds
+    the partners j of element ``members[p]`` closer than r_i + r_j + skin and not bonded to it; a
+    row whose count exceeds ``capacity`` was counted in full but not stored (the caller retries).
+
+    Positions and radii are first copied in cell order, so the scan reads memory in sequence; each
+    candidate pair is tested once, not from both sides (half the distance tests of a full
+    27-cell stencil), and no j > i test is needed."""
     n = x.shape[0]
+    xs = np.empty((n, 4))
+    for q in prange(n):
+        k = members[q]
+        xs[q, 0] = x[k, 0]
+        xs[q, 1] = x[k, 1]
+        xs[q, 2] = x[k, 2]
+        xs[q, 3] = radius[k]
     counts = np.zeros(n, dtype=np.int64)
     rows = np.empty((n, capacity), dtype=np.int64)
-    for i in prange(n):
-        c = cell[i]
-        cx = c % dims[0]
-        cy = (c // dims[0]) % dims[1]
-        cz = c // (dims[0] * dims[1])
-        m = 0
-        for dz in range(-1, 2):
-            z = cz + dz
-            if z < 0 or z >= dims[2]:
-                continue
-            for dy in range(-1, 2):
-                y = cy + dy
-                if y < 0 or y >= dims[1]:
-                    continue
-                for dx in range(-1, 2):
-                    xx = cx + dx
-                    if xx < 0 or xx >= dims[0]:
+    nx = dims[0]
+    ny = dims[1]
+    nz = dims[2]
+    for c in prange(nx * ny * nz):
+        if start[c] == start[c + 1]:
+            continue
+        cx = c % nx
+        cy = (c // nx) % ny
+        cz = c // (nx * ny)
+        a0 = max(cx - 1, 0)
+        a1 = min(cx + 1, nx - 1)
+        for p in range(start[c], start[c + 1]):
+            i = members[p]
+            x0 = xs[p, 0]
+            y0 = xs[p, 1]
+            z0 = xs[p, 2]
+            reach = xs[p, 3] + skin
+            m = 0
+            for run in range(5):
+                if run == 0:  # the rest of this cell, then cell x + 1 of this row
+                    q0 = p + 1
+                    q1 = start[(cz * ny + cy) * nx + a1 + 1]
+                elif run == 1:  # row y + 1 of this layer
+                    if cy + 1 >= ny:
                         continue
-                    cc = (z * dims[1] + y) * dims[0] + xx
-                    for q in range(start[cc], start[cc + 1]):
+                    base = (cz * ny + cy + 1) * nx
+                    q0 = start[base + a0]
+                    q1 = start[base + a1 + 1]
+                else:  # rows y - 1, y, y + 1 of layer z + 1
+                    y = cy + run - 3
+                    if cz + 1 >= nz or y < 0 or y >= ny:
+                        continue
+                    base = ((cz + 1) * ny + y) * nx
+                    q0 = start[base + a0]
+                    q1 = start[base + a1 + 1]
+                for q in range(q0, q1):
+                    rx = xs[q, 0] - x0
+                    ry = xs[q, 1] - y0
+                    rz = xs[q, 2] - z0
+                    cut = reach + xs[q, 3]
+                    if rx * rx + ry * ry + rz * rz < cut * cut:
                         j = members[q]
-                        if j <= i:
+                        bonded = False
+                        for s in range(bond_start[i], bond_start[i + 1]):
+                            if bond_other[s] == j:
+                                bonded = True
+                                break
+                        if bonded:
                             continue
-                        rx = x[j, 0] - x[i, 0]
-                        ry = x[j, 1] - x[i, 1]
-                        rz = x[j, 2] - x[i, 2]
-                        cut = radius[i] + radius[j] + skin
-                        if rx * rx + ry * ry + rz * rz < cut * cut:
-                            bonded = False
-                            for s in range(bond_start[i], bond_start[i + 1]):
-                                if bond_other[s] == j:
-                                    bonded = True
-                            if bonded:
-                                continue
-                            if m < capacity:
-                                rows[i, m] = j
-                            m += 1
-        counts[i] = m
-        for a in range(1, min(m, capacity)):  # insertion sort: the list is ordered by (i, j)
-            key = rows[i, a]
-            b = a - 1
-            while b >= 0 and rows[i, b] > key:
-                rows[i, b + 1] = rows[i, b]
-                b -= 1
-            rows[i, b + 1] = key
+                        if m < capacity:
+                            rows[p, m] = j
+                        m += 1
+            counts[p] = m
     return counts, rows
 
 
-@njit(cache=True, parallel=True)
-def _compact(counts, rows, row_start):
-    """Concatenate the rows of the (n, capacity) buffer into CSR (pair_i, pair_j)."""
-    n = counts.shape[0]
+@njit(cache=True)
+def _to_csr(n, counts, rows, members):
+    """The pairs found per sorted position as (min, max) element index in CSR, sorted by (i, j):
+    a counting sort by i, then an insertion sort of each (short) row.  O(n + pairs)."""
+    row_start = np.zeros(n + 1, dtype=np.int64)
+    for p in range(n):
+        a = members[p]
+        for s in range(counts[p]):
+            row_start[min(a, rows[p, s]) + 1] += 1
+    for e in range(n):
+        row_start[e + 1] += row_start[e]
     pair_i = np.empty(row_start[n], dtype=np.int64)
     pair_j = np.empty(row_start[n], dtype=np.int64)
-    for i in prange(n):
-        base = row_start[i]
-        for a in range(counts[i]):
-            pair_i[base + a] = i
-            pair_j[base + a] = rows[i, a]
-    return pair_i, pair_j
+    fill = row_start[:-1].copy()
+    for p in range(n):
+        a = members[p]
+        for s in range(counts[p]):
+            b = rows[p, s]
+            i = min(a, b)
+            pair_i[fill[i]] = i
+            pair_j[fill[i]] = max(a, b)
+            fill[i] += 1
+    for e in range(n):
+        lo = row_start[e]
+        for k in range(lo + 1, row_start[e + 1]):
+            key = pair_j[k]
+            b = k - 1
+            while b >= lo and pair_j[b] > key:
+                pair_j[b + 1] = pair_j[b]
+                b -= 1
+            pair_j[b + 1] = key
+    return pair_i, pair_j, row_start
 
 
 @njit(cache=True, parallel=True)
@@ -253,17 +310,15 @@ def pairs_within(x: np.ndarray, radius: np.ndarray, skin: float, bond_start=None
         bond_start, bond_other = np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
     cell_size = 2.0 * radius.max() + skin
     lo, dims, size = _cell_grid(x, cell_size, max(8 * n, 64))
-    cell, start, members = _bin(x, lo, dims, size)
+    _, start, members = _bin(x, lo, dims, size)
     capacity = ROW_CAPACITY
     while True:
-        counts, rows = _neighbour_rows(x, radius, skin, lo, dims, size, cell, start, members,
-                                       bond_start, bond_other, capacity)
+        counts, rows = _forward_rows(x, radius, skin, dims, start, members, bond_start,
+                                     bond_other, capacity)
         if counts.max() <= capacity:
             break
         capacity = int(counts.max())  # unequal radii or a huge skin: one more pass
-    row_start = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(counts, out=row_start[1:])
-    pair_i, pair_j = _compact(counts, rows, row_start)
+    pair_i, pair_j, row_start = _to_csr(n, counts, rows, members)
     return pair_i, pair_j, row_start
 
 
