@@ -181,3 +181,17 @@ def test_bonds_the_weight_broke_start_the_run_broken(prepared):
     k = bond_order_map(setup.grains.first_element, setup.grains.template_pairs, b)[7]
     assert b.intact[k] == 0 and b.break_mode[k] == MODE_TENSION and b.break_time[k] == 0.0
     assert np.count_nonzero(b.intact == 0) == 1
+
+
+def test_timeseries_floor_column_starts_at_the_weight_of_bed_and_plate(prepared, tmp_path):
+    """timeseries.csv's floor_N at t = 0 is the floor's push on the prepared bed at rest: the
+    weight of the grains and of the plate on them, within 2 % (the cylinder, with friction 0.5
+    here, may carry a little)."""
+    from granfrag.io.csv import read_csv
+
+    scn, bed = prepared
+    res = gf.run_with_outputs(gf.build_simulation(scn, bed=bed), tmp_path / "out")
+    assert res.status == "finished", res.message
+    header, rows = read_csv(tmp_path / "out" / "timeseries.csv")
+    mass = 2500 * 4 / 3 * math.pi * (3e-3) ** 3 * scn.grains.count + scn.piston.mass
+    assert float(rows[0][header.index("floor_N")]) == pytest.approx(mass * 9.81, rel=0.02)

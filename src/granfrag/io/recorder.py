@@ -48,6 +48,7 @@ from ..analysis.layers import breakage_by_layer, layer_of
 from ..engine.energies import energies, kinetic_energy
 from ..engine.simulation import SimulationError
 from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
+from ..scenario.build import WALL_BOTTOM
 from ..scenario.records import piston_load
 from . import vtk
 from .csv import SeriesCSV, write_table
@@ -59,7 +60,7 @@ from .signals import StopFlag, StopRequested, catch_stop_signals
 CHECKPOINT = "checkpoint.h5"
 
 SERIES = [("time", "s"), ("load", "N"), ("piston_velocity", "m/s"), ("piston_z", "m"),
-          ("piston_displacement", "m"), ("reaction", "N"), ("broken_bonds", ""),
+          ("piston_displacement", "m"), ("reaction", "N"), ("floor", "N"), ("broken_bonds", ""),
           ("broken_tension", ""), ("broken_compression", ""), ("broken_shear", ""),
           ("broken_grains", ""), ("fragments", ""), ("intact_fraction", ""),
           ("kinetic_energy", "J"), ("max_overlap", "r"), ("work", "J"), ("dissipated", "J"),
@@ -306,6 +307,12 @@ class Recorder:
         walls = self.sim.walls
         return float(walls.point[w, 2]), float(walls.velocity[w] @ walls.normal[w])
 
+    def floor_force(self) -> float:
+        """The floor's push on the bed along its normal [N]: the load the bed passes down to the
+        bottom (at rest the weight of bed and plate; it lags the piston's reaction by the time a
+        compression wave takes to cross the bed)."""
+        return float(self.sim.wall_forces()[WALL_BOTTOM] @ self.sim.walls.normal[WALL_BOTTOM])
+
     def row(self) -> dict:
         sim, rep, scn = self.sim, self.report, self.scn
         z, vp = self.piston_state()
@@ -320,6 +327,7 @@ class Recorder:
         return {"time": sim.time, "load": drive if scn.piston.drive != "velocity" else math.nan,
                 "piston_velocity": vp, "piston_z": z,
                 "piston_displacement": self.setup.piston_start - z, "reaction": -sim.piston.reaction,
+                "floor": self.floor_force(),
                 "broken_bonds": int(modes[1:].sum()), "broken_tension": int(modes[MODE_TENSION]),
                 "broken_compression": int(modes[MODE_COMPRESSION]),
                 "broken_shear": int(modes[MODE_SHEAR]), "broken_grains": rep.broken_grains,

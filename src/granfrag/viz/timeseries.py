@@ -14,7 +14,8 @@ import matplotlib.pyplot as plt  # noqa: E402  (the Agg backend is chosen in .sa
 
 def plot_load(series: dict, path, duration: float, drive: str = "force",
               overlap_limit: float | None = None, stop: float | None = None) -> None:
-    """Drive (load [kN]) and the bed's reaction on the piston, the piston displacement [mm] and
+    """Drive (load [kN]), the bed's reaction on the piston and the floor's push on the bed (what
+    the bed passes down), the piston displacement [mm] and
     the largest contact overlap [r] vs time [ms]; the overlap panel marks 0.3 r (beyond which
     Hertz theory is a poor model) and the run's stopping bound."""
     t = np.asarray(series["time"]) * 1e3
@@ -23,6 +24,9 @@ def plot_load(series: dict, path, duration: float, drive: str = "force",
         a.plot(t, np.asarray(series["load"]) / 1e3, color="k", label="applied load")
     a.plot(t, np.asarray(series["reaction"]) / 1e3, color="tab:blue",
            label="bed's reaction on the piston")
+    if "floor" in series:  # runs written before the column existed have none
+        a.plot(t, np.asarray(series["floor"]) / 1e3, color="tab:orange",
+               label="floor's push on the bed (the load that has come through)")
     a.set_ylabel("force [kN]")
     a.set_title("load on the piston and the bed's reaction" if drive != "velocity" else
                 "the bed's reaction on the piston (driven at a prescribed velocity)", fontsize=10)
