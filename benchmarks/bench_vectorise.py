@@ -1,0 +1,212 @@
+"""Can the bond pass vectorise?  Two layouts of its intact-bond arithmetic against today's kernel,
+printed as JSON (issue 13, item 6).
+
+Both attempts compute what ``engine.forces.bond_forces`` computes on its ordinary path for an intact
+bond (the normal spring, the shear spring turned into the new tangent plane and about the normal,
+its increment, the failure screen as a flag, the force on j and the moments), with the rotations'
+series forms only and no dashpots, so they are a lower bound on the work of the real kernel:
+
+* ``soa_no_scatter``: positions, velocities and spins as separate x, y, z arrays (structure of
+  arrays); each bond stores its force and moments in per-bond arrays, and a second pass gathers
+  them per element over the incidence CSR (no scattered adds to shared rows);
+* ``blocked``: per work unit of the bond pass, blocks of 256 bonds: the pair's relative data are
+  first copied into contiguous block arrays (the indexed loads), the arithmetic runs over those
+  arrays with unit stride, then the forces are added to the elements (the scatter).
+
+Each is timed best-of-N on the paper's bed (benchmarks/bench_step.build_bed) beside today's bond
+stage (bench_step.stage_times), on 1 and 2 threads, with ``fastmath`` off and on; the JSON also
+counts packed (``vsqrtpd``, ``vdivpd``) against scalar (``vsqrtsd``, ``vdivsd``) square roots
+and divisions in the machine code of each arithmetic loop, which says whether LLVM vectorised it.
+
+    python benchmarks/bench_vectorise.py --grains 424 --repeats 30
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_step import build_bed, stage_times  # noqa: E402
+
+BLOCK = 256
+
+
+def _spring(rx, ry, rz, dvx, dvy, dvz, ax, ay, az, wsx, wsy, wsz, rsum, d0, sx, sy, sz,
+            kn, ks, ft, fc, fcoh, tan_phi, dt):
+    """One intact bond from the pair's relative data: (may fail, new shear spring (3), force on j
+    (3), moments lever n x F (3))."""
+    d = math.sqrt(rx * rx + ry * ry + rz * rz)
+    inv = 1.0 / d
+    nx, ny, nz = rx * inv, ry * inv, rz * inv
+    lever = d / rsum
+    lx, ly, lz = lever * ax, lever * ay, lever * az
+    vx = dvx - (ly * nz - lz * ny)
+    vy = dvy - (lz * nx - lx * nz)
+    vz = dvz - (lx * ny - ly * nx)
+    vn = vx * nx + vy * ny + vz * nz
+    fn = kn * (d - d0)
+    proj = sx * nx + sy * ny + sz * nz
+    q = proj * proj / (sx * sx + sy * sy + sz * sz + 1e-300)
+    scale = 1.0 + q * (0.5 + 0.375 * q)
+    sx, sy, sz = (sx - proj * nx) * scale, (sy - proj * ny) * scale, (sz - proj * nz) * scale
+    th = 0.5 * (wsx * nx + wsy * ny + wsz * nz) * dt
+    t2 = th * th
+    c = 1.0 - t2 * (0.5 - t2 / 24.0)
+    s = th * (1.0 - t2 * (1.0 / 6.0 - t2 / 120.0))
+    cx, cy, cz = ny * sz - nz * sy, nz * sx - nx * sz, nx * sy - ny * sx
+    sx = sx * c + cx * s - ks * (vx - vn * nx) * dt
+    sy = sy * c + cy * s - ks * (vy - vn * ny) * dt
+    sz = sz * c + cz * s - ks * (vz - vn * nz) * dt
+    limit = fcoh + tan_phi * max(-fn, 0.0)
+    fail = (fn >= ft) | (-fn >= fc) | (sx * sx + sy * sy + sz * sz >= limit * limit)
+    fx, fy, fz = -fn * nx + sx, -fn * ny + sy, -fn * nz + sz
+    return (fail, sx, sy, sz, fx, fy, fz, lever * (ny * fz - nz * fy), lever * (nz * fx - nx * fz),
+            lever * (nx * fy - ny * fx))
+
+
+def kernels(fastmath: bool):
+    """The two attempts' kernels, compiled with ``fastmath`` on or off."""
+    spring = njit(inline="always", fastmath=fastmath)(_spring)
+
+    @njit(parallel=True, fastmath=fastmath)
+    def soa_springs(X, Y, Z, VX, VY, VZ, WX, WY, WZ, R, bi, bj, d0, SX, SY, SZ, law, dt, out, flag):
+        nb = bi.shape[0]
+        for chunk in prange((nb + 4095) // 4096):
+            for b in range(chunk * 4096, min(nb, (chunk + 1) * 4096)):
+                i, j = bi[b], bj[b]
+                r = spring(X[j] - X[i], Y[j] - Y[i], Z[j] - Z[i], VX[j] - VX[i], VY[j] - VY[i],
+                           VZ[j] - VZ[i], R[i] * WX[i] + R[j] * WX[j], R[i] * WY[i] + R[j] * WY[j],
+                           R[i] * WZ[i] + R[j] * WZ[j], WX[i] + WX[j], WY[i] + WY[j],
+                           WZ[i] + WZ[j], R[i] + R[j], d0[b], SX[b], SY[b], SZ[b], law[0],
+                           law[1], law[2], law[3], law[4], law[5], dt)
+                flag[b], SX[b], SY[b], SZ[b] = r[0], r[1], r[2], r[3]
+                out[0, b], out[1, b], out[2, b] = r[4], r[5], r[6]
+                out[3, b], out[4, b], out[5, b] = r[7], r[8], r[9]
+
+    @njit(parallel=True, fastmath=fastmath)
+    def soa_gather(start, index, sign, R, out, f, t):
+        for k in prange(start.shape[0] - 1):
+            acc = np.zeros(6)
+            for q in range(start[k], start[k + 1]):
+                b = index[q]
+                for a in range(3):
+                    acc[a] += sign[q] * out[a, b]
+                    acc[3 + a] += out[3 + a, b]
+            for a in range(3):
+                f[k, a] = acc[a]
+                t[k, a] = -R[k] * acc[3 + a]
+
+    @njit(fastmath=fastmath)
+    def block_math(n, blk, law, dt, res, flag):
+        for k in range(n):
+            r = spring(blk[0, k], blk[1, k], blk[2, k], blk[3, k], blk[4, k], blk[5, k],
+                       blk[6, k], blk[7, k], blk[8, k], blk[9, k], blk[10, k], blk[11, k],
+                       blk[12, k], blk[13, k], blk[14, k], blk[15, k], blk[16, k], law[0],
+                       law[1], law[2], law[3], law[4], law[5], dt)
+            flag[k], res[0, k], res[1, k], res[2, k] = r[0], r[1], r[2], r[3]
+            res[3, k], res[4, k], res[5, k] = r[4], r[5], r[6]
+            res[6, k], res[7, k], res[8, k] = r[7], r[8], r[9]
+
+    @njit(parallel=True, fastmath=fastmath)
+    def blocked(x, v, w, R, bi, bj, d0, shear, law, dt, f, t, unit_start):
+        for u in prange(unit_start.shape[0] - 1):
+            blk = np.empty((17, BLOCK))
+            res = np.empty((9, BLOCK))
+            flag = np.empty(BLOCK, dtype=np.bool_)
+            for s in range(unit_start[u], unit_start[u + 1], BLOCK):
+                n = min(BLOCK, unit_start[u + 1] - s)
+                for k in range(n):  # the indexed loads
+                    i, j = bi[s + k], bj[s + k]
+                    for a in range(3):
+                        blk[a, k] = x[j, a] - x[i, a]
+                        blk[3 + a, k] = v[j, a] - v[i, a]
+                        blk[6 + a, k] = R[i] * w[i, a] + R[j] * w[j, a]
+                        blk[9 + a, k] = w[i, a] + w[j, a]
+                        blk[14 + a, k] = shear[s + k, a]
+                    blk[12, k] = R[i] + R[j]
+                    blk[13, k] = d0[s + k]
+                block_math(n, blk, law, dt, res, flag)
+                for k in range(n):  # the scatter
+                    i, j = bi[s + k], bj[s + k]
+                    for a in range(3):
+                        shear[s + k, a] = res[a, k]
+                        f[i, a] -= res[3 + a, k]
+                        f[j, a] += res[3 + a, k]
+                        t[i, a] -= R[i] * res[6 + a, k]
+                        t[j, a] -= R[j] * res[6 + a, k]
+
+    return soa_springs, soa_gather, block_math, blocked
+
+
+def best_ms(fn, repeats: int) -> float:
+    fn()
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return 1e3 * best
+
+
+def packed_ops(dispatcher) -> dict:
+    asm = "\n".join(dispatcher.inspect_asm().values())
+    return {op: asm.count(op) for op in ("vsqrtpd", "vdivpd", "vsqrtsd", "vdivsd")}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--grains", type=int, default=424)
+    p.add_argument("--repeats", type=int, default=30)
+    a = p.parse_args()
+    from granfrag.engine.neighbours import incidence
+
+    sim = build_bed(a.grains)
+    el, bo, cl = sim.elements, sim.bonds, sim.clusters
+    c = bo.constants[0]
+    law = np.array([c[0], c[1], c[9], c[10], c[11], c[7]])  # kn, ks, strength floors, tan phi
+    cols = [np.ascontiguousarray(arr[:, k]) for arr in (el.x, el.v, el.w) for k in range(3)]
+    bi, bj = bo.i.astype(np.int64), bo.j.astype(np.int64)
+    start, index, sign = incidence(el.count, bi, bj)
+    units = np.ascontiguousarray(cl.bond_start[cl.phase_start[0]:cl.phase_start[-1] + 1])
+    f, t = np.zeros_like(el.x), np.zeros_like(el.x)
+    out = np.zeros((6, len(bi)))
+    flag = np.zeros(len(bi), dtype=np.bool_)
+    rows = []
+    for fm in (False, True):
+        soa_springs, soa_gather, block_math, blocked = kernels(fm)
+        sx, sy, sz = (bo.shear[:, k].copy() for k in range(3))
+        shear = bo.shear.copy()
+        for threads in (1, 2):
+            numba.set_num_threads(threads)
+            today = stage_times(sim, repeats=a.repeats)["bonds"]
+            springs = best_ms(lambda: soa_springs(*cols, el.radius, bi, bj, bo.rest_length, sx, sy,
+                                                  sz, law, sim.dt, out, flag), a.repeats)
+            gathered = best_ms(lambda: soa_gather(start, index, sign, el.radius, out, f, t),
+                               a.repeats)
+            block = best_ms(lambda: blocked(el.x, el.v, el.w, el.radius, bi, bj, bo.rest_length,
+                                            shear, law, sim.dt, f, t, units), a.repeats)
+            rows.append({"fastmath": fm, "threads": threads, "today_bond_stage_ms": today,
+                         "soa_springs_ms": springs, "soa_gather_ms": gathered,
+                         "soa_no_scatter_speedup": today / (springs + gathered),
+                         "blocked_ms": block, "blocked_speedup": today / block})
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        rows[-1]["machine_code"] = {"soa_springs": packed_ops(soa_springs),
+                                    "block_math": packed_ops(block_math)}
+    print(json.dumps({"benchmark": "bond_pass_vectorisation", "elements": el.count,
+                      "bonds": len(bi), "work_units": len(units) - 1, "block": BLOCK,
+                      "cpu_count": os.cpu_count(), "load": os.getloadavg()[0], "rows": rows,
+                      "note": "today's bond stage is the whole intact-bond kernel with failure "
+                              "checks and dashpot test; the attempts do less work than it"},
+                     indent=2))
+
+
+if __name__ == "__main__":
+    main()
