@@ -74,9 +74,9 @@ def _spring(rx, ry, rz, dvx, dvy, dvz, ax, ay, az, wsx, wsy, wsz, rsum, d0, sx, 
 
 def kernels(fastmath: bool):
     """The two attempts' kernels, compiled with ``fastmath`` on or off."""
-    spring = njit(inline="always", fastmath=fastmath)(_spring)
+    spring = njit(inline="always", fastmath=fastmath, error_model="numpy")(_spring)
 
-    @njit(parallel=True, fastmath=fastmath)
+    @njit(parallel=True, fastmath=fastmath, error_model="numpy")
     def soa_springs(X, Y, Z, VX, VY, VZ, WX, WY, WZ, R, bi, bj, d0, SX, SY, SZ, law, dt, out, flag):
         nb = bi.shape[0]
         for chunk in prange((nb + 4095) // 4096):
@@ -91,7 +91,7 @@ def kernels(fastmath: bool):
                 out[0, b], out[1, b], out[2, b] = r[4], r[5], r[6]
                 out[3, b], out[4, b], out[5, b] = r[7], r[8], r[9]
 
-    @njit(parallel=True, fastmath=fastmath)
+    @njit(parallel=True, fastmath=fastmath, error_model="numpy")
     def soa_gather(start, index, sign, R, out, f, t):
         for k in prange(start.shape[0] - 1):
             acc = np.zeros(6)
@@ -104,7 +104,7 @@ def kernels(fastmath: bool):
                 f[k, a] = acc[a]
                 t[k, a] = -R[k] * acc[3 + a]
 
-    @njit(fastmath=fastmath)
+    @njit(fastmath=fastmath, error_model="numpy")
     def block_math(n, blk, law, dt, res, flag):
         for k in range(n):
             r = spring(blk[0, k], blk[1, k], blk[2, k], blk[3, k], blk[4, k], blk[5, k],
@@ -115,7 +115,7 @@ def kernels(fastmath: bool):
             res[3, k], res[4, k], res[5, k] = r[4], r[5], r[6]
             res[6, k], res[7, k], res[8, k] = r[7], r[8], r[9]
 
-    @njit(parallel=True, fastmath=fastmath)
+    @njit(parallel=True, fastmath=fastmath, error_model="numpy")
     def blocked(x, v, w, R, bi, bj, d0, shear, law, dt, f, t, unit_start):
         for u in prange(unit_start.shape[0] - 1):
             blk = np.empty((17, BLOCK))
