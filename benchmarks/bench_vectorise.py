@@ -11,7 +11,14 @@ series forms only and no dashpots, so they are a lower bound on the work of the 
   them per element over the incidence CSR (no scattered adds to shared rows);
 * ``blocked``: per work unit of the bond pass, blocks of 256 bonds: the pair's relative data are
   first copied into contiguous block arrays (the indexed loads), the arithmetic runs over those
-  arrays with unit stride, then the forces are added to the elements (the scatter).
+  arrays with unit stride, then the forces are added to the elements (the scatter);
+* ``blocked_flat``: the same with the block's rows in one flat buffer of a compile-time row length
+  and the arithmetic over the whole block (unused lanes padded), so that LLVM needs no runtime
+  checks that the rows do not overlap (with 27 separate rows it gives up vectorising).
+
+Every kernel is compiled with ``error_model="numpy"``: under numba's default ("python") each
+float division tests for zero to raise ZeroDivisionError, and that branch alone stops LLVM from
+vectorising a loop.
 
 Each is timed best-of-N on the paper's bed (benchmarks/bench_step.build_bed) beside today's bond
 stage (bench_step.stage_times), on 1 and 2 threads, with ``fastmath`` off and on; the JSON also
@@ -143,7 +150,52 @@ def kernels(fastmath: bool):
                         t[i, a] -= R[i] * res[6 + a, k]
                         t[j, a] -= R[j] * res[6 + a, k]
 
-    return soa_springs, soa_gather, block_math, blocked
+    @njit(fastmath=fastmath, error_model="numpy")
+    def flat_math(buf, kn, ks, ft, fc, fcoh, tan_phi, dt):
+        # rows of BLOCK values in one flat buffer, BLOCK a compile-time constant and the loop over
+        # all of it: LLVM then sees that rows cannot overlap and needs no runtime alias checks
+        for k in range(BLOCK):
+            r = spring(buf[k], buf[BLOCK + k], buf[2 * BLOCK + k], buf[3 * BLOCK + k],
+                       buf[4 * BLOCK + k], buf[5 * BLOCK + k], buf[6 * BLOCK + k],
+                       buf[7 * BLOCK + k], buf[8 * BLOCK + k], buf[9 * BLOCK + k],
+                       buf[10 * BLOCK + k], buf[11 * BLOCK + k], buf[12 * BLOCK + k],
+                       buf[13 * BLOCK + k], buf[14 * BLOCK + k], buf[15 * BLOCK + k],
+                       buf[16 * BLOCK + k], kn, ks, ft, fc, fcoh, tan_phi, dt)
+            buf[17 * BLOCK + k] = 1.0 if r[0] else 0.0
+            buf[18 * BLOCK + k], buf[19 * BLOCK + k], buf[20 * BLOCK + k] = r[1], r[2], r[3]
+            buf[21 * BLOCK + k], buf[22 * BLOCK + k], buf[23 * BLOCK + k] = r[4], r[5], r[6]
+            buf[24 * BLOCK + k], buf[25 * BLOCK + k], buf[26 * BLOCK + k] = r[7], r[8], r[9]
+
+    @njit(parallel=True, fastmath=fastmath, error_model="numpy")
+    def blocked_flat(x, v, w, R, bi, bj, d0, shear, law, dt, f, t, unit_start):
+        for u in prange(unit_start.shape[0] - 1):
+            buf = np.zeros(27 * BLOCK)
+            for s in range(unit_start[u], unit_start[u + 1], BLOCK):
+                n = min(BLOCK, unit_start[u + 1] - s)
+                for k in range(n):  # the indexed loads
+                    i, j = bi[s + k], bj[s + k]
+                    for a in range(3):
+                        buf[a * BLOCK + k] = x[j, a] - x[i, a]
+                        buf[(3 + a) * BLOCK + k] = v[j, a] - v[i, a]
+                        buf[(6 + a) * BLOCK + k] = R[i] * w[i, a] + R[j] * w[j, a]
+                        buf[(9 + a) * BLOCK + k] = w[i, a] + w[j, a]
+                        buf[(14 + a) * BLOCK + k] = shear[s + k, a]
+                    buf[12 * BLOCK + k] = R[i] + R[j]
+                    buf[13 * BLOCK + k] = d0[s + k]
+                for k in range(n, BLOCK):  # a harmless bond in the unused lanes
+                    buf[k] = 1.0
+                    buf[12 * BLOCK + k] = 1.0
+                flat_math(buf, law[0], law[1], law[2], law[3], law[4], law[5], dt)
+                for k in range(n):  # the scatter
+                    i, j = bi[s + k], bj[s + k]
+                    for a in range(3):
+                        shear[s + k, a] = buf[(18 + a) * BLOCK + k]
+                        f[i, a] -= buf[(21 + a) * BLOCK + k]
+                        f[j, a] += buf[(21 + a) * BLOCK + k]
+                        t[i, a] -= R[i] * buf[(24 + a) * BLOCK + k]
+                        t[j, a] -= R[j] * buf[(24 + a) * BLOCK + k]
+
+    return soa_springs, soa_gather, block_math, blocked, flat_math, blocked_flat
 
 
 def best_ms(fn, repeats: int) -> float:
@@ -181,7 +233,7 @@ def main() -> None:
     flag = np.zeros(len(bi), dtype=np.bool_)
     rows = []
     for fm in (False, True):
-        soa_springs, soa_gather, block_math, blocked = kernels(fm)
+        soa_springs, soa_gather, block_math, blocked, flat_math, blocked_flat = kernels(fm)
         sx, sy, sz = (bo.shear[:, k].copy() for k in range(3))
         shear = bo.shear.copy()
         for threads in (1, 2):
@@ -193,13 +245,22 @@ def main() -> None:
                                a.repeats)
             block = best_ms(lambda: blocked(el.x, el.v, el.w, el.radius, bi, bj, bo.rest_length,
                                             shear, law, sim.dt, f, t, units), a.repeats)
+            flat = best_ms(lambda: blocked_flat(el.x, el.v, el.w, el.radius, bi, bj,
+                                                bo.rest_length, shear, law, sim.dt, f, t, units),
+                           a.repeats)
+            buf = np.ones(27 * BLOCK)
+            math_only = best_ms(lambda: [flat_math(buf, *law, sim.dt)
+                                         for _ in range(len(bi) // BLOCK)], a.repeats)
             rows.append({"fastmath": fm, "threads": threads, "today_bond_stage_ms": today,
                          "soa_springs_ms": springs, "soa_gather_ms": gathered,
                          "soa_no_scatter_speedup": today / (springs + gathered),
-                         "blocked_ms": block, "blocked_speedup": today / block})
+                         "blocked_ms": block, "blocked_speedup": today / block,
+                         "blocked_flat_ms": flat, "blocked_flat_speedup": today / flat,
+                         "flat_math_alone_ms_one_thread": math_only})
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
         rows[-1]["machine_code"] = {"soa_springs": packed_ops(soa_springs),
-                                    "block_math": packed_ops(block_math)}
+                                    "block_math": packed_ops(block_math),
+                                    "flat_math": packed_ops(flat_math)}
     print(json.dumps({"benchmark": "bond_pass_vectorisation", "elements": el.count,
                       "bonds": len(bi), "work_units": len(units) - 1, "block": BLOCK,
                       "cpu_count": os.cpu_count(), "load": os.getloadavg()[0], "rows": rows,
