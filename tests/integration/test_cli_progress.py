@@ -63,8 +63,17 @@ def test_log_lines_when_not_a_terminal(tmp_path):
     assert f"step {info['steps']}  " in end and "steps/s" in end and "KE" in end
 
 
-def test_default_interval_gives_start_and_end_only(tmp_path):
-    """The run takes far less than the 10 s interval: no line between its start and its end."""
+def test_default_interval_gives_start_and_end_only(tmp_path, monkeypatch):
+    """With the default 10 s interval a run shorter than that prints no line between its start and
+    its end.  The progress module's clock advances 1 ms a reading here, so the test does not
+    depend on how fast the machine runs the (~100-chunk) run."""
+    import itertools
+    import types
+
+    from granfrag.io import progress
+
+    ticks = itertools.count()
+    monkeypatch.setattr(progress, "time", types.SimpleNamespace(monotonic=lambda: 1e-3 * next(ticks)))
     lines, _ = run_cli(tmp_path)
     run_lines = [s for s in lines if s.startswith("run:")]
     assert run_lines[0] == "run: started" and run_lines[1].startswith("run: done in ")

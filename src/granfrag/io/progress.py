@@ -28,6 +28,12 @@ import numpy as np
 
 #: Wall-clock seconds between two log lines when the output is not a terminal.
 LOG_INTERVAL = 10.0
+
+
+def wall_clock() -> float:
+    """Seconds of a monotonic wall clock (``time.monotonic``, looked up at each call, so that a
+    test can stand in its own)."""
+    return time.monotonic()
 #: Least wall-clock seconds between two refreshes of a bar's numbers (they cost a kernel call).
 BAR_REFRESH = 0.25
 
@@ -65,7 +71,7 @@ class Phase:
 
     def __init__(self, name: str, total: float | None, console, terminal: bool,
                  interval: float = LOG_INTERVAL, bound: bool = False,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = wall_clock):
         self.name = name
         self.total = total
         self.console = console
@@ -212,7 +218,7 @@ class Reporter:
     """
 
     def __init__(self, console=None, quiet: bool = False, interval: float = LOG_INTERVAL,
-                 terminal: bool | None = None, clock: Callable[[], float] = time.monotonic):
+                 terminal: bool | None = None, clock: Callable[[], float] = wall_clock):
         if console is None and not quiet:
             from rich.console import Console
 
