@@ -7,17 +7,17 @@ one (benchmarks/bench_busy.py).  The machine's load changes while a run goes on,
 setting chosen in advance is right: the :class:`ThreadGovernor` measures.  The run is cut into
 slices of steps of about :attr:`~ThreadGovernor.target_s` seconds; most run on the count that is
 faster so far, and one slice in :attr:`~ThreadGovernor.probe_every` (a quarter as long) runs on
-the other, so the estimate follows the machine.  A probe is at least one step: where a slice has
-fewer than four steps (one step of a large body may take longer than a slice), probes come that
-much more rarely, so they never take more than about 1/64 of the steps.  Each count's speed is an exponential moving
+the other, so the estimate follows the machine.  A slice has at least
+:attr:`~ThreadGovernor.min_steps` steps, even where one step of a large body outlasts the target:
+each slice is a compiled call whose first step pays its own kick-drift pass and the call's
+dispatch (about 1 ms a step on a 113,491-element block, benchmarks/README.md section 4), and a
+probe, a quarter slice, stays one step in 64.  Each count's speed is an exponential moving
 average of its slices' steps per second.
 
 The kernels give the same bits for any thread count, so the governor changes the wall time only,
 never a result.
 """
 from __future__ import annotations
-
-import math
 
 
 class ThreadGovernor:
@@ -33,15 +33,18 @@ class ThreadGovernor:
         One slice in this many runs on the count not chosen.
     margin : float
         The other count must be this much faster (relative) to be chosen: no flapping on noise.
+    min_steps : int
+        Fewest steps in a slice (4: a probe, a quarter slice, is then at least one step).
     """
 
     def __init__(self, threads: int, target_s: float = 0.02, probe_every: int = 16,
-                 margin: float = 0.05, smoothing: float = 0.3):
+                 margin: float = 0.05, smoothing: float = 0.3, min_steps: int = 4):
         self.threads = int(threads)
         self.target_s = float(target_s)
         self.probe_every = int(probe_every)
         self.margin = float(margin)
         self.smoothing = float(smoothing)
+        self.min_steps = int(min_steps)
         self.rate: dict[int, float | None] = {1: None, self.threads: None}
         self.current = self.threads
         self.slice_steps = 8
@@ -50,16 +53,10 @@ class ThreadGovernor:
     def _other(self) -> int:
         return 1 if self.current != 1 else self.threads
 
-    def probe_period(self) -> int:
-        """Slices from one probe to the next: ``probe_every``, or more where a quarter slice is
-        less than one step (the probe is one step, and one in ``4 probe_every`` steps is kept)."""
-        quarter = self.slice_steps / 4.0
-        return self.probe_every if quarter >= 1.0 else math.ceil(self.probe_every / quarter)
-
     def next_slice(self, remaining: int) -> tuple[int, int]:
         """(threads, steps) of the next slice of a run with ``remaining`` steps left."""
         self.slices += 1
-        if self.rate[self._other()] is None or self.slices % self.probe_period() == 0:
+        if self.rate[self._other()] is None or self.slices % self.probe_every == 0:
             return self._other(), max(1, min(remaining, self.slice_steps // 4))
         return self.current, max(1, min(remaining, self.slice_steps))
 
@@ -69,7 +66,7 @@ class ThreadGovernor:
         old = self.rate[threads]
         self.rate[threads] = rate if old is None else old + self.smoothing * (rate - old)
         if threads == self.current and steps >= self.slice_steps:  # a full slice: re-aim its length
-            self.slice_steps = max(1, min(1 << 20, round(self.target_s * rate)))
+            self.slice_steps = max(self.min_steps, min(1 << 20, round(self.target_s * rate)))
         other = self._other()
         if self.rate[other] is not None and self.rate[self.current] is not None and \
                 self.rate[other] > (1.0 + self.margin) * self.rate[self.current]:
