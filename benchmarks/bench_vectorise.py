@@ -34,14 +34,13 @@ import json
 import math
 import os
 import sys
-import time
 
 import numba
 import numpy as np
 from numba import njit, prange
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from bench_step import build_bed, stage_times  # noqa: E402
+from bench_step import _best_of, build_bed, stage_times  # noqa: E402
 
 BLOCK = 256
 
@@ -199,13 +198,8 @@ def kernels(fastmath: bool):
 
 
 def best_ms(fn, repeats: int) -> float:
-    fn()
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return 1e3 * best
+    """Best-of-``repeats`` wall time of ``fn()`` [ms], after one untimed call."""
+    return 1e3 * _best_of(fn, repeats)
 
 
 def packed_ops(dispatcher) -> dict:
