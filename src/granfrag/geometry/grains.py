@@ -84,6 +84,11 @@ class GrainSet:
     def bonds_per_grain(self) -> int:
         return len(self.template_pairs)
 
+    def element_positions(self) -> np.ndarray:
+        """(g k, 3) element positions [m] of the grains as placed, grain-major: each grain's
+        template turned by its rotation and moved to its centre, x = c_q + Q_q t_k."""
+        return place_template(self.centres, self.rotations, self.template)
+
     def element_ids(self, q: int) -> np.ndarray:
         """Element ids of the q-th grain of this set."""
         return np.arange(self.first_element[q], self.first_element[q] + self.element_count[q])
@@ -95,6 +100,12 @@ class GrainSet:
         lo = np.searchsorted(bonds.i, self.first_element)
         hi = np.searchsorted(bonds.i, self.first_element + self.element_count)
         return lo.astype(np.int64), (hi - lo).astype(np.int64)
+
+
+def place_template(centres: np.ndarray, rotations: np.ndarray, template: np.ndarray) -> np.ndarray:
+    """(g k, 3) positions [m] of the template offsets ``template`` (k, 3) turned by each grain's
+    ``rotations`` (g, 3, 3) and moved to its ``centres`` (g, 3): x_qk = c_q + Q_q t_k, grain-major."""
+    return (centres[:, None, :] + np.einsum("gij,kj->gki", rotations, template)).reshape(-1, 3)
 
 
 def _next_grain_id(builder) -> int:
@@ -182,7 +193,7 @@ def add_grains(builder, centres, grain_radius: float, element_radius: float, mat
         rot = random_rotations(np.random.default_rng(seed), g)
     else:
         rot = np.broadcast_to(np.eye(3), (g, 3, 3)).copy()
-    x = (centres[:, None, :] + np.einsum("gij,kj->gki", rot, template)).reshape(-1, 3)
+    x = place_template(centres, rot, template)
     v = w = rest = None
     if state is not None:
         x, v, w = (np.asarray(state[name], dtype=float).reshape(g * k, 3) for name in ("x", "v", "w"))

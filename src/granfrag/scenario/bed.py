@@ -143,13 +143,13 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
     extent = cluster_extent(template, g.element_radius)
     packing = grain_centres(_frictionless(scn), radius=bed_cfg.pack_ratio * extent)
     law = records.bond_law(scn)
-    # the clusters at the packed centres, with the orientations a run would give them
+    # the clusters at the packed centres, with the orientations a run would give them (added to a
+    # builder that is then dropped: add_grains is where the orientations come from)
     scratch, mat = _preparation_builder(scn, scn.run.gravity)
     grains = add_grains(scratch, packing.centres, g.radius, g.element_radius, mat, law,
                         lattice=g.lattice, orientation=g.orientation, seed=scn.run.seed,
                         element_density=g.element_density)
-    x0 = np.concatenate(scratch._x)
-    x, separation = separate_clusters(x0, grains.first_element, grains.element_count,
+    x, separation = separate_clusters(grains.element_positions(), grains.first_element, grains.element_count,
                                       g.element_radius, rc)
     if not separation.converged:
         raise BedPreparationError(

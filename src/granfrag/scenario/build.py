@@ -102,10 +102,10 @@ def build_simulation(scn: Scenario, packing: Packing | None = None, bed: Bed | N
                         element_density=g.element_density,
                         rotations=None if bed is None else bed.rotations, state=state)
     add_container(b, scn)
-    x = np.concatenate(b._x)
-    top = float(np.max(x[:, 2])) + g.element_radius
     if bed is not None:  # the plate as it rests on the prepared bed
         top = float(bed.piston_z[0])
+    else:  # the top of the highest element as packed
+        top = float(np.max(grains.element_positions()[:, 2])) + g.element_radius
     z0 = top + scn.piston.gap
     times, values = records.load_table(scn)
     wall = add_piston(b, scn, z0, times, values,
