@@ -1,6 +1,7 @@
 """The Verlet-list build against a brute-force search, including rows longer than the first pass's
 capacity (a large sphere among small ones) and bonded pairs left out."""
 import numpy as np
+import pytest
 
 from granfrag.engine.neighbours import ROW_CAPACITY, bond_partners, build_pair_list
 
@@ -31,3 +32,42 @@ def test_build_matches_brute_force_with_a_long_row_and_bonds():
     order = np.lexsort((pairs.j, pairs.i))
     np.testing.assert_array_equal(order, np.arange(pairs.count))
     np.testing.assert_array_equal(np.diff(pairs.row_start), np.bincount(pairs.i, minlength=len(x)))
+
+
+def _random_bonds(rng, n, count):
+    """``count`` random distinct pairs, each given in a random order (i < j or i > j)."""
+    a = rng.integers(0, n, size=3 * count)
+    b = rng.integers(0, n, size=3 * count)
+    pairs = {(min(p, q), max(p, q)) for p, q in zip(a.tolist(), b.tolist()) if p != q}
+    pairs = sorted(pairs)[:count]
+    flip = rng.random(len(pairs)) < 0.5
+    bi = np.array([q if f else p for (p, q), f in zip(pairs, flip)], dtype=np.int64)
+    bj = np.array([p if f else q for (p, q), f in zip(pairs, flip)], dtype=np.int64)
+    return bi, bj, set(pairs)
+
+
+@pytest.mark.parametrize("shape", ["cloud", "line_x", "line_z", "plane_xy", "coincident"])
+def test_forward_cell_search_matches_brute_force_on_degenerate_grids(shape):
+    """The search visits each pair from the element first in cell order against its 13 forward
+    cells; on grids of one cell across in one or two directions (a line, a plane), on elements
+    sharing a position and on a dense cloud of unequal radii it finds exactly the brute-force set,
+    bonded pairs (given in either order) left out."""
+    rng = np.random.default_rng(7)
+    n = 300
+    x = rng.uniform(-0.005, 0.005, size=(n, 3))
+    if shape == "line_x":
+        x[:, 1:] = 0.0
+    elif shape == "line_z":
+        x[:, :2] = 1e-4 * rng.random((n, 2))
+    elif shape == "plane_xy":
+        x[:, 2] = 0.0
+    elif shape == "coincident":
+        x[n // 2:] = x[: n - n // 2]
+    radius = rng.uniform(0.0002, 0.0008, size=n)
+    bi, bj, bonded = _random_bonds(rng, n, 200)
+    pairs = build_pair_list(x, radius, 0.0003, bond_partners(n, bi, bj))
+    listed = set(zip(pairs.i.tolist(), pairs.j.tolist()))
+    assert listed == brute_force(x, radius, 0.0003, bonded)
+    assert len(listed) > 100
+    order = np.lexsort((pairs.j, pairs.i))
+    np.testing.assert_array_equal(order, np.arange(pairs.count))
