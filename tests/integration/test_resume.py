@@ -144,3 +144,28 @@ def test_resume_until_extends_the_run(runs, tmp_path):
     assert abs(t[-1] - 4e-4) <= 0.5 * dt * (1 + 1e-9) and len(t) == 21  # the step nearest 4e-4
     assert np.all(np.diff(t) > 0) and t[15] == pytest.approx(3e-4, abs=dt)
     assert json.loads((ext / "run.json").read_text())["until_s"] == 4e-4
+
+
+def test_a_checkpoint_without_a_newer_column_resumes_with_nan_rows(runs, tmp_path):
+    """A run checkpointed before the floor column existed (checkpoint and results.h5 without
+    ``floor``) resumes: the 16 samples it had get NaN floor rows, the 5 new ones real values, and
+    every series of results.h5 and timeseries.csv keeps one row a sample."""
+    from granfrag.io.csv import read_csv
+
+    d = runs[0]
+    old = tmp_path / "old"
+    shutil.copytree(d / "straight", old)
+    with h5py.File(old / "checkpoint.h5", "a") as f:
+        del f["extra/recorder/series/floor"]
+    with h5py.File(old / "results.h5", "a") as f:
+        del f["series/floor"]
+    res = CliRunner().invoke(app, ["resume", str(old), "--until", "4e-4", "-q"])
+    assert res.exit_code == 0, res.output
+    with h5py.File(old / "results.h5") as f:
+        t, floor = f["series/time"][:], f["series/floor"][:]
+        assert f["series/floor"].attrs["unit"] == "N"
+    assert len(t) == len(floor) == 21
+    assert np.all(np.isnan(floor[:16])) and np.all(np.isfinite(floor[16:]))
+    header, rows = read_csv(old / "timeseries.csv")
+    column = [float(r[header.index("floor_N")]) for r in rows]
+    assert len(column) == 21 and np.isnan(column[0]) and np.isfinite(column[-1])

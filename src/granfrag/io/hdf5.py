@@ -96,9 +96,11 @@ class HDF5Writer:
         os.replace(tmp, self.path)
 
     @classmethod
-    def reopen(cls, path, samples: int, frames: int) -> "HDF5Writer":
+    def reopen(cls, path, samples: int, frames: int, columns: dict | None = None) -> "HDF5Writer":
         """Continue the results.h5 of a checkpointed run: keep its first ``samples`` samples and
-        ``frames`` frames (those the checkpoint knows), drop later ones and the breaks table."""
+        ``frames`` frames (those the checkpoint knows), drop later ones and the breaks table.
+        A series of ``columns`` ({name: unit}) that the file lacks (a column added since it was
+        written) is created with ``samples`` NaN rows, so that every series keeps one row a sample."""
         self = cls(path, None, "")
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: the run's results.h5 is missing")
@@ -107,6 +109,10 @@ class HDF5Writer:
                 for ds in f[group].values():
                     if ds.shape[0] > samples:
                         ds.resize(samples, axis=0)
+            if samples:
+                for name, unit in (columns or {}).items():
+                    if name not in f["series"]:
+                        _append(f["series"], name, np.full(samples, np.nan), unit)
             for key in list(f["frames"]):
                 if int(key) >= frames:
                     del f["frames"][key]

@@ -212,7 +212,10 @@ class Recorder:
     def _restore(self, st: dict) -> None:
         """Continue from the recorder state ``st`` of a checkpoint: the samples, frames and
         schedules come back, and the files are cut back to what the checkpoint knew."""
-        self.series = {k: np.asarray(st["series"][k]).tolist() for k, _ in SERIES}
+        samples = len(st["series"]["time"])
+        # a column added since the checkpoint was written (floor) comes back as NaN rows
+        self.series = {k: (np.asarray(st["series"][k]).tolist() if k in st["series"]
+                           else [math.nan] * samples) for k, _ in SERIES}
         self.grain_times = st["grain_times"].tolist()
         self.grain_intact = list(st["grain_intact"])
         self.grain_fragments = list(st["grain_fragments"])
@@ -230,7 +233,8 @@ class Recorder:
         self.energy0 = None if math.isnan(energy0) else energy0
         self.report = analyse_fragments(self.sim)
         samples = len(self.grain_times)
-        self.h5 = (HDF5Writer.reopen(self.out / "results.h5", samples, len(self.frames))
+        self.h5 = (HDF5Writer.reopen(self.out / "results.h5", samples, len(self.frames),
+                                     columns=dict(SERIES))
                    if "hdf5" in self.kinds else None)
         self.csv = None
         if "csv" in self.kinds:
