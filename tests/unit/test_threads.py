@@ -106,21 +106,21 @@ def test_governor_follows_the_faster_count_and_probes_the_other():
 def test_governor_keeps_four_steps_a_slice_when_a_step_outlasts_it():
     """A large body whose step (25 ms on 2 threads, 40 ms on 1) is longer than a 20 ms slice: a
     slice still has min_steps = 4 steps (each compiled call pays its first step's kick-drift pass
-    and its dispatch), and a probe, a quarter slice, is one step in 16 slices: 1/64 of the steps."""
+    and its dispatch), a probe has as many (both counts measured alike), and probes come once in
+    64 slices instead of 16, so they stay 1/64 of the steps."""
     from granfrag.engine.governor import ThreadGovernor
 
     step_s = {1: 0.040, 2: 0.025}
     g = ThreadGovernor(2, target_s=0.02, probe_every=16)
     used = []
-    for _ in range(1 + 64):
+    for _ in range(1 + 256):
         t, k = g.next_slice(10**9)
         g.record(t, k, k * step_s[t])
         used.append((t, k))
-    assert g.current == 2 and g.slice_steps == 4
-    assert used[:2] == [(1, 2), (2, 8)]                          # first probe, first slice
-    assert all(k == 4 for t, k in used[2:] if t == 2)
-    assert [(s + 1, k) for s, (t, k) in enumerate(used) if t == 1][1:] == [
-        (16, 1), (32, 1), (48, 1), (64, 1)]
+    assert g.current == 2 and g.slice_steps == 4 and g.probe_period() == 64
+    assert used[:2] == [(1, 4), (2, 8)]                          # first probe, first slice
+    assert all(k == 4 for _, k in used[2:])
+    assert [s + 1 for s, (t, _) in enumerate(used) if t == 1][1:] == [64, 128, 192, 256]
 
 
 def test_governed_run_gives_the_bits_of_a_fixed_thread_count():

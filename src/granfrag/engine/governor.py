@@ -10,14 +10,17 @@ faster so far, and one slice in :attr:`~ThreadGovernor.probe_every` (a quarter a
 the other, so the estimate follows the machine.  A slice has at least
 :attr:`~ThreadGovernor.min_steps` steps, even where one step of a large body outlasts the target:
 each slice is a compiled call whose first step pays its own kick-drift pass and the call's
-dispatch (about 1 ms a step on a 113,491-element block, benchmarks/README.md section 4), and a
-probe, a quarter slice, stays one step in 64.  Each count's speed is an exponential moving
+dispatch (about 1.5 ms on a 113,491-element block, benchmarks/README.md section 4).  A probe has
+at least as many steps (so both counts are measured with that cost spread alike), and probes come
+more rarely where a quarter slice would be shorter, so they keep to one step in 64.  Each count's speed is an exponential moving
 average of its slices' steps per second.
 
 The kernels give the same bits for any thread count, so the governor changes the wall time only,
 never a result.
 """
 from __future__ import annotations
+
+import math
 
 
 class ThreadGovernor:
@@ -34,7 +37,7 @@ class ThreadGovernor:
     margin : float
         The other count must be this much faster (relative) to be chosen: no flapping on noise.
     min_steps : int
-        Fewest steps in a slice (4: a probe, a quarter slice, is then at least one step).
+        Fewest steps in a slice, and in a probe.
     """
 
     def __init__(self, threads: int, target_s: float = 0.02, probe_every: int = 16,
@@ -53,11 +56,21 @@ class ThreadGovernor:
     def _other(self) -> int:
         return 1 if self.current != 1 else self.threads
 
+    def probe_steps(self) -> int:
+        """Steps of a probe: a quarter slice, at least ``min_steps``."""
+        return max(self.min_steps, self.slice_steps // 4)
+
+    def probe_period(self) -> int:
+        """Slices from one probe to the next: ``probe_every``, or more where a probe is longer
+        than a quarter slice, so that probes stay about one step in ``4 probe_every``."""
+        return max(self.probe_every,
+                   math.ceil(4 * self.probe_every * self.probe_steps() / self.slice_steps))
+
     def next_slice(self, remaining: int) -> tuple[int, int]:
         """(threads, steps) of the next slice of a run with ``remaining`` steps left."""
         self.slices += 1
-        if self.rate[self._other()] is None or self.slices % self.probe_every == 0:
-            return self._other(), max(1, min(remaining, self.slice_steps // 4))
+        if self.rate[self._other()] is None or self.slices % self.probe_period() == 0:
+            return self._other(), max(1, min(remaining, self.probe_steps()))
         return self.current, max(1, min(remaining, self.slice_steps))
 
     def record(self, threads: int, steps: int, wall_s: float) -> None:
