@@ -66,7 +66,7 @@ def test_log_lines_when_not_a_terminal(tmp_path):
 def test_default_interval_gives_start_and_end_only(tmp_path, monkeypatch):
     """With the default 10 s interval a run shorter than that prints no line between its start and
     its end.  The progress module's clock advances 1 ms a reading here, so the test does not
-    depend on how fast the machine runs the (~100-chunk) run."""
+    depend on how fast the machine runs the run."""
     import itertools
     import types
 
