@@ -1,7 +1,7 @@
 """Can the bond pass vectorise?  Two layouts of its intact-bond arithmetic against today's kernel,
 printed as JSON (issue 13, item 6).
 
-Both attempts compute what ``engine.forces.bond_forces`` computes on its ordinary path for an intact
+The attempts compute what ``engine.forces.bond_forces`` computes on its ordinary path for an intact
 bond (the normal spring, the shear spring turned into the new tangent plane and about the normal,
 its increment, the failure screen as a flag, the force on j and the moments), with the rotations'
 series forms only and no dashpots, so they are a lower bound on the work of the real kernel:
@@ -14,7 +14,10 @@ series forms only and no dashpots, so they are a lower bound on the work of the 
   arrays with unit stride, then the forces are added to the elements (the scatter);
 * ``blocked_flat``: the same with the block's rows in one flat buffer of a compile-time row length
   and the arithmetic over the whole block (unused lanes padded), so that LLVM needs no runtime
-  checks that the rows do not overlap (with 27 separate rows it gives up vectorising).
+  checks that the rows do not overlap (with 27 separate rows it gives up vectorising);
+* ``clustered``: per cluster, its elements copied into one local buffer and the arithmetic loading
+  each pair by local index from it, with one output buffer (four alias checks), then the scatter
+  into the cluster's own rows.
 
 Every kernel is compiled with ``error_model="numpy"``: under numba's default ("python") each
 float division tests for zero to raise ZeroDivisionError, and that branch alone stops LLVM from
@@ -43,6 +46,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_step import _best_of, build_bed, stage_times  # noqa: E402
 
 BLOCK = 256
+EMAX = 64  # elements of a cluster in attempt 4 (the paper's grains have 57)
 
 
 def _spring(rx, ry, rz, dvx, dvy, dvz, ax, ay, az, wsx, wsy, wsz, rsum, d0, sx, sy, sz,
@@ -194,7 +198,69 @@ def kernels(fastmath: bool):
                         t[i, a] -= R[i] * buf[(24 + a) * BLOCK + k]
                         t[j, a] -= R[j] * buf[(24 + a) * BLOCK + k]
 
-    return soa_springs, soa_gather, block_math, blocked, flat_math, blocked_flat
+    @njit(fastmath=fastmath, error_model="numpy")
+    def cluster_math(E, L, S, D, O, kn, ks, ft, fc, fcoh, tan_phi, dt):
+        # the pair's data loaded by local index from the cluster's element rows E (in cache);
+        # inputs and the one output buffer O are separate arrays: four runtime alias checks
+        for k in range(BLOCK):
+            i = L[k]
+            j = L[BLOCK + k]
+            ri, rj = E[9 * EMAX + i], E[9 * EMAX + j]
+            r = spring(E[j] - E[i], E[EMAX + j] - E[EMAX + i], E[2 * EMAX + j] - E[2 * EMAX + i],
+                       E[3 * EMAX + j] - E[3 * EMAX + i], E[4 * EMAX + j] - E[4 * EMAX + i],
+                       E[5 * EMAX + j] - E[5 * EMAX + i],
+                       ri * E[6 * EMAX + i] + rj * E[6 * EMAX + j],
+                       ri * E[7 * EMAX + i] + rj * E[7 * EMAX + j],
+                       ri * E[8 * EMAX + i] + rj * E[8 * EMAX + j],
+                       E[6 * EMAX + i] + E[6 * EMAX + j], E[7 * EMAX + i] + E[7 * EMAX + j],
+                       E[8 * EMAX + i] + E[8 * EMAX + j], ri + rj, D[k], S[k], S[BLOCK + k],
+                       S[2 * BLOCK + k], kn, ks, ft, fc, fcoh, tan_phi, dt)
+            O[9 * BLOCK + k] = 1.0 if r[0] else 0.0
+            O[k], O[BLOCK + k], O[2 * BLOCK + k] = r[1], r[2], r[3]
+            O[3 * BLOCK + k], O[4 * BLOCK + k], O[5 * BLOCK + k] = r[4], r[5], r[6]
+            O[6 * BLOCK + k], O[7 * BLOCK + k], O[8 * BLOCK + k] = r[7], r[8], r[9]
+
+    @njit(parallel=True, fastmath=fastmath, error_model="numpy")
+    def clustered(x, v, w, R, bi, bj, d0, shear, law, dt, f, t, unit_start, unit_e0, unit_ne):
+        for u in prange(unit_start.shape[0] - 1):
+            E = np.zeros(10 * EMAX)
+            L = np.zeros(2 * BLOCK, dtype=np.int64)
+            S = np.zeros(3 * BLOCK)
+            D = np.ones(BLOCK)
+            O = np.zeros(10 * BLOCK)
+            F = np.zeros(6 * EMAX)
+            e0, ne = unit_e0[u], unit_ne[u]
+            for q in range(ne):  # the cluster's elements, contiguous: a block copy
+                for a in range(3):
+                    E[a * EMAX + q] = x[e0 + q, a]
+                    E[(3 + a) * EMAX + q] = v[e0 + q, a]
+                    E[(6 + a) * EMAX + q] = w[e0 + q, a]
+                E[9 * EMAX + q] = R[e0 + q]
+            for s in range(unit_start[u], unit_start[u + 1], BLOCK):
+                n = min(BLOCK, unit_start[u + 1] - s)
+                for k in range(BLOCK):
+                    if k < n:
+                        L[k], L[BLOCK + k] = bi[s + k] - e0, bj[s + k] - e0
+                        D[k] = d0[s + k]
+                        for a in range(3):
+                            S[a * BLOCK + k] = shear[s + k, a]
+                    else:  # a harmless bond between the first two elements
+                        L[k], L[BLOCK + k], D[k] = 0, 1, 1.0
+                cluster_math(E, L, S, D, O, law[0], law[1], law[2], law[3], law[4], law[5], dt)
+                for k in range(n):  # the scatter, into the cluster's rows
+                    i, j = L[k], L[BLOCK + k]
+                    for a in range(3):
+                        shear[s + k, a] = O[a * BLOCK + k]
+                        F[a * EMAX + i] -= O[(3 + a) * BLOCK + k]
+                        F[a * EMAX + j] += O[(3 + a) * BLOCK + k]
+                        F[(3 + a) * EMAX + i] -= E[9 * EMAX + i] * O[(6 + a) * BLOCK + k]
+                        F[(3 + a) * EMAX + j] -= E[9 * EMAX + j] * O[(6 + a) * BLOCK + k]
+            for q in range(ne):
+                for a in range(3):
+                    f[e0 + q, a] = F[a * EMAX + q]
+                    t[e0 + q, a] = F[(3 + a) * EMAX + q]
+
+    return soa_springs, soa_gather, block_math, blocked, flat_math, blocked_flat, cluster_math, clustered
 
 
 def best_ms(fn, repeats: int) -> float:
@@ -222,12 +288,18 @@ def main() -> None:
     bi, bj = bo.i.astype(np.int64), bo.j.astype(np.int64)
     start, index, sign = incidence(el.count, bi, bj)
     units = np.ascontiguousarray(cl.bond_start[cl.phase_start[0]:cl.phase_start[-1] + 1])
+    # attempt 4 takes each unit's elements as one contiguous range (grain-major beds)
+    lo = np.minimum.reduceat(np.minimum(bi, bj), units[:-1])
+    hi = np.maximum.reduceat(np.maximum(bi, bj), units[:-1])
+    unit_e0, unit_ne = lo.astype(np.int64), (hi - lo + 1).astype(np.int64)
+    assert unit_ne.max() <= EMAX and len(units) - 1 == cl.phase_start[1] - cl.phase_start[0]
     f, t = np.zeros_like(el.x), np.zeros_like(el.x)
     out = np.zeros((6, len(bi)))
     flag = np.zeros(len(bi), dtype=np.bool_)
     rows = []
     for fm in (False, True):
-        soa_springs, soa_gather, block_math, blocked, flat_math, blocked_flat = kernels(fm)
+        (soa_springs, soa_gather, block_math, blocked, flat_math, blocked_flat, cluster_math,
+         clustered) = kernels(fm)
         sx, sy, sz = (bo.shear[:, k].copy() for k in range(3))
         shear = bo.shear.copy()
         for threads in (1, 2):
@@ -242,6 +314,9 @@ def main() -> None:
             flat = best_ms(lambda: blocked_flat(el.x, el.v, el.w, el.radius, bi, bj,
                                                 bo.rest_length, shear, law, sim.dt, f, t, units),
                            a.repeats)
+            clus = best_ms(lambda: clustered(el.x, el.v, el.w, el.radius, bi, bj, bo.rest_length,
+                                             shear, law, sim.dt, f, t, units, unit_e0, unit_ne),
+                           a.repeats)
             buf = np.ones(27 * BLOCK)
             math_only = best_ms(lambda: [flat_math(buf, *law, sim.dt)
                                          for _ in range(len(bi) // BLOCK)], a.repeats)
@@ -250,11 +325,13 @@ def main() -> None:
                          "soa_no_scatter_speedup": today / (springs + gathered),
                          "blocked_ms": block, "blocked_speedup": today / block,
                          "blocked_flat_ms": flat, "blocked_flat_speedup": today / flat,
-                         "flat_math_alone_ms_one_thread": math_only})
+                         "flat_math_alone_ms_one_thread": math_only,
+                         "clustered_ms": clus, "clustered_speedup": today / clus})
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
         rows[-1]["machine_code"] = {"soa_springs": packed_ops(soa_springs),
                                     "block_math": packed_ops(block_math),
-                                    "flat_math": packed_ops(flat_math)}
+                                    "flat_math": packed_ops(flat_math),
+                                    "cluster_math": packed_ops(cluster_math)}
     print(json.dumps({"benchmark": "bond_pass_vectorisation", "elements": el.count,
                       "bonds": len(bi), "work_units": len(units) - 1, "block": BLOCK,
                       "cpu_count": os.cpu_count(), "load": os.getloadavg()[0], "rows": rows,
