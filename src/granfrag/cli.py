@@ -413,7 +413,7 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
              log_interval: float = typer.Option(10.0, "--log-interval", metavar="SECONDS",
                                                 help="seconds between progress lines")) -> None:
     """Crush the prepared bed quasi-statically at constant piston speeds: load against travel, and
-    the load at the first broken bond and at 1 % and 10 % of the bonds broken."""
+    the load at the first broken bond and at 0.1 %, 1 % and 10 % of the bonds broken."""
     import json
 
     from .io.atomic import write_text

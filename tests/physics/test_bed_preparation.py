@@ -163,6 +163,8 @@ def test_capacity_is_the_same_at_two_slow_speeds():
         assert c.loads["first break"] > 10.0  # N: far above the grain's weight (3 mN)
         assert c.travels["first break"] > 1.0e-4  # m: the grain is squeezed before a bond fails
         assert c.reaction[0] < 0.01 * c.loads["first break"]
+        # fewer than 1,000 bonds: one broken bond is already more than 0.1 % of them
+        assert c.bonds < 1000 and c.loads["0.1 % broken"] == c.loads["first break"]
 
 
 def test_bonds_the_weight_broke_start_the_run_broken(prepared):

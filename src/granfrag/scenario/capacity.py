@@ -3,7 +3,7 @@
 The piston of the scenario is driven at a prescribed speed v [m/s] (downward) instead of its load
 table, from its start on the highest element, and the bed's reaction on it is recorded against the
 piston's travel until a given fraction of the bonds has broken (or a travel limit).  The loads at
-which the first bond, 1 % and 10 % of the bonds have broken characterise the bed; the impact load
+which the first bond, 0.1 %, 1 % and 10 % of the bonds have broken characterise the bed; the impact load
 of a scenario is then set relative to them (docs/physics.md section 5, AMENDED).  A load that does
 not depend on v (compare two speeds) is quasi-static; what remains of a dependence is the strain
 rate factor of eq. 8, which the model keeps at any speed.
@@ -21,8 +21,10 @@ from ..geometry.bed import Bed
 from .build import build_simulation
 from .schema import Scenario
 
-#: Fractions of broken bonds at which the capacity reports the load.
-LEVELS = (("first break", 0.0), ("1 % broken", 0.01), ("10 % broken", 0.10))
+#: Fractions of broken bonds at which the capacity reports the load (0.1 %: where a bed whose weight
+#: already loads a few bonds near their strength starts to break as a bed, see README).
+LEVELS = (("first break", 0.0), ("0.1 % broken", 0.001), ("1 % broken", 0.01),
+          ("10 % broken", 0.10))
 
 
 @dataclass

@@ -8,7 +8,7 @@ from .save import save_figure
 
 import matplotlib.pyplot as plt  # noqa: E402  (the Agg backend is chosen in .save)
 
-MARKERS = {"first break": "o", "1 % broken": "s", "10 % broken": "^"}
+MARKERS = {"first break": "o", "0.1 % broken": "D", "1 % broken": "s", "10 % broken": "^"}
 
 
 def plot_capacity(curves, path, title: str = "") -> None:
