@@ -492,7 +492,8 @@ def info() -> None:
     out.print(f"numba threads: {numba.get_num_threads()} (of {numba.config.NUMBA_NUM_THREADS}); "
               f"threading layer: {threading_layer()} (configured: {configured!r}) by "
               f"{t['chosen_by']}, override with {threads.ENV}=omp|tbb|workqueue; "
-              f"OMP_WAIT_POLICY={t['omp_wait_policy']}", highlight=False)
+              f"OMP_WAIT_POLICY={t['omp_wait_policy']}, GOMP_SPINCOUNT={t['gomp_spincount']}",
+              highlight=False)
 
 
 def threading_layer() -> str:

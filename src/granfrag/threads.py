@@ -15,7 +15,11 @@ asks for the layer it was measured fastest on:
 
 For OpenMP it also sets ``OMP_WAIT_POLICY=passive`` unless the user set it: idle worker threads
 sleep instead of spinning, so a machine shared with other jobs is not burnt on busy-waiting (see
-the README's busy-machine figures).  :func:`configure` must run before numba launches its threads;
+the README's busy-machine figures).  With it, unless the user set either, ``GOMP_SPINCOUNT=3000``:
+a worker spins for some tens of microseconds before it sleeps, which catches the next parallel region of a
+small system's step (waking a sleeping thread costs about 75 us a region on the 2-core test VM)
+while costing a busy machine little (benchmarks/README.md section 3: the quick example 1.4 times
+faster on an idle machine, the paper bed 4 % slower beside another CPU-bound job).  :func:`configure` must run before numba launches its threads;
 ``granfrag/__init__.py`` calls it.
 """
 from __future__ import annotations
@@ -28,8 +32,9 @@ ENV = "GRANFRAG_THREADING_LAYER"
 LAYERS = ("omp", "tbb", "workqueue")
 #: granfrag's choice, best first (measured in benchmarks/bench_threading.py).
 PREFERENCE = ("omp", "tbb", "workqueue")
-#: OpenMP settings granfrag gives when the user has not: sleep, don't spin, between regions.
-OMP_DEFAULTS = {"OMP_WAIT_POLICY": "passive"}
+#: OpenMP settings granfrag gives when the user has set neither: sleep between regions after a
+#: short spin (libgomp's own default spins 300,000 times, then sleeps).
+OMP_DEFAULTS = {"OMP_WAIT_POLICY": "passive", "GOMP_SPINCOUNT": "3000"}
 
 _choice: dict = {}
 
@@ -81,8 +86,8 @@ def configure() -> None:
     if _launched() is not None:
         _choice.update(layer=_launched(), source="already running when granfrag was imported")
         return
-    for key, value in OMP_DEFAULTS.items():
-        os.environ.setdefault(key, value)  # read by libgomp when it loads, so before available()
+    if not any(key in os.environ for key in OMP_DEFAULTS):  # a user's own setting is kept whole
+        os.environ.update(OMP_DEFAULTS)  # read by libgomp when it loads, so before available()
     layer, source = choose()
     import numba
 
@@ -93,10 +98,11 @@ def configure() -> None:
 
 def describe() -> dict:
     """The layer chosen, where the choice came from, the one in use (None before the first
-    parallel kernel ran), the thread count and the OpenMP wait policy: for ``granfrag info`` and
-    run.json."""
+    parallel kernel ran), the thread count and the OpenMP wait policy and spin count: for
+    ``granfrag info`` and run.json."""
     import numba
 
     return {"threading_layer": _choice.get("layer"), "chosen_by": _choice.get("source"),
             "in_use": _launched(), "threads": numba.get_num_threads(),
-            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY")}
+            "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+            "gomp_spincount": os.environ.get("GOMP_SPINCOUNT")}

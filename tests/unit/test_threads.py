@@ -43,7 +43,10 @@ _PROBE = ("import json, numba, granfrag as gf, numpy as np\n"
 
 
 def _probe(**env):
-    full = {k: v for k, v in os.environ.items() if k not in (threads.ENV, "NUMBA_THREADING_LAYER")}
+    """Run _PROBE in a fresh interpreter with this environment, less the variables granfrag sets
+    (this process imported granfrag, which set them), plus ``env``."""
+    drop = (threads.ENV, "NUMBA_THREADING_LAYER", *threads.OMP_DEFAULTS)
+    full = {k: v for k, v in os.environ.items() if k not in drop}
     full.update(env)
     return subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, env=full)
 
@@ -55,6 +58,20 @@ def test_override_by_environment():
     in_use, described = json.loads(res.stdout.strip().splitlines()[-1])
     assert in_use == "workqueue"
     assert described["chosen_by"] == threads.ENV
+
+
+@pytest.mark.skipif(not threads.available("omp"), reason="no OpenMP layer")
+@pytest.mark.parametrize("user, expected", [
+    ({}, {"omp_wait_policy": "passive", "gomp_spincount": "3000"}),
+    ({"OMP_WAIT_POLICY": "active"}, {"omp_wait_policy": "active", "gomp_spincount": None}),
+    ({"GOMP_SPINCOUNT": "0"}, {"omp_wait_policy": None, "gomp_spincount": "0"})])
+def test_openmp_defaults_only_where_the_user_set_neither(user, expected):
+    """Passive waiting after a 3000-spin wait is granfrag's default; a user's own OpenMP wait
+    setting (either variable) is kept as it is, without the other added to it."""
+    res = _probe(GRANFRAG_THREADING_LAYER="omp", **user)
+    assert res.returncode == 0, res.stderr
+    _, described = json.loads(res.stdout.strip().splitlines()[-1])
+    assert {k: described[k] for k in expected} == expected
 
 
 def test_unknown_layer_is_a_clear_error():
