@@ -81,6 +81,23 @@ def _element_contact(i, j, x, v, w, vp, wp, radius, mass, material, e_star, g_st
 
 
 @njit(cache=True, inline="always")
+def _listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material, e_star, g_star, alpha,
+                 mu, kt_model, kt_const, history, force, nxf, power, dt):
+    """Contact of the listed (unbonded) pair p: :func:`_element_contact`, its force on j, n x force
+    and dissipated power [W] stored in row p of ``force``, ``nxf``, ``power``."""
+    fx, fy, fz, mx, my, mz, pw = _element_contact(pair_i[p], pair_j[p], x, v, w, vp, wp, radius,
+                                                  mass, material, e_star, g_star, alpha, mu,
+                                                  kt_model, kt_const, history, p, force, dt)
+    force[p, 0] = fx
+    force[p, 1] = fy
+    force[p, 2] = fz
+    nxf[p, 0] = mx
+    nxf[p, 1] = my
+    nxf[p, 2] = mz
+    power[p] = pw
+
+
+@njit(cache=True, inline="always")
 def _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, power, dt):
     """Add a pair force (on j; i gets the opposite) and its torques T_k = -r_k n x F_j."""
     f[i, 0] -= fx
@@ -143,16 +160,9 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
         if phase == 0:  # this unit's share of the contact pairs
             u = cluster - phase_start[0]
             for p in range(n_pairs * u // n_first, n_pairs * (u + 1) // n_first):
-                fx, fy, fz, mx, my, mz, pw = _element_contact(
-                    pair_i[p], pair_j[p], x, v, w, vp, wp, radius, mass, material, e_star,
-                    g_star, alpha, mu, kt_model, kt_const, phistory, p, pforce, dt)
-                pforce[p, 0] = fx
-                pforce[p, 1] = fy
-                pforce[p, 2] = fz
-                pnxf[p, 0] = mx
-                pnxf[p, 1] = my
-                pnxf[p, 2] = mz
-                ppower[p] = pw
+                _listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material, e_star,
+                             g_star, alpha, mu, kt_model, kt_const, phistory, pforce, pnxf,
+                             ppower, dt)
         for q in range(element_start[cluster], element_start[cluster + 1]):
             k = element_index[q]
             for a in range(3):
@@ -281,16 +291,8 @@ def contact_forces(x, v, w, vp, wp, radius, mass, material, pair_i, pair_j, hist
     (The time step evaluates the pairs inside :func:`bond_forces`, in the same parallel region;
     this kernel does the same on its own, e.g. to time the stage.)"""
     for p in prange(pair_i.shape[0]):
-        fx, fy, fz, mx, my, mz, pw = _element_contact(pair_i[p], pair_j[p], x, v, w, vp, wp, radius,
-                                                      mass, material, e_star, g_star, alpha, mu,
-                                                      kt_model, kt_const, history, p, force, dt)
-        force[p, 0] = fx
-        force[p, 1] = fy
-        force[p, 2] = fz
-        nxf[p, 0] = mx
-        nxf[p, 1] = my
-        nxf[p, 2] = mz
-        power[p] = pw
+        _listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material, e_star, g_star,
+                     alpha, mu, kt_model, kt_const, history, force, nxf, power, dt)
 
 
 @njit(cache=True, inline="always")
