@@ -109,8 +109,8 @@ def _cell_of(x, lo, dims, size):
 
 @njit(cache=True)
 def _bin(x, lo, dims, size):
-    """Counting sort of the elements by cell: (cell of each element, CSR start of each cell,
-    members in cell order); the members of a cell stay in index order."""
+    """Counting sort of the elements by cell: (CSR start of each cell, members in cell order); the
+    members of a cell stay in index order."""
     n = x.shape[0]
     cell = _cell_of(x, lo, dims, size)
     n_cells = dims[0] * dims[1] * dims[2]
@@ -124,7 +124,7 @@ def _bin(x, lo, dims, size):
     for k in range(n):  # serial: members of a cell stay in index order
         members[fill[cell[k]]] = k
         fill[cell[k]] += 1
-    return cell, start, members
+    return start, members
 
 
 @njit(cache=True, parallel=True)
@@ -310,7 +310,7 @@ def pairs_within(x: np.ndarray, radius: np.ndarray, skin: float, bond_start=None
         bond_start, bond_other = np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
     cell_size = 2.0 * radius.max() + skin
     lo, dims, size = _cell_grid(x, cell_size, max(8 * n, 64))
-    _, start, members = _bin(x, lo, dims, size)
+    start, members = _bin(x, lo, dims, size)
     capacity = ROW_CAPACITY
     while True:
         counts, rows = _forward_rows(x, radius, skin, dims, start, members, bond_start,
