@@ -212,7 +212,7 @@ class Recorder:
     def _restore(self, st: dict) -> None:
         """Continue from the recorder state ``st`` of a checkpoint: the samples, frames and
         schedules come back, and the files are cut back to what the checkpoint knew."""
-        samples = len(st["series"]["time"])
+        samples = len(st["grain_times"])  # one series row and one grain row a sample
         # a column added since the checkpoint was written (floor) comes back as NaN rows
         self.series = {k: (np.asarray(st["series"][k]).tolist() if k in st["series"]
                            else [math.nan] * samples) for k, _ in SERIES}
@@ -232,7 +232,6 @@ class Recorder:
         energy0 = float(st.get("energy0", math.nan))
         self.energy0 = None if math.isnan(energy0) else energy0
         self.report = analyse_fragments(self.sim)
-        samples = len(self.grain_times)
         self.h5 = (HDF5Writer.reopen(self.out / "results.h5", samples, len(self.frames),
                                      columns=dict(SERIES))
                    if "hdf5" in self.kinds else None)
