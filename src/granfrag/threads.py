@@ -16,11 +16,11 @@ asks for the layer it was measured fastest on:
 For OpenMP it also sets ``OMP_WAIT_POLICY=passive`` unless the user set it: idle worker threads
 sleep instead of spinning, so a machine shared with other jobs is not burnt on busy-waiting (see
 the README's busy-machine figures).  With it, unless the user set either, ``GOMP_SPINCOUNT=3000``:
-a worker spins for some tens of microseconds before it sleeps, which catches the next parallel region of a
-small system's step (waking a sleeping thread costs about 75 us a region on the 2-core test VM)
-while costing a busy machine little (benchmarks/README.md section 3: the quick example 1.4 times
-faster on an idle machine, the paper bed 4 % slower beside another CPU-bound job).  :func:`configure` must run before numba launches its threads;
-``granfrag/__init__.py`` calls it.
+a worker spins for some tens of microseconds before it sleeps, which catches the next parallel
+region of a small system's step (waking a sleeping thread costs about 75 us a region on the 2-core
+test VM) while costing a busy machine little (benchmarks/README.md section 3: the quick example 1.4
+times faster on an idle machine, the paper bed 4 % slower beside another CPU-bound job).
+:func:`configure` must run before numba launches its threads; ``granfrag/__init__.py`` calls it.
 """
 from __future__ import annotations
 

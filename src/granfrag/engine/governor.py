@@ -12,8 +12,8 @@ the other, so the estimate follows the machine.  A slice has at least
 each slice is a compiled call whose first step pays its own kick-drift pass and the call's
 dispatch (about 1.5 ms on a 113,491-element block, benchmarks/README.md section 4).  A probe has
 at least as many steps (so both counts are measured with that cost spread alike), and probes come
-more rarely where a quarter slice would be shorter, so they keep to one step in 64.  Each count's speed is an exponential moving
-average of its slices' steps per second.
+more rarely where a quarter slice would be shorter, so they keep to one step in 64.  Each count's
+speed is an exponential moving average of its slices' steps per second.
 
 The kernels give the same bits for any thread count, so the governor changes the wall time only,
 never a result.

@@ -104,7 +104,8 @@ class GrainSet:
 
 def place_template(centres: np.ndarray, rotations: np.ndarray, template: np.ndarray) -> np.ndarray:
     """(g k, 3) positions [m] of the template offsets ``template`` (k, 3) turned by each grain's
-    ``rotations`` (g, 3, 3) and moved to its ``centres`` (g, 3): x_qk = c_q + Q_q t_k, grain-major."""
+    ``rotations`` (g, 3, 3) and moved to its ``centres`` (g, 3): x_qk = c_q + Q_q t_k,
+    grain-major."""
     return (centres[:, None, :] + np.einsum("gij,kj->gki", rotations, template)).reshape(-1, 3)
 
 

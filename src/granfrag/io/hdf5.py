@@ -100,7 +100,8 @@ class HDF5Writer:
         """Continue the results.h5 of a checkpointed run: keep its first ``samples`` samples and
         ``frames`` frames (those the checkpoint knows), drop later ones and the breaks table.
         A series of ``columns`` ({name: unit}) that the file lacks (a column added since it was
-        written) is created with ``samples`` NaN rows, so that every series keeps one row a sample."""
+        written) is created with ``samples`` NaN rows, so that every series keeps one row a
+        sample."""
         self = cls(path, None, "")
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: the run's results.h5 is missing")

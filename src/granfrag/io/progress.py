@@ -28,14 +28,14 @@ import numpy as np
 
 #: Wall-clock seconds between two log lines when the output is not a terminal.
 LOG_INTERVAL = 10.0
+#: Least wall-clock seconds between two refreshes of a bar's numbers (they cost a kernel call).
+BAR_REFRESH = 0.25
 
 
 def wall_clock() -> float:
     """Seconds of a monotonic wall clock (``time.monotonic``, looked up at each call, so that a
     test can stand in its own)."""
     return time.monotonic()
-#: Least wall-clock seconds between two refreshes of a bar's numbers (they cost a kernel call).
-BAR_REFRESH = 0.25
 
 
 def clock_text(seconds: float) -> str:

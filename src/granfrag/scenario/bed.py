@@ -149,8 +149,8 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
     grains = add_grains(scratch, packing.centres, g.radius, g.element_radius, mat, law,
                         lattice=g.lattice, orientation=g.orientation, seed=scn.run.seed,
                         element_density=g.element_density)
-    x, separation = separate_clusters(grains.element_positions(), grains.first_element, grains.element_count,
-                                      g.element_radius, rc)
+    x, separation = separate_clusters(grains.element_positions(), grains.first_element,
+                                      grains.element_count, g.element_radius, rc)
     if not separation.converged:
         raise BedPreparationError(
             "bed.pack_ratio", bed_cfg.pack_ratio,
