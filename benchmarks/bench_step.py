@@ -10,6 +10,7 @@ process, so its peak memory and its start-up are its own.
     python benchmarks/bench_step.py --sizes 0.125 0.25 0.5 1 --steps 400
     python benchmarks/bench_step.py --compile             # cold compile vs cached start
     python benchmarks/bench_step.py --crush --warmup 3000 # a bed that is breaking
+    python benchmarks/bench_step.py --against 03f84d5 --rounds 5   # side by side with older code
 
 Reported per configuration: element-steps per second in steady state (build, compile and the first
 steps excluded), the wall time of those steps, build time, the first step's time (kernel load from
@@ -108,9 +109,8 @@ def stage_times(sim, repeats: int = 20) -> dict:
         "bonds": _best_of(lambda: forces.bond_forces(
             x, v, w, vp, wp, f, t, radius, mass, material, dissipated, b.i, b.j, b.rest_length, b.kind,
             b.constants, b.rate_table, b.shear, b.intact, b.break_time, b.break_mode, b.break_fn,
-            b.break_fs, b.force, b.break_energy, c.element_start, c.element_index, c.bond_start,
-            c.phase_start, e_star, g_star,
-            alpha, mu, kt_model, kt_const, sim.time, 0.0, *no_pairs), repeats),
+            b.break_fs, b.force, b.break_energy, *c.kernel_args(), e_star, g_star, alpha, mu,
+            kt_model, kt_const, sim.time, 0.0, *no_pairs), repeats),
         "contacts": _best_of(lambda: forces.contact_forces(
             x, v, w, vp, wp, radius, mass, material, p.i, p.j, p.history, p.force, p.nxf, p.power,
             e_star, g_star, alpha, mu, kt_model, kt_const, 0.0), repeats),
@@ -189,6 +189,50 @@ def run_worker(fraction, threads, steps, warmup, env=None, stages=False, crush=F
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crush: bool) -> dict:
+    """This checkout's step against the code at git ``ref``, side by side: a temporary worktree
+    of ``ref`` is put first on PYTHONPATH of every other worker, and the two codes alternate,
+    round by round (each configuration in a fresh process).  Returns every run and, per
+    configuration, the median speed-up (this code over ``ref``)."""
+    import statistics
+
+    root = subprocess.run(["git", "rev-parse", "--show-toplevel"], check=True, text=True,
+                          capture_output=True, cwd=os.path.dirname(os.path.abspath(__file__))
+                          ).stdout.strip()
+    commit = subprocess.run(["git", "rev-parse", ref], check=True, text=True, capture_output=True,
+                            cwd=root).stdout.strip()
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = os.path.join(tmp, "ref")
+        subprocess.run(["git", "worktree", "add", "--detach", tree, commit], check=True,
+                       capture_output=True, cwd=root)
+        try:
+            env = dict(os.environ, PYTHONPATH=os.path.join(tree, "src"))
+            codes = {"this": None, ref: env}
+            for e in codes.values():  # compile (or load) each code's kernels once, untimed
+                run_worker(0.125, 1, 2, 0, e)
+            runs = []
+            for r in range(rounds):
+                for f in sizes:
+                    for t in threads:
+                        for name, e in codes.items():
+                            row = run_worker(f, t, steps, warmup, e, crush=crush)
+                            runs.append(dict(row, code=name, round=r, load=os.getloadavg()[0]))
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", tree], capture_output=True,
+                           cwd=root)
+    summary = []
+    for f in sizes:
+        for t in threads:
+            rate = {name: statistics.median(
+                row["element_steps_per_second"] for row in runs
+                if row["code"] == name and row["threads"] == t
+                and row["grains"] == max(1, round(PAPER_GRAINS * f))) for name in codes}
+            summary.append({"fraction": f, "threads": t, "this": rate["this"], ref: rate[ref],
+                            "speedup": rate["this"] / rate[ref]})
+    return {"against": ref, "against_commit": commit, "rounds": rounds, "summary": summary,
+            "runs": runs}
+
+
 def compile_times() -> dict:
     """Start-up with an empty numba cache (compiles every kernel) and then with it filled."""
     with tempfile.TemporaryDirectory() as cache:
@@ -213,15 +257,21 @@ def main() -> None:
     p.add_argument("--stages", action="store_true", help="also time each stage of the step")
     p.add_argument("--crush", action="store_true",
                    help="time a breaking bed (weak bonds, piston at 20 m/s) after --warmup steps")
+    p.add_argument("--against", metavar="REF",
+                   help="also run the code at this git ref, alternating with this checkout")
+    p.add_argument("--rounds", type=int, default=3, help="alternating rounds with --against")
     p.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
     a = p.parse_args()
     if a.worker:
         f, t, s, w, st, cr = a.worker
         print(json.dumps(worker(float(f), int(t), int(s), int(w), bool(int(st)), bool(int(cr)))))
         return
-    report = {"benchmark": "paper_2014_bed_step", "dt_s": 1e-7, "cpu_count": os.cpu_count(),
-              "runs": [run_worker(f, t, a.steps, a.warmup, stages=a.stages, crush=a.crush)
-                       for f in a.sizes for t in a.threads]}
+    report = {"benchmark": "paper_2014_bed_step", "dt_s": 1e-7, "cpu_count": os.cpu_count()}
+    if a.against:
+        report["comparison"] = against(a.against, a.sizes, a.threads, a.steps, a.warmup,
+                                       a.rounds, a.crush)
+    report["runs"] = [run_worker(f, t, a.steps, a.warmup, stages=a.stages, crush=a.crush)
+                      for f in a.sizes for t in a.threads]
     if a.compile:
         report["startup"] = compile_times()
     print(json.dumps(report, indent=2))

@@ -18,12 +18,9 @@ series forms only and no dashpots, so they are a lower bound on the work of the 
 * ``clustered``: per cluster, its elements copied into one local buffer and the arithmetic loading
   each pair by local index from it, with one output buffer (four alias checks), then the scatter
   into the cluster's own rows;
-* ``lanes``: across grains instead of along them.  Every grain of the paper's bed is the same
-  template (57 elements, 228 bonds in the same local order), so bond k of eight grains joins the
-  same two local elements in each: the eight grains' elements are copied once into a buffer with
-  the grains side by side (one lane each), and for each template bond the pair's rows are copied
-  into a block of eight lanes at compile-time offsets, computed eight at a time, and added back
-  lane by lane, in bond order within each grain: the same bits as today's kernel, checked here.
+* ``lanes``: across grains instead of along them, now the engine's own bond pass (see
+  ``engine/clusters.py`` and ``forces.bond_forces``): every grain of the paper's bed is the
+  same template, so bond k of eight grains is computed at once, one grain per vector lane.
 
 Every kernel is compiled with ``error_model="numpy"``: under numba's default ("python") each
 float division tests for zero to raise ZeroDivisionError, and that branch alone stops LLVM from
@@ -36,10 +33,13 @@ and divisions in the machine code of each arithmetic loop, which says whether LL
 
     python benchmarks/bench_vectorise.py --grains 424 --repeats 30
 
-``lanes`` is timed against today's bond kernel called with the bed's real time step from the same
-state (the other rows use ``bench_step.stage_times``, which calls it with dt = 0, so that the spin
-and shear increments vanish), alternating, and with each of its parts switched off in turn, which
-splits its time into arithmetic, bond-state loads and stores, pair copies and grain transposes.
+``lanes`` is timed as the engine's bond pass with lane items against the same pass with
+``lanes = 1`` (one cluster per item: the scalar loop the other attempts are compared with), called
+with the bed's real time step from the same state, alternating, its bits compared (the other rows
+use ``bench_step.stage_times``, which calls the kernel with dt = 0, so that the spin and shear
+increments vanish).  The split of its time into arithmetic, bond-state loads and stores, pair
+copies and grain transposes was measured on the prototype of commit c5ee04e
+(``figures_issue13/vectorisation_attempts_with_lanes.json``).
 """
 from __future__ import annotations
 
@@ -58,7 +58,6 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_step import _best_of, build_bed, stage_times  # noqa: E402
 
 BLOCK = 256
-LANES = 8  # grains computed side by side in attempt 5 (424 = 53 x 8)
 EMAX = 64  # elements of a cluster in attempt 4 (the paper's grains have 57)
 
 
@@ -276,226 +275,47 @@ def kernels(fastmath: bool):
     return soa_springs, soa_gather, block_math, blocked, flat_math, blocked_flat, cluster_math, clustered
 
 
-# rows of attempt 5's eight-lane block: inputs (bond, element i, element j), then outputs
-_D0, _S_IN, _EI, _EJ = 0, 1, 4, 14  # rest length, shear (3), then x, v, w (3 each) and r
-_S_OUT, _F, _TI, _TJ, _FAIL, _ROWS = 24, 27, 30, 33, 36, 37
-SLP = bool(int(os.environ.get("SLP", "1")))
-
-
-def lane_kernel(fastmath: bool, parts: frozenset = frozenset({"transpose", "pairs", "math",
-                                                                "bond_loads", "bond_stores"})):
-    """Attempt 5's kernel with only ``parts`` of its work done (the others are left out, for a
-    breakdown of its time): "transpose" (the grains' elements into lanes and their forces back),
-    "pairs" (the loop over template bonds: each pair's rows into the block and its forces added
-    back), "math", "bond_loads", "bond_stores" (inside that loop)."""
-    do_transpose, do_pairs, do_math = "transpose" in parts, "pairs" in parts, "math" in parts
-    do_loads, do_stores = "bond_loads" in parts, "bond_stores" in parts
-    spring = njit(inline="always", fastmath=fastmath, error_model="numpy")(_spring)
-
-    @njit(inline="always", fastmath=fastmath, error_model="numpy")
-    def move8(dst, d, src, s, sign):
-        # all eight loads before the eight stores (a tuple is evaluated first): the SLP
-        # vectoriser may then pack them without knowing whether src and dst overlap
-        a0, a1, a2, a3, a4, a5, a6, a7 = (src[s], src[s + 1], src[s + 2], src[s + 3], src[s + 4],
-                                          src[s + 5], src[s + 6], src[s + 7])
-        dst[d], dst[d + 1], dst[d + 2], dst[d + 3] = sign * a0, sign * a1, sign * a2, sign * a3
-        dst[d + 4], dst[d + 5], dst[d + 6], dst[d + 7] = sign * a4, sign * a5, sign * a6, sign * a7
-
-    @njit(inline="always", fastmath=fastmath, error_model="numpy")
-    def add8(dst, d, src, s, sign):
-        a0, a1, a2, a3, a4, a5, a6, a7 = (src[s], src[s + 1], src[s + 2], src[s + 3], src[s + 4],
-                                          src[s + 5], src[s + 6], src[s + 7])
-        b0, b1, b2, b3, b4, b5, b6, b7 = (dst[d], dst[d + 1], dst[d + 2], dst[d + 3], dst[d + 4],
-                                          dst[d + 5], dst[d + 6], dst[d + 7])
-        dst[d], dst[d + 1], dst[d + 2], dst[d + 3] = b0 + sign * a0, b1 + sign * a1, b2 + sign * a2, b3 + sign * a3
-        dst[d + 4], dst[d + 5], dst[d + 6], dst[d + 7] = b4 + sign * a4, b5 + sign * a5, b6 + sign * a6, b7 + sign * a7
-
-    @njit(inline="always", fastmath=fastmath, error_model="numpy")
-    def lane_math(P, kn, ks, ft, fc, fcoh, tan_phi, dt):
-        # one flat block, compile-time offsets, the loop over all LANES lanes: it vectorises
-        for g in range(LANES):
-            ri = P[(_EI + 9) * LANES + g]
-            rj = P[(_EJ + 9) * LANES + g]
-            r = spring(P[_EJ * LANES + g] - P[_EI * LANES + g],
-                       P[(_EJ + 1) * LANES + g] - P[(_EI + 1) * LANES + g],
-                       P[(_EJ + 2) * LANES + g] - P[(_EI + 2) * LANES + g],
-                       P[(_EJ + 3) * LANES + g] - P[(_EI + 3) * LANES + g],
-                       P[(_EJ + 4) * LANES + g] - P[(_EI + 4) * LANES + g],
-                       P[(_EJ + 5) * LANES + g] - P[(_EI + 5) * LANES + g],
-                       ri * P[(_EI + 6) * LANES + g] + rj * P[(_EJ + 6) * LANES + g],
-                       ri * P[(_EI + 7) * LANES + g] + rj * P[(_EJ + 7) * LANES + g],
-                       ri * P[(_EI + 8) * LANES + g] + rj * P[(_EJ + 8) * LANES + g],
-                       P[(_EI + 6) * LANES + g] + P[(_EJ + 6) * LANES + g],
-                       P[(_EI + 7) * LANES + g] + P[(_EJ + 7) * LANES + g],
-                       P[(_EI + 8) * LANES + g] + P[(_EJ + 8) * LANES + g], ri + rj,
-                       P[_D0 * LANES + g], P[_S_IN * LANES + g], P[(_S_IN + 1) * LANES + g],
-                       P[(_S_IN + 2) * LANES + g], kn, ks, ft, fc, fcoh, tan_phi, dt)
-            fail, sx, sy, sz, fx, fy, fz, mx, my, mz = r
-            P[_FAIL * LANES + g] = 1.0 if fail else 0.0
-            P[_S_OUT * LANES + g], P[(_S_OUT + 1) * LANES + g], P[(_S_OUT + 2) * LANES + g] = sx, sy, sz
-            P[_F * LANES + g], P[(_F + 1) * LANES + g], P[(_F + 2) * LANES + g] = fx, fy, fz
-            P[_TI * LANES + g], P[(_TI + 1) * LANES + g] = -ri * mx, -ri * my
-            P[(_TI + 2) * LANES + g] = -ri * mz
-            P[_TJ * LANES + g], P[(_TJ + 1) * LANES + g] = -rj * mx, -rj * my
-            P[(_TJ + 2) * LANES + g] = -rj * mz
-
-    @njit(parallel=True, fastmath=fastmath, error_model="numpy")
-    def lanes(x, v, w, R, d0, shear, f, t, force, fail, pair_a, pair_b, grain_e0, grain_b0,
-              n_el, kn, ks, ft, fc, fcoh, tan_phi, dt):
-        n_bonds = pair_a.shape[0]
-        for chunk in prange(grain_e0.shape[0] // LANES):
-            E = np.zeros(10 * n_el * LANES)  # row c of element a, lane g: (c n_el + a) LANES + g
-            FT = np.zeros(6 * n_el * LANES)
-            P = np.zeros(_ROWS * LANES)
-            if do_transpose:
-                for g in range(LANES):
-                    e0 = grain_e0[chunk * LANES + g]
-                    for a in range(n_el):
-                        for c in range(3):
-                            E[(c * n_el + a) * LANES + g] = x[e0 + a, c]
-                            E[((3 + c) * n_el + a) * LANES + g] = v[e0 + a, c]
-                            E[((6 + c) * n_el + a) * LANES + g] = w[e0 + a, c]
-                        E[(9 * n_el + a) * LANES + g] = R[e0 + a]
-            for k in range(n_bonds if do_pairs else 0):
-                ia = pair_a[k]
-                ib = pair_b[k]
-                if do_loads:
-                    for g in range(LANES):
-                        b = grain_b0[chunk * LANES + g] + k
-                        P[_D0 * LANES + g] = d0[b]
-                        for a in range(3):
-                            P[(_S_IN + a) * LANES + g] = shear[b, a]
-                for c in range(10):
-                    if SLP:
-                        move8(P, (_EI + c) * LANES, E, (c * n_el + ia) * LANES, 1.0)
-                        move8(P, (_EJ + c) * LANES, E, (c * n_el + ib) * LANES, 1.0)
-                    else:
-                        for g in range(LANES):
-                            P[(_EI + c) * LANES + g] = E[(c * n_el + ia) * LANES + g]
-                            P[(_EJ + c) * LANES + g] = E[(c * n_el + ib) * LANES + g]
-                if do_math:
-                    lane_math(P, kn, ks, ft, fc, fcoh, tan_phi, dt)
-                for c in range(3 if SLP else 0):
-                    add8(FT, (c * n_el + ia) * LANES, P, (_F + c) * LANES, -1.0)
-                    add8(FT, ((3 + c) * n_el + ia) * LANES, P, (_TI + c) * LANES, 1.0)
-                for c in range(3 if SLP else 0):
-                    add8(FT, (c * n_el + ib) * LANES, P, (_F + c) * LANES, 1.0)
-                    add8(FT, ((3 + c) * n_el + ib) * LANES, P, (_TJ + c) * LANES, 1.0)
-                for c in range(0 if SLP else 3):  # bond order within each lane: today's order
-                    for g in range(LANES):
-                        FT[(c * n_el + ia) * LANES + g] -= P[(_F + c) * LANES + g]
-                        FT[((3 + c) * n_el + ia) * LANES + g] += P[(_TI + c) * LANES + g]
-                for c in range(0 if SLP else 3):
-                    for g in range(LANES):
-                        FT[(c * n_el + ib) * LANES + g] += P[(_F + c) * LANES + g]
-                        FT[((3 + c) * n_el + ib) * LANES + g] += P[(_TJ + c) * LANES + g]
-                if do_stores:
-                    for g in range(LANES):
-                        b = grain_b0[chunk * LANES + g] + k
-                        for a in range(3):
-                            shear[b, a] = P[(_S_OUT + a) * LANES + g]
-                            force[b, a] = P[(_F + a) * LANES + g]
-                        fail[b] = P[_FAIL * LANES + g] != 0.0
-            if do_transpose:
-                for g in range(LANES):
-                    e0 = grain_e0[chunk * LANES + g]
-                    for a in range(n_el):
-                        for c in range(3):
-                            f[e0 + a, c] = FT[(c * n_el + a) * LANES + g]
-                            t[e0 + a, c] = FT[((3 + c) * n_el + a) * LANES + g]
-
-    return lanes
-
-
-def template_of(sim):
-    """(local ends a, b of the template's bonds, first element and first bond of each grain,
-    elements per grain) when every bonded cluster of ``sim`` is the same template with its
-    elements contiguous and its bonds in the same local order; else None."""
-    cl, bo = sim.clusters, sim.bonds
-    units = cl.phase_start[1] - cl.phase_start[0]
-    if cl.phase_start[-1] != units or units % LANES:
-        return None
-    es, bs = cl.element_start, cl.bond_start
-    e0 = cl.element_index[es[:units]].astype(np.int64)
-    b0 = bs[:units].astype(np.int64)
-    n_el, n_b = int(es[1] - es[0]), int(bs[1] - bs[0])
-    a, b = bo.i[:n_b] - e0[0], bo.j[:n_b] - e0[0]
-    for u in range(units):
-        if not (np.array_equal(cl.element_index[es[u]:es[u + 1]], e0[u] + np.arange(n_el))
-                and bs[u + 1] - bs[u] == n_b and np.array_equal(bo.i[b0[u]:b0[u] + n_b] - e0[u], a)
-                and np.array_equal(bo.j[b0[u]:b0[u] + n_b] - e0[u], b)):
-            return None
-    return a.astype(np.int64), b.astype(np.int64), e0, b0, n_el
-
-
-def lanes_rows(sim, repeats: int, fastmath: bool) -> list:
-    """Attempt 5 against today's bond kernel (real dt, same state, alternating), its bits checked
-    and its time split by leaving out one part at a time."""
+def lanes_rows(sim, repeats: int) -> list:
+    """Attempt 5, now the engine's bond pass: the bed's clusters in lane items (engine/clusters.py)
+    against the same bond pass with ``lanes = 1`` (one cluster per item, today's scalar loop),
+    from the same state with the bed's real time step, alternating; the bits are compared."""
     from granfrag.engine import forces
+    from granfrag.engine.clusters import cluster_layout
 
-    tmpl = template_of(sim)
-    if tmpl is None:
-        return []
     el, bo, cl, p = sim.elements, sim.bonds, sim.clusters, sim.pairs
+    scalar = cluster_layout(el.count, bo.i, bo.j, lanes=1)
     x, v, w, f, t, radius, mass, inertia, material, dissipated, vp, wp = el.kernel_args()
     contact = sim._contact_args()
-    c = bo.constants[0]
-    law = (c[0], c[1], c[9], c[10], c[11], c[7])
-    shear0 = bo.shear.copy()
-    f2, t2, force2, shear2 = np.zeros_like(f), np.zeros_like(t), bo.force.copy(), shear0.copy()
-    fail = np.zeros(len(bo.i), dtype=np.bool_)
+    saved = {name: getattr(bo, name).copy() for name in ("shear", "force")}
 
-    def today():
+    def bond_pass(layout):
         forces.bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bo.i, bo.j,
                            bo.rest_length, bo.kind, bo.constants, bo.rate_table, bo.shear,
                            bo.intact, bo.break_time, bo.break_mode, bo.break_fn, bo.break_fs,
-                           bo.force, bo.break_energy, cl.element_start, cl.element_index,
-                           cl.bond_start, cl.phase_start, *contact, sim.time, sim.dt, p.i, p.j,
-                           p.history, p.force, p.nxf, p.power)
+                           bo.force, bo.break_energy, *layout.kernel_args(), *contact, sim.time,
+                           sim.dt, p.i, p.j, p.history, p.force, p.nxf, p.power)
 
-    def runner(kernel):
-        return lambda: kernel(el.x, el.v, el.w, el.radius, bo.rest_length, shear2, f2, t2, force2,
-                              fail, *tmpl[:4], tmpl[4], *law, sim.dt)
-
-    kernel = lane_kernel(fastmath)
-    full = runner(kernel)
-    full()
-    bo.shear[:] = shear0
-    shear2[:] = shear0
-    today()
-    full()
-    same = bool(np.array_equal(f, f2) and np.array_equal(t, t2) and np.array_equal(bo.shear, shear2)
-                and np.array_equal(bo.force, force2))
-    everything = frozenset({"transpose", "pairs", "math", "bond_loads", "bond_stores"})
-    variants = {"lanes": full}
-    for part in ("math", "bond_loads", "bond_stores"):
-        variants[f"without_{part}"] = runner(lane_kernel(fastmath, everything - {part}))
-    variants["transpose_only"] = runner(lane_kernel(fastmath, frozenset({"transpose"})))
-    for run in variants.values():
-        run()
+    results = []
+    for layout in (cl, scalar):  # one call each from the same state: the same bits?
+        for name, value in saved.items():
+            getattr(bo, name)[:] = value
+        bond_pass(layout)
+        results.append((f.copy(), t.copy(), bo.shear.copy(), bo.force.copy()))
+    same = all(np.array_equal(a, b) for a, b in zip(*results))
     rows = []
     for threads in (1, 2):
         numba.set_num_threads(threads)
-        best = {"today": np.inf, **{k: np.inf for k in variants}}
+        best = {"lanes": np.inf, "scalar": np.inf}
         for _ in range(repeats):
-            for name, run in (("today", today), *variants.items()):
+            for name, layout in (("lanes", cl), ("scalar", scalar)):
                 t0 = time.perf_counter()
-                run()
+                bond_pass(layout)
                 best[name] = min(best[name], time.perf_counter() - t0)
-        ms = {k: 1e3 * b for k, b in best.items()}
-        rows.append({"fastmath": fastmath, "threads": threads, "today_bond_pass_ms": ms["today"],
-                     "lanes_ms": ms["lanes"], "lanes_speedup": ms["today"] / ms["lanes"],
-                     "lanes_same_bits_as_today": same,
-                     "lanes_parts_ms": {
-                         "arithmetic": ms["lanes"] - ms["without_math"],
-                         "bond_state_loads": ms["lanes"] - ms["without_bond_loads"],
-                         "bond_state_stores": ms["lanes"] - ms["without_bond_stores"],
-                         "grain_transposes": ms["transpose_only"],
-                         "pair_copies_and_adds": ms["without_math"] - ms["transpose_only"]
-                         - (ms["lanes"] - ms["without_bond_loads"])
-                         - (ms["lanes"] - ms["without_bond_stores"])}})
+        rows.append({"threads": threads, "lane_items": cl.lane_items,
+                     "scalar_bond_pass_ms": 1e3 * best["scalar"],
+                     "lanes_bond_pass_ms": 1e3 * best["lanes"],
+                     "lanes_speedup": best["scalar"] / best["lanes"], "same_bits": same})
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    rows[-1]["machine_code"] = packed_ops(kernel)
     return rows
 
 
@@ -572,10 +392,10 @@ def main() -> None:
                                     "flat_math": packed_ops(flat_math),
                                     "cluster_math": packed_ops(cluster_math)}
     sim.step(a.settle_steps)  # spins and shear springs away from zero for attempt 5's real dt
-    lane_rows = [row for fm in (False, True) for row in lanes_rows(sim, a.repeats, fm)]
+    lane_rows = lanes_rows(sim, a.repeats)
     print(json.dumps({"benchmark": "bond_pass_vectorisation", "elements": el.count,
                       "bonds": len(bi), "work_units": len(units) - 1, "block": BLOCK,
-                      "lanes": LANES, "lanes_rows": lane_rows,
+                      "lanes_rows": lane_rows,
                       "cpu_count": os.cpu_count(), "load": os.getloadavg()[0], "rows": rows,
                       "note": "today's bond stage is the whole intact-bond kernel with failure "
                               "checks and dashpot test; the attempts do less work than it"},

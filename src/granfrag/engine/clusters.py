@@ -20,6 +20,13 @@ phases, each parallel over its work units, which own disjoint elements:
 
 The units, and so every element's summation order, depend on the bond graph only, never on the
 thread count: the same bits with any number of threads.
+
+Lanes.  Where :data:`LANES` consecutive clusters of phase 0 are copies of one template (the same
+number of elements, stored contiguously, and the same bonds in the same local order and of one
+undamped kind, as every grain of a bed built by ``geometry.grains.add_grains``), the bond pass
+takes them as one work item and computes bond k of all of them at once, one cluster per lane of
+the CPU's vector registers (``forces.bond_forces``).  Each element still sums its bonds in stored
+order, so the items, like the units, change no bit of the result.
 """
 from __future__ import annotations
 
@@ -30,6 +37,12 @@ from numba import njit
 
 #: Clusters with more elements than this are cut into slabs of at least this many elements.
 BLOCK_ELEMENTS = 8192
+#: Copies of one template that the bond pass computes side by side (one per vector lane); the
+#: forces module's lane kernel is written for this width.
+LANES = 8
+#: Largest template taken in lanes: its lane buffers (16 doubles a lane and element) stay in the
+#: core's cache.
+LANE_ELEMENTS = 256
 
 
 @njit(cache=True)
@@ -153,6 +166,9 @@ class Clusters:
     phase_start : int64
         Units of phase p are ``phase_start[p]:phase_start[p + 1]`` (one phase when no cluster is
         split).
+    item_start : int64
+        The work items of phase 0: item q is units ``item_start[q]:item_start[q + 1]``, either one
+        unit or :data:`LANES` copies of one template (see the module docstring).
     """
 
     label: np.ndarray
@@ -160,14 +176,21 @@ class Clusters:
     element_index: np.ndarray
     bond_start: np.ndarray
     phase_start: np.ndarray
+    item_start: np.ndarray
 
     @property
     def count(self) -> int:
         """Bonded clusters (free elements count as clusters of one)."""
         return int(self.label.max()) + 1 if len(self.label) else 0
 
+    @property
+    def lane_items(self) -> int:
+        """Work items computed in lanes."""
+        return int(np.count_nonzero(np.diff(self.item_start) == LANES))
+
     def kernel_args(self):
-        return (self.element_start, self.element_index, self.bond_start, self.phase_start)
+        return (self.element_start, self.element_index, self.bond_start, self.phase_start,
+                self.item_start)
 
 
 def _units(n: int, bond_i: np.ndarray, bond_j: np.ndarray, block: int):
@@ -209,10 +232,56 @@ def bond_order(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
     return np.lexsort((bond_j, bond_i, bond_unit))
 
 
+@njit(cache=True)
+def _lane_items(units, element_start, element_index, bond_start, bond_i, bond_j, bond_kind,
+                lane_kind, lanes, max_elements):
+    """Start unit of each phase-0 work item (and ``units`` at the end): runs of ``lanes`` units
+    that are copies of the first's template (see the module docstring), else single units."""
+    starts = np.empty(units + 1, dtype=np.int64)
+    items = 0
+    u = 0
+    while u < units:
+        n_el = element_start[u + 1] - element_start[u]
+        n_b = bond_start[u + 1] - bond_start[u]
+        ok = u + lanes <= units and 1 < n_el <= max_elements and n_b > 0
+        e00 = element_index[element_start[u]] if n_el > 0 else 0
+        b00 = bond_start[u]
+        if ok:
+            ok = lane_kind[bond_kind[b00]]
+        g = 0
+        while ok and g < lanes:
+            v = u + g
+            e0 = element_index[element_start[v]]
+            if (element_start[v + 1] - element_start[v] != n_el
+                    or bond_start[v + 1] - bond_start[v] != n_b):
+                ok = False
+                break
+            for q in range(n_el):
+                if element_index[element_start[v] + q] != e0 + q:
+                    ok = False
+            for k in range(n_b):
+                b = bond_start[v] + k
+                if (bond_i[b] - e0 != bond_i[b00 + k] - e00
+                        or bond_j[b] - e0 != bond_j[b00 + k] - e00
+                        or bond_kind[b] != bond_kind[b00]):
+                    ok = False
+            g += 1
+        starts[items] = u
+        items += 1
+        u += lanes if ok else 1
+    starts[items] = units
+    return starts[:items + 1].copy()
+
+
 def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
-                   block: int | None = None) -> Clusters:
+                   block: int | None = None, bond_kind: np.ndarray | None = None,
+                   lane_kind: np.ndarray | None = None, lanes: int = LANES) -> Clusters:
     """The :class:`Clusters` of ``n`` elements; the bonds must be stored by work unit (see
-    :func:`bond_order`, with the same ``block``)."""
+    :func:`bond_order`, with the same ``block``).
+
+    ``bond_kind`` (each bond's row of constants) and ``lane_kind`` (for each row, whether its
+    bonds may be computed in lanes: undamped) allow lane items; ``lanes = 1`` (or leaving them
+    out) makes every item one unit."""
     label, element_unit, bond_unit, per_phase = _units(
         n, bond_i, bond_j, BLOCK_ELEMENTS if block is None else block)
     if np.any(np.diff(bond_unit) < 0):
@@ -225,4 +294,15 @@ def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
     np.cumsum(np.bincount(bond_unit, minlength=units), out=bond_start[1:])
     phase_start = np.zeros(len(per_phase) + 1, dtype=np.int64)
     np.cumsum(per_phase, out=phase_start[1:])
-    return Clusters(label, element_start, element_index, bond_start, phase_start)
+    n0 = int(phase_start[1] - phase_start[0]) if units else 0
+    if lanes == LANES and bond_kind is not None and lane_kind is not None and n0 and len(bond_i):
+        item_start = _lane_items(n0, element_start, element_index, bond_start,
+                                 np.asarray(bond_i, dtype=np.int64),
+                                 np.asarray(bond_j, dtype=np.int64),
+                                 np.asarray(bond_kind, dtype=np.int64),
+                                 np.asarray(lane_kind, dtype=np.bool_), LANES, LANE_ELEMENTS)
+    elif lanes not in (1, LANES):
+        raise ValueError(f"lanes = {lanes!r}: must be 1 (no lanes) or {LANES}")
+    else:
+        item_start = np.arange(n0 + 1, dtype=np.int64)
+    return Clusters(label, element_start, element_index, bond_start, phase_start, item_start)

@@ -21,6 +21,10 @@ from numba import njit, prange
 from ..physics.bonds import MODE_INTACT, failure_mode, rate_factor
 from ..physics.contact import hertz_mindlin_step
 from ..physics.tangent import rotate_into_plane, turn_about_normal
+from .clusters import LANES
+
+if LANES != 8:  # _move_lanes and _add_lanes are written out for eight lanes
+    raise ImportError(f"clusters.LANES = {LANES}: the lane kernels are written for 8")
 from .state import WALL_PLANE
 
 
@@ -127,159 +131,384 @@ def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
     return fs2 >= limit * limit * (1.0 - 1e-12)  # a hair inside: sqrt(fs2) >= limit never missed
 
 
+@njit(cache=True, inline="always")
+def _bond(b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants, rate_table, shear,
+          intact, break_mode, break_fn, break_fs, force, break_energy, e_star, g_star, alpha, mu,
+          kt_model, kt_const, dt):
+    """Bond b between elements i and j: the springs of an intact bond and their failure check
+    (docs/physics.md sections 2-3), or the contact of a broken one.  Updates the bond's record
+    (shear spring, force on j, failure; the caller stores the time of a failure) and returns
+    (force on j [N], lever n x force, dissipated power [W], 1 if it broke now else 0) for
+    :func:`_apply_pair`.  (At most 30 arguments: CPython passes more as a tuple, which numba
+    cannot inline.)"""
+    broke = 0
+    if intact[b] != 0:
+        c = kind[b]
+        kn = constants[c, 0]
+        ks = constants[c, 1]
+        rx = x[j, 0] - x[i, 0]
+        ry = x[j, 1] - x[i, 1]
+        rz = x[j, 2] - x[i, 2]
+        d = math.sqrt(rx * rx + ry * ry + rz * rz)
+        inv_d = 1.0 / d
+        nx = rx * inv_d
+        ny = ry * inv_d
+        nz = rz * inv_d
+        # levers s r_i and s r_j, s = d / (r_i + r_j), as contacts use: they add up to d,
+        # so the torques balance the pair's moment and angular momentum is conserved to
+        # round-off however strained the bond (docs/physics.md section 2, amended)
+        lever = d / (radius[i] + radius[j])
+        vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius, lever)
+        vn = vx * nx + vy * ny + vz * nz
+        tx = vx - vn * nx
+        ty = vy - vn * ny
+        tz = vz - vn * nz
+        fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
+        sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
+        # ... and turn it with the pair's mean spin about n (the twist that tilting n
+        # into the new plane cannot see)
+        spin = 0.5 * ((w[i, 0] + w[j, 0]) * nx + (w[i, 1] + w[j, 1]) * ny
+                      + (w[i, 2] + w[j, 2]) * nz)
+        sx, sy, sz = turn_about_normal(sx, sy, sz, nx, ny, nz, spin * dt)
+        sx -= ks * tx * dt
+        sy -= ks * ty * dt
+        sz -= ks * tz * dt
+        fs2 = sx * sx + sy * sy + sz * sz
+        # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
+        # No factor falls below its floor (columns 9-11), so a bond inside the floor
+        # envelope cannot break and the logarithm is skipped: an exact shortcut.
+        tan_phi = constants[c, 7]
+        mode = MODE_INTACT
+        if may_fail(fn, fs2, constants[c, 9], constants[c, 10], constants[c, 11],
+                    tan_phi):
+            row = int(constants[c, 8])
+            phi_t = 1.0
+            phi_c = 1.0
+            if rate_table[row, 0] != 0.0:
+                rate = abs(vn) / d0[b]
+                xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
+                phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3],
+                                    rate_table[row, 4], rate_table[row, 8])
+                phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6],
+                                    rate_table[row, 7], rate_table[row, 9])
+            mode = failure_mode(fn, math.sqrt(fs2), phi_t * constants[c, 4],
+                                phi_c * constants[c, 5],
+                                math.sqrt(phi_t * phi_c) * constants[c, 6], tan_phi)
+        if mode == MODE_INTACT:
+            shear[b, 0] = sx
+            shear[b, 1] = sy
+            shear[b, 2] = sz
+            # force on j: the normal spring pulls j back towards i in tension; the
+            # dashpots are never stored
+            cn = constants[c, 2]
+            cs = constants[c, 3]
+            fx = -fn * nx + sx
+            fy = -fn * ny + sy
+            fz = -fn * nz + sz
+            pw = 0.0
+            if cn != 0.0 or cs != 0.0:  # dashpots at the predicted velocity
+                px, py, pz = _relative_velocity(i, j, nx, ny, nz, vp, wp, radius, lever)
+                if dt == 0.0:
+                    px, py, pz = vx, vy, vz
+                pn = px * nx + py * ny + pz * nz
+                px -= pn * nx
+                py -= pn * ny
+                pz -= pn * nz
+                fx -= cn * pn * nx + cs * px
+                fy -= cn * pn * ny + cs * py
+                fz -= cn * pn * nz + cs * pz
+                pw = cn * pn * pn + cs * (px * px + py * py + pz * pz)
+            force[b, 0] = fx
+            force[b, 1] = fy
+            force[b, 2] = fz
+            return (fx, fy, fz, lever * (ny * fz - nz * fy), lever * (nz * fx - nx * fz),
+                    lever * (nx * fy - ny * fx), pw, 0)
+        intact[b] = 0
+        break_mode[b] = mode
+        break_fn[b] = fn
+        break_fs[b] = math.sqrt(fs2)
+        # the springs' energy is released, less the Hertz energy of the contact that
+        # takes over where the pair overlaps (its tangential spring starts at zero)
+        released = 0.5 * fn * fn / kn + (0.5 * fs2 / ks if ks > 0.0 else 0.0)
+        overlap = radius[i] + radius[j] - d
+        if overlap > 0.0:
+            released -= (0.4 * 4.0 / 3.0 * e_star[material[i], material[j]]
+                         * math.sqrt(radius[i] * radius[j] / (radius[i] + radius[j]))
+                         * overlap * overlap * math.sqrt(overlap))
+        break_energy[b] = released
+        for a in range(3):
+            shear[b, a] = 0.0  # the contact replacing the bond starts without history
+        broke = 1
+    # a broken bond (now or earlier) is an ordinary contact on the same record
+    fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, vp, wp, radius, mass,
+                                                  material, e_star, g_star, alpha, mu,
+                                                  kt_model, kt_const, shear, b, force, dt)
+    force[b, 0] = fx
+    force[b, 1] = fy
+    force[b, 2] = fz
+    return fx, fy, fz, mx, my, mz, pw, broke
+
+
+# Rows of the block of LANES values in which :func:`_lane_springs` computes one template bond of
+# LANES clusters at once: inputs (rest length, shear spring, then x, v, w and r of element i and of
+# element j), outputs (new shear spring, force on j, torques -r_i lever n x F and -r_j lever n x F,
+# and 1.0 where the lane must take the scalar path instead).
+_D0, _SHEAR, _EL_I, _EL_J = 0, 1, 4, 14
+_NEW_SHEAR, _FORCE, _TORQUE_I, _TORQUE_J, _SCALAR, _ROWS = 24, 27, 30, 33, 36, 37
+
+
+@njit(cache=True, inline="always")
+def _move_lanes(dst, d, src, s):
+    """dst[d:d + LANES] = src[s:s + LANES], every load before every store (a tuple is evaluated
+    first): LLVM's SLP vectoriser may then pack them without knowing whether the two overlap."""
+    a0, a1, a2, a3, a4, a5, a6, a7 = (src[s], src[s + 1], src[s + 2], src[s + 3], src[s + 4],
+                                      src[s + 5], src[s + 6], src[s + 7])
+    dst[d], dst[d + 1], dst[d + 2], dst[d + 3] = a0, a1, a2, a3
+    dst[d + 4], dst[d + 5], dst[d + 6], dst[d + 7] = a4, a5, a6, a7
+
+
+@njit(cache=True, inline="always")
+def _add_lanes(dst, d, src, s, sign):
+    """dst[d:d + LANES] += sign src[s:s + LANES] (sign = +-1: the same bits as adding or
+    subtracting), loads first as in :func:`_move_lanes`."""
+    a0, a1, a2, a3, a4, a5, a6, a7 = (src[s], src[s + 1], src[s + 2], src[s + 3], src[s + 4],
+                                      src[s + 5], src[s + 6], src[s + 7])
+    b0, b1, b2, b3, b4, b5, b6, b7 = (dst[d], dst[d + 1], dst[d + 2], dst[d + 3], dst[d + 4],
+                                      dst[d + 5], dst[d + 6], dst[d + 7])
+    dst[d], dst[d + 1] = b0 + sign * a0, b1 + sign * a1
+    dst[d + 2], dst[d + 3] = b2 + sign * a2, b3 + sign * a3
+    dst[d + 4], dst[d + 5] = b4 + sign * a4, b5 + sign * a5
+    dst[d + 6], dst[d + 7] = b6 + sign * a6, b7 + sign * a7
+
+
+@njit(cache=True, inline="always")
+def _lane_springs(P, kn, ks, f_t, f_c, f_coh, tan_phi, dt):
+    """The springs of an intact, undamped bond in each of the LANES lanes of the block P (rows
+    above), operation for operation as :func:`_bond` computes them on its ordinary path, so with
+    the same bits.  A lane that may leave that path (a bond broken or possibly failing, a spring
+    turned too far for the rotations' series forms, coincident elements) is flagged in row
+    ``_SCALAR``, and its outputs are then not used.  The loop runs over all lanes at compile-time
+    offsets of one flat array: LLVM vectorises it."""
+    for g in range(LANES):
+        ri = P[(_EL_I + 9) * LANES + g]
+        rj = P[(_EL_J + 9) * LANES + g]
+        rx = P[_EL_J * LANES + g] - P[_EL_I * LANES + g]
+        ry = P[(_EL_J + 1) * LANES + g] - P[(_EL_I + 1) * LANES + g]
+        rz = P[(_EL_J + 2) * LANES + g] - P[(_EL_I + 2) * LANES + g]
+        d = math.sqrt(rx * rx + ry * ry + rz * rz)
+        inv_d = 1.0 / d
+        nx = rx * inv_d
+        ny = ry * inv_d
+        nz = rz * inv_d
+        lever = d / (ri + rj)
+        wix = P[(_EL_I + 6) * LANES + g]
+        wiy = P[(_EL_I + 7) * LANES + g]
+        wiz = P[(_EL_I + 8) * LANES + g]
+        wjx = P[(_EL_J + 6) * LANES + g]
+        wjy = P[(_EL_J + 7) * LANES + g]
+        wjz = P[(_EL_J + 8) * LANES + g]
+        ax = lever * (ri * wix + rj * wjx)
+        ay = lever * (ri * wiy + rj * wjy)
+        az = lever * (ri * wiz + rj * wjz)
+        vx = P[(_EL_J + 3) * LANES + g] - P[(_EL_I + 3) * LANES + g] - (ay * nz - az * ny)
+        vy = P[(_EL_J + 4) * LANES + g] - P[(_EL_I + 4) * LANES + g] - (az * nx - ax * nz)
+        vz = P[(_EL_J + 5) * LANES + g] - P[(_EL_I + 5) * LANES + g] - (ax * ny - ay * nx)
+        vn = vx * nx + vy * ny + vz * nz
+        tx = vx - vn * nx
+        ty = vy - vn * ny
+        tz = vz - vn * nz
+        fn = kn * (d - P[_D0 * LANES + g])
+        # physics.tangent.rotate_into_plane on its series path (q < 1e-5), which leaves a zero
+        # spring (s2 = 0) or one already in the plane (proj = 0) as it is
+        sx = P[_SHEAR * LANES + g]
+        sy = P[(_SHEAR + 1) * LANES + g]
+        sz = P[(_SHEAR + 2) * LANES + g]
+        s2 = sx * sx + sy * sy + sz * sz
+        proj = sx * nx + sy * ny + sz * nz
+        q = proj * proj / s2 if s2 != 0.0 else 0.0
+        scale = 1.0 + q * (0.5 + 0.375 * q)
+        sx = (sx - proj * nx) * scale
+        sy = (sy - proj * ny) * scale
+        sz = (sz - proj * nz) * scale
+        # physics.tangent.turn_about_normal on its series path (theta^2 < 1e-4)
+        theta = 0.5 * ((wix + wjx) * nx + (wiy + wjy) * ny + (wiz + wjz) * nz) * dt
+        t2 = theta * theta
+        c = 1.0 - t2 * (0.5 - t2 / 24.0)
+        sn = theta * (1.0 - t2 * (1.0 / 6.0 - t2 / 120.0))
+        cx = ny * sz - nz * sy
+        cy = nz * sx - nx * sz
+        cz = nx * sy - ny * sx
+        sx = sx * c + cx * sn
+        sy = sy * c + cy * sn
+        sz = sz * c + cz * sn
+        sx -= ks * tx * dt
+        sy -= ks * ty * dt
+        sz -= ks * tz * dt
+        fs2 = sx * sx + sy * sy + sz * sz
+        limit = f_coh + tan_phi * max(-fn, 0.0)
+        scalar = ((P[_SCALAR * LANES + g] != 0.0) | (fn >= f_t) | (-fn >= f_c)
+                  | (fs2 >= limit * limit * (1.0 - 1e-12)) | (q >= 1e-5) | (t2 >= 1e-4)
+                  | (not d > 0.0))
+        fx = -fn * nx + sx
+        fy = -fn * ny + sy
+        fz = -fn * nz + sz
+        mx = lever * (ny * fz - nz * fy)
+        my = lever * (nz * fx - nx * fz)
+        mz = lever * (nx * fy - ny * fx)
+        P[_SCALAR * LANES + g] = 1.0 if scalar else 0.0
+        P[_NEW_SHEAR * LANES + g] = sx
+        P[(_NEW_SHEAR + 1) * LANES + g] = sy
+        P[(_NEW_SHEAR + 2) * LANES + g] = sz
+        P[_FORCE * LANES + g] = fx
+        P[(_FORCE + 1) * LANES + g] = fy
+        P[(_FORCE + 2) * LANES + g] = fz
+        P[_TORQUE_I * LANES + g] = -ri * mx
+        P[(_TORQUE_I + 1) * LANES + g] = -ri * my
+        P[(_TORQUE_I + 2) * LANES + g] = -ri * mz
+        P[_TORQUE_J * LANES + g] = -rj * mx
+        P[(_TORQUE_J + 1) * LANES + g] = -rj * my
+        P[(_TORQUE_J + 2) * LANES + g] = -rj * mz
+
+
 @njit(cache=True, parallel=True)
 def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, bj, d0, kind, constants,
                 rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force,
-                break_energy, element_start, element_index, bond_start, phase_start, e_star, g_star,
-                alpha, mu, kt_model, kt_const, time, dt, pair_i, pair_j, phistory, pforce, pnxf,
-                ppower):
+                break_energy, element_start, element_index, bond_start, phase_start, item_start,
+                e_star, g_star, alpha, mu, kt_model, kt_const, time, dt, pair_i, pair_j,
+                phistory, pforce, pnxf, ppower):
     """Zero the force and torque of every element, then add the spring forces of the intact bonds,
     check their failure (docs/physics.md sections 2-3), and add the contact forces of broken ones.
 
     The unbonded contact pairs ``pair_i``, ``pair_j`` (:func:`contact_forces`, with their
     ``phistory``, ``pforce``, ``pnxf``, ``ppower``) are evaluated in the same parallel region,
-    spread over the units of phase 0 in proportion to their count: one fork-join a step fewer.
-    A pair writes its own rows only and reads no array the bonds write, so the result is the same
-    bits as the two kernels one after the other.
+    spread over the work items of phase 0 in proportion to their count: one fork-join a step
+    fewer.  A pair writes its own rows only and reads no array the bonds write, so the result is
+    the same bits as the two kernels one after the other.
 
     Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
     sums its bonds in stored order.  A cluster too large for one thread comes as slabs and the
-    bonds between them, in up to three phases of work units (see :mod:`.clusters`).  Returns the
-    number of bonds broken in this call.
-    (The loop body is written out here: numba reference-counts every array handed to a
-    non-inlined call, which would cost more than the bond itself.  Arrays come one by one, never
-    unpacked from a tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside
-    a prange loop.)"""
+    bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
+    of one template are one work item, computed in vector lanes (:func:`_lane_springs`; see
+    :mod:`.clusters`).  Returns the number of bonds broken in this call.
+    (Loop bodies are inlined: numba reference-counts every array handed to a non-inlined call,
+    which would cost more than the bond itself.  Arrays come one by one, never unpacked from a
+    tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside a prange
+    loop.)"""
     broken = 0
     n_pairs = pair_i.shape[0]
-    n_first = max(phase_start[1] - phase_start[0], 1)
-    # phases run one after another (clusters.py); the body keeps its indentation so that this
-    # change stays apart from edits of the bond law below (re-indent once those are merged)
+    n_items = item_start.shape[0] - 1
+    n_first = max(n_items, 1)
     for phase in range(phase_start.shape[0] - 1):
-      for cluster in prange(phase_start[phase], phase_start[phase + 1]):  # noqa: E111
-        if phase == 0:  # this unit's share of the contact pairs
-            u = cluster - phase_start[0]
-            for p in range(n_pairs * u // n_first, n_pairs * (u + 1) // n_first):
-                _listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material, e_star,
-                             g_star, alpha, mu, kt_model, kt_const, phistory, pforce, pnxf,
-                             ppower, dt)
-        for q in range(element_start[cluster], element_start[cluster + 1]):
-            k = element_index[q]
-            for a in range(3):
-                f[k, a] = 0.0
-                t[k, a] = 0.0
-        # unsigned indices: numba then skips the negative-index wraparound test on each access
-        for b in range(bond_start[cluster], bond_start[cluster + 1]):
-            i = np.uint64(bi[b])
-            j = np.uint64(bj[b])
-            if intact[b] != 0:
-                c = kind[b]
+        lo = 0 if phase == 0 else phase_start[phase]
+        hi = n_items if phase == 0 else phase_start[phase + 1]
+        for item in prange(lo, hi):
+            u0 = item
+            u1 = item + 1
+            if phase == 0:  # this item's units and its share of the contact pairs
+                u0 = item_start[item]
+                u1 = item_start[item + 1]
+                for p in range(n_pairs * item // n_first, n_pairs * (item + 1) // n_first):
+                    _listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material,
+                                 e_star, g_star, alpha, mu, kt_model, kt_const, phistory, pforce,
+                                 pnxf, ppower, dt)
+            if u1 - u0 == LANES and phase == 0:
+                # LANES copies of one template, bond k of all of them at once (lanes above)
+                n_el = element_start[u0 + 1] - element_start[u0]
+                first = bond_start[u0]
+                e_first = element_index[element_start[u0]]
+                c = kind[first]
                 kn = constants[c, 0]
                 ks = constants[c, 1]
-                rx = x[j, 0] - x[i, 0]
-                ry = x[j, 1] - x[i, 1]
-                rz = x[j, 2] - x[i, 2]
-                d = math.sqrt(rx * rx + ry * ry + rz * rz)
-                inv_d = 1.0 / d
-                nx = rx * inv_d
-                ny = ry * inv_d
-                nz = rz * inv_d
-                # levers s r_i and s r_j, s = d / (r_i + r_j), as contacts use: they add up to d,
-                # so the torques balance the pair's moment and angular momentum is conserved to
-                # round-off however strained the bond (docs/physics.md section 2, amended)
-                lever = d / (radius[i] + radius[j])
-                vx, vy, vz = _relative_velocity(i, j, nx, ny, nz, v, w, radius, lever)
-                vn = vx * nx + vy * ny + vz * nz
-                tx = vx - vn * nx
-                ty = vy - vn * ny
-                tz = vz - vn * nz
-                fn = kn * (d - d0[b])  # Jiang 2014 eq. 3, total form, tension > 0
-                sx, sy, sz = rotate_into_plane(shear[b, 0], shear[b, 1], shear[b, 2], nx, ny, nz)
-                # ... and turn it with the pair's mean spin about n (the twist that tilting n
-                # into the new plane cannot see)
-                spin = 0.5 * ((w[i, 0] + w[j, 0]) * nx + (w[i, 1] + w[j, 1]) * ny
-                              + (w[i, 2] + w[j, 2]) * nz)
-                sx, sy, sz = turn_about_normal(sx, sy, sz, nx, ny, nz, spin * dt)
-                sx -= ks * tx * dt
-                sy -= ks * ty * dt
-                sz -= ks * tz * dt
-                fs2 = sx * sx + sy * sy + sz * sz
-                # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
-                # No factor falls below its floor (columns 9-11), so a bond inside the floor
-                # envelope cannot break and the logarithm is skipped: an exact shortcut.
-                tan_phi = constants[c, 7]
-                mode = MODE_INTACT
-                if may_fail(fn, fs2, constants[c, 9], constants[c, 10], constants[c, 11],
-                            tan_phi):
-                    row = int(constants[c, 8])
-                    phi_t = 1.0
-                    phi_c = 1.0
-                    if rate_table[row, 0] != 0.0:
-                        rate = abs(vn) / d0[b]
-                        xr = math.log10(rate / rate_table[row, 1]) if rate > 0.0 else -1e300
-                        phi_t = rate_factor(xr, rate_table[row, 2], rate_table[row, 3],
-                                            rate_table[row, 4], rate_table[row, 8])
-                        phi_c = rate_factor(xr, rate_table[row, 5], rate_table[row, 6],
-                                            rate_table[row, 7], rate_table[row, 9])
-                    mode = failure_mode(fn, math.sqrt(fs2), phi_t * constants[c, 4],
-                                        phi_c * constants[c, 5],
-                                        math.sqrt(phi_t * phi_c) * constants[c, 6], tan_phi)
-                if mode == MODE_INTACT:
-                    shear[b, 0] = sx
-                    shear[b, 1] = sy
-                    shear[b, 2] = sz
-                    # force on j: the normal spring pulls j back towards i in tension; the
-                    # dashpots are never stored
-                    cn = constants[c, 2]
-                    cs = constants[c, 3]
-                    fx = -fn * nx + sx
-                    fy = -fn * ny + sy
-                    fz = -fn * nz + sz
-                    pw = 0.0
-                    if cn != 0.0 or cs != 0.0:  # dashpots at the predicted velocity
-                        px, py, pz = _relative_velocity(i, j, nx, ny, nz, vp, wp, radius, lever)
-                        if dt == 0.0:
-                            px, py, pz = vx, vy, vz
-                        pn = px * nx + py * ny + pz * nz
-                        px -= pn * nx
-                        py -= pn * ny
-                        pz -= pn * nz
-                        fx -= cn * pn * nx + cs * px
-                        fy -= cn * pn * ny + cs * py
-                        fz -= cn * pn * nz + cs * pz
-                        pw = cn * pn * pn + cs * (px * px + py * py + pz * pz)
-                    force[b, 0] = fx
-                    force[b, 1] = fy
-                    force[b, 2] = fz
-                    _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz,
-                                lever * (ny * fz - nz * fy), lever * (nz * fx - nx * fz),
-                                lever * (nx * fy - ny * fx), pw, dt)
-                    continue
-                intact[b] = 0
-                break_time[b] = time
-                break_mode[b] = mode
-                break_fn[b] = fn
-                break_fs[b] = math.sqrt(fs2)
-                # the springs' energy is released, less the Hertz energy of the contact that
-                # takes over where the pair overlaps (its tangential spring starts at zero)
-                released = 0.5 * fn * fn / kn + (0.5 * fs2 / ks if ks > 0.0 else 0.0)
-                overlap = radius[i] + radius[j] - d
-                if overlap > 0.0:
-                    released -= (0.4 * 4.0 / 3.0 * e_star[material[i], material[j]]
-                                 * math.sqrt(radius[i] * radius[j] / (radius[i] + radius[j]))
-                                 * overlap * overlap * math.sqrt(overlap))
-                break_energy[b] = released
-                for a in range(3):
-                    shear[b, a] = 0.0  # the contact replacing the bond starts without history
-                broken += 1
-            # a broken bond (now or earlier) is an ordinary contact on the same record
-            fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, vp, wp, radius, mass,
-                                                          material, e_star, g_star, alpha, mu,
-                                                          kt_model, kt_const, shear, b, force, dt)
-            force[b, 0] = fx
-            force[b, 1] = fy
-            force[b, 2] = fz
-            _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
+                # lane buffers: row r of template element a in lane g at (r n_el + a) LANES + g
+                E = np.empty(10 * n_el * LANES)
+                FT = np.zeros(6 * n_el * LANES)
+                P = np.empty(_ROWS * LANES)
+                for g in range(LANES):
+                    e0 = element_index[element_start[u0 + g]]
+                    for a in range(n_el):
+                        for r in range(3):
+                            E[(r * n_el + a) * LANES + g] = x[e0 + a, r]
+                            E[((3 + r) * n_el + a) * LANES + g] = v[e0 + a, r]
+                            E[((6 + r) * n_el + a) * LANES + g] = w[e0 + a, r]
+                        E[(9 * n_el + a) * LANES + g] = radius[e0 + a]
+                for k in range(bond_start[u0 + 1] - first):
+                    ia = bi[first + k] - e_first
+                    ib = bj[first + k] - e_first
+                    for g in range(LANES):
+                        b = bond_start[u0 + g] + k
+                        P[_D0 * LANES + g] = d0[b]
+                        for r in range(3):
+                            P[(_SHEAR + r) * LANES + g] = shear[b, r]
+                        P[_SCALAR * LANES + g] = 0.0 if intact[b] != 0 else 1.0
+                    for r in range(10):
+                        _move_lanes(P, (_EL_I + r) * LANES, E, (r * n_el + ia) * LANES)
+                        _move_lanes(P, (_EL_J + r) * LANES, E, (r * n_el + ib) * LANES)
+                    _lane_springs(P, kn, ks, constants[c, 9], constants[c, 10], constants[c, 11],
+                                  constants[c, 7], dt)
+                    for g in range(LANES):
+                        b = bond_start[u0 + g] + k
+                        if P[_SCALAR * LANES + g] != 0.0:
+                            e0 = element_index[element_start[u0 + g]]
+                            i = np.uint64(e0 + ia)
+                            j = np.uint64(e0 + ib)
+                            fx, fy, fz, mx, my, mz, pw, broke = _bond(
+                                b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind,
+                                constants, rate_table, shear, intact, break_mode, break_fn,
+                                break_fs, force, break_energy, e_star, g_star, alpha, mu,
+                                kt_model, kt_const, dt)
+                            if broke:
+                                break_time[b] = time
+                                broken += 1
+                            P[_FORCE * LANES + g] = fx
+                            P[(_FORCE + 1) * LANES + g] = fy
+                            P[(_FORCE + 2) * LANES + g] = fz
+                            P[_TORQUE_I * LANES + g] = -radius[i] * mx
+                            P[(_TORQUE_I + 1) * LANES + g] = -radius[i] * my
+                            P[(_TORQUE_I + 2) * LANES + g] = -radius[i] * mz
+                            P[_TORQUE_J * LANES + g] = -radius[j] * mx
+                            P[(_TORQUE_J + 1) * LANES + g] = -radius[j] * my
+                            P[(_TORQUE_J + 2) * LANES + g] = -radius[j] * mz
+                            e = 0.5 * pw * dt  # as _apply_pair (an intact undamped bond adds 0)
+                            dissipated[i] += e
+                            dissipated[j] += e
+                        else:
+                            for r in range(3):
+                                shear[b, r] = P[(_NEW_SHEAR + r) * LANES + g]
+                                force[b, r] = P[(_FORCE + r) * LANES + g]
+                    # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
+                    for r in range(3):
+                        _add_lanes(FT, (r * n_el + ia) * LANES, P, (_FORCE + r) * LANES, -1.0)
+                        _add_lanes(FT, ((3 + r) * n_el + ia) * LANES, P,
+                                   (_TORQUE_I + r) * LANES, 1.0)
+                    for r in range(3):
+                        _add_lanes(FT, (r * n_el + ib) * LANES, P, (_FORCE + r) * LANES, 1.0)
+                        _add_lanes(FT, ((3 + r) * n_el + ib) * LANES, P,
+                                   (_TORQUE_J + r) * LANES, 1.0)
+                for g in range(LANES):
+                    e0 = element_index[element_start[u0 + g]]
+                    for a in range(n_el):
+                        for r in range(3):
+                            f[e0 + a, r] = FT[(r * n_el + a) * LANES + g]
+                            t[e0 + a, r] = FT[((3 + r) * n_el + a) * LANES + g]
+                u1 = u0  # done: no unit left for the scalar pass
+            for unit in range(u0, u1):
+                for q in range(element_start[unit], element_start[unit + 1]):
+                    k = element_index[q]
+                    for a in range(3):
+                        f[k, a] = 0.0
+                        t[k, a] = 0.0
+                # unsigned indices: numba then skips the negative-index wraparound test
+                for b in range(bond_start[unit], bond_start[unit + 1]):
+                    i = np.uint64(bi[b])
+                    j = np.uint64(bj[b])
+                    fx, fy, fz, mx, my, mz, pw, broke = _bond(
+                        b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants,
+                        rate_table, shear, intact, break_mode, break_fn, break_fs, force,
+                        break_energy, e_star, g_star, alpha, mu, kt_model, kt_const, dt)
+                    if broke:
+                        break_time[b] = time
+                        broken += 1
+                    _apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
     return broken
 
 

@@ -1,0 +1,75 @@
+"""Which bonded clusters the bond pass takes as one work item of vector lanes (engine/clusters.py).
+
+Clusters here are chains of elements: ``chains`` copies of a chain of ``length`` elements with
+bonds (0, 1), (1, 2), ... stored chain after chain.  Eight consecutive copies of one template
+(same element count, contiguous elements, the same local bonds in the same order, one undamped
+bond kind) form a lane item; anything else stays one cluster per item."""
+import numpy as np
+import pytest
+
+from granfrag.engine.clusters import LANES, bond_order, cluster_layout
+
+
+def _chains(chains, length=3):
+    i = np.concatenate([c * length + np.arange(length - 1) for c in range(chains)])
+    return chains * length, i, i + 1
+
+
+def _layout(n, i, j, kind=None, lane_kind=(True,), **kw):
+    kind = np.zeros(len(i), dtype=np.int64) if kind is None else kind
+    return cluster_layout(n, i, j, bond_kind=kind, lane_kind=np.array(lane_kind), **kw)
+
+
+def test_eight_copies_make_one_lane_item_and_the_rest_single_items():
+    c = _layout(*_chains(2 * LANES + 3))
+    assert c.lane_items == 2
+    assert list(c.item_start) == [0, 8, 16, 17, 18, 19]
+
+
+def test_fewer_than_eight_copies_make_no_lane_item():
+    c = _layout(*_chains(LANES - 1))
+    assert c.lane_items == 0
+    assert list(c.item_start) == list(range(LANES))
+
+
+def test_a_copy_with_other_bonds_breaks_the_run():
+    n, i, j = _chains(LANES + 1)
+    j = j.copy()
+    i = i.copy()
+    i[2 * 3], j[2 * 3] = 2 * 3, 2 * 3 + 2  # the third chain's first bond joins its ends instead
+    order = bond_order(n, i, j)
+    c = _layout(n, i[order], j[order])
+    # chains 0-1 alone, then chain 2 (different), then chains 3-8: six, not eight copies
+    assert c.lane_items == 0
+
+
+def test_a_different_template_after_eight_copies():
+    n1, i1, j1 = _chains(LANES, length=3)
+    n2, i2, j2 = _chains(LANES, length=4)
+    c = _layout(n1 + n2, np.concatenate([i1, i2 + n1]), np.concatenate([j1, j2 + n1]))
+    assert c.lane_items == 2  # each template's eight copies in lanes of their own
+    assert list(c.item_start) == [0, 8, 16]
+
+
+def test_damped_or_mixed_kinds_stay_scalar():
+    n, i, j = _chains(LANES)
+    assert _layout(n, i, j, lane_kind=(False,)).lane_items == 0  # dashpots: no lanes
+    kind = np.zeros(len(i), dtype=np.int64)
+    kind[5] = 1  # one bond of another kind in the sixth copy's template position
+    assert _layout(n, i, j, kind=kind, lane_kind=(True, True)).lane_items == 0
+
+
+def test_elements_not_contiguous_stay_scalar():
+    # the chains' elements interleaved: chain c holds elements c, c + 8, c + 16
+    i = np.concatenate([[c, c + LANES] for c in range(LANES)])
+    j = i + LANES
+    order = bond_order(3 * LANES, i, j)
+    c = _layout(3 * LANES, i[order], j[order])
+    assert c.lane_items == 0
+
+
+def test_lanes_must_be_one_or_the_kernel_width():
+    n, i, j = _chains(LANES)
+    assert _layout(n, i, j, lanes=1).lane_items == 0
+    with pytest.raises(ValueError, match="lanes = 4"):
+        _layout(n, i, j, lanes=4)
