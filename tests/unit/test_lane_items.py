@@ -7,7 +7,7 @@ bond kind) form a lane item; anything else stays one cluster per item."""
 import numpy as np
 import pytest
 
-from granfrag.engine.clusters import LANES, bond_order, cluster_layout
+from granfrag.engine.clusters import LANES, bond_order, cluster_layout, spread_order
 
 
 def _chains(chains, length=3):
@@ -73,3 +73,14 @@ def test_lanes_must_be_one_or_the_kernel_width():
     assert _layout(n, i, j, lanes=1).lane_items == 0
     with pytest.raises(ValueError, match="lanes = 4"):
         _layout(n, i, j, lanes=4)
+
+
+def test_lane_items_spread_evenly_through_the_parallel_loop():
+    # 6 lane items and 5 single clusters (the 1/8 paper bed): a thread taking the first half of
+    # the loop must not get all six lane items
+    c = _layout(*_chains(6 * LANES + 5))
+    heavy = np.diff(c.item_start)[c.item_order] == LANES
+    assert list(heavy.astype(int)) == [1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1]
+    assert sorted(c.item_order) == list(range(11))  # a permutation: every item once
+    assert list(spread_order(np.array([True, True, False]))) == [0, 2, 1]
+    assert list(spread_order(np.zeros(3, dtype=bool))) == [0, 1, 2]

@@ -169,6 +169,10 @@ class Clusters:
     item_start : int64
         The work items of phase 0: item q is units ``item_start[q]:item_start[q + 1]``, either one
         unit or :data:`LANES` copies of one template (see the module docstring).
+    item_order : int64
+        The order in which the bond pass's parallel loop takes the items: the lane items spread
+        evenly among the others, since the loop gives each thread an equal count of consecutive
+        items and a lane item is the work of LANES units.
     """
 
     label: np.ndarray
@@ -177,6 +181,7 @@ class Clusters:
     bond_start: np.ndarray
     phase_start: np.ndarray
     item_start: np.ndarray
+    item_order: np.ndarray
 
     @property
     def count(self) -> int:
@@ -190,7 +195,7 @@ class Clusters:
 
     def kernel_args(self):
         return (self.element_start, self.element_index, self.bond_start, self.phase_start,
-                self.item_start)
+                self.item_start, self.item_order)
 
 
 def _units(n: int, bond_i: np.ndarray, bond_j: np.ndarray, block: int):
@@ -273,6 +278,22 @@ def _lane_items(units, element_start, element_index, bond_start, bond_i, bond_j,
     return starts[:items + 1].copy()
 
 
+def spread_order(heavy: np.ndarray) -> np.ndarray:
+    """A permutation of items that puts the ``heavy`` ones evenly among the others, each in its
+    own order: heavy item k at position floor((k + 1/2) n / h) of n (h heavy items), so that
+    any run of consecutive positions holds its share of them to within one."""
+    heavy = np.asarray(heavy, dtype=bool)
+    n, h = len(heavy), int(np.count_nonzero(heavy))
+    if h in (0, n):
+        return np.arange(n, dtype=np.int64)
+    at = np.zeros(n, dtype=bool)
+    at[((np.arange(h) + 0.5) * n / h).astype(np.int64)] = True  # distinct: spacing n / h >= 1
+    order = np.empty(n, dtype=np.int64)
+    order[at] = np.flatnonzero(heavy)
+    order[~at] = np.flatnonzero(~heavy)
+    return order
+
+
 def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
                    block: int | None = None, bond_kind: np.ndarray | None = None,
                    lane_kind: np.ndarray | None = None, lanes: int = LANES) -> Clusters:
@@ -305,4 +326,6 @@ def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
         raise ValueError(f"lanes = {lanes!r}: must be 1 (no lanes) or {LANES}")
     else:
         item_start = np.arange(n0 + 1, dtype=np.int64)
-    return Clusters(label, element_start, element_index, bond_start, phase_start, item_start)
+    item_order = spread_order(np.diff(item_start) == LANES)
+    return Clusters(label, element_start, element_index, bond_start, phase_start, item_start,
+                    item_order)

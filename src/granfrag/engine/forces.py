@@ -374,7 +374,7 @@ def _lane_springs(P, kn, ks, f_t, f_c, f_coh, tan_phi, dt):
 def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, bj, d0, kind, constants,
                 rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force,
                 break_energy, element_start, element_index, bond_start, phase_start, item_start,
-                e_star, g_star, alpha, mu, kt_model, kt_const, time, dt, pair_i, pair_j,
+                item_order, e_star, g_star, alpha, mu, kt_model, kt_const, time, dt, pair_i, pair_j,
                 phistory, pforce, pnxf, ppower):
     """Zero the force and torque of every element, then add the spring forces of the intact bonds,
     check their failure (docs/physics.md sections 2-3), and add the contact forces of broken ones.
@@ -405,8 +405,9 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
             u0 = item
             u1 = item + 1
             if phase == 0:  # this item's units and its share of the contact pairs
-                u0 = item_start[item]
-                u1 = item_start[item + 1]
+                q = item_order[item]
+                u0 = item_start[q]
+                u1 = item_start[q + 1]
                 for p in range(n_pairs * item // n_first, n_pairs * (item + 1) // n_first):
                     _listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material,
                                  e_star, g_star, alpha, mu, kt_model, kt_const, phistory, pforce,
