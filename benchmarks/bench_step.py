@@ -31,8 +31,9 @@ import time
 PAPER_GRAINS = 424
 
 
-def build_bed(grains: int, seed: int = 0, crush: bool = False):
-    """The paper's bed with ``grains`` grains (424 for full size); returns a Simulation.
+def build_bed(grains: int, seed: int = 0, crush: bool = False, lanes: bool = True):
+    """The paper's bed with ``grains`` grains (424 for full size); returns a Simulation
+    (``lanes``: see ``SystemBuilder.build``).
 
     ``crush``: bonds 100 times weaker (12 / 36 / 18 N) and the piston driven down at 20 m/s, so
     that after a warm-up the bed is breaking, with many element contacts and neighbour rebuilds."""
@@ -59,7 +60,8 @@ def build_bed(grains: int, seed: int = 0, crush: bool = False):
         b.set_piston(piston, mass=0.5, times=[0.0], values=[20.0], mode="velocity")
     else:
         b.set_piston(piston, mass=0.5, times=[0.0, 1e-3], values=[0.0, 2.0e4])
-    return b.build(dt=1e-7, max_overlap=2.0)
+    # (lanes passed only when off: --against runs this with older code, which lacks it)
+    return b.build(dt=1e-7, max_overlap=2.0, **({} if lanes else {"lanes": False}))
 
 
 def _best_of(fn, repeats: int) -> float:

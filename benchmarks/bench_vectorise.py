@@ -33,8 +33,8 @@ and divisions in the machine code of each arithmetic loop, which says whether LL
 
     python benchmarks/bench_vectorise.py --grains 424 --repeats 30
 
-``lanes`` is timed as the engine's bond pass with lane items against the same pass with
-``lanes = 1`` (one cluster per item: the scalar loop the other attempts are compared with), called
+``lanes`` is timed as the engine's bond pass on the bed as built against the same bed built with
+``lanes=False`` (one cluster per item: the scalar loop the other attempts are compared with), called
 with the bed's real time step from the same state, alternating, its bits compared (the other rows
 use ``bench_step.stage_times``, which calls the kernel with dt = 0, so that the spin and shear
 increments vanish).  The split of its time into arithmetic, bond-state loads and stores, pair
@@ -275,43 +275,46 @@ def kernels(fastmath: bool):
     return soa_springs, soa_gather, block_math, blocked, flat_math, blocked_flat, cluster_math, clustered
 
 
-def lanes_rows(sim, repeats: int) -> list:
-    """Attempt 5, now the engine's bond pass: the bed's clusters in lane items (engine/clusters.py)
-    against the same bond pass with ``lanes = 1`` (one cluster per item, today's scalar loop),
-    from the same state with the bed's real time step, alternating; the bits are compared."""
+def lanes_rows(grains: int, settle_steps: int, repeats: int) -> list:
+    """Attempt 5, now the engine's bond pass: the bed built as usual (bonds of eight grains
+    interleaved, computed in lanes; engine/clusters.py) against the same bed built with
+    ``lanes=False`` (bonds in cluster order, today's scalar loop), each after ``settle_steps``
+    steps, called with the bed's real time step, alternating; the results are compared bond for
+    bond."""
     from granfrag.engine import forces
-    from granfrag.engine.clusters import cluster_layout
 
-    el, bo, cl, p = sim.elements, sim.bonds, sim.clusters, sim.pairs
-    scalar = cluster_layout(el.count, bo.i, bo.j, lanes=1)
-    x, v, w, f, t, radius, mass, inertia, material, dissipated, vp, wp = el.kernel_args()
-    contact = sim._contact_args()
-    saved = {name: getattr(bo, name).copy() for name in ("shear", "force")}
-
-    def bond_pass(layout):
-        forces.bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bo.i, bo.j,
+    sims = {"lanes": build_bed(grains), "scalar": build_bed(grains, lanes=False)}
+    calls = {}
+    for name, sim in sims.items():
+        sim.step(settle_steps)  # spins and shear springs away from zero
+        el, bo, cl, p = sim.elements, sim.bonds, sim.clusters, sim.pairs
+        x, v, w, f, t, radius, mass, inertia, material, dissipated, vp, wp = el.kernel_args()
+        calls[name] = (lambda x=x, v=v, w=w, vp=vp, wp=wp, f=f, t=t, radius=radius, mass=mass,
+                       material=material, dissipated=dissipated, bo=bo, cl=cl, p=p, sim=sim:
+                       forces.bond_forces(
+                           x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bo.i, bo.j,
                            bo.rest_length, bo.kind, bo.constants, bo.rate_table, bo.shear,
                            bo.intact, bo.break_time, bo.break_mode, bo.break_fn, bo.break_fs,
-                           bo.force, bo.break_energy, *layout.kernel_args(), *contact, sim.time,
-                           sim.dt, p.i, p.j, p.history, p.force, p.nxf, p.power)
-
-    results = []
-    for layout in (cl, scalar):  # one call each from the same state: the same bits?
-        for name, value in saved.items():
-            getattr(bo, name)[:] = value
-        bond_pass(layout)
-        results.append((f.copy(), t.copy(), bo.shear.copy(), bo.force.copy()))
-    same = all(np.array_equal(a, b) for a, b in zip(*results))
+                           bo.force, bo.break_energy, *cl.kernel_args(), *sim._contact_args(),
+                           sim.time, sim.dt, p.i, p.j, p.history, p.force, p.nxf, p.power))
+    for call in calls.values():
+        call()
+    a, b = sims["lanes"], sims["scalar"]
+    n = a.elements.count
+    ka, kb = np.argsort(a.bonds.i * n + a.bonds.j), np.argsort(b.bonds.i * n + b.bonds.j)
+    same = bool(np.array_equal(a.elements.f, b.elements.f)
+                and np.array_equal(a.elements.t, b.elements.t)
+                and np.array_equal(a.bonds.shear[ka], b.bonds.shear[kb]))
     rows = []
     for threads in (1, 2):
         numba.set_num_threads(threads)
-        best = {"lanes": np.inf, "scalar": np.inf}
+        best = {name: np.inf for name in calls}
         for _ in range(repeats):
-            for name, layout in (("lanes", cl), ("scalar", scalar)):
+            for name, call in calls.items():
                 t0 = time.perf_counter()
-                bond_pass(layout)
+                call()
                 best[name] = min(best[name], time.perf_counter() - t0)
-        rows.append({"threads": threads, "lane_items": cl.lane_items,
+        rows.append({"threads": threads, "lane_items": a.clusters.lane_items,
                      "scalar_bond_pass_ms": 1e3 * best["scalar"],
                      "lanes_bond_pass_ms": 1e3 * best["lanes"],
                      "lanes_speedup": best["scalar"] / best["lanes"], "same_bits": same})
@@ -339,7 +342,7 @@ def main() -> None:
     a = p.parse_args()
     from granfrag.engine.neighbours import incidence
 
-    sim = build_bed(a.grains)
+    sim = build_bed(a.grains, lanes=False)  # attempts 1-4 read the bonds in cluster order
     el, bo, cl = sim.elements, sim.bonds, sim.clusters
     c = bo.constants[0]
     law = np.array([c[0], c[1], c[9], c[10], c[11], c[7]])  # kn, ks, strength floors, tan phi
@@ -391,8 +394,7 @@ def main() -> None:
                                     "block_math": packed_ops(block_math),
                                     "flat_math": packed_ops(flat_math),
                                     "cluster_math": packed_ops(cluster_math)}
-    sim.step(a.settle_steps)  # spins and shear springs away from zero for attempt 5's real dt
-    lane_rows = lanes_rows(sim, a.repeats)
+    lane_rows = lanes_rows(a.grains, a.settle_steps, a.repeats)
     print(json.dumps({"benchmark": "bond_pass_vectorisation", "elements": el.count,
                       "bonds": len(bi), "work_units": len(units) - 1, "block": BLOCK,
                       "lanes_rows": lane_rows,

@@ -6,11 +6,12 @@ from granfrag.geometry import add_grains
 from granfrag.geometry.packing import lattice_packing
 
 
-def breaking_bed(drive: str = "velocity"):
+def breaking_bed(drive: str = "velocity", lanes: bool = True):
     """8 grains of 57 elements (R = 2 mm, r = 0.4 mm) with weak bonds (F_t0 = 2 N) in ordered layers
     in a 13 mm steel cylinder, under a piston 2 mm above the highest grain centre: driven down at
     5 m/s (``drive = "velocity"``) or by a load rising to 200 N over 0.1 ms (``"force"``).
-    ``max_overlap`` is 1 r: these beds check bookkeeping, not contact validity."""
+    ``max_overlap`` is 1 r: these beds check bookkeeping, not contact validity.  ``lanes``: see
+    ``SystemBuilder.build``."""
     law = gf.BondLaw(stiffness="elastic", young_modulus=1e9, poisson_ratio=0.2,
                      tensile_strength=2.0, compressive_strength=6.0, cohesion=3.0)
     b = gf.SystemBuilder(gravity=(0.0, 0.0, -9.81),
@@ -26,4 +27,4 @@ def breaking_bed(drive: str = "velocity"):
         b.set_piston(top, 0.01, [0.0], [5.0], mode="velocity")
     else:  # a load rising to 200 N over 0.1 ms
         b.set_piston(top, 0.01, [0.0, 1e-4], [0.0, 200.0], mode="force")
-    return b.build(dt="auto", max_overlap=1.0)
+    return b.build(dt="auto", max_overlap=1.0, lanes=lanes)

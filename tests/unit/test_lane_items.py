@@ -1,13 +1,15 @@
 """Which bonded clusters the bond pass takes as one work item of vector lanes (engine/clusters.py).
 
 Clusters here are chains of elements: ``chains`` copies of a chain of ``length`` elements with
-bonds (0, 1), (1, 2), ... stored chain after chain.  Eight consecutive copies of one template
-(same element count, contiguous elements, the same local bonds in the same order, one undamped
-bond kind) form a lane item; anything else stays one cluster per item."""
+bonds (0, 1), (1, 2), ... chain after chain.  Eight consecutive copies of one template (same
+element count, contiguous elements, the same local bonds in the same order, one undamped bond
+kind) form a lane item, provided their bonds are stored interleaved as lane_storage_order puts
+them; anything else stays one cluster per item."""
 import numpy as np
 import pytest
 
-from granfrag.engine.clusters import LANES, bond_order, cluster_layout, spread_order
+from granfrag.engine.clusters import (LANES, bond_order, cluster_layout, lane_storage_order,
+                                      spread_order)
 
 
 def _chains(chains, length=3):
@@ -15,9 +17,12 @@ def _chains(chains, length=3):
     return chains * length, i, i + 1
 
 
-def _layout(n, i, j, kind=None, lane_kind=(True,), **kw):
+def _layout(n, i, j, kind=None, lane_kind=(True,), interleave=True, **kw):
+    """cluster_layout of bonds stored in (cluster, i, j) order, interleaved for lanes first."""
     kind = np.zeros(len(i), dtype=np.int64) if kind is None else kind
-    return cluster_layout(n, i, j, bond_kind=kind, lane_kind=np.array(lane_kind), **kw)
+    lane_kind = np.array(lane_kind)
+    order = lane_storage_order(n, i, j, kind, lane_kind) if interleave else np.arange(len(i))
+    return cluster_layout(n, i[order], j[order], bond_kind=kind[order], lane_kind=lane_kind, **kw)
 
 
 def test_eight_copies_make_one_lane_item_and_the_rest_single_items():
@@ -70,9 +75,28 @@ def test_elements_not_contiguous_stay_scalar():
 
 def test_lanes_must_be_one_or_the_kernel_width():
     n, i, j = _chains(LANES)
-    assert _layout(n, i, j, lanes=1).lane_items == 0
+    assert _layout(n, i, j, interleave=False, lanes=1).lane_items == 0
+    with pytest.raises(ValueError, match="work unit"):  # stored for lanes: no scalar layout
+        _layout(n, i, j, lanes=1)
     with pytest.raises(ValueError, match="lanes = 4"):
         _layout(n, i, j, lanes=4)
+
+
+def test_interleaved_storage_puts_bond_k_of_every_copy_side_by_side():
+    n, i, j = _chains(LANES + 1)  # 8 copies in lanes, the ninth in cluster order after them
+    order = lane_storage_order(n, i, j, np.zeros(len(i), dtype=np.int64), np.array([True]))
+    # chain c's bond k is unit-order bond 2 c + k; stored at 8 k + c, the ninth chain's at 16, 17
+    assert list(order) == [0, 2, 4, 6, 8, 10, 12, 14, 1, 3, 5, 7, 9, 11, 13, 15, 16, 17]
+
+
+def test_bonds_stored_by_cluster_run_without_lanes_and_others_are_refused():
+    n, i, j = _chains(LANES)
+    assert _layout(n, i, j, interleave=False).lane_items == 0  # e.g. an older checkpoint
+    swap = np.arange(len(i))
+    swap[[0, 3]] = swap[[3, 0]]  # neither order
+    with pytest.raises(ValueError, match="stored by work unit"):
+        cluster_layout(n, i[swap], j[swap], bond_kind=np.zeros(len(i), dtype=np.int64),
+                       lane_kind=np.array([True]))
 
 
 def test_lane_items_spread_evenly_through_the_parallel_loop():

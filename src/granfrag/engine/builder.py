@@ -22,8 +22,8 @@ from ..physics.bonds import BondLaw, polynomial_minimum
 from ..physics.contact import ContactLaw
 from ..physics.materials import Material
 from ..physics.restitution import alpha_from_restitution
-from .clusters import bond_order
-from .state import WALL_CYLINDER, WALL_PLANE, Bonds, Elements, Piston, Walls
+from .clusters import bond_order, lane_storage_order
+from .state import BOND_CN, BOND_CS, WALL_CYLINDER, WALL_PLANE, Bonds, Elements, Piston, Walls
 
 
 def _rows(a, n, width=3, name="array"):
@@ -185,7 +185,7 @@ class SystemBuilder:
                         w=np.concatenate(self._w), radius=r, mass=m, inertia=0.4 * m * r**2,
                         grain=np.concatenate(self._grain), material=np.concatenate(self._mat))
 
-    def _bond_arrays(self, el: Elements) -> tuple[Bonds, list[BondLaw]]:
+    def _bond_arrays(self, el: Elements, lanes: bool = True) -> tuple[Bonds, list[BondLaw]]:
         if not self._bonds:
             return Bonds.empty(), []
         laws: list[BondLaw] = []
@@ -221,10 +221,15 @@ class SystemBuilder:
         order = bond_order(el.count, i, j)  # by bonded cluster, then (i, j)
         i, j, rest, rows = i[order], j[order], rest[order], rows[order]
         constants, kind = _unique_rows(rows)
+        kind = kind.reshape(-1).astype(np.int64)
+        if lanes:  # the bonds of copies of one grain template stored as the bond pass reads them
+            undamped = (constants[:, BOND_CN] == 0.0) & (constants[:, BOND_CS] == 0.0)
+            order = lane_storage_order(el.count, i, j, kind, undamped)
+            i, j, rest, kind = i[order], j[order], rest[order], kind[order]
         rate_table = np.array([[float(l.rate_dependent), l.rate_unit, *l.phi_tension,
                                 *l.phi_compression, polynomial_minimum(l.phi_tension),
                                 polynomial_minimum(l.phi_compression)] for l in laws])
-        return Bonds(i, j, rest, kind.reshape(-1).astype(np.int64), constants, rate_table), laws
+        return Bonds(i, j, rest, kind, constants, rate_table), laws
 
     def _wall_arrays(self, n: int) -> Walls:
         k = len(self._walls)
@@ -245,7 +250,7 @@ class SystemBuilder:
                      history=np.zeros((n, k, 3)), force=np.zeros((n, k, 3)))
 
     def build(self, dt="auto", skin: float | None = None, local_damping: float = 0.0,
-              max_overlap: float = 0.5, bounds=None):
+              max_overlap: float = 0.5, bounds=None, lanes: bool = True):
         """Assemble the arrays and return a ready :class:`~granfrag.engine.simulation.Simulation`.
 
         Parameters
@@ -261,6 +266,10 @@ class SystemBuilder:
             smaller radius (default 0.5: far outside Hertz theory).
         bounds : ((3,), (3,)) arrays, optional
             Lower and upper corner of the domain [m]; an element outside stops the run.
+        lanes : bool
+            Store the bonds of runs of eight copies of one grain template so that the bond pass
+            computes them in vector lanes (engine/clusters.py; default).  False keeps every bond
+            in cluster order and the pass scalar: the same bits, more slowly.
         """
         from .simulation import Simulation
 
@@ -271,7 +280,7 @@ class SystemBuilder:
         if not 0.0 <= local_damping < 1.0:
             raise ValueError(f"local_damping = {local_damping!r}: must lie in [0, 1)")
         el = self._elements()
-        bonds, laws = self._bond_arrays(el)
+        bonds, laws = self._bond_arrays(el, lanes)
         walls = self._wall_arrays(el.count)
         piston = Piston(wall=-1, mass=1.0, mode=0, times=np.zeros(1), values=np.zeros(1))
         if self._piston is not None:

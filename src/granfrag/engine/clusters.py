@@ -294,19 +294,17 @@ def spread_order(heavy: np.ndarray) -> np.ndarray:
     return order
 
 
-def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
-                   block: int | None = None, bond_kind: np.ndarray | None = None,
-                   lane_kind: np.ndarray | None = None, lanes: int = LANES) -> Clusters:
-    """The :class:`Clusters` of ``n`` elements; the bonds must be stored by work unit (see
-    :func:`bond_order`, with the same ``block``).
-
-    ``bond_kind`` (each bond's row of constants) and ``lane_kind`` (for each row, whether its
-    bonds may be computed in lanes: undamped) allow lane items; ``lanes = 1`` (or leaving them
-    out) makes every item one unit."""
+def _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes):
+    """(label, element_start, element_index, bond_start, phase_start, lane item candidates,
+    unit order of the stored bonds): the layout of :func:`cluster_layout` on the bonds taken in
+    (work unit, i, j) order, whatever order they are stored in."""
+    if lanes not in (1, LANES):
+        raise ValueError(f"lanes = {lanes!r}: must be 1 (no lanes) or {LANES}")
+    bond_i = np.asarray(bond_i, dtype=np.int64)
+    bond_j = np.asarray(bond_j, dtype=np.int64)
     label, element_unit, bond_unit, per_phase = _units(
         n, bond_i, bond_j, BLOCK_ELEMENTS if block is None else block)
-    if np.any(np.diff(bond_unit) < 0):
-        raise ValueError("bonds must be stored by work unit (see clusters.bond_order)")
+    view = np.lexsort((bond_j, bond_i, bond_unit))  # stored index of each bond in unit order
     units = int(sum(per_phase))
     element_index = np.argsort(element_unit, kind="stable").astype(np.int64)
     element_start = np.zeros(units + 1, dtype=np.int64)
@@ -317,15 +315,67 @@ def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
     np.cumsum(per_phase, out=phase_start[1:])
     n0 = int(phase_start[1] - phase_start[0]) if units else 0
     if lanes == LANES and bond_kind is not None and lane_kind is not None and n0 and len(bond_i):
-        item_start = _lane_items(n0, element_start, element_index, bond_start,
-                                 np.asarray(bond_i, dtype=np.int64),
-                                 np.asarray(bond_j, dtype=np.int64),
-                                 np.asarray(bond_kind, dtype=np.int64),
+        item_start = _lane_items(n0, element_start, element_index, bond_start, bond_i[view],
+                                 bond_j[view], np.asarray(bond_kind, dtype=np.int64)[view],
                                  np.asarray(lane_kind, dtype=np.bool_), LANES, LANE_ELEMENTS)
-    elif lanes not in (1, LANES):
-        raise ValueError(f"lanes = {lanes!r}: must be 1 (no lanes) or {LANES}")
     else:
         item_start = np.arange(n0 + 1, dtype=np.int64)
+    return label, element_start, element_index, bond_start, phase_start, item_start, view
+
+
+def _lane_storage(bond_start, item_start, count):
+    """Unit-order index of the bond stored at each position: the bonds of a lane item template
+    bond by template bond (bond k of lane g at first + k LANES + g), every other bond in unit
+    order."""
+    order = np.arange(count, dtype=np.int64)
+    for q in range(len(item_start) - 1):
+        u0 = item_start[q]
+        if item_start[q + 1] - u0 == LANES:
+            first, per = bond_start[u0], bond_start[u0 + 1] - bond_start[u0]
+            k, g = np.divmod(np.arange(LANES * per), LANES)
+            order[first:first + LANES * per] = first + g * per + k
+    return order
+
+
+def lane_storage_order(n: int, bond_i: np.ndarray, bond_j: np.ndarray, bond_kind: np.ndarray,
+                       lane_kind: np.ndarray, block: int | None = None) -> np.ndarray:
+    """Permutation that stores bonds kept in (work unit, i, j) order (:func:`bond_order`) as the
+    lane items of the bond pass read them: template bond by template bond, the LANES copies side
+    by side (one stream of memory per array, not LANES; see the module docstring)."""
+    _, _, _, bond_start, _, item_start, view = _layout(n, bond_i, bond_j, block, bond_kind,
+                                                       lane_kind, LANES)
+    if not np.array_equal(view, np.arange(len(view))):
+        raise ValueError("bonds must be stored by work unit (see clusters.bond_order)")
+    return _lane_storage(bond_start, item_start, len(view))
+
+
+def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
+                   block: int | None = None, bond_kind: np.ndarray | None = None,
+                   lane_kind: np.ndarray | None = None, lanes: int = LANES) -> Clusters:
+    """The :class:`Clusters` of ``n`` elements with their bonds as stored: by work unit (see
+    :func:`bond_order`, with the same ``block``), or with the lane items' bonds interleaved
+    (:func:`lane_storage_order`).
+
+    ``bond_kind`` (each bond's row of constants) and ``lane_kind`` (for each row, whether its
+    bonds may be computed in lanes: undamped) allow lane items; they are used where the bonds
+    are stored interleaved for them, so bonds stored by work unit (a checkpoint written before
+    lanes existed) run without.  ``lanes = 1`` (or leaving the kinds out) makes every item one
+    unit."""
+    (label, element_start, element_index, bond_start, phase_start, item_start,
+     view) = _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes)
+    n0 = int(item_start[-1])
+    by_unit = np.array_equal(view, np.arange(len(view)))
+    if np.any(np.diff(item_start) == LANES):
+        if np.array_equal(view[_lane_storage(bond_start, item_start, len(view))],
+                          np.arange(len(view))):
+            pass  # stored for the lane items
+        elif by_unit:
+            item_start = np.arange(n0 + 1, dtype=np.int64)
+        else:
+            raise ValueError("bonds must be stored by work unit or for the lane items (see "
+                             "clusters.bond_order and clusters.lane_storage_order)")
+    elif not by_unit:
+        raise ValueError("bonds must be stored by work unit (see clusters.bond_order)")
     item_order = spread_order(np.diff(item_start) == LANES)
     return Clusters(label, element_start, element_index, bond_start, phase_start, item_start,
                     item_order)

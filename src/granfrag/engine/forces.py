@@ -433,21 +433,23 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                             E[((6 + r) * n_el + a) * LANES + g] = w[e0 + a, r]
                         E[(9 * n_el + a) * LANES + g] = radius[e0 + a]
                 for k in range(bond_start[u0 + 1] - first):
-                    ia = bi[first + k] - e_first
-                    ib = bj[first + k] - e_first
+                    # template bond k of lane g is stored at first + k LANES + g
+                    # (clusters.lane_storage_order): its data for all lanes lie side by side
+                    row = first + k * LANES
+                    ia = bi[row] - e_first
+                    ib = bj[row] - e_first
+                    _move_lanes(P, _D0 * LANES, d0, row)
                     for g in range(LANES):
-                        b = bond_start[u0 + g] + k
-                        P[_D0 * LANES + g] = d0[b]
                         for r in range(3):
-                            P[(_SHEAR + r) * LANES + g] = shear[b, r]
-                        P[_SCALAR * LANES + g] = 0.0 if intact[b] != 0 else 1.0
+                            P[(_SHEAR + r) * LANES + g] = shear[row + g, r]
+                        P[_SCALAR * LANES + g] = 0.0 if intact[row + g] != 0 else 1.0
                     for r in range(10):
                         _move_lanes(P, (_EL_I + r) * LANES, E, (r * n_el + ia) * LANES)
                         _move_lanes(P, (_EL_J + r) * LANES, E, (r * n_el + ib) * LANES)
                     _lane_springs(P, kn, ks, constants[c, 9], constants[c, 10], constants[c, 11],
                                   constants[c, 7], dt)
                     for g in range(LANES):
-                        b = bond_start[u0 + g] + k
+                        b = row + g
                         if P[_SCALAR * LANES + g] != 0.0:
                             e0 = element_index[element_start[u0 + g]]
                             i = np.uint64(e0 + ia)

@@ -32,9 +32,12 @@ class GrainSet:
     first_element, element_count : (g,) int64
         Element ids of grain q are ``first_element[q] ... first_element[q] + element_count[q] - 1``.
     first_bond, bond_count : (g,) int64
-        Bond indices of grain q in the built simulation's bond arrays (``sim.bonds``), valid as long
-        as no bond between elements of lower id is added to the builder afterwards (the builder
-        sorts bonds by element); :meth:`bond_ranges` recomputes them from any ``Bonds``.
+        Bond indices of grain q in bond arrays sorted by element (``sim.bonds`` of a simulation
+        built with ``lanes=False``), valid as long as no bond between elements of lower id is
+        added to the builder afterwards; :meth:`bond_ranges` recomputes them from any ``Bonds``
+        sorted so.  (By default the builder stores the bonds of runs of eight like grains
+        interleaved for the bond pass's vector lanes, engine/clusters.py: there a grain's bonds
+        are ``bonds.i`` in its element range.)
     centres : (g, 3) float64
         Grain centres [m].
     rotations : (g, 3, 3) float64
@@ -97,6 +100,10 @@ class GrainSet:
         """(first_bond, bond_count) of each grain in ``bonds`` (a ``Bonds``, sorted by i then j).
 
         Counts every bond whose lower element belongs to the grain."""
+        if np.any(np.diff(bonds.i) < 0):
+            raise ValueError("bond_ranges: the bonds are not sorted by element (a simulation built "
+                             "with lanes stores them interleaved); select a grain's bonds by "
+                             "bonds.i within its element range instead")
         lo = np.searchsorted(bonds.i, self.first_element)
         hi = np.searchsorted(bonds.i, self.first_element + self.element_count)
         return lo.astype(np.int64), (hi - lo).astype(np.int64)
