@@ -33,3 +33,20 @@ def test_lanes_give_the_bits_of_the_scalar_bond_pass():
                  "break_fn", "break_fs", "break_energy"):
         np.testing.assert_array_equal(getattr(lanes.bonds, name)[a],
                                       getattr(scalar.bonds, name)[b], err_msg=name)
+
+
+def test_a_bed_in_lanes_resumes_from_its_checkpoint_bit_for_bit(tmp_path):
+    import granfrag as gf
+
+    sim = breaking_bed("velocity")
+    sim.run(steps=2500)
+    sim.save(tmp_path / "lanes.h5")
+    sim.run(steps=2500)
+    resumed = gf.Simulation.load(tmp_path / "lanes.h5")
+    assert resumed.clusters.lane_items == 1  # the interleaved bonds came back as they were
+    resumed.run(steps=2500)
+    assert sim.broken_bond_count == resumed.broken_bond_count > 0
+    for name in ("x", "w", "dissipated"):
+        np.testing.assert_array_equal(getattr(sim.elements, name), getattr(resumed.elements, name))
+    for name in ("i", "shear", "force", "break_time"):
+        np.testing.assert_array_equal(getattr(sim.bonds, name), getattr(resumed.bonds, name))

@@ -108,3 +108,12 @@ def test_lane_items_spread_evenly_through_the_parallel_loop():
     assert sorted(c.item_order) == list(range(11))  # a permutation: every item once
     assert list(spread_order(np.array([True, True, False]))) == [0, 2, 1]
     assert list(spread_order(np.zeros(3, dtype=bool))) == [0, 1, 2]
+
+
+def test_a_layout_from_before_lanes_takes_every_unit_as_an_item():
+    # a checkpoint written before lanes existed holds Clusters without item fields
+    c = _layout(*_chains(LANES), interleave=False)
+    old = type(c)(c.label, c.element_start, c.element_index, c.bond_start, c.phase_start)
+    assert list(old.item_start) == list(range(LANES + 1))
+    assert list(old.item_order) == list(range(LANES))
+    assert len(old.kernel_args()) == 6

@@ -168,7 +168,8 @@ class Clusters:
         split).
     item_start : int64
         The work items of phase 0: item q is units ``item_start[q]:item_start[q + 1]``, either one
-        unit or :data:`LANES` copies of one template (see the module docstring).
+        unit or :data:`LANES` copies of one template (see the module docstring); None (as in a
+        checkpoint written before lanes existed) makes every unit its own item.
     item_order : int64
         The order in which the bond pass's parallel loop takes the items: the lane items spread
         evenly among the others, since the loop gives each thread an equal count of consecutive
@@ -180,8 +181,18 @@ class Clusters:
     element_index: np.ndarray
     bond_start: np.ndarray
     phase_start: np.ndarray
-    item_start: np.ndarray
-    item_order: np.ndarray
+    item_start: np.ndarray | None = None
+    item_order: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        # a layout without items (a checkpoint written before lanes existed, whose bonds are
+        # stored by work unit) takes every unit of phase 0 as its own item
+        if self.item_start is None:
+            n0 = int(self.phase_start[1] - self.phase_start[0]) if len(self.phase_start) > 1 else 0
+            object.__setattr__(self, "item_start", np.arange(n0 + 1, dtype=np.int64))
+        if self.item_order is None:
+            object.__setattr__(self, "item_order",
+                               np.arange(len(self.item_start) - 1, dtype=np.int64))
 
     @property
     def count(self) -> int:
