@@ -64,7 +64,9 @@ def test_overwrite_clears_the_previous_run(first):
     res = _run(first / "csv.toml", "-o", out, "--overwrite")
     assert res.exit_code == 0, res.output
     assert sorted(_files(out)) == ["grains.csv", "layers.csv", "run.json", "timeseries.csv"]
-    assert json.loads((out / "run.json").read_text())["title"] == "short"
+    run = json.loads((out / "run.json").read_text())
+    assert run["title"] == "short"
+    assert run["bond_pass"] == {"clusters": 4, "clusters_in_lanes": 0}  # 4 grains: no run of 8
 
 
 def test_foreign_files_are_never_cleared(first):

@@ -1,9 +1,10 @@
 """Bonds computed in vector lanes give the same bits as the scalar bond pass (issue 13, item 6).
 
-The breaking bed's eight grains are copies of one template, so the builder stores their bonds
-interleaved (template bond by template bond) and the bond pass takes them as one work item of
-eight lanes (engine/clusters.py); built with ``lanes=False`` the bonds stay in cluster order and
-every grain is computed bond by bond.  Through 5,000 steps of crushing (bonds fail, the failed ones
+The breaking bed's nineteen grains are copies of one template, so the builder stores the bonds of
+the first sixteen interleaved (template bond by template bond) and the bond pass takes them as two
+work items of eight lanes, the last three as single grains (engine/clusters.py), here on two
+threads; built with ``lanes=False`` the bonds stay in cluster order and every grain is computed
+bond by bond.  Through 10,000 steps, the last ones crushing (bonds fail, the failed ones
 turn into contacts, the lanes hand those bonds to the scalar path), both must agree to the last
 bit, bond for bond."""
 import numpy as np
@@ -12,14 +13,15 @@ from beds import breaking_bed
 
 
 def _crush(lanes):
-    sim = breaking_bed("velocity", lanes=lanes)
-    sim.run(steps=5000)
+    sim = breaking_bed("velocity", lanes=lanes, grains=19)
+    sim.serial_below = 0  # 1,083 elements: the parallel kernels, on every thread
+    sim.run(steps=10000)  # the piston reaches the bed after about 6,000 steps
     return sim
 
 
 def test_lanes_give_the_bits_of_the_scalar_bond_pass():
     lanes, scalar = _crush(True), _crush(False)
-    assert lanes.clusters.lane_items == 1 and scalar.clusters.lane_items == 0
+    assert lanes.clusters.lane_items == 2 and scalar.clusters.lane_items == 0
     assert not np.array_equal(lanes.bonds.i, scalar.bonds.i)  # stored in another order
     assert lanes.broken_bond_count > 20  # the lanes' scalar path for failing bonds was taken
     assert lanes.broken_bond_count == scalar.broken_bond_count
@@ -50,3 +52,20 @@ def test_a_bed_in_lanes_resumes_from_its_checkpoint_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(getattr(sim.elements, name), getattr(resumed.elements, name))
     for name in ("i", "shear", "force", "break_time"):
         np.testing.assert_array_equal(getattr(sim.bonds, name), getattr(resumed.bonds, name))
+
+
+def test_a_checkpoint_from_before_lanes_loads_and_runs_without_them(tmp_path):
+    import h5py
+
+    import granfrag as gf
+
+    sim = breaking_bed("velocity", lanes=False)  # bonds in cluster order, as before lanes
+    sim.run(steps=200)
+    sim.save(tmp_path / "old.h5")
+    with h5py.File(tmp_path / "old.h5", "r+") as f:  # what a checkpoint of 03f84d5 holds
+        del f["simulation/clusters/item_start"], f["simulation/clusters/item_order"]
+    old = gf.Simulation.load(tmp_path / "old.h5")
+    assert old.clusters.lane_items == 0 and list(old.clusters.item_start) == list(range(9))
+    old.run(steps=200)
+    sim.run(steps=200)
+    np.testing.assert_array_equal(old.elements.x, sim.elements.x)

@@ -1,29 +1,33 @@
 """Breaking bonded grains give the same bits with 1 and 2 threads (issue 5, point 4).
 
-Eight weak 57-element grains in a cylinder crushed by a piston driven down at 5 m/s: bonds break
-(in the cluster-parallel bond kernel), broken bonds act as contacts, grains touch through the
-Verlet list, the list is rebuilt.  Positions, spins, bond states and break records must be equal
-to the last bit whatever the thread count."""
+Weak 57-element grains in a cylinder crushed by a piston driven down at 5 m/s: bonds break (in the
+cluster-parallel bond kernel), broken bonds act as contacts, grains touch through the Verlet list,
+the list is rebuilt.  Positions, spins, bond states and break records must be equal to the last
+bit whatever the thread count: eight grains in the scalar bond loop (``lanes=False``: eight work
+items), and nineteen with lanes (two lane items and three single grains, issue 13)."""
 import numba
 import numpy as np
+import pytest
 
 from beds import breaking_bed
 
 
-def _crush(threads):
+def _crush(threads, grains, lanes):
     numba.set_num_threads(threads)
     try:
-        sim = breaking_bed("velocity")  # a determinism check, not a physics one
+        sim = breaking_bed("velocity", lanes=lanes, grains=grains)  # determinism, not physics
         sim.serial_below = 0  # 456 elements: run the parallel kernels all the same
-        sim.run(steps=5000)
+        sim.run(steps=5000 if grains == 8 else 10000)  # the taller bed is reached later
         return sim
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
 
-def test_breaking_bed_same_bits_with_one_and_two_threads():
-    one = _crush(1)
-    two = _crush(2)
+@pytest.mark.parametrize("grains, lanes", [(8, False), (19, True)])
+def test_breaking_bed_same_bits_with_one_and_two_threads(grains, lanes):
+    one = _crush(1, grains, lanes)
+    two = _crush(2, grains, lanes)
+    assert one.clusters.lane_items == (2 if lanes else 0)
     assert one.broken_bond_count > 20          # the bed really breaks
     assert one.pairs.builds > 1                # and the neighbour list was rebuilt
     assert one.broken_bond_count == two.broken_bond_count

@@ -41,11 +41,14 @@ def test_a_copy_with_other_bonds_breaks_the_run():
     n, i, j = _chains(LANES + 1)
     j = j.copy()
     i = i.copy()
-    i[2 * 3], j[2 * 3] = 2 * 3, 2 * 3 + 2  # the third chain's first bond joins its ends instead
+    # the third chain's first bond (bond 4: two bonds a chain) joins its ends instead: (6, 8)
+    i[4], j[4] = 6, 8
     order = bond_order(n, i, j)
     c = _layout(n, i[order], j[order])
+    assert c.count == LANES + 1  # still nine chains, the third with other bonds
     # chains 0-1 alone, then chain 2 (different), then chains 3-8: six, not eight copies
     assert c.lane_items == 0
+    assert list(c.item_start) == list(range(LANES + 2))
 
 
 def test_a_different_template_after_eight_copies():
@@ -60,7 +63,7 @@ def test_damped_or_mixed_kinds_stay_scalar():
     n, i, j = _chains(LANES)
     assert _layout(n, i, j, lane_kind=(False,)).lane_items == 0  # dashpots: no lanes
     kind = np.zeros(len(i), dtype=np.int64)
-    kind[5] = 1  # one bond of another kind in the sixth copy's template position
+    kind[5] = 1  # the third copy's second bond of another kind
     assert _layout(n, i, j, kind=kind, lane_kind=(True, True)).lane_items == 0
 
 

@@ -25,8 +25,12 @@ Lanes.  Where :data:`LANES` consecutive clusters of phase 0 are copies of one te
 number of elements, stored contiguously, and the same bonds in the same local order and of one
 undamped kind, as every grain of a bed built by ``geometry.grains.add_grains``), the bond pass
 takes them as one work item and computes bond k of all of them at once, one cluster per lane of
-the CPU's vector registers (``forces.bond_forces``).  Each element still sums its bonds in stored
-order, so the items, like the units, change no bit of the result.
+the CPU's vector registers (``forces.bond_forces``); the builder stores their bonds template bond
+by template bond, the copies side by side (:func:`lane_storage_order`).  Each element still sums
+its bonds in its cluster's (i, j) order, so the items, like the units, change no bit of the
+forces or the motion.  Which clusters are lane items is decided when the simulation is built
+(undamped bond kinds only): dashpots set in ``Bonds.constants`` afterwards would be ignored
+there.
 """
 from __future__ import annotations
 
@@ -162,7 +166,9 @@ class Clusters:
         Elements owned by unit u are ``element_index[element_start[u]:element_start[u + 1]]``
         (none for the units of phases 1 and 2).
     bond_start : int64
-        Bonds of unit u are ``bond_start[u]:bond_start[u + 1]`` (bonds are stored by unit).
+        Bonds of unit u are ``bond_start[u]:bond_start[u + 1]`` (bonds are stored by unit), except
+        in a lane item: its LANES units span ``bond_start[u0]:bond_start[u0 + LANES]`` together,
+        template bond k of lane g at ``bond_start[u0] + k LANES + g``.
     phase_start : int64
         Units of phase p are ``phase_start[p]:phase_start[p + 1]`` (one phase when no cluster is
         split).

@@ -346,9 +346,11 @@ def _lane_springs(P, kn, ks, f_t, f_c, f_coh, tan_phi, dt):
         sz -= ks * tz * dt
         fs2 = sx * sx + sy * sy + sz * sz
         limit = f_coh + tan_phi * max(-fn, 0.0)
+        # (written so that a NaN takes the scalar path too; s2 = 0 with proj != 0 is a spring
+        # whose square underflowed, which rotate_into_plane leaves as it is)
         scalar = ((P[_SCALAR * LANES + g] != 0.0) | (fn >= f_t) | (-fn >= f_c)
-                  | (fs2 >= limit * limit * (1.0 - 1e-12)) | (q >= 1e-5) | (t2 >= 1e-4)
-                  | (not d > 0.0))
+                  | (fs2 >= limit * limit * (1.0 - 1e-12)) | (not q < 1e-5) | (not t2 < 1e-4)
+                  | ((s2 == 0.0) & (proj != 0.0)) | (not inv_d < math.inf))
         fx = -fn * nx + sx
         fy = -fn * ny + sy
         fz = -fn * nz + sz
@@ -386,7 +388,8 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
     the same bits as the two kernels one after the other.
 
     Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
-    sums its bonds in stored order.  A cluster too large for one thread comes as slabs and the
+    sums its bonds in the cluster's (i, j) order (a lane item too, whose bonds are stored
+    interleaved).  A cluster too large for one thread comes as slabs and the
     bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
     of one template are one work item, computed in vector lanes (:func:`_lane_springs`; see
     :mod:`.clusters`).  Returns the number of bonds broken in this call.

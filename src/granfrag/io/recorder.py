@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine.clusters import LANES
 from .. import threads
 from ..analysis.fragments import analyse_fragments
 from ..analysis.layers import breakage_by_layer, layer_of
@@ -436,6 +437,9 @@ class Recorder:
                 "threading": threads.describe(),
                 "command": " ".join(sys.argv), "elements": self.sim.elements.count,
                 "bonds": self.sim.bonds.count, "grains": self.setup.grains.count,
+                # bonded clusters, and those whose bonds the bond pass computes eight at a time
+                "bond_pass": {"clusters": self.sim.clusters.count,
+                              "clusters_in_lanes": LANES * self.sim.clusters.lane_items},
                 "packing": {"kind": self.setup.packing.kind,
                             "fraction": self.setup.packing.fraction,
                             "height_m": self.setup.packing.height, "note": self.setup.packing.note},

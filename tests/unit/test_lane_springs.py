@@ -1,0 +1,93 @@
+"""The lane kernel's springs against the scalar bond, lane by lane (engine/forces.py, issue 13).
+
+Eight bonds between two elements 2 r apart (stretched by 1e-6), each with its own stored shear
+spring and spins, go through ``_lane_springs`` at once and, one by one, through ``_bond`` (the
+scalar path).  A lane on the ordinary path must give the scalar bond's force, torques and new
+spring to the bit; a lane that leaves it (the spring turned far from the new tangent plane, a
+fast spin, a broken bond, a spring whose square underflows, a force beyond the strength floor)
+must be flagged for the scalar path instead."""
+import math
+
+import numpy as np
+from numba import njit
+
+from granfrag.engine import forces as fm
+
+R = 1e-3
+KN, KS = 1e6, 1e5
+
+
+@njit
+def _lanes(P, kn, ks, dt):
+    fm._lane_springs(P, kn, ks, 10.0, 30.0, 15.0, 0.5, dt)
+
+
+@njit
+def _scalar(b, x, v, w, radius, d0, kind, constants, rate_table, shear, intact, force, dt):
+    n = x.shape[0]
+    z = np.zeros((n, 3))
+    zi = np.zeros(n, dtype=np.int64)
+    fb = np.zeros(shear.shape[0])
+    return fm._bond(b, np.uint64(2 * b), np.uint64(2 * b + 1), x, v, w, z, z, radius,
+                    np.ones(n), zi, d0, kind, constants, rate_table, shear, intact,
+                    np.zeros(shear.shape[0], dtype=np.int8), fb, fb.copy(), force, fb.copy(),
+                    np.full((1, 1), 1e9), np.full((1, 1), 4e8), 0.0, 0.1, 0, 0.0, dt)
+
+
+def test_ordinary_lanes_match_the_scalar_bond_and_the_others_are_flagged():
+    lanes = fm.LANES
+    dt = 1e-7
+    x = np.zeros((2 * lanes, 3))
+    x[1::2, 0] = 2 * R * (1 + 1e-6)
+    v = np.zeros_like(x)
+    v[1::2, 1] = 1e-3  # a shear rate
+    w = np.zeros_like(x)
+    w[::2, 2] = 3.0
+    shear = np.zeros((lanes, 3))
+    shear[:, 1] = 1e-3  # in the plane normal to x
+    # lane 0: ordinary, no twist (the spins are normal to n)
+    shear[1] = (1e-3, 1e-3, 0.0)  # far out of the new tangent plane (q = 1/2): flagged
+    w[4] = (5e4, 0.0, 0.0)  # lane 2: ordinary, twisted by theta = 2.5e-3 (the series)
+    w[6] = (5e5, 0.0, 0.0)  # lane 3: theta = 2.5e-2, theta^2 = 6e-4: flagged
+    shear[4] = (1e-170, 1e-170, 0.0)  # its square underflows to 0, not its n part: flagged
+    shear[5] = (0.0, 50.0, 0.0)  # beyond the cohesion floor (15 N): flagged
+    intact = np.ones(lanes, dtype=np.int8)
+    intact[6] = 0  # broken: flagged; lane 7: ordinary
+    radius = np.full(2 * lanes, R)
+    d0 = np.full(lanes, 2 * R)
+    kind = np.zeros(lanes, dtype=np.int64)
+    constants = np.zeros((1, 12))
+    constants[0, :2] = KN, KS
+    constants[0, 4:8] = 1e3, 3e3, 1.5e3, 0.5
+    constants[0, 9:12] = 10.0, 30.0, 15.0
+    rate_table = np.zeros((1, 10))
+    P = np.zeros(fm._ROWS * lanes)
+    for g in range(lanes):
+        i, j = 2 * g, 2 * g + 1
+        P[fm._D0 * lanes + g] = d0[g]
+        for r in range(3):
+            P[(fm._SHEAR + r) * lanes + g] = shear[g, r]
+            P[(fm._EL_I + r) * lanes + g] = x[i, r]
+            P[(fm._EL_J + r) * lanes + g] = x[j, r]
+            P[(fm._EL_I + 3 + r) * lanes + g] = v[i, r]
+            P[(fm._EL_J + 3 + r) * lanes + g] = v[j, r]
+            P[(fm._EL_I + 6 + r) * lanes + g] = w[i, r]
+            P[(fm._EL_J + 6 + r) * lanes + g] = w[j, r]
+        P[(fm._EL_I + 9) * lanes + g] = R
+        P[(fm._EL_J + 9) * lanes + g] = R
+        P[fm._SCALAR * lanes + g] = 0.0 if intact[g] else 1.0
+    _lanes(P, KN, KS, dt)
+    flagged = [P[fm._SCALAR * lanes + g] != 0.0 for g in range(lanes)]
+    assert flagged == [False, True, False, True, True, True, True, False]
+    for g in (0, 2, 7):  # the ordinary lanes: the scalar bond's bits
+        force = np.zeros((lanes, 3))
+        sh = shear.copy()
+        fx, fy, fz, mx, my, mz, pw, broke = _scalar(g, x, v, w, radius, d0, kind, constants,
+                                                    rate_table, sh, intact.copy(), force, dt)
+        assert broke == 0 and pw == 0.0
+        got = [P[(fm._FORCE + r) * lanes + g] for r in range(3)]
+        assert got == [fx, fy, fz], g
+        assert [P[(fm._TORQUE_I + r) * lanes + g] for r in range(3)] == [-R * mx, -R * my, -R * mz]
+        assert [P[(fm._TORQUE_J + r) * lanes + g] for r in range(3)] == [-R * mx, -R * my, -R * mz]
+        assert [P[(fm._NEW_SHEAR + r) * lanes + g] for r in range(3)] == list(sh[g])
+        assert math.isfinite(fx) and fx < 0  # stretched: j pulled back towards i
