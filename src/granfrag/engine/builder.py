@@ -23,7 +23,7 @@ from ..physics.contact import ContactLaw
 from ..physics.materials import Material
 from ..physics.restitution import alpha_from_restitution
 from .clusters import bond_order, lane_storage_order
-from .state import BOND_CN, BOND_CS, WALL_CYLINDER, WALL_PLANE, Bonds, Elements, Piston, Walls
+from .state import WALL_CYLINDER, WALL_PLANE, Bonds, Elements, Piston, Walls, undamped_kinds
 
 
 def _rows(a, n, width=3, name="array"):
@@ -223,8 +223,7 @@ class SystemBuilder:
         constants, kind = _unique_rows(rows)
         kind = kind.reshape(-1).astype(np.int64)
         if lanes:  # the bonds of copies of one grain template stored as the bond pass reads them
-            undamped = (constants[:, BOND_CN] == 0.0) & (constants[:, BOND_CS] == 0.0)
-            order = lane_storage_order(el.count, i, j, kind, undamped)
+            order = lane_storage_order(el.count, i, j, kind, undamped_kinds(constants))
             i, j, rest, kind = i[order], j[order], rest[order], kind[order]
         rate_table = np.array([[float(l.rate_dependent), l.rate_unit, *l.phi_tension,
                                 *l.phi_compression, polynomial_minimum(l.phi_tension),

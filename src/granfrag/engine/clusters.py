@@ -375,24 +375,16 @@ def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
 
     ``bond_kind`` (each bond's row of constants) and ``lane_kind`` (for each row, whether its
     bonds may be computed in lanes: undamped) allow lane items; they are used where the bonds
-    are stored interleaved for them, so bonds stored by work unit (a checkpoint written before
-    lanes existed) run without.  ``lanes = 1`` (or leaving the kinds out) makes every item one
-    unit."""
+    are stored interleaved for them, so bonds stored by work unit (built with ``lanes=False``)
+    run without.  ``lanes = 1`` (or leaving the kinds out) makes every item one unit."""
     (label, element_start, element_index, bond_start, phase_start, item_start,
      view) = _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes)
-    n0 = int(item_start[-1])
-    by_unit = np.array_equal(view, np.arange(len(view)))
-    if np.any(np.diff(item_start) == LANES):
-        if np.array_equal(view[_lane_storage(bond_start, item_start, len(view))],
-                          np.arange(len(view))):
-            pass  # stored for the lane items
-        elif by_unit:
-            item_start = np.arange(n0 + 1, dtype=np.int64)
-        else:
+    stored = np.arange(len(view))
+    if not np.array_equal(view[_lane_storage(bond_start, item_start, len(view))], stored):
+        if not np.array_equal(view, stored):
             raise ValueError("bonds must be stored by work unit or for the lane items (see "
                              "clusters.bond_order and clusters.lane_storage_order)")
-    elif not by_unit:
-        raise ValueError("bonds must be stored by work unit (see clusters.bond_order)")
+        item_start = np.arange(int(item_start[-1]) + 1, dtype=np.int64)  # by unit: no lanes
     item_order = spread_order(np.diff(item_start) == LANES)
     return Clusters(label, element_start, element_index, bond_start, phase_start, item_start,
                     item_order)

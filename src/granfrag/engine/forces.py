@@ -22,10 +22,10 @@ from ..physics.bonds import MODE_INTACT, failure_mode, rate_factor
 from ..physics.contact import hertz_mindlin_step
 from ..physics.tangent import rotate_into_plane, turn_about_normal
 from .clusters import LANES
+from .state import WALL_PLANE
 
 if LANES != 8:  # _move_lanes and _add_lanes are written out for eight lanes
     raise ImportError(f"clusters.LANES = {LANES}: the lane kernels are written for 8")
-from .state import WALL_PLANE
 
 
 @njit(cache=True, inline="always")
@@ -454,9 +454,8 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                     for g in range(LANES):
                         b = row + g
                         if P[_SCALAR * LANES + g] != 0.0:
-                            e0 = element_index[element_start[u0 + g]]
-                            i = np.uint64(e0 + ia)
-                            j = np.uint64(e0 + ib)
+                            i = np.uint64(bi[b])
+                            j = np.uint64(bj[b])
                             fx, fy, fz, mx, my, mz, pw, broke = _bond(
                                 b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind,
                                 constants, rate_table, shear, intact, break_mode, break_fn,

@@ -24,7 +24,7 @@ from .checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from .clusters import Clusters, cluster_layout
 from .neighbours import PairList, bond_partners, build_pair_list
 from .safety import largest_overlap
-from .state import BOND_CN, BOND_CS, Bonds, Elements, Piston, Walls
+from .state import Bonds, Elements, Piston, Walls, undamped_kinds
 from .timestep import TimeStepLimits, resolve_time_step, time_step_limits
 
 
@@ -106,10 +106,8 @@ class Simulation:
         self._piston_io = np.zeros(3)  # reaction [N], net force [N], work of the load [J]
         n = elements.count
         self._bond_lookup = bond_partners(n, bonds.i, bonds.j)
-        # bonds without dashpots may be computed in vector lanes (engine/clusters.py)
-        undamped = (bonds.constants[:, BOND_CN] == 0.0) & (bonds.constants[:, BOND_CS] == 0.0)
         self.clusters: Clusters = cluster_layout(n, bonds.i, bonds.j, bond_kind=bonds.kind,
-                                                 lane_kind=undamped)
+                                                 lane_kind=undamped_kinds(bonds.constants))
         self.pairs: PairList = build_pair_list(elements.x, elements.radius, skin, self._bond_lookup)
         self._pending = False  # a step stopped after its drift for a neighbour rebuild
         self.serial_below = SERIAL_BELOW

@@ -79,6 +79,12 @@ class Elements:
  BOND_LAW, BOND_TENSILE_FLOOR, BOND_COMPRESSIVE_FLOOR, BOND_COHESION_FLOOR) = range(12)
 
 
+def undamped_kinds(constants: np.ndarray) -> np.ndarray:
+    """For each row of Bonds.constants, whether its bonds have no dashpot (c_n = c_s = 0): the
+    bonds the bond pass may compute in vector lanes (engine/clusters.py)."""
+    return (constants[:, BOND_CN] == 0.0) & (constants[:, BOND_CS] == 0.0)
+
+
 @dataclass
 class Bonds:
     """Spring bonds: topology (i, j), constants, history (shear spring) and failure records.

@@ -42,10 +42,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..engine.clusters import LANES
 from .. import threads
 from ..analysis.fragments import analyse_fragments
 from ..analysis.layers import breakage_by_layer, layer_of
+from ..engine.clusters import LANES
 from ..engine.energies import energies, kinetic_energy
 from ..engine.simulation import SimulationError
 from ..physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
