@@ -4,9 +4,9 @@ The piston of the scenario is driven at a prescribed speed v [m/s] (downward) in
 table, from its start on the highest element, and the bed's reaction on it is recorded against the
 piston's travel until a given fraction of the bonds has broken (or a travel limit).  The loads at
 which the first bond, 0.1 %, 1 % and 10 % of the bonds have broken characterise the bed; the
-impact load of a scenario is then set relative to them (docs/physics.md section 5, AMENDED).  A load that does
-not depend on v (compare two speeds) is quasi-static; what remains of a dependence is the strain
-rate factor of eq. 8, which the model keeps at any speed.
+impact load of a scenario is then set relative to them (docs/physics.md section 5, AMENDED).  A
+load that does not depend on v (compare two speeds) is quasi-static; what remains of a dependence
+is the strain rate factor of eq. 8, which the model keeps at any speed.
 """
 from __future__ import annotations
 
