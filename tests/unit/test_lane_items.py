@@ -119,4 +119,5 @@ def test_a_layout_from_before_lanes_takes_every_unit_as_an_item():
     old = type(c)(c.label, c.element_start, c.element_index, c.bond_start, c.phase_start)
     assert list(old.item_start) == list(range(LANES + 1))
     assert list(old.item_order) == list(range(LANES))
-    assert len(old.kernel_args()) == 6
+    args = old.kernel_args()
+    assert len(args) == 7 and args[-1] == LANES  # the kernel's run-time lane count last

@@ -211,8 +211,10 @@ class Clusters:
         return int(np.count_nonzero(np.diff(self.item_start) == LANES))
 
     def kernel_args(self):
+        """The layout as :func:`.forces.bond_forces` takes it, :data:`LANES` last (the kernel
+        takes the lane count at run time: see ``forces._add_lanes``)."""
         return (self.element_start, self.element_index, self.bond_start, self.phase_start,
-                self.item_start, self.item_order)
+                self.item_start, self.item_order, LANES)
 
 
 def _units(n: int, bond_i: np.ndarray, bond_j: np.ndarray, block: int):

@@ -257,28 +257,36 @@ _D0, _SHEAR, _EL_I, _EL_J = 0, 1, 4, 14
 _NEW_SHEAR, _FORCE, _TORQUE_I, _TORQUE_J, _SCALAR, _ROWS = 24, 27, 30, 33, 36, 37
 
 
+_U1, _U2, _U3, _U4, _U5, _U6, _U7 = (np.uint64(k) for k in range(1, LANES))
+
+
 @njit(cache=True, inline="always")
 def _move_lanes(dst, d, src, s):
     """dst[d:d + LANES] = src[s:s + LANES], every load before every store (a tuple is evaluated
-    first): LLVM's SLP vectoriser may then pack them without knowing whether the two overlap."""
-    a0, a1, a2, a3, a4, a5, a6, a7 = (src[s], src[s + 1], src[s + 2], src[s + 3], src[s + 4],
-                                      src[s + 5], src[s + 6], src[s + 7])
-    dst[d], dst[d + 1], dst[d + 2], dst[d + 3] = a0, a1, a2, a3
-    dst[d + 4], dst[d + 5], dst[d + 6], dst[d + 7] = a4, a5, a6, a7
+    first), at unsigned offsets: with no negative-index wraparound per index the eight addresses
+    are visibly consecutive, and LLVM's code generator merges the moves into 4-double ones.
+    (Numba runs LLVM without its SLP vectoriser, so straight-line arithmetic on the lanes is
+    never packed: see :func:`_add_lanes`.)"""
+    d = np.uint64(d)
+    s = np.uint64(s)
+    a0, a1, a2, a3, a4, a5, a6, a7 = (src[s], src[s + _U1], src[s + _U2], src[s + _U3],
+                                      src[s + _U4], src[s + _U5], src[s + _U6], src[s + _U7])
+    dst[d], dst[d + _U1], dst[d + _U2], dst[d + _U3] = a0, a1, a2, a3
+    dst[d + _U4], dst[d + _U5], dst[d + _U6], dst[d + _U7] = a4, a5, a6, a7
 
 
 @njit(cache=True, inline="always")
-def _add_lanes(dst, d, src, s, sign):
-    """dst[d:d + LANES] += sign src[s:s + LANES] (sign = +-1: the same bits as adding or
-    subtracting), loads first as in :func:`_move_lanes`."""
-    a0, a1, a2, a3, a4, a5, a6, a7 = (src[s], src[s + 1], src[s + 2], src[s + 3], src[s + 4],
-                                      src[s + 5], src[s + 6], src[s + 7])
-    b0, b1, b2, b3, b4, b5, b6, b7 = (dst[d], dst[d + 1], dst[d + 2], dst[d + 3], dst[d + 4],
-                                      dst[d + 5], dst[d + 6], dst[d + 7])
-    dst[d], dst[d + 1] = b0 + sign * a0, b1 + sign * a1
-    dst[d + 2], dst[d + 3] = b2 + sign * a2, b3 + sign * a3
-    dst[d + 4], dst[d + 5] = b4 + sign * a4, b5 + sign * a5
-    dst[d + 6], dst[d + 7] = b6 + sign * a6, b7 + sign * a7
+def _add_lanes(dst, d, src, s, sign, lane_count):
+    """dst[d:d + n] += sign src[s:s + n], n = ``lane_count`` (sign = +-1: the same bits as adding
+    or subtracting), as a loop that LLVM's loop vectoriser packs.  ``lane_count`` is LANES, but
+    known only at run time: a loop of a known eight iterations is unrolled before the vectoriser
+    sees it, and its unrolled adds would stay scalar (no SLP vectoriser, see :func:`_move_lanes`;
+    1.1 times faster bond pass, benchmarks/README.md section 6c)."""
+    d = np.uint64(d)
+    s = np.uint64(s)
+    for g in range(lane_count):
+        u = np.uint64(g)
+        dst[d + u] += sign * src[s + u]
 
 
 @njit(cache=True, inline="always")
@@ -376,8 +384,8 @@ def _lane_springs(P, kn, ks, f_t, f_c, f_coh, tan_phi, dt):
 def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, bj, d0, kind, constants,
                 rate_table, shear, intact, break_time, break_mode, break_fn, break_fs, force,
                 break_energy, element_start, element_index, bond_start, phase_start, item_start,
-                item_order, e_star, g_star, alpha, mu, kt_model, kt_const, time, dt, pair_i, pair_j,
-                phistory, pforce, pnxf, ppower):
+                item_order, lane_count, e_star, g_star, alpha, mu, kt_model, kt_const, time, dt,
+                pair_i, pair_j, phistory, pforce, pnxf, ppower):
     """Zero the force and torque of every element, then add the spring forces of the intact bonds,
     check their failure (docs/physics.md sections 2-3), and add the contact forces of broken ones.
 
@@ -392,11 +400,14 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
     interleaved).  A cluster too large for one thread comes as slabs and the
     bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
     of one template are one work item, computed in vector lanes (:func:`_lane_springs`; see
-    :mod:`.clusters`).  Returns the number of bonds broken in this call.
+    :mod:`.clusters`; ``lane_count`` must be :data:`LANES`, passed at run time for
+    :func:`_add_lanes`).  Returns the number of bonds broken in this call.
     (Loop bodies are inlined: numba reference-counts every array handed to a non-inlined call,
     which would cost more than the bond itself.  Arrays come one by one, never unpacked from a
     tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside a prange
     loop.)"""
+    if lane_count != LANES:
+        raise ValueError("bond_forces: lane_count must be clusters.LANES")
     broken = 0
     n_pairs = pair_i.shape[0]
     n_items = item_start.shape[0] - 1
@@ -430,11 +441,12 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                 for g in range(LANES):
                     e0 = element_index[element_start[u0 + g]]
                     for a in range(n_el):
+                        k = np.uint64(e0 + a)
                         for r in range(3):
-                            E[(r * n_el + a) * LANES + g] = x[e0 + a, r]
-                            E[((3 + r) * n_el + a) * LANES + g] = v[e0 + a, r]
-                            E[((6 + r) * n_el + a) * LANES + g] = w[e0 + a, r]
-                        E[(9 * n_el + a) * LANES + g] = radius[e0 + a]
+                            E[np.uint64((r * n_el + a) * LANES + g)] = x[k, r]
+                            E[np.uint64(((3 + r) * n_el + a) * LANES + g)] = v[k, r]
+                            E[np.uint64(((6 + r) * n_el + a) * LANES + g)] = w[k, r]
+                        E[np.uint64((9 * n_el + a) * LANES + g)] = radius[k]
                 for k in range(bond_start[u0 + 1] - first):
                     # template bond k of lane g is stored at first + k LANES + g
                     # (clusters.lane_storage_order): its data for all lanes lie side by side
@@ -443,16 +455,17 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                     ib = bj[row] - e_first
                     _move_lanes(P, _D0 * LANES, d0, row)
                     for g in range(LANES):
+                        bl = np.uint64(row + g)
                         for r in range(3):
-                            P[(_SHEAR + r) * LANES + g] = shear[row + g, r]
-                        P[_SCALAR * LANES + g] = 0.0 if intact[row + g] != 0 else 1.0
+                            P[(_SHEAR + r) * LANES + g] = shear[bl, r]
+                        P[_SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
                     for r in range(10):
                         _move_lanes(P, (_EL_I + r) * LANES, E, (r * n_el + ia) * LANES)
                         _move_lanes(P, (_EL_J + r) * LANES, E, (r * n_el + ib) * LANES)
                     _lane_springs(P, kn, ks, constants[c, 9], constants[c, 10], constants[c, 11],
                                   constants[c, 7], dt)
                     for g in range(LANES):
-                        b = row + g
+                        b = np.uint64(row + g)
                         if P[_SCALAR * LANES + g] != 0.0:
                             i = np.uint64(bi[b])
                             j = np.uint64(bj[b])
@@ -482,19 +495,22 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                                 force[b, r] = P[(_FORCE + r) * LANES + g]
                     # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
                     for r in range(3):
-                        _add_lanes(FT, (r * n_el + ia) * LANES, P, (_FORCE + r) * LANES, -1.0)
+                        _add_lanes(FT, (r * n_el + ia) * LANES, P, (_FORCE + r) * LANES, -1.0,
+                                   lane_count)
                         _add_lanes(FT, ((3 + r) * n_el + ia) * LANES, P,
-                                   (_TORQUE_I + r) * LANES, 1.0)
+                                   (_TORQUE_I + r) * LANES, 1.0, lane_count)
                     for r in range(3):
-                        _add_lanes(FT, (r * n_el + ib) * LANES, P, (_FORCE + r) * LANES, 1.0)
+                        _add_lanes(FT, (r * n_el + ib) * LANES, P, (_FORCE + r) * LANES, 1.0,
+                                   lane_count)
                         _add_lanes(FT, ((3 + r) * n_el + ib) * LANES, P,
-                                   (_TORQUE_J + r) * LANES, 1.0)
+                                   (_TORQUE_J + r) * LANES, 1.0, lane_count)
                 for g in range(LANES):
                     e0 = element_index[element_start[u0 + g]]
                     for a in range(n_el):
+                        k = np.uint64(e0 + a)
                         for r in range(3):
-                            f[e0 + a, r] = FT[(r * n_el + a) * LANES + g]
-                            t[e0 + a, r] = FT[((3 + r) * n_el + a) * LANES + g]
+                            f[k, r] = FT[np.uint64((r * n_el + a) * LANES + g)]
+                            t[k, r] = FT[np.uint64(((3 + r) * n_el + a) * LANES + g)]
                 u1 = u0  # done: no unit left for the scalar pass
             for unit in range(u0, u1):
                 for q in range(element_start[unit], element_start[unit + 1]):

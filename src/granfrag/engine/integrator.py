@@ -140,7 +140,8 @@ def _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, pisto
     broken = bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, bj, d0, kind,
                          constants, rate_table, shear, intact, break_time, break_mode, break_fn,
                          break_fs, bforce, break_energy, clusters[0], clusters[1], clusters[2],
-                         clusters[3], clusters[4], clusters[5], e_star, g_star, alpha, mu, kt_model, kt_const, time, dt,
+                         clusters[3], clusters[4], clusters[5], clusters[6], e_star, g_star,
+                         alpha, mu, kt_model, kt_const, time, dt,
                          pair_i, pair_j, history, pforce, pnxf, ppower)  # and the contact pairs
     moved2 = gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated,
                     inc_start, inc_index, inc_sign, pforce, pnxf, ppower, w_kind, w_point,
