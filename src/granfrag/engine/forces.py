@@ -611,20 +611,51 @@ def _wall_contact(k, wi, x, v, w, vp, wp, radius, mass, material, kind, point, n
 
 @njit(cache=True, inline="always")
 def kick_drift_element(k, x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, wp):
-    """integrator.kick_drift for element k (here so that :func:`gather` can make it too); returns
-    its |x_k - x_ref_k|^2 [m^2]."""
+    """integrator.kick_drift for element k; returns its |x_k - x_ref_k|^2 [m^2]."""
     a = h / mass[k]
     b = h / inertia[k]
-    d2 = 0.0
-    for c in range(3):
-        v[k, c] += a * f[k, c]
-        w[k, c] += b * t[k, c]
-        vp[k, c] = v[k, c] + h * vp[k, c]
-        wp[k, c] = w[k, c] + h * wp[k, c]
-        x[k, c] += dt * v[k, c]
-        e = x[k, c] - reference_x[k, c]
-        d2 += e * e
-    return d2
+    return _kick_drift_store(k, x, v, w, vp, wp, reference_x, a, b, h, dt,
+                             v[k, 0], v[k, 1], v[k, 2], w[k, 0], w[k, 1], w[k, 2],
+                             f[k, 0], f[k, 1], f[k, 2], t[k, 0], t[k, 1], t[k, 2],
+                             vp[k, 0], vp[k, 1], vp[k, 2], wp[k, 0], wp[k, 1], wp[k, 2])
+
+
+@njit(cache=True, inline="always")
+def _kick_drift_store(k, x, v, w, vp, wp, reference_x, a, b, h, dt, vx, vy, vz, wx, wy, wz,
+                      fx, fy, fz, tx, ty, tz, ax, ay, az, bx, by, bz):
+    """The opening half-kick and drift of element k from its velocities v, w, force f, torque
+    t and smooth accelerations (ax, ay, az), (bx, by, bz) as values, a = h/m, b = h/I: v += a f,
+    w += b t, vp = v + h a_smooth, wp likewise, x += dt v; stores them and returns
+    |x_k - x_ref_k|^2 [m^2].  Every value is loaded before any store, so that LLVM keeps them in
+    registers (it cannot tell the arrays apart)."""
+    vx += a * fx
+    vy += a * fy
+    vz += a * fz
+    wx += b * tx
+    wy += b * ty
+    wz += b * tz
+    xx = x[k, 0] + dt * vx
+    xy = x[k, 1] + dt * vy
+    xz = x[k, 2] + dt * vz
+    ex = xx - reference_x[k, 0]
+    ey = xy - reference_x[k, 1]
+    ez = xz - reference_x[k, 2]
+    v[k, 0] = vx
+    v[k, 1] = vy
+    v[k, 2] = vz
+    w[k, 0] = wx
+    w[k, 1] = wy
+    w[k, 2] = wz
+    vp[k, 0] = vx + h * ax
+    vp[k, 1] = vy + h * ay
+    vp[k, 2] = vz + h * az
+    wp[k, 0] = wx + h * bx
+    wp[k, 1] = wy + h * by
+    wp[k, 2] = wz + h * bz
+    x[k, 0] = xx
+    x[k, 1] = xy
+    x[k, 2] = xz
+    return ex * ex + ey * ey + ez * ez
 
 
 @njit(cache=True, parallel=True)
@@ -639,11 +670,14 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
     damping (see integrator.kick_drift).
 
     With ``drift`` each element then makes at once the next step's opening kick and drift
-    (:func:`kick_drift_element`, displacement from ``reference_x``): one parallel region a
-    step instead of two.  An element's gather reads and writes its own rows only (the pair forces
-    are complete), and its kick and drift need its own force only, so every element goes through
-    the same operations as with the two kernels one after the other: the same bits.  Returns
-    max_k |x_k - x_ref_k|^2 [m^2] after that drift (0 without it)."""
+    (:func:`_kick_drift_store`, from the force, velocities and accelerations still held as
+    values, displacement from ``reference_x``): one parallel region a step instead of two.  An
+    element's gather reads and writes its own rows only (the pair forces are complete), and its
+    kick and drift need its own force only, so every element goes through the same operations
+    as with the two kernels one after the other: the same bits.  (Every row is stored once, at
+    the end: LLVM cannot tell the arrays apart, and re-reading a row just stored cost a third of
+    the gather, benchmarks/README.md section 6c.)  Returns max_k |x_k - x_ref_k|^2 [m^2] after
+    that drift (0 without it)."""
     n_walls = kind.shape[0]
     d2max = 0.0
     for k in prange(x.shape[0]):
@@ -689,12 +723,14 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
             pw += wpw
         # the smooth acceleration, kept for the dashpots' prediction (integrator.kick_drift turns
         # it into v_pred): Cundall damping, which flips with sign(v), would poison it
-        vp[k, 0] = fx / mass[k]
-        vp[k, 1] = fy / mass[k]
-        vp[k, 2] = fz / mass[k]
-        wp[k, 0] = tx / inertia[k]
-        wp[k, 1] = ty / inertia[k]
-        wp[k, 2] = tz / inertia[k]
+        m = mass[k]
+        inertia_k = inertia[k]
+        ax = fx / m
+        ay = fy / m
+        az = fz / m
+        bx = tx / inertia_k
+        by = ty / inertia_k
+        bz = tz / inertia_k
         if local_damping > 0.0:  # Cundall: F -= gamma |F| sign(v), per component
             # the damping force's power, gamma sum |F_a| |v_a| (+ rotation), is dissipated
             pw += local_damping * (abs(fx * v[k, 0]) + abs(fy * v[k, 1]) + abs(fz * v[k, 2])
@@ -705,23 +741,43 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
             tx -= local_damping * abs(tx) * np.sign(w[k, 0])
             ty -= local_damping * abs(ty) * np.sign(w[k, 1])
             tz -= local_damping * abs(tz) * np.sign(w[k, 2])
+        vx = v[k, 0]
+        vy = v[k, 1]
+        vz = v[k, 2]
+        wx = w[k, 0]
+        wy = w[k, 1]
+        wz = w[k, 2]
+        a = h / m
+        c = h / inertia_k
+        if h != 0.0:
+            vx += a * fx
+            vy += a * fy
+            vz += a * fz
+            wx += c * tx
+            wy += c * ty
+            wz += c * tz
+        dissipated[k] += pw * dt
         f[k, 0] = fx
         f[k, 1] = fy
         f[k, 2] = fz
         t[k, 0] = tx
         t[k, 1] = ty
         t[k, 2] = tz
-        dissipated[k] += pw * dt
-        if h != 0.0:
-            a = h / mass[k]
-            c = h / inertia[k]
-            v[k, 0] += a * fx
-            v[k, 1] += a * fy
-            v[k, 2] += a * fz
-            w[k, 0] += c * tx
-            w[k, 1] += c * ty
-            w[k, 2] += c * tz
         if drift:
-            d2max = max(d2max, kick_drift_element(k, x, v, w, f, t, mass, inertia, h, dt,
-                                                  reference_x, vp, wp))
+            d2max = max(d2max, _kick_drift_store(k, x, v, w, vp, wp, reference_x, a, c, h, dt,
+                                                 vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz,
+                                                 ax, ay, az, bx, by, bz))
+        else:
+            v[k, 0] = vx
+            v[k, 1] = vy
+            v[k, 2] = vz
+            w[k, 0] = wx
+            w[k, 1] = wy
+            w[k, 2] = wz
+            vp[k, 0] = ax
+            vp[k, 1] = ay
+            vp[k, 2] = az
+            wp[k, 0] = bx
+            wp[k, 1] = by
+            wp[k, 2] = bz
     return d2max
