@@ -225,12 +225,19 @@ def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crus
     summary = []
     for f in sizes:
         for t in threads:
-            rate = {name: statistics.median(
-                row["element_steps_per_second"] for row in runs
-                if row["code"] == name and row["threads"] == t
-                and row["grains"] == max(1, round(PAPER_GRAINS * f))) for name in codes}
+            rates = {name: [row["element_steps_per_second"] for row in runs
+                            if row["code"] == name and row["threads"] == t
+                            and row["grains"] == max(1, round(PAPER_GRAINS * f))]
+                     for name in codes}
+            rate = {name: statistics.median(r) for name, r in rates.items()}
+            # on a shared machine other work only slows a run down: the round ratios and the
+            # best of each code are the steadier figures
+            ratios = [a / b for a, b in zip(rates["this"], rates[ref])]
             summary.append({"fraction": f, "threads": t, "this": rate["this"], ref: rate[ref],
-                            "speedup": rate["this"] / rate[ref]})
+                            "speedup": rate["this"] / rate[ref],
+                            "median_round_speedup": statistics.median(ratios),
+                            "round_speedups": ratios,
+                            "best_speedup": max(rates["this"]) / max(rates[ref])})
     return {"against": ref, "against_commit": commit, "rounds": rounds, "summary": summary,
             "runs": runs}
 

@@ -447,6 +447,7 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                             E[np.uint64(((3 + r) * n_el + a) * LANES + g)] = v[k, r]
                             E[np.uint64(((6 + r) * n_el + a) * LANES + g)] = w[k, r]
                         E[np.uint64((9 * n_el + a) * LANES + g)] = radius[k]
+                ia_in_block = -1  # the template element whose rows are in P's rows _EL_I
                 for k in range(bond_start[u0 + 1] - first):
                     # template bond k of lane g is stored at first + k LANES + g
                     # (clusters.lane_storage_order): its data for all lanes lie side by side
@@ -459,8 +460,11 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                         for r in range(3):
                             P[(_SHEAR + r) * LANES + g] = shear[bl, r]
                         P[_SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
+                    if ia != ia_in_block:  # the bonds of element i follow one another
+                        for r in range(10):
+                            _move_lanes(P, (_EL_I + r) * LANES, E, (r * n_el + ia) * LANES)
+                        ia_in_block = ia
                     for r in range(10):
-                        _move_lanes(P, (_EL_I + r) * LANES, E, (r * n_el + ia) * LANES)
                         _move_lanes(P, (_EL_J + r) * LANES, E, (r * n_el + ib) * LANES)
                     _lane_springs(P, kn, ks, constants[c, 9], constants[c, 10], constants[c, 11],
                                   constants[c, 7], dt)
