@@ -625,6 +625,20 @@ def kick_drift_element(k, x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, 
 
 
 @njit(cache=True, inline="always")
+def _half_kick(a, b, vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz):
+    """v + a F and w + b T [m/s, rad/s], a = h/m, b = h/I: a half-kick of velocity Verlet."""
+    return vx + a * fx, vy + a * fy, vz + a * fz, wx + b * tx, wy + b * ty, wz + b * tz
+
+
+@njit(cache=True, inline="always")
+def _store_row(rows, k, cx, cy, cz):
+    """rows[k] = (cx, cy, cz)."""
+    rows[k, 0] = cx
+    rows[k, 1] = cy
+    rows[k, 2] = cz
+
+
+@njit(cache=True, inline="always")
 def _kick_drift_store(k, x, v, w, vp, wp, reference_x, a, b, h, dt, vx, vy, vz, wx, wy, wz,
                       fx, fy, fz, tx, ty, tz, ax, ay, az, bx, by, bz):
     """The opening half-kick and drift of element k from its velocities v, w, force f, torque
@@ -632,33 +646,18 @@ def _kick_drift_store(k, x, v, w, vp, wp, reference_x, a, b, h, dt, vx, vy, vz, 
     w += b t, vp = v + h a_smooth, wp likewise, x += dt v; stores them and returns
     |x_k - x_ref_k|^2 [m^2].  Every value is loaded before any store, so that LLVM keeps them in
     registers (it cannot tell the arrays apart)."""
-    vx += a * fx
-    vy += a * fy
-    vz += a * fz
-    wx += b * tx
-    wy += b * ty
-    wz += b * tz
+    vx, vy, vz, wx, wy, wz = _half_kick(a, b, vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz)
     xx = x[k, 0] + dt * vx
     xy = x[k, 1] + dt * vy
     xz = x[k, 2] + dt * vz
     ex = xx - reference_x[k, 0]
     ey = xy - reference_x[k, 1]
     ez = xz - reference_x[k, 2]
-    v[k, 0] = vx
-    v[k, 1] = vy
-    v[k, 2] = vz
-    w[k, 0] = wx
-    w[k, 1] = wy
-    w[k, 2] = wz
-    vp[k, 0] = vx + h * ax
-    vp[k, 1] = vy + h * ay
-    vp[k, 2] = vz + h * az
-    wp[k, 0] = wx + h * bx
-    wp[k, 1] = wy + h * by
-    wp[k, 2] = wz + h * bz
-    x[k, 0] = xx
-    x[k, 1] = xy
-    x[k, 2] = xz
+    _store_row(v, k, vx, vy, vz)
+    _store_row(w, k, wx, wy, wz)
+    _store_row(vp, k, vx + h * ax, vy + h * ay, vz + h * az)
+    _store_row(wp, k, wx + h * bx, wy + h * by, wz + h * bz)
+    _store_row(x, k, xx, xy, xz)
     return ex * ex + ey * ey + ez * ez
 
 
@@ -754,34 +753,18 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
         a = h / m
         c = h / inertia_k
         if h != 0.0:
-            vx += a * fx
-            vy += a * fy
-            vz += a * fz
-            wx += c * tx
-            wy += c * ty
-            wz += c * tz
+            vx, vy, vz, wx, wy, wz = _half_kick(a, c, vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty,
+                                                tz)
         dissipated[k] += pw * dt
-        f[k, 0] = fx
-        f[k, 1] = fy
-        f[k, 2] = fz
-        t[k, 0] = tx
-        t[k, 1] = ty
-        t[k, 2] = tz
+        _store_row(f, k, fx, fy, fz)
+        _store_row(t, k, tx, ty, tz)
         if drift:
             d2max = max(d2max, _kick_drift_store(k, x, v, w, vp, wp, reference_x, a, c, h, dt,
                                                  vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz,
                                                  ax, ay, az, bx, by, bz))
         else:
-            v[k, 0] = vx
-            v[k, 1] = vy
-            v[k, 2] = vz
-            w[k, 0] = wx
-            w[k, 1] = wy
-            w[k, 2] = wz
-            vp[k, 0] = ax
-            vp[k, 1] = ay
-            vp[k, 2] = az
-            wp[k, 0] = bx
-            wp[k, 1] = by
-            wp[k, 2] = bz
+            _store_row(v, k, vx, vy, vz)
+            _store_row(w, k, wx, wy, wz)
+            _store_row(vp, k, ax, ay, az)
+            _store_row(wp, k, bx, by, bz)
     return d2max
