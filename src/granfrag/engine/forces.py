@@ -441,12 +441,12 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                 for g in range(LANES):
                     e0 = element_index[element_start[u0 + g]]
                     for a in range(n_el):
-                        k = np.uint64(e0 + a)
+                        el = np.uint64(e0 + a)
                         for r in range(3):
-                            E[np.uint64((r * n_el + a) * LANES + g)] = x[k, r]
-                            E[np.uint64(((3 + r) * n_el + a) * LANES + g)] = v[k, r]
-                            E[np.uint64(((6 + r) * n_el + a) * LANES + g)] = w[k, r]
-                        E[np.uint64((9 * n_el + a) * LANES + g)] = radius[k]
+                            E[np.uint64((r * n_el + a) * LANES + g)] = x[el, r]
+                            E[np.uint64(((3 + r) * n_el + a) * LANES + g)] = v[el, r]
+                            E[np.uint64(((6 + r) * n_el + a) * LANES + g)] = w[el, r]
+                        E[np.uint64((9 * n_el + a) * LANES + g)] = radius[el]
                 ia_in_block = -1  # the template element whose rows are in P's rows _EL_I
                 for k in range(bond_start[u0 + 1] - first):
                     # template bond k of lane g is stored at first + k LANES + g
@@ -511,10 +511,10 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                 for g in range(LANES):
                     e0 = element_index[element_start[u0 + g]]
                     for a in range(n_el):
-                        k = np.uint64(e0 + a)
+                        el = np.uint64(e0 + a)
                         for r in range(3):
-                            f[k, r] = FT[np.uint64((r * n_el + a) * LANES + g)]
-                            t[k, r] = FT[np.uint64(((3 + r) * n_el + a) * LANES + g)]
+                            f[el, r] = FT[np.uint64((r * n_el + a) * LANES + g)]
+                            t[el, r] = FT[np.uint64(((3 + r) * n_el + a) * LANES + g)]
                 u1 = u0  # done: no unit left for the scalar pass
             for unit in range(u0, u1):
                 for q in range(element_start[unit], element_start[unit + 1]):
