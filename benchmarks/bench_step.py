@@ -216,7 +216,10 @@ def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crus
             for r in range(rounds):
                 for f in sizes:
                     for t in threads:
-                        for name, e in codes.items():
+                        order = list(codes.items())
+                        if r % 2:  # each code first in every other round
+                            order.reverse()
+                        for name, e in order:
                             row = run_worker(f, t, steps, warmup, e, crush=crush)
                             runs.append(dict(row, code=name, round=r, load=os.getloadavg()[0]))
         finally:
@@ -225,14 +228,15 @@ def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crus
     summary = []
     for f in sizes:
         for t in threads:
-            rates = {name: [row["element_steps_per_second"] for row in runs
-                            if row["code"] == name and row["threads"] == t
-                            and row["grains"] == max(1, round(PAPER_GRAINS * f))]
-                     for name in codes}
+            by_round = {name: {row["round"]: row["element_steps_per_second"] for row in runs
+                               if row["code"] == name and row["threads"] == t
+                               and row["grains"] == max(1, round(PAPER_GRAINS * f))}
+                        for name in codes}
+            rates = {name: list(r.values()) for name, r in by_round.items()}
             rate = {name: statistics.median(r) for name, r in rates.items()}
             # on a shared machine other work only slows a run down: the round ratios and the
             # best of each code are the steadier figures
-            ratios = [a / b for a, b in zip(rates["this"], rates[ref])]
+            ratios = [by_round["this"][r] / by_round[ref][r] for r in sorted(by_round["this"])]
             summary.append({"fraction": f, "threads": t, "this": rate["this"], ref: rate[ref],
                             "speedup": rate["this"] / rate[ref],
                             "median_round_speedup": statistics.median(ratios),

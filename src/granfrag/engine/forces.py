@@ -265,8 +265,8 @@ def _move_lanes(dst, d, src, s):
     """dst[d:d + LANES] = src[s:s + LANES], every load before every store (a tuple is evaluated
     first), at unsigned offsets: with no negative-index wraparound per index the eight addresses
     are visibly consecutive, and LLVM's code generator merges the moves into 4-double ones.
-    (Numba runs LLVM without its SLP vectoriser, so straight-line arithmetic on the lanes is
-    never packed: see :func:`_add_lanes`.)"""
+    (Numba runs LLVM without its SLP vectoriser unless NUMBA_SLP_VECTORIZE=1, so straight-line
+    arithmetic on the lanes is never packed: see :func:`_add_lanes`.)"""
     d = np.uint64(d)
     s = np.uint64(s)
     a0, a1, a2, a3, a4, a5, a6, a7 = (src[s], src[s + _U1], src[s + _U2], src[s + _U3],
@@ -279,9 +279,9 @@ def _move_lanes(dst, d, src, s):
 def _add_lanes(dst, d, src, s, sign, lane_count):
     """dst[d:d + n] += sign src[s:s + n], n = ``lane_count`` (sign = +-1: the same bits as adding
     or subtracting), as a loop that LLVM's loop vectoriser packs.  ``lane_count`` is LANES, but
-    known only at run time: a loop of a known eight iterations is unrolled before the vectoriser
-    sees it, and its unrolled adds would stay scalar (no SLP vectoriser, see :func:`_move_lanes`;
-    1.1 times faster bond pass, benchmarks/README.md section 6c)."""
+    known only at run time: a loop this small with a known eight iterations is unrolled before
+    the vectoriser sees it, and its unrolled adds would stay scalar (no SLP vectoriser, see
+    :func:`_move_lanes`; 1.1 times faster bond pass, benchmarks/README.md section 6c)."""
     d = np.uint64(d)
     s = np.uint64(s)
     for g in range(lane_count):
