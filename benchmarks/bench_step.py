@@ -194,8 +194,9 @@ def run_worker(fraction, threads, steps, warmup, env=None, stages=False, crush=F
 def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crush: bool) -> dict:
     """This checkout's step against the code at git ``ref``, side by side: a temporary worktree
     of ``ref`` is put first on PYTHONPATH of every other worker, and the two codes alternate,
-    round by round (each configuration in a fresh process).  Returns every run and, per
-    configuration, the median speed-up (this code over ``ref``)."""
+    round by round, each first in every other round (each configuration in a fresh process).
+    Returns every run and, per configuration, the speed-ups of this code over ``ref``: the ratio
+    of the median rates, the median of the round ratios and the ratio of the best runs."""
     import statistics
 
     root = subprocess.run(["git", "rev-parse", "--show-toplevel"], check=True, text=True,

@@ -29,6 +29,14 @@ if LANES != 8:  # _move_lanes and _add_lanes are written out for eight lanes
 
 
 @njit(cache=True, inline="always")
+def _store_row(rows, k, cx, cy, cz):
+    """rows[k] = (cx, cy, cz)."""
+    rows[k, 0] = cx
+    rows[k, 1] = cy
+    rows[k, 2] = cz
+
+
+@njit(cache=True, inline="always")
 def _relative_velocity(i, j, nx, ny, nz, v, w, radius, lever=1.0):
     """Velocity of j's contact point relative to i's: (v_j - v_i) - lever (r_i w_i + r_j w_j) x n
     (the levers of the two elements are lever r_i and lever r_j)."""
@@ -92,12 +100,8 @@ def _listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material, e_s
     fx, fy, fz, mx, my, mz, pw = _element_contact(pair_i[p], pair_j[p], x, v, w, vp, wp, radius,
                                                   mass, material, e_star, g_star, alpha, mu,
                                                   kt_model, kt_const, history, p, force, dt)
-    force[p, 0] = fx
-    force[p, 1] = fy
-    force[p, 2] = fz
-    nxf[p, 0] = mx
-    nxf[p, 1] = my
-    nxf[p, 2] = mz
+    _store_row(force, p, fx, fy, fz)
+    _store_row(nxf, p, mx, my, mz)
     power[p] = pw
 
 
@@ -218,9 +222,7 @@ def _bond(b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants,
                 fy -= cn * pn * ny + cs * py
                 fz -= cn * pn * nz + cs * pz
                 pw = cn * pn * pn + cs * (px * px + py * py + pz * pz)
-            force[b, 0] = fx
-            force[b, 1] = fy
-            force[b, 2] = fz
+            _store_row(force, b, fx, fy, fz)
             return (fx, fy, fz, lever * (ny * fz - nz * fy), lever * (nz * fx - nx * fz),
                     lever * (nx * fy - ny * fx), pw, 0)
         intact[b] = 0
@@ -243,9 +245,7 @@ def _bond(b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants,
     fx, fy, fz, mx, my, mz, pw = _element_contact(i, j, x, v, w, vp, wp, radius, mass,
                                                   material, e_star, g_star, alpha, mu,
                                                   kt_model, kt_const, shear, b, force, dt)
-    force[b, 0] = fx
-    force[b, 1] = fy
-    force[b, 2] = fz
+    _store_row(force, b, fx, fy, fz)
     return fx, fy, fz, mx, my, mz, pw, broke
 
 
@@ -628,14 +628,6 @@ def kick_drift_element(k, x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, 
 def _half_kick(a, b, vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz):
     """v + a F and w + b T [m/s, rad/s], a = h/m, b = h/I: a half-kick of velocity Verlet."""
     return vx + a * fx, vy + a * fy, vz + a * fz, wx + b * tx, wy + b * ty, wz + b * tz
-
-
-@njit(cache=True, inline="always")
-def _store_row(rows, k, cx, cy, cz):
-    """rows[k] = (cx, cy, cz)."""
-    rows[k, 0] = cx
-    rows[k, 1] = cy
-    rows[k, 2] = cz
 
 
 @njit(cache=True, inline="always")
