@@ -82,7 +82,7 @@ def stage_times(sim, repeats: int = 20) -> dict:
     """
     import numpy as np
 
-    from granfrag.engine import forces, integrator
+    from granfrag.engine import forces, integrator, wall_reach
     from granfrag.engine.neighbours import build_pair_list
 
     el = sim.elements.kernel_args()
@@ -93,10 +93,12 @@ def stage_times(sim, repeats: int = 20) -> dict:
     c = sim.clusters
     wa = sim.walls
     n = len(x)
+    moved = wall_reach.moved_walls(wa.kind, wa.point, wa.normal, wa.radius, wa.near_geometry)
     walls = (wa.kind, wa.point, wa.normal, wa.radius, wa.velocity, wa.e_star, wa.g_star,
-             wa.friction, wa.alpha, wa.history, wa.force, wa.touching)
+             wa.friction, wa.alpha, wa.history, wa.force, wa.touching, wa.near, moved)
     no_walls = tuple(a[:0] for a in walls[:9]) + (np.zeros((n, 0, 3)), np.zeros((n, 0, 3)),
-                                                   np.zeros(n, dtype=np.int64))
+                                                   np.zeros(n, dtype=np.int64),
+                                                   np.zeros(n, dtype=np.int64), np.int64(0))
     no_pairs = (p.i[:0], p.j[:0], p.history[:0], p.force[:0], p.nxf[:0], p.power[:0])
 
     def gather(walls):

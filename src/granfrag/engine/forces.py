@@ -653,16 +653,30 @@ def _kick_drift_store(k, x, v, w, vp, wp, reference_x, a, b, h, dt, vx, vy, vz, 
     return ex * ex + ey * ey + ez * ez
 
 
+@njit(cache=True, inline="always")
+def _add_wall(hit, r, fx, fy, fz, tx, ty, tz, pw, gx, gy, gz, nx, ny, nz, wall_power):
+    """The force (gx, gy, gz) [N] of a wall touching an element of radius r [m] added to the
+    element's force, its torque -r n x g [N m] to the torque, its dissipated power [W] to pw;
+    nothing when the wall does not touch (adding the zeros would change only the sign of a zero
+    sum).  (A helper, not an ``if`` in the gather's loop: numba's parfor pass fails on that
+    one, "unexpected cycle in lookup()".)"""
+    if not hit:
+        return fx, fy, fz, tx, ty, tz, pw
+    return (fx + gx, fy + gy, fz + gz, tx - r * (ny * gz - nz * gy), ty - r * (nz * gx - nx * gz),
+            tz - r * (nx * gy - ny * gx), pw + wall_power)
+
+
 @njit(cache=True, parallel=True)
 def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, pinc_start, pinc_index,
            pinc_sign, pforce, pnxf, pair_power, kind, point, normal, wall_radius, velocity, e_star,
-           g_star, friction, alpha, history, wforce, touching, gravity, local_damping, kt_model,
-           kt_const, dt, h, drift, reference_x):
+           g_star, friction, alpha, history, wforce, touching, near, moved, gravity, local_damping,
+           kt_model, kt_const, dt, h, drift, reference_x):
     """Complete each element's force and torque (its bonds are already in f, t): its contact pairs
     in a fixed order, its walls, gravity and optional Cundall local damping; accumulate its
     dissipated energy, then apply the closing half-kick v += h f/m, w += h T/I (h = 0: none).
     ``vp``, ``wp`` are read for the wall dashpots, then receive the acceleration without local
-    damping (see integrator.kick_drift).
+    damping (see integrator.kick_drift).  Wall w is evaluated for element k only where bit w is
+    set in ``near[k]`` or in ``moved`` (:mod:`.wall_reach`: the other elements cannot reach it).
 
     With ``drift`` each element then makes at once the next step's opening kick and drift
     (:func:`_kick_drift_store`, from the force, velocities and accelerations still held as
@@ -695,6 +709,8 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
             tz -= r * pnxf[p, 2]
             pw += 0.5 * pair_power[p]
         for wi in range(n_walls):
+            if ((near[k] | moved) >> wi) & 1 == 0:
+                continue
             hit, gx, gy, gz, nx, ny, nz, wpw = _wall_contact(
                 k, wi, x, v, w, vp, wp, radius, mass, material, kind, point, normal, wall_radius, velocity,
                 e_star, g_star, friction, alpha, history, wforce, kt_model, kt_const, dt)
@@ -709,13 +725,8 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
                     wforce[k, wi, a] = 0.0
                     history[k, wi, a] = 0.0
                 touching[k] &= ~bit
-            fx += gx
-            fy += gy
-            fz += gz
-            tx -= r * (ny * gz - nz * gy)
-            ty -= r * (nz * gx - nx * gz)
-            tz -= r * (nx * gy - ny * gx)
-            pw += wpw
+            fx, fy, fz, tx, ty, tz, pw = _add_wall(hit, r, fx, fy, fz, tx, ty, tz, pw, gx, gy, gz,
+                                                   nx, ny, nz, wpw)
         # the smooth acceleration, kept for the dashpots' prediction (integrator.kick_drift turns
         # it into v_pred): Cundall damping, which flips with sign(v), would poison it
         m = mass[k]

@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from .forces import bond_forces, gather, kick_drift_element
+from .wall_reach import moved_walls
 
 PISTON_FORCE = 0
 PISTON_VELOCITY = 1
@@ -135,7 +136,7 @@ def _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, pisto
      break_fs, bforce, break_energy) = bonds
     e_star, g_star, alpha, mu, kt_model, kt_const = contact
     (w_kind, w_point, w_normal, w_radius, w_velocity, w_e_star, w_g_star, w_friction, w_alpha,
-     w_history, w_force, w_touching, w_work) = walls
+     w_history, w_force, w_touching, w_work, w_near, w_near_geometry) = walls
     # the parallel kernels take their arrays one by one (see forces.bond_forces)
     broken = bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, bj, d0, kind,
                          constants, rate_table, shear, intact, break_time, break_mode, break_fn,
@@ -146,8 +147,9 @@ def _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, pisto
     moved2 = gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated,
                     inc_start, inc_index, inc_sign, pforce, pnxf, ppower, w_kind, w_point,
                     w_normal, w_radius, w_velocity, w_e_star, w_g_star, w_friction, w_alpha,
-                    w_history, w_force, w_touching, gravity, local_damping, kt_model, kt_const, dt,
-                    h, drift, reference_x)
+                    w_history, w_force, w_touching, w_near,
+                    moved_walls(w_kind, w_point, w_normal, w_radius, w_near_geometry), gravity,
+                    local_damping, kt_model, kt_const, dt, h, drift, reference_x)
     wall, p_mass, mode, times, values = piston
     _wall_work(x.shape[0], w_kind, w_velocity, w_force, w_touching, w_work,
                wall if mode == PISTON_FORCE else -1, dt)

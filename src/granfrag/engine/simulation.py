@@ -23,6 +23,7 @@ from .integrator import advance, evaluate_forces
 from .checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from .clusters import Clusters, cluster_layout
 from .neighbours import PairList, bond_partners, build_pair_list
+from .wall_reach import mark_near_walls
 from .safety import largest_overlap
 from .state import Bonds, Elements, Piston, Walls, undamped_kinds
 from .timestep import TimeStepLimits, resolve_time_step, time_step_limits
@@ -109,6 +110,7 @@ class Simulation:
         self.clusters: Clusters = cluster_layout(n, bonds.i, bonds.j, bond_kind=bonds.kind,
                                                  lane_kind=undamped_kinds(bonds.constants))
         self.pairs: PairList = build_pair_list(elements.x, elements.radius, skin, self._bond_lookup)
+        self._mark_near_walls()
         self._pending = False  # a step stopped after its drift for a neighbour rebuild
         self.serial_below = SERIAL_BELOW
         self._governor: ThreadGovernor | None = None
@@ -145,6 +147,13 @@ class Simulation:
     def _rebuild(self) -> None:
         self.pairs = build_pair_list(self.elements.x, self.elements.radius, self.skin,
                                      self._bond_lookup, previous=self.pairs)
+        self._mark_near_walls()
+
+    def _mark_near_walls(self) -> None:
+        """The elements within the skin of each wall, at the positions of the neighbour build."""
+        w = self.walls
+        mark_near_walls(self.pairs.reference_x, self.elements.radius, self.skin, w.kind, w.point,
+                        w.normal, w.radius, w.touching, w.near, w.near_geometry)
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` time steps (compiled chunks between neighbour rebuilds)."""
@@ -294,6 +303,7 @@ class Simulation:
             bits |= 1 << w
         touching = np.asarray(wall_touching, dtype=np.int64)
         self.walls.touching[:] = (self.walls.touching & ~bits) | (touching & bits)
+        self._mark_near_walls()
         self._evaluate(dt_spring=0.0)
 
     # --- read-back ------------------------------------------------------------------------------

@@ -206,6 +206,13 @@ class Walls:
         Per wall: its total force on the elements at the last evaluation [N] (3) and the work it
         has done on them by moving at a prescribed velocity since the start [J] (a force-driven
         piston is a body of its own: its plane does no such work, see Piston).
+    near : (n,) int64
+        Bit w set where the element was within the skin of wall w (or touched it) at the last
+        neighbour build (:mod:`.wall_reach`): a wall that has not moved since is evaluated for
+        these elements only.
+    near_geometry : (k, 8) float64
+        Each wall's point (3), normal (3), radius and kind when ``near`` was marked; NaN before
+        (every wall then counts as moved, and is evaluated for every element).
     """
 
     kind: np.ndarray
@@ -221,6 +228,8 @@ class Walls:
     force: np.ndarray
     touching: np.ndarray = field(default=None)
     work: np.ndarray = field(default=None)
+    near: np.ndarray = field(default=None)
+    near_geometry: np.ndarray = field(default=None)
 
     def __post_init__(self) -> None:
         if len(self.kind) > 63:
@@ -229,6 +238,10 @@ class Walls:
             self.touching = np.zeros(self.history.shape[0], dtype=np.int64)
         if self.work is None:
             self.work = np.zeros((len(self.kind), 4))
+        if self.near is None:
+            self.near = np.zeros(self.history.shape[0], dtype=np.int64)
+        if self.near_geometry is None:
+            self.near_geometry = np.full((len(self.kind), 8), np.nan)
 
     @property
     def count(self) -> int:
@@ -236,10 +249,10 @@ class Walls:
 
     def kernel_args(self):
         """(kind, point, normal, radius, velocity, e_star, g_star, friction, alpha, history, force,
-        touching, work)."""
+        touching, work, near, near_geometry)."""
         return (self.kind, self.point, self.normal, self.radius, self.velocity, self.e_star,
                 self.g_star, self.friction, self.alpha, self.history, self.force, self.touching,
-                self.work)
+                self.work, self.near, self.near_geometry)
 
 
 @dataclass

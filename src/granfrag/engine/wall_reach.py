@@ -1,0 +1,79 @@
+"""Which elements a wall can reach before the next neighbour build.
+
+An element whose gap to a wall (distance from its surface to the plane, or to the inner surface
+of a cylinder) is more than the skin at a neighbour build cannot touch that wall before the next
+build, as long as the wall stays where it was: forces are evaluated only while the two largest
+displacements since the build add up to at most the skin (:mod:`.neighbours`), so no element has
+moved more than the skin, and a gap shrinks by at most the element's displacement.  The gather
+then evaluates a fixed wall only for the elements marked here, instead of testing every element
+against every wall at every step (most elements of a bed are far from its floor and its
+cylinder).
+
+A wall that has moved, turned or changed radius since the marks were made (the piston, a plane
+with a velocity, a wall changed by hand) is evaluated for every element: :func:`moved_walls`
+compares each wall with the geometry recorded beside the marks.  Before any marks are made the
+record is NaN, so every wall counts as moved.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .state import WALL_PLANE
+
+
+@njit(cache=True, inline="always")
+def _gap(k, wi, x, radius, kind, point, normal, wall_radius):
+    """Gap [m] between element k's surface and wall wi (negative when they overlap); -inf for
+    an element too large for its cylinder."""
+    r = radius[k]
+    qx = x[k, 0] - point[wi, 0]
+    qy = x[k, 1] - point[wi, 1]
+    qz = x[k, 2] - point[wi, 2]
+    along = qx * normal[wi, 0] + qy * normal[wi, 1] + qz * normal[wi, 2]
+    if kind[wi] == WALL_PLANE:
+        return along - r
+    inner = wall_radius[wi] - r
+    if inner <= 0.0:
+        return -math.inf
+    qx -= along * normal[wi, 0]
+    qy -= along * normal[wi, 1]
+    qz -= along * normal[wi, 2]
+    return inner - math.sqrt(qx * qx + qy * qy + qz * qz)
+
+
+@njit(cache=True, parallel=True)
+def mark_near_walls(x, radius, skin, kind, point, normal, wall_radius, touching, near, geometry):
+    """Set bit w of ``near[k]`` where element k's gap to wall w is at most the skin [m] (with a
+    relative margin of 1e-6 for rounding), or where it touches the wall now; record each wall's
+    geometry in ``geometry`` (see :class:`~.state.Walls`)."""
+    n_walls = kind.shape[0]
+    for k in prange(x.shape[0]):
+        reach = skin * (1.0 + 1e-6) + 1e-9 * radius[k]
+        bits = touching[k]
+        for wi in range(n_walls):
+            if _gap(k, wi, x, radius, kind, point, normal, wall_radius) <= reach:
+                bits |= np.int64(1) << wi
+        near[k] = bits
+    for wi in range(n_walls):
+        for c in range(3):
+            geometry[wi, c] = point[wi, c]
+            geometry[wi, 3 + c] = normal[wi, c]
+        geometry[wi, 6] = wall_radius[wi]
+        geometry[wi, 7] = kind[wi]
+
+
+@njit(cache=True)
+def moved_walls(kind, point, normal, wall_radius, geometry):
+    """Bits of the walls whose point, normal, radius or kind differ from ``geometry`` (a NaN
+    record differs from everything): those the gather evaluates for every element."""
+    bits = np.int64(0)
+    for wi in range(kind.shape[0]):
+        same = geometry[wi, 6] == wall_radius[wi] and geometry[wi, 7] == kind[wi]
+        for c in range(3):
+            same = same and geometry[wi, c] == point[wi, c] and geometry[wi, 3 + c] == normal[wi, c]
+        if not same:
+            bits |= np.int64(1) << wi
+    return bits
