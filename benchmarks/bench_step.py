@@ -13,7 +13,7 @@ process, so its peak memory and its start-up are its own.
     python benchmarks/bench_step.py --against 03f84d5 --rounds 5   # side by side with older code
 
 Reported per configuration: element-steps per second in steady state (build, compile and the first
-steps excluded), the wall time of those steps, build time, the first step's time (kernel load from
+steps excluded) over the whole run and in its fastest and median tenth, the wall time of those steps, build time, the first step's time (kernel load from
 the numba cache, or compilation), import time, peak resident memory, threads, bonds, contacts,
 neighbour-list builds, and the cost of one fragment analysis and one VTK frame.
 """
@@ -23,12 +23,15 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 
 PAPER_GRAINS = 424
+#: The timed steps are timed in this many equal parts (see worker).
+SEGMENTS = 10
 
 
 def build_bed(grains: int, seed: int = 0, crush: bool = False, lanes: bool = True):
@@ -148,9 +151,17 @@ def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool 
     sim.step(warmup)
     n = sim.elements.count
     builds0 = sim.pairs.builds
-    t0 = time.perf_counter()
-    sim.step(steps)
-    wall = time.perf_counter() - t0
+    # timed in SEGMENTS equal parts: on a shared machine other tenants only slow a part down, so
+    # the fastest part is the code's own speed (as timeit's minimum), the whole run what a user
+    # saw at that moment
+    parts = [steps // SEGMENTS + (s < steps % SEGMENTS) for s in range(SEGMENTS)]
+    segment_s = []
+    for k in parts:
+        t0 = time.perf_counter()
+        sim.step(k)
+        segment_s.append(time.perf_counter() - t0)
+    wall = sum(segment_s)
+    segment_rates = [n * k / t for k, t in zip(parts, segment_s) if k]
 
     from granfrag.analysis.fragments import analyse_fragments
     from granfrag.io.vtk import write_vtp
@@ -171,6 +182,8 @@ def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool 
         "bonds_broken": int(sim.broken_bond_count),
         "contact_pairs_listed": sim.pairs.count, "threads": threads, "steps": steps,
         "element_steps_per_second": n * steps / wall, "wall_time_s": wall,
+        "best_segment_element_steps_per_second": max(segment_rates),
+        "median_segment_element_steps_per_second": statistics.median(segment_rates),
         "time_per_step_ms": 1e3 * wall / steps,
         "paper_run_estimate_s": 24168 * 30000 / (n * steps / wall),
         "build_time_s": t_build, "first_step_s": t_first, "import_s": t_import,
@@ -198,9 +211,8 @@ def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crus
     of ``ref`` is put first on PYTHONPATH of every other worker, and the two codes alternate,
     round by round, each first in every other round (each configuration in a fresh process).
     Returns every run and, per configuration, the speed-ups of this code over ``ref``: the ratio
-    of the median rates, the median of the round ratios and the ratio of the best runs."""
-    import statistics
-
+    of the median rates, the median of the round ratios, the ratio of the best runs, and the
+    median over the rounds of the ratio of the two runs' fastest tenths (``SEGMENTS``)."""
     root = subprocess.run(["git", "rev-parse", "--show-toplevel"], check=True, text=True,
                           capture_output=True, cwd=os.path.dirname(os.path.abspath(__file__))
                           ).stdout.strip()
@@ -240,11 +252,19 @@ def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crus
             # on a shared machine other work only slows a run down: the round ratios and the
             # best of each code are the steadier figures
             ratios = [by_round["this"][r] / by_round[ref][r] for r in sorted(by_round["this"])]
+            best_parts = {name: {row["round"]: row["best_segment_element_steps_per_second"]
+                                 for row in runs if row["code"] == name and row["threads"] == t
+                                 and row["grains"] == max(1, round(PAPER_GRAINS * f))}
+                          for name in codes}
+            part_ratios = [best_parts["this"][r] / best_parts[ref][r]
+                           for r in sorted(best_parts["this"])]
             summary.append({"fraction": f, "threads": t, "this": rate["this"], ref: rate[ref],
                             "speedup": rate["this"] / rate[ref],
                             "median_round_speedup": statistics.median(ratios),
                             "round_speedups": ratios,
-                            "best_speedup": max(rates["this"]) / max(rates[ref])})
+                            "best_speedup": max(rates["this"]) / max(rates[ref]),
+                            "best_segment_speedup": statistics.median(part_ratios),
+                            "best_segment_round_speedups": part_ratios})
     return {"against": ref, "against_commit": commit, "rounds": rounds, "summary": summary,
             "runs": runs}
 

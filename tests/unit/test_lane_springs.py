@@ -18,8 +18,10 @@ KN, KS = 1e6, 1e5
 
 
 @njit
-def _lanes(P, kn, ks, dt):
-    fm._lane_springs(P, kn, ks, 10.0, 30.0, 15.0, 0.5, dt)
+def _lanes(P, E, kn, ks, dt):
+    """The lanes for bonds from template element 0 to template element 1 of the block E."""
+    fm._lane_springs(P, E, 0, fm._ELEMENT_ROWS * fm.LANES, kn, ks, 10.0, 30.0, 15.0, 0.5, dt,
+                     fm.LANES)
 
 
 @njit
@@ -62,21 +64,17 @@ def test_ordinary_lanes_match_the_scalar_bond_and_the_others_are_flagged():
     constants[0, 9:12] = 10.0, 30.0, 15.0
     rate_table = np.zeros((1, 10))
     P = np.zeros(fm._ROWS * lanes)
+    E = np.zeros(2 * fm._ELEMENT_ROWS * lanes)  # template elements 0 (i) and 1 (j)
     for g in range(lanes):
-        i, j = 2 * g, 2 * g + 1
         P[fm._D0 * lanes + g] = d0[g]
         for r in range(3):
             P[(fm._SHEAR + r) * lanes + g] = shear[g, r]
-            P[(fm._EL_I + r) * lanes + g] = x[i, r]
-            P[(fm._EL_J + r) * lanes + g] = x[j, r]
-            P[(fm._EL_I + 3 + r) * lanes + g] = v[i, r]
-            P[(fm._EL_J + 3 + r) * lanes + g] = v[j, r]
-            P[(fm._EL_I + 6 + r) * lanes + g] = w[i, r]
-            P[(fm._EL_J + 6 + r) * lanes + g] = w[j, r]
-        P[(fm._EL_I + 9) * lanes + g] = R
-        P[(fm._EL_J + 9) * lanes + g] = R
         P[fm._SCALAR * lanes + g] = 0.0 if intact[g] else 1.0
-    _lanes(P, KN, KS, dt)
+        for a, k in enumerate((2 * g, 2 * g + 1)):
+            rows = [*x[k], *v[k], *w[k], R]
+            for r, value in enumerate(rows):
+                E[(a * fm._ELEMENT_ROWS + r) * lanes + g] = value
+    _lanes(P, E, KN, KS, dt)
     flagged = [P[fm._SCALAR * lanes + g] != 0.0 for g in range(lanes)]
     assert flagged == [False, True, False, True, True, True, True, False]
     for g in (0, 2, 7):  # the ordinary lanes: the scalar bond's bits

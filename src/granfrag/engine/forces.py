@@ -249,15 +249,20 @@ def _bond(b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants,
     return fx, fy, fz, mx, my, mz, pw, broke
 
 
-# Rows of the block of LANES values in which :func:`_lane_springs` computes one template bond of
-# LANES clusters at once: inputs (rest length, shear spring, then x, v, w and r of element i and of
-# element j), outputs (new shear spring, force on j, torques -r_i lever n x F and -r_j lever n x F,
-# and 1.0 where the lane must take the scalar path instead).
-_D0, _SHEAR, _EL_I, _EL_J = 0, 1, 4, 14
-_NEW_SHEAR, _FORCE, _TORQUE_I, _TORQUE_J, _SCALAR, _ROWS = 24, 27, 30, 33, 36, 37
+# Rows of the block P of LANES values in which :func:`_lane_springs` computes one template bond
+# of LANES clusters at once: inputs (rest length, shear spring), outputs (new shear spring, force
+# on j, torques -r_i lever n x F and -r_j lever n x F, and 1.0 where the lane must take the scalar
+# path instead).  The elements' rows are read from the lane item's element block E, where row r
+# (x, v, w, then r) of template element a in lane g lies at (ELEMENT_ROWS a + r) LANES + g: the
+# ten rows of an element side by side.
+_D0, _SHEAR = 0, 1
+_NEW_SHEAR, _FORCE, _TORQUE_I, _TORQUE_J, _SCALAR, _ROWS = 4, 7, 10, 13, 16, 17
+_ELEMENT_ROWS = 10
+_FORCE_ROWS = 6  # force and torque rows of an element in the sums FT, laid out alike
 
 
 _U1, _U2, _U3, _U4, _U5, _U6, _U7 = (np.uint64(k) for k in range(1, LANES))
+_R1, _R2, _R3, _R4, _R5, _R6, _R7, _R8, _R9 = (np.uint64(k * LANES) for k in range(1, 10))
 
 
 @njit(cache=True, inline="always")
@@ -290,37 +295,44 @@ def _add_lanes(dst, d, src, s, sign, lane_count):
 
 
 @njit(cache=True, inline="always")
-def _lane_springs(P, kn, ks, f_t, f_c, f_coh, tan_phi, dt):
+def _lane_springs(P, E, oi, oj, kn, ks, f_t, f_c, f_coh, tan_phi, dt, lane_count):
     """The springs of an intact, undamped bond in each of the LANES lanes of the block P (rows
-    above), operation for operation as :func:`_bond` computes them on its ordinary path, so with
-    the same bits.  A lane that may leave that path (a bond broken or possibly failing, a spring
+    above), between the elements whose rows start at ``oi`` and ``oj`` in the element block E,
+    operation for operation as :func:`_bond` computes them on its ordinary path, so with the
+    same bits.  A lane that may leave that path (a bond broken or possibly failing, a spring
     turned too far for the rotations' series forms, coincident elements) is flagged in row
-    ``_SCALAR``, and its outputs are then not used.  The loop runs over all lanes at compile-time
-    offsets of one flat array: LLVM vectorises it."""
-    for g in range(LANES):
-        ri = P[(_EL_I + 9) * LANES + g]
-        rj = P[(_EL_J + 9) * LANES + g]
-        rx = P[_EL_J * LANES + g] - P[_EL_I * LANES + g]
-        ry = P[(_EL_J + 1) * LANES + g] - P[(_EL_I + 1) * LANES + g]
-        rz = P[(_EL_J + 2) * LANES + g] - P[(_EL_I + 2) * LANES + g]
+    ``_SCALAR``, and its outputs are then not used.  The loop over the lanes reads each array at
+    fixed offsets from one base (E at two), so LLVM vectorises it; it runs to ``lane_count``
+    (LANES, known only at run time), because a loop of a known eight iterations may not check
+    at run time that E and P do not overlap, and would stay scalar (benchmarks/README.md
+    section 6d)."""
+    i0 = np.uint64(oi)
+    j0 = np.uint64(oj)
+    for g in range(lane_count):
+        u = np.uint64(g)
+        ri = E[i0 + _R9 + u]
+        rj = E[j0 + _R9 + u]
+        rx = E[j0 + u] - E[i0 + u]
+        ry = E[j0 + _R1 + u] - E[i0 + _R1 + u]
+        rz = E[j0 + _R2 + u] - E[i0 + _R2 + u]
         d = math.sqrt(rx * rx + ry * ry + rz * rz)
         inv_d = 1.0 / d
         nx = rx * inv_d
         ny = ry * inv_d
         nz = rz * inv_d
         lever = d / (ri + rj)
-        wix = P[(_EL_I + 6) * LANES + g]
-        wiy = P[(_EL_I + 7) * LANES + g]
-        wiz = P[(_EL_I + 8) * LANES + g]
-        wjx = P[(_EL_J + 6) * LANES + g]
-        wjy = P[(_EL_J + 7) * LANES + g]
-        wjz = P[(_EL_J + 8) * LANES + g]
+        wix = E[i0 + _R6 + u]
+        wiy = E[i0 + _R7 + u]
+        wiz = E[i0 + _R8 + u]
+        wjx = E[j0 + _R6 + u]
+        wjy = E[j0 + _R7 + u]
+        wjz = E[j0 + _R8 + u]
         ax = lever * (ri * wix + rj * wjx)
         ay = lever * (ri * wiy + rj * wjy)
         az = lever * (ri * wiz + rj * wjz)
-        vx = P[(_EL_J + 3) * LANES + g] - P[(_EL_I + 3) * LANES + g] - (ay * nz - az * ny)
-        vy = P[(_EL_J + 4) * LANES + g] - P[(_EL_I + 4) * LANES + g] - (az * nx - ax * nz)
-        vz = P[(_EL_J + 5) * LANES + g] - P[(_EL_I + 5) * LANES + g] - (ax * ny - ay * nx)
+        vx = E[j0 + _R3 + u] - E[i0 + _R3 + u] - (ay * nz - az * ny)
+        vy = E[j0 + _R4 + u] - E[i0 + _R4 + u] - (az * nx - ax * nz)
+        vz = E[j0 + _R5 + u] - E[i0 + _R5 + u] - (ax * ny - ay * nx)
         vn = vx * nx + vy * ny + vz * nz
         tx = vx - vn * nx
         ty = vy - vn * ny
@@ -434,20 +446,19 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                 c = kind[first]
                 kn = constants[c, 0]
                 ks = constants[c, 1]
-                # lane buffers: row r of template element a in lane g at (r n_el + a) LANES + g
-                E = np.empty(10 * n_el * LANES)
-                FT = np.zeros(6 * n_el * LANES)
+                # the lane item's element block and its force sums (rows above), filled element by
+                # element, each element's eight lanes side by side
+                E = np.empty(_ELEMENT_ROWS * n_el * LANES)
+                FT = np.zeros(_FORCE_ROWS * n_el * LANES)
                 P = np.empty(_ROWS * LANES)
-                for g in range(LANES):
-                    e0 = element_index[element_start[u0 + g]]
-                    for a in range(n_el):
-                        el = np.uint64(e0 + a)
+                for a in range(n_el):
+                    for g in range(LANES):
+                        el = np.uint64(element_index[element_start[u0 + g]] + a)
                         for r in range(3):
-                            E[np.uint64((r * n_el + a) * LANES + g)] = x[el, r]
-                            E[np.uint64(((3 + r) * n_el + a) * LANES + g)] = v[el, r]
-                            E[np.uint64(((6 + r) * n_el + a) * LANES + g)] = w[el, r]
-                        E[np.uint64((9 * n_el + a) * LANES + g)] = radius[el]
-                ia_in_block = -1  # the template element whose rows are in P's rows _EL_I
+                            E[np.uint64((a * _ELEMENT_ROWS + r) * LANES + g)] = x[el, r]
+                            E[np.uint64((a * _ELEMENT_ROWS + 3 + r) * LANES + g)] = v[el, r]
+                            E[np.uint64((a * _ELEMENT_ROWS + 6 + r) * LANES + g)] = w[el, r]
+                        E[np.uint64((a * _ELEMENT_ROWS + 9) * LANES + g)] = radius[el]
                 for k in range(bond_start[u0 + 1] - first):
                     # template bond k of lane g is stored at first + k LANES + g
                     # (clusters.lane_storage_order): its data for all lanes lie side by side
@@ -460,14 +471,9 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                         for r in range(3):
                             P[(_SHEAR + r) * LANES + g] = shear[bl, r]
                         P[_SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
-                    if ia != ia_in_block:  # the bonds of element i follow one another
-                        for r in range(10):
-                            _move_lanes(P, (_EL_I + r) * LANES, E, (r * n_el + ia) * LANES)
-                        ia_in_block = ia
-                    for r in range(10):
-                        _move_lanes(P, (_EL_J + r) * LANES, E, (r * n_el + ib) * LANES)
-                    _lane_springs(P, kn, ks, constants[c, 9], constants[c, 10], constants[c, 11],
-                                  constants[c, 7], dt)
+                    _lane_springs(P, E, ia * _ELEMENT_ROWS * LANES, ib * _ELEMENT_ROWS * LANES, kn,
+                                  ks, constants[c, 9], constants[c, 10], constants[c, 11],
+                                  constants[c, 7], dt, lane_count)
                     for g in range(LANES):
                         b = np.uint64(row + g)
                         if P[_SCALAR * LANES + g] != 0.0:
@@ -499,22 +505,21 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                                 force[b, r] = P[(_FORCE + r) * LANES + g]
                     # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
                     for r in range(3):
-                        _add_lanes(FT, (r * n_el + ia) * LANES, P, (_FORCE + r) * LANES, -1.0,
-                                   lane_count)
-                        _add_lanes(FT, ((3 + r) * n_el + ia) * LANES, P,
+                        _add_lanes(FT, (ia * _FORCE_ROWS + r) * LANES, P, (_FORCE + r) * LANES,
+                                   -1.0, lane_count)
+                        _add_lanes(FT, (ia * _FORCE_ROWS + 3 + r) * LANES, P,
                                    (_TORQUE_I + r) * LANES, 1.0, lane_count)
                     for r in range(3):
-                        _add_lanes(FT, (r * n_el + ib) * LANES, P, (_FORCE + r) * LANES, 1.0,
-                                   lane_count)
-                        _add_lanes(FT, ((3 + r) * n_el + ib) * LANES, P,
+                        _add_lanes(FT, (ib * _FORCE_ROWS + r) * LANES, P, (_FORCE + r) * LANES,
+                                   1.0, lane_count)
+                        _add_lanes(FT, (ib * _FORCE_ROWS + 3 + r) * LANES, P,
                                    (_TORQUE_J + r) * LANES, 1.0, lane_count)
-                for g in range(LANES):
-                    e0 = element_index[element_start[u0 + g]]
-                    for a in range(n_el):
-                        el = np.uint64(e0 + a)
+                for a in range(n_el):
+                    for g in range(LANES):
+                        el = np.uint64(element_index[element_start[u0 + g]] + a)
                         for r in range(3):
-                            f[el, r] = FT[np.uint64((r * n_el + a) * LANES + g)]
-                            t[el, r] = FT[np.uint64(((3 + r) * n_el + a) * LANES + g)]
+                            f[el, r] = FT[np.uint64((a * _FORCE_ROWS + r) * LANES + g)]
+                            t[el, r] = FT[np.uint64((a * _FORCE_ROWS + 3 + r) * LANES + g)]
                 u1 = u0  # done: no unit left for the scalar pass
             for unit in range(u0, u1):
                 for q in range(element_start[unit], element_start[unit + 1]):
