@@ -96,7 +96,8 @@ def stage_times(sim, repeats: int = 20) -> dict:
     c = sim.clusters
     wa = sim.walls
     n = len(x)
-    moved = wall_reach.moved_walls(wa.kind, wa.point, wa.normal, wa.radius, wa.near_geometry)
+    moved = wall_reach.moved_walls(wa.kind, wa.point, wa.normal, wa.radius, wa.near_geometry,
+                                   sim.skin)
     walls = (wa.kind, wa.point, wa.normal, wa.radius, wa.velocity, wa.e_star, wa.g_star,
              wa.friction, wa.alpha, wa.history, wa.force, wa.touching, wa.near, moved)
     no_walls = tuple(a[:0] for a in walls[:9]) + (np.zeros((n, 0, 3)), np.zeros((n, 0, 3)),

@@ -112,21 +112,22 @@ def _wall_work(n, kind, velocity, wforce, touching, work, free_wall, dt):
 
 @njit(cache=True)
 def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston, piston_io,
-                    gravity, local_damping, contact):
-    """All forces and torques at the current positions, then the closing half-kick h (0: none).
+                    gravity, local_damping, contact, skin):
+    """All forces and torques at the current positions, then the closing half-kick h (0: none);
+    ``skin`` [m] is the neighbour list's (see :func:`.wall_reach.moved_walls`).
 
     Returns the number of bonds that broke.  ``piston_io`` receives [reaction along the piston
     normal [N], net force on the piston [N]] (its third entry is the load's work, see _move_walls).
     """
     x = elements[0]
     broken, _ = _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston,
-                                 piston_io, gravity, local_damping, contact, False, x)
+                                 piston_io, gravity, local_damping, contact, False, x, skin)
     return broken
 
 
 @njit(cache=True)
 def _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston, piston_io,
-                     gravity, local_damping, contact, drift, reference_x):
+                     gravity, local_damping, contact, drift, reference_x, skin):
     """:func:`evaluate_forces`; with ``drift`` the gather also makes the next step's opening
     kick and drift (see :func:`~.forces.gather`).  Returns (bonds broken, max_k |x_k - x_ref_k|^2
     [m^2] after that drift, 0 without it)."""
@@ -148,7 +149,7 @@ def _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, pisto
                     inc_start, inc_index, inc_sign, pforce, pnxf, ppower, w_kind, w_point,
                     w_normal, w_radius, w_velocity, w_e_star, w_g_star, w_friction, w_alpha,
                     w_history, w_force, w_touching, w_near,
-                    moved_walls(w_kind, w_point, w_normal, w_radius, w_near_geometry), gravity,
+                    moved_walls(w_kind, w_point, w_normal, w_radius, w_near_geometry, skin), gravity,
                     local_damping, kt_model, kt_const, dt, h, drift, reference_x)
     wall, p_mass, mode, times, values = piston
     _wall_work(x.shape[0], w_kind, w_velocity, w_force, w_touching, w_work,
@@ -221,7 +222,7 @@ def advance(n_steps, resume, time, dt, skin, elements, bonds, clusters, pairs,
         drifted = n_steps > 0
         broken, moved2 = _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
                                           piston, piston_io, gravity, local_damping, contact,
-                                          drifted, reference_x)
+                                          drifted, reference_x, skin)
         counters[0] += broken
         _piston_half_kick(walls, piston, piston_io, h)
     for s in range(n_steps):
@@ -235,7 +236,7 @@ def advance(n_steps, resume, time, dt, skin, elements, bonds, clusters, pairs,
         drifted = s + 1 < n_steps
         broken, moved2 = _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls,
                                           piston, piston_io, gravity, local_damping, contact,
-                                          drifted, reference_x)
+                                          drifted, reference_x, skin)
         counters[0] += broken
         _piston_half_kick(walls, piston, piston_io, h)
     return n_steps, time, False

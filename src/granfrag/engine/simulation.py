@@ -142,7 +142,7 @@ class Simulation:
                                self.bonds.kernel_args(), self.clusters.kernel_args(),
                                self._pair_args(), self.walls.kernel_args(),
                                self.piston.kernel_args(), self._piston_io, self.gravity,
-                               self.local_damping, self._contact_args())
+                               self.local_damping, self._contact_args(), self.skin)
 
     def _rebuild(self) -> None:
         self.pairs = build_pair_list(self.elements.x, self.elements.radius, self.skin,

@@ -207,8 +207,9 @@ class Walls:
         has done on them by moving at a prescribed velocity since the start [J] (a force-driven
         piston is a body of its own: its plane does no such work, see Piston).
     near : (n,) int64
-        Bit w set where the element was within the skin of wall w (or touched it) at the last
-        neighbour build (:mod:`.wall_reach`): a wall that has not moved since is evaluated for
+        Bit w set where the element was within reach of wall w (the skin, 2 skin for a plane)
+        or touched it at the last neighbour build (:mod:`.wall_reach`): a wall that has not
+        moved since (a plane: not towards the elements by more than the skin) is evaluated for
         these elements only.
     near_geometry : (k, 8) float64
         Each wall's point (3), normal (3), radius and kind when ``near`` was marked; NaN before

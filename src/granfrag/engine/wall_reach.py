@@ -9,10 +9,13 @@ then evaluates a fixed wall only for the elements marked here, instead of testin
 against every wall at every step (most elements of a bed are far from its floor and its
 cylinder).
 
-A wall that has moved, turned or changed radius since the marks were made (the piston, a plane
-with a velocity, a wall changed by hand) is evaluated for every element: :func:`moved_walls`
-compares each wall with the geometry recorded beside the marks.  Before any marks are made the
-record is NaN, so every wall counts as moved.
+A plane is marked a skin farther, to 2 skin: it may then move towards the elements by up to a
+skin (the piston pressing on the bed), and along itself or away from them by any distance, and
+still reach no unmarked element (such an element's gap was more than 2 skin, and it has moved at
+most one skin).  A wall that has gone farther, turned or changed radius since the marks were made
+(a plane with a fast velocity, a wall changed by hand) is evaluated for every element until the
+next build: :func:`moved_walls` compares each wall with the geometry recorded beside the marks.
+Before any marks are made the record is NaN, so every wall counts as moved.
 """
 from __future__ import annotations
 
@@ -46,15 +49,16 @@ def _gap(k, wi, x, radius, kind, point, normal, wall_radius):
 
 @njit(cache=True, parallel=True)
 def mark_near_walls(x, radius, skin, kind, point, normal, wall_radius, touching, near, geometry):
-    """Set bit w of ``near[k]`` where element k's gap to wall w is at most the skin [m] (with a
-    relative margin of 1e-6 for rounding), or where it touches the wall now; record each wall's
-    geometry in ``geometry`` (see :class:`~.state.Walls`)."""
+    """Set bit w of ``near[k]`` where element k's gap to wall w is at most the skin [m] (2 skin
+    for a plane, see above; with a relative margin of 1e-6 for rounding), or where it touches
+    the wall now; record each wall's geometry in ``geometry`` (see :class:`~.state.Walls`)."""
     n_walls = kind.shape[0]
     for k in prange(x.shape[0]):
         reach = skin * (1.0 + 1e-6) + 1e-9 * radius[k]
         bits = touching[k]
         for wi in range(n_walls):
-            if _gap(k, wi, x, radius, kind, point, normal, wall_radius) <= reach:
+            band = 2.0 * reach if kind[wi] == WALL_PLANE else reach
+            if _gap(k, wi, x, radius, kind, point, normal, wall_radius) <= band:
                 bits |= np.int64(1) << wi
         near[k] = bits
     for wi in range(n_walls):
@@ -66,14 +70,24 @@ def mark_near_walls(x, radius, skin, kind, point, normal, wall_radius, touching,
 
 
 @njit(cache=True)
-def moved_walls(kind, point, normal, wall_radius, geometry):
-    """Bits of the walls whose point, normal, radius or kind differ from ``geometry`` (a NaN
-    record differs from everything): those the gather evaluates for every element."""
+def moved_walls(kind, point, normal, wall_radius, geometry, skin):
+    """Bits of the walls that the gather evaluates for every element: those whose normal, radius
+    or kind differ from ``geometry`` (a NaN record differs from everything), a cylinder whose
+    axis point differs, and a plane that has moved towards the elements by more than ``skin``
+    [m] along its normal since the marks."""
     bits = np.int64(0)
     for wi in range(kind.shape[0]):
         same = geometry[wi, 6] == wall_radius[wi] and geometry[wi, 7] == kind[wi]
         for c in range(3):
-            same = same and geometry[wi, c] == point[wi, c] and geometry[wi, 3 + c] == normal[wi, c]
+            same = same and geometry[wi, 3 + c] == normal[wi, c]
+        if kind[wi] == WALL_PLANE:
+            towards = ((point[wi, 0] - geometry[wi, 0]) * normal[wi, 0]
+                       + (point[wi, 1] - geometry[wi, 1]) * normal[wi, 1]
+                       + (point[wi, 2] - geometry[wi, 2]) * normal[wi, 2])
+            same = same and towards <= skin
+        else:
+            for c in range(3):
+                same = same and geometry[wi, c] == point[wi, c]
         if not same:
             bits |= np.int64(1) << wi
     return bits
