@@ -42,3 +42,19 @@ def test_contact_bookkeeping_cleared_when_the_sphere_leaves():
     np.testing.assert_array_equal(sim.walls.force, 0.0)
     np.testing.assert_array_equal(sim.walls.history, 0.0)
     assert sim.elements.dissipated[0] > 0.0
+
+
+def test_a_contact_outside_the_marks_is_followed_until_it_opens():
+    """A contact that began while its wall counted as moved (so the element is not marked within
+    reach) is still evaluated while its bit is set: with the mark cleared by hand and the floor
+    taken far away from the sphere (a plane moved away counts as unmoved), the next step finds the
+    contact open and clears its bit, force and history."""
+    sim = _sphere_on_floor(0.01 - 1e-6)
+    sim.step(5)
+    assert sim.walls.touching[0] == 1 and sim.walls.force[0, 0, 2] > 0.0
+    sim.walls.near[0] = 0
+    sim.walls.point[0, 2] = -1.0
+    sim.step(1)
+    assert sim.walls.touching[0] == 0
+    np.testing.assert_array_equal(sim.walls.force, 0.0)
+    np.testing.assert_array_equal(sim.walls.history, 0.0)

@@ -69,7 +69,7 @@ def test_walls_count_as_moved_until_marked_and_after_a_change_that_matters():
     assert moved(geometry) == 0
     point[0] = [3e-3, -2e-3, 0.99 * SKIN]  # the floor slides along itself and rises by 0.99 skin
     assert moved(geometry) == 0
-    point[0, 2] = 1.01 * SKIN  # ... by 1.01 skin: past the marks' margin
+    point[0, 2] = 1.01 * SKIN  # ... by 1.01 skin: more than the 2-skin band allows
     assert moved(geometry) == 0b01
     point[0, 2] = -1.0  # far down, away from the elements
     assert moved(geometry) == 0

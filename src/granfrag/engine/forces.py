@@ -253,7 +253,7 @@ def _bond(b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants,
 # of LANES clusters at once: inputs (rest length, shear spring), outputs (new shear spring, force
 # on j, torques -r_i lever n x F and -r_j lever n x F, and 1.0 where the lane must take the scalar
 # path instead).  The elements' rows are read from the lane item's element block E, where row r
-# (x, v, w, then r) of template element a in lane g lies at (ELEMENT_ROWS a + r) LANES + g: the
+# (x, v, w, then r) of template element a in lane g lies at (_ELEMENT_ROWS a + r) LANES + g: the
 # ten rows of an element side by side.
 _D0, _SHEAR = 0, 1
 _NEW_SHEAR, _FORCE, _TORQUE_I, _TORQUE_J, _SCALAR, _ROWS = 4, 7, 10, 13, 16, 17
@@ -413,7 +413,7 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
     bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
     of one template are one work item, computed in vector lanes (:func:`_lane_springs`; see
     :mod:`.clusters`; ``lane_count`` must be :data:`LANES`, passed at run time for
-    :func:`_add_lanes`).  Returns the number of bonds broken in this call.
+    :func:`_add_lanes` and :func:`_lane_springs`).  Returns the number of bonds broken in this call.
     (Loop bodies are inlined: numba reference-counts every array handed to a non-inlined call,
     which would cost more than the bond itself.  Arrays come one by one, never unpacked from a
     tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside a prange
@@ -681,7 +681,8 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
     dissipated energy, then apply the closing half-kick v += h f/m, w += h T/I (h = 0: none).
     ``vp``, ``wp`` are read for the wall dashpots, then receive the acceleration without local
     damping (see integrator.kick_drift).  Wall w is evaluated for element k only where bit w is
-    set in ``near[k]`` or in ``moved`` (:mod:`.wall_reach`: the other elements cannot reach it).
+    set in ``near[k]``, ``touching[k]`` or ``moved`` (:mod:`.wall_reach`: the other elements
+    cannot reach it; a contact made while the wall counted as moved is followed until it opens).
 
     With ``drift`` each element then makes at once the next step's opening kick and drift
     (:func:`_kick_drift_store`, from the force, velocities and accelerations still held as
@@ -714,7 +715,7 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
             tz -= r * pnxf[p, 2]
             pw += 0.5 * pair_power[p]
         for wi in range(n_walls):
-            if ((near[k] | moved) >> wi) & 1 == 0:
+            if ((near[k] | touching[k] | moved) >> wi) & 1 == 0:
                 continue
             hit, gx, gy, gz, nx, ny, nz, wpw = _wall_contact(
                 k, wi, x, v, w, vp, wp, radius, mass, material, kind, point, normal, wall_radius, velocity,

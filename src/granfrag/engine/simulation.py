@@ -150,7 +150,8 @@ class Simulation:
         self._mark_near_walls()
 
     def _mark_near_walls(self) -> None:
-        """The elements within the skin of each wall, at the positions of the neighbour build."""
+        """Mark the elements within reach of each wall (the skin, two for a plane) or touching
+        it, at the positions of the neighbour build (:mod:`.wall_reach`)."""
         w = self.walls
         mark_near_walls(self.pairs.reference_x, self.elements.radius, self.skin, w.kind, w.point,
                         w.normal, w.radius, w.touching, w.near, w.near_geometry)
