@@ -13,8 +13,8 @@ A plane is marked a skin farther, to 2 skin: it may then move towards the elemen
 skin (the piston pressing on the bed), and along itself or away from them by any distance, and
 still reach no unmarked element (such an element's gap was more than 2 skin, and it has moved at
 most one skin).  A wall that has gone farther, turned or changed radius since the marks were made
-(a plane with a fast velocity, a wall changed by hand) is evaluated for every element until the
-next build: :func:`moved_walls` compares each wall with the geometry recorded beside the marks.
+(a plane with a fast velocity, a wall changed by hand) is evaluated for every element while it
+stays so: :func:`moved_walls` compares each wall with the geometry recorded beside the marks.
 Before any marks are made the record is NaN, so every wall counts as moved.  An element whose
 contact bit is set is evaluated whatever its marks: a contact made while its wall counted as
 moved is followed until it opens.
