@@ -13,7 +13,8 @@ process, so its peak memory and its start-up are its own.
     python benchmarks/bench_step.py --against 03f84d5 --rounds 5   # side by side with older code
 
 Reported per configuration: element-steps per second in steady state (build, compile and the first
-steps excluded) over the whole run and in its fastest and median tenth, the wall time of those steps, build time, the first step's time (kernel load from
+steps excluded) over the whole run and in its fastest and median tenth, the wall time of those
+steps, build time, the first step's time (kernel load from
 the numba cache, or compilation), import time, peak resident memory, threads, bonds, contacts,
 neighbour-list builds, and the cost of one fragment analysis and one VTK frame.
 """
@@ -244,19 +245,19 @@ def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crus
     summary = []
     for f in sizes:
         for t in threads:
-            by_round = {name: {row["round"]: row["element_steps_per_second"] for row in runs
+            def by_round(key):  # {code: {round: row[key]}} of this configuration
+                return {name: {row["round"]: row[key] for row in runs
                                if row["code"] == name and row["threads"] == t
                                and row["grains"] == max(1, round(PAPER_GRAINS * f))}
                         for name in codes}
-            rates = {name: list(r.values()) for name, r in by_round.items()}
+
+            whole = by_round("element_steps_per_second")
+            best_parts = by_round("best_segment_element_steps_per_second")
+            rates = {name: list(r.values()) for name, r in whole.items()}
             rate = {name: statistics.median(r) for name, r in rates.items()}
             # on a shared machine other work only slows a run down: the round ratios and the
             # best of each code are the steadier figures
-            ratios = [by_round["this"][r] / by_round[ref][r] for r in sorted(by_round["this"])]
-            best_parts = {name: {row["round"]: row["best_segment_element_steps_per_second"]
-                                 for row in runs if row["code"] == name and row["threads"] == t
-                                 and row["grains"] == max(1, round(PAPER_GRAINS * f))}
-                          for name in codes}
+            ratios = [whole["this"][r] / whole[ref][r] for r in sorted(whole["this"])]
             part_ratios = [best_parts["this"][r] / best_parts[ref][r]
                            for r in sorted(best_parts["this"])]
             summary.append({"fraction": f, "threads": t, "this": rate["this"], ref: rate[ref],
