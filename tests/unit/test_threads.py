@@ -120,6 +120,24 @@ def test_governor_follows_the_faster_count_and_probes_the_other():
     assert k <= 5                                                 # never past the run's end
 
 
+def test_governor_does_not_count_a_first_slice_with_one_off_costs():
+    """The first call of a simulation's kernels costs about 50 ms of dispatch.  Counted, that
+    first slice (a 1-thread probe) made 1 thread look 40 times slower than it is, and the governor
+    stayed on the slower 2 threads for seconds; it moves to 1 thread at its first comparison."""
+    from granfrag.engine.governor import ThreadGovernor
+
+    speed = {1: 3000.0, 2: 1000.0}
+    g = ThreadGovernor(2, target_s=0.02, probe_every=16)
+    used = []
+    for s in range(5):
+        t, k = g.next_slice(10**9)
+        g.record(t, k, k / speed[t] + (0.05 if s == 0 else 0.0))
+        used.append(t)
+    assert used[:4] == [1, 1, 2, 2]
+    assert g.rate[1] == pytest.approx(3000.0) and g.rate[2] == pytest.approx(1000.0)
+    assert g.current == 1 and used[4] == 1
+
+
 def test_governor_keeps_four_steps_a_slice_when_a_step_outlasts_it():
     """A large body whose step (25 ms on 2 threads, 40 ms on 1) is longer than a 20 ms slice: a
     slice still has min_steps = 4 steps (each compiled call pays its first step's kick-drift pass
@@ -135,9 +153,10 @@ def test_governor_keeps_four_steps_a_slice_when_a_step_outlasts_it():
         g.record(t, k, k * step_s[t])
         used.append((t, k))
     assert g.current == 2 and g.slice_steps == 4 and g.probe_period() == 64
-    assert used[:2] == [(1, 4), (2, 8)]                          # first probe, first slice
-    assert all(k == 4 for _, k in used[2:])
-    assert [s + 1 for s, (t, _) in enumerate(used) if t == 1][1:] == [64, 128, 192, 256]
+    # first probe and first slice, each twice: a count's first slice is not counted
+    assert used[:4] == [(1, 4), (1, 4), (2, 8), (2, 8)]
+    assert all(k == 4 for _, k in used[4:])
+    assert [s + 1 for s, (t, _) in enumerate(used) if t == 1][2:] == [64, 128, 192, 256]
 
 
 def test_governed_run_gives_the_bits_of_a_fixed_thread_count():

@@ -13,7 +13,10 @@ each slice is a compiled call whose first step pays its own kick-drift pass and 
 dispatch (about 1.5 ms on a 113,491-element block, benchmarks/README.md section 4).  A probe has
 at least as many steps (so both counts are measured with that cost spread alike), and probes come
 more rarely where a quarter slice would be shorter, so they keep to one step in 64.  Each count's
-speed is an exponential moving average of its slices' steps per second.
+speed is an exponential moving average of its slices' steps per second.  A count's first slice is
+not counted: it carries one-off costs (the first call of a simulation's kernels is dispatched in
+about 50 ms, a dozen steps of the paper's bed), and counted it kept the governor on the slower
+count for seconds (benchmarks/README.md section 3).
 
 The kernels give the same bits for any thread count, so the governor changes the wall time only,
 never a result.
@@ -52,6 +55,7 @@ class ThreadGovernor:
         self.current = self.threads
         self.slice_steps = 8
         self.slices = 0
+        self.unmeasured = {1, self.threads}  # counts whose first slice is still to come
 
     def _other(self) -> int:
         return 1 if self.current != 1 else self.threads
@@ -74,7 +78,11 @@ class ThreadGovernor:
         return self.current, max(1, min(remaining, self.slice_steps))
 
     def record(self, threads: int, steps: int, wall_s: float) -> None:
-        """Account a slice of ``steps`` steps that took ``wall_s`` seconds on ``threads``."""
+        """Account a slice of ``steps`` steps that took ``wall_s`` seconds on ``threads`` (a
+        count's first slice only marks it as started, see the module docstring)."""
+        if threads in self.unmeasured:
+            self.unmeasured.discard(threads)
+            return
         rate = steps / max(wall_s, 1e-9)
         old = self.rate[threads]
         self.rate[threads] = rate if old is None else old + self.smoothing * (rate - old)
