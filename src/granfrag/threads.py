@@ -13,13 +13,16 @@ asks for the layer it was measured fastest on:
    cannot run a region in the calling thread, so a small system pays a hand-off to a worker
    thread at every stage: 11 times slower on the 30-sphere settle).
 
-For OpenMP it also sets ``OMP_WAIT_POLICY=passive`` unless the user set it: idle worker threads
-sleep instead of spinning, so a machine shared with other jobs is not burnt on busy-waiting (see
-the README's busy-machine figures).  With it, unless the user set either, ``GOMP_SPINCOUNT=3000``:
-a worker spins for some tens of microseconds before it sleeps, which catches the next parallel
-region of a small system's step (waking a sleeping thread costs about 75 us a region on the 2-core
-test VM) while costing a busy machine little (benchmarks/README.md section 3: the quick example 1.4
-times faster on an idle machine, the paper bed 4 % slower beside another CPU-bound job).
+For OpenMP it also sets ``OMP_WAIT_POLICY=passive`` unless the user set it: an idle worker
+thread ends by sleeping instead of spinning on, so a machine shared with other jobs is not burnt
+on busy-waiting (see the README's busy-machine figures).  With it, unless the user set either,
+``GOMP_SPINCOUNT=300000``: a worker spins about 10 ms (32 ns a spin on the 2-core test VM) before
+it sleeps, so it catches the next parallel region of a running simulation.  A sleeping worker is
+woken at the cost of the host's wake-up latency, which varies from host to host and hour to hour:
+on the test VM of 2026-12-20 a 3000-spin wait (0.1 ms) left two threads no faster than one
+(benchmarks/README.md section 3, 5.9e6 against 1.13e7 element-steps per second on the paper's
+bed).  On a busy machine the governor (engine/governor.py) moves a run to one thread, whose
+regions wake nobody, so the long spin costs a busy run nothing measurable.
 :func:`configure` must run before numba launches its threads; ``granfrag/__init__.py`` calls it.
 """
 from __future__ import annotations
@@ -32,9 +35,9 @@ ENV = "GRANFRAG_THREADING_LAYER"
 LAYERS = ("omp", "tbb", "workqueue")
 #: granfrag's choice, best first (measured in benchmarks/bench_threading.py).
 PREFERENCE = ("omp", "tbb", "workqueue")
-#: OpenMP settings granfrag gives when the user has set neither: sleep between regions after a
-#: short spin (libgomp's own default spins 300,000 times, then sleeps).
-OMP_DEFAULTS = {"OMP_WAIT_POLICY": "passive", "GOMP_SPINCOUNT": "3000"}
+#: OpenMP settings granfrag gives when the user has set neither: sleep after about 10 ms of
+#: spinning (libgomp's own count, which it drops to 100 spins where threads outnumber CPUs).
+OMP_DEFAULTS = {"OMP_WAIT_POLICY": "passive", "GOMP_SPINCOUNT": "300000"}
 
 _choice: dict = {}
 

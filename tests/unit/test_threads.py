@@ -62,11 +62,11 @@ def test_override_by_environment():
 
 @pytest.mark.skipif(not threads.available("omp"), reason="no OpenMP layer")
 @pytest.mark.parametrize("user, expected", [
-    ({}, {"omp_wait_policy": "passive", "gomp_spincount": "3000"}),
+    ({}, {"omp_wait_policy": "passive", "gomp_spincount": "300000"}),
     ({"OMP_WAIT_POLICY": "active"}, {"omp_wait_policy": "active", "gomp_spincount": None}),
     ({"GOMP_SPINCOUNT": "0"}, {"omp_wait_policy": None, "gomp_spincount": "0"})])
 def test_openmp_defaults_only_where_the_user_set_neither(user, expected):
-    """Passive waiting after a 3000-spin wait is granfrag's default; a user's own OpenMP wait
+    """Passive waiting after a 300,000-spin wait is granfrag's default; a user's own OpenMP wait
     setting (either variable) is kept as it is, without the other added to it."""
     res = _probe(GRANFRAG_THREADING_LAYER="omp", **user)
     assert res.returncode == 0, res.stderr
