@@ -36,7 +36,7 @@ LAYERS = ("omp", "tbb", "workqueue")
 #: granfrag's choice, best first (measured in benchmarks/bench_threading.py).
 PREFERENCE = ("omp", "tbb", "workqueue")
 #: OpenMP settings granfrag gives when the user has set neither: sleep after about 10 ms of
-#: spinning (libgomp's own count, which it drops to 100 spins where threads outnumber CPUs).
+#: spinning (the count libgomp itself spins when no wait policy is set).
 OMP_DEFAULTS = {"OMP_WAIT_POLICY": "passive", "GOMP_SPINCOUNT": "300000"}
 
 _choice: dict = {}
