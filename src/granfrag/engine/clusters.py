@@ -212,7 +212,7 @@ class Clusters:
 
     def kernel_args(self):
         """The layout as :func:`.forces.bond_forces` takes it, :data:`LANES` last (the kernel
-        takes the lane count at run time: see ``forces._add_lanes``)."""
+        takes the lane count at run time: see ``forces._add_element_lanes``)."""
         return (self.element_start, self.element_index, self.bond_start, self.phase_start,
                 self.item_start, self.item_order, LANES)
 

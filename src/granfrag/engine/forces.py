@@ -24,7 +24,7 @@ from ..physics.tangent import rotate_into_plane, turn_about_normal
 from .clusters import LANES
 from .state import WALL_PLANE
 
-if LANES != 8:  # _move_lanes and _add_lanes are written out for eight lanes
+if LANES != 8:  # _move_lanes is written out for eight lanes
     raise ImportError(f"clusters.LANES = {LANES}: the lane kernels are written for 8")
 
 
@@ -271,7 +271,7 @@ def _move_lanes(dst, d, src, s):
     first), at unsigned offsets: with no negative-index wraparound per index the eight addresses
     are visibly consecutive, and LLVM's code generator merges the moves into 4-double ones.
     (Numba runs LLVM without its SLP vectoriser unless NUMBA_SLP_VECTORIZE=1, so straight-line
-    arithmetic on the lanes is never packed: see :func:`_add_lanes`.)"""
+    arithmetic on the lanes is never packed: see :func:`_add_element_lanes`.)"""
     d = np.uint64(d)
     s = np.uint64(s)
     a0, a1, a2, a3, a4, a5, a6, a7 = (src[s], src[s + _U1], src[s + _U2], src[s + _U3],
@@ -281,17 +281,30 @@ def _move_lanes(dst, d, src, s):
 
 
 @njit(cache=True, inline="always")
-def _add_lanes(dst, d, src, s, sign, lane_count):
-    """dst[d:d + n] += sign src[s:s + n], n = ``lane_count`` (sign = +-1: the same bits as adding
-    or subtracting), as a loop that LLVM's loop vectoriser packs.  ``lane_count`` is LANES, but
-    known only at run time: a loop this small with a known eight iterations is unrolled before
-    the vectoriser sees it, and its unrolled adds would stay scalar (no SLP vectoriser, see
-    :func:`_move_lanes`; 1.1 times faster bond pass, benchmarks/README.md section 6c)."""
-    d = np.uint64(d)
-    s = np.uint64(s)
+def _add_element_lanes(FT, o, P, sign, torque, lane_count):
+    """One element's six sums for one template bond in all lanes: FT rows 0-2 from offset ``o``
+    += sign times P's force rows, FT rows 3-5 += P's torque rows from offset ``torque`` (sign =
+    +-1: the same bits as adding or subtracting; rows of LANES values, see above).
+
+    One loop, which LLVM's loop vectoriser packs, for the six rows: each loop at run-time offsets
+    into two arrays needs its own run-time check that they do not overlap, and an element's rows
+    lie at fixed distances from one base, so six rows in one loop take one check where a loop a
+    row took six (the bond pass 1.10-1.22 times faster with the element loops below,
+    benchmarks/README.md section 6f).  ``lane_count`` is LANES, but known only at run time: a
+    loop this small with a known eight iterations is unrolled before the vectoriser sees it,
+    and its unrolled adds would stay scalar (no SLP vectoriser, see :func:`_move_lanes`;
+    section 6c)."""
+    o = np.uint64(o)
+    tq = np.uint64(torque)
+    fo = np.uint64(_FORCE * LANES)
     for g in range(lane_count):
         u = np.uint64(g)
-        dst[d + u] += sign * src[s + u]
+        FT[o + u] += sign * P[fo + u]
+        FT[o + _R1 + u] += sign * P[fo + _R1 + u]
+        FT[o + _R2 + u] += sign * P[fo + _R2 + u]
+        FT[o + _R3 + u] += P[tq + u]
+        FT[o + _R4 + u] += P[tq + _R1 + u]
+        FT[o + _R5 + u] += P[tq + _R2 + u]
 
 
 @njit(cache=True, inline="always")
@@ -413,7 +426,7 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
     bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
     of one template are one work item, computed in vector lanes (:func:`_lane_springs`; see
     :mod:`.clusters`; ``lane_count`` must be :data:`LANES`, passed at run time for
-    :func:`_add_lanes` and :func:`_lane_springs`).  Returns the number of bonds broken in this call.
+    :func:`_add_element_lanes` and :func:`_lane_springs`).  Returns the number of bonds broken in this call.
     (Loop bodies are inlined: numba reference-counts every array handed to a non-inlined call,
     which would cost more than the bond itself.  Arrays come one by one, never unpacked from a
     tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside a prange
@@ -446,13 +459,15 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                 c = kind[first]
                 kn = constants[c, 0]
                 ks = constants[c, 1]
-                # the lane item's element block and its force sums (rows above), filled element by
-                # element, each element's eight lanes side by side
+                # the lane item's element block and its force sums (rows above), each element's
+                # eight lanes side by side; filled and written back lane by lane, so that the
+                # reads and writes run through each cluster's rows in order (at a million
+                # elements, from memory: benchmarks/README.md section 6f)
                 E = np.empty(_ELEMENT_ROWS * n_el * LANES)
                 FT = np.zeros(_FORCE_ROWS * n_el * LANES)
                 P = np.empty(_ROWS * LANES)
-                for a in range(n_el):
-                    for g in range(LANES):
+                for g in range(LANES):
+                    for a in range(n_el):
                         el = np.uint64(element_index[element_start[u0 + g]] + a)
                         for r in range(3):
                             E[np.uint64((a * _ELEMENT_ROWS + r) * LANES + g)] = x[el, r]
@@ -504,18 +519,12 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                                 shear[b, r] = P[(_NEW_SHEAR + r) * LANES + g]
                                 force[b, r] = P[(_FORCE + r) * LANES + g]
                     # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
-                    for r in range(3):
-                        _add_lanes(FT, (ia * _FORCE_ROWS + r) * LANES, P, (_FORCE + r) * LANES,
-                                   -1.0, lane_count)
-                        _add_lanes(FT, (ia * _FORCE_ROWS + 3 + r) * LANES, P,
-                                   (_TORQUE_I + r) * LANES, 1.0, lane_count)
-                    for r in range(3):
-                        _add_lanes(FT, (ib * _FORCE_ROWS + r) * LANES, P, (_FORCE + r) * LANES,
-                                   1.0, lane_count)
-                        _add_lanes(FT, (ib * _FORCE_ROWS + 3 + r) * LANES, P,
-                                   (_TORQUE_J + r) * LANES, 1.0, lane_count)
-                for a in range(n_el):
-                    for g in range(LANES):
+                    _add_element_lanes(FT, ia * _FORCE_ROWS * LANES, P, -1.0, _TORQUE_I * LANES,
+                                       lane_count)
+                    _add_element_lanes(FT, ib * _FORCE_ROWS * LANES, P, 1.0, _TORQUE_J * LANES,
+                                       lane_count)
+                for g in range(LANES):
+                    for a in range(n_el):
                         el = np.uint64(element_index[element_start[u0 + g]] + a)
                         for r in range(3):
                             f[el, r] = FT[np.uint64((a * _FORCE_ROWS + r) * LANES + g)]

@@ -12,11 +12,12 @@ writes beside it (see :mod:`granfrag.physics.contact` for why).  Many steps run 
 compiled call; it returns to Python only when the neighbour list must be rebuilt or the chunk is
 done.
 
-Every parallel kernel is a region whose fork-join costs a thread wake-up where idle threads sleep
-(OMP_WAIT_POLICY=passive, see granfrag.threads: about 75 us a region on the 2-core test VM), so a
-step runs two regions, not four: the bond pass takes the unbonded contact pairs along, and within
-a compiled chunk the gather of one step makes the kick and drift of the next (forces.gather with
-``drift``).  Element by element and pair by pair the operations are the same, so are the bits.
+Every parallel kernel is a region whose fork-join costs a thread wake-up where idle threads have
+gone to sleep (OMP_WAIT_POLICY=passive after a spin of about 10 ms, see granfrag.threads; a wake-up
+took about 75 us on one 2-core test VM and far more on another), so a step runs two regions, not
+four: the bond pass takes the unbonded contact pairs along, and within a compiled chunk the
+gather of one step makes the kick and drift of the next (forces.gather with ``drift``).  Element
+by element and pair by pair the operations are the same, so are the bits.
 """
 from __future__ import annotations
 
