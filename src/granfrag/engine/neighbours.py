@@ -21,6 +21,11 @@ from numba import njit, prange
 #: r_i + r_j + skin; more costs a second pass, never a wrong list).
 ROW_CAPACITY = 32
 
+#: Elements a task of the search takes in turn, and the candidates within reach of one element
+#: that it collects before checking their bonds (more are tested again one by one).
+_CHUNK = 4096
+_NEAR = 128
+
 
 @dataclass
 class PairList:
@@ -109,8 +114,8 @@ def _cell_of(x, lo, dims, size):
 
 @njit(cache=True)
 def _bin(x, lo, dims, size):
-    """Counting sort of the elements by cell: (CSR start of each cell, members in cell order); the
-    members of a cell stay in index order."""
+    """Counting sort of the elements by cell: (CSR start of each cell, members in cell order, the
+    cell of each element); the members of a cell stay in index order."""
     n = x.shape[0]
     cell = _cell_of(x, lo, dims, size)
     n_cells = dims[0] * dims[1] * dims[2]
@@ -124,105 +129,133 @@ def _bin(x, lo, dims, size):
     for k in range(n):  # serial: members of a cell stay in index order
         members[fill[cell[k]]] = k
         fill[cell[k]] += 1
-    return start, members
+    return start, members, cell
+
+
+@njit(cache=True, inline="always")
+def _run(run, p, cx, cy, cz, nx, ny, nz, start):
+    """Run ``run`` (0-4) of the forward stencil of the element at cell-sorted position p in cell
+    (cx, cy, cz), as the sorted positions [q0, q1) (empty past the grid's edge): 0, the rest of
+    its cell and cell x + 1 of its row; 1, cells x - 1 to x + 1 of row y + 1 of its layer; 2-4,
+    those of rows y - 1, y, y + 1 of layer z + 1."""
+    a0 = max(cx - 1, 0)
+    a1 = min(cx + 1, nx - 1)
+    if run == 0:
+        return p + 1, start[(cz * ny + cy) * nx + a1 + 1]
+    y = cy + 1 if run == 1 else cy + run - 3
+    z = cz if run == 1 else cz + 1
+    if z >= nz or y < 0 or y >= ny:
+        return 0, 0
+    base = (z * ny + y) * nx
+    return start[base + a0], start[base + a1 + 1]
+
+
+@njit(cache=True, inline="always")
+def _bonded(i, j, bond_start, bond_other):
+    """Whether j is among the bonded partners of i."""
+    for s in range(bond_start[i], bond_start[i + 1]):
+        if bond_other[s] == j:
+            return True
+    return False
 
 
 @njit(cache=True, parallel=True)
-def _forward_rows(x, radius, skin, dims, start, members, bond_start, bond_other, capacity):
-    """One pass of the cell search over each pair once: the element at cell-sorted position p
+def _forward_rows(x, radius, skin, dims, start, members, cell, bond_start, bond_other, capacity):
+    """One pass of the cell search over each pair once: element i, at cell-sorted position p,
     against the later positions q > p in its own cell and its 13 forward neighbour cells (those of
     larger cell index: the rest of its x-row, the next y-row, the three y-rows of the next
-    z-layer), five contiguous runs of the sorted positions.  Returns (counts, buffer): row p holds
-    the partners j of element ``members[p]`` closer than r_i + r_j + skin and not bonded to it; a
-    row whose count exceeds ``capacity`` was counted in full but not stored (the caller retries).
+    z-layer), five contiguous runs of the sorted positions (:func:`_run`).  Returns (counts,
+    buffer): row i holds the partners j of element i closer than r_i + r_j + skin and not bonded
+    to it; a row whose count exceeds ``capacity`` was counted in full but not stored (the caller
+    retries).
 
-    Positions and radii are first copied in cell order, so the scan reads memory in sequence; each
-    candidate pair is tested once, not from both sides (half the distance tests of a full
-    27-cell stencil), and no j > i test is needed."""
+    Positions and radii are first copied in cell order, so that a cell's run is contiguous;
+    each candidate pair is tested once, not from both sides (half the distance tests of a full
+    27-cell stencil), and no j > i test is needed.  The elements are taken in index order, which
+    reads each one's bonded partners in the order they lie in memory (in cell order they were
+    read at random), while the elements of a cluster, consecutive, read nearby cells.  The
+    candidates within reach, about a third, are first collected without a branch, then their
+    bonds checked (1.2 times faster at a million elements; benchmarks/README.md section 6f)."""
     n = x.shape[0]
     xs = np.empty((n, 4))
+    position = np.empty(n, dtype=np.int64)
     for q in prange(n):
         k = members[q]
         xs[q, 0] = x[k, 0]
         xs[q, 1] = x[k, 1]
         xs[q, 2] = x[k, 2]
         xs[q, 3] = radius[k]
+        position[k] = q
     counts = np.zeros(n, dtype=np.int64)
     rows = np.empty((n, capacity), dtype=np.int64)
     nx = dims[0]
     ny = dims[1]
     nz = dims[2]
-    for c in prange(nx * ny * nz):
-        if start[c] == start[c + 1]:
-            continue
-        cx = c % nx
-        cy = (c // nx) % ny
-        cz = c // (nx * ny)
-        a0 = max(cx - 1, 0)
-        a1 = min(cx + 1, nx - 1)
-        for p in range(start[c], start[c + 1]):
-            i = members[p]
+    for chunk in prange((n + _CHUNK - 1) // _CHUNK):
+        near = np.empty(_NEAR, dtype=np.int64)  # sorted positions within reach of element i
+        for i in range(chunk * _CHUNK, min((chunk + 1) * _CHUNK, n)):
+            p = position[i]
+            c = cell[i]
+            cx = c % nx
+            cy = (c // nx) % ny
+            cz = c // (nx * ny)
             x0 = xs[p, 0]
             y0 = xs[p, 1]
             z0 = xs[p, 2]
             reach = xs[p, 3] + skin
-            m = 0
+            found = 0
             for run in range(5):
-                if run == 0:  # the rest of this cell, then cell x + 1 of this row
-                    q0 = p + 1
-                    q1 = start[(cz * ny + cy) * nx + a1 + 1]
-                elif run == 1:  # row y + 1 of this layer
-                    if cy + 1 >= ny:
-                        continue
-                    base = (cz * ny + cy + 1) * nx
-                    q0 = start[base + a0]
-                    q1 = start[base + a1 + 1]
-                else:  # rows y - 1, y, y + 1 of layer z + 1
-                    y = cy + run - 3
-                    if cz + 1 >= nz or y < 0 or y >= ny:
-                        continue
-                    base = ((cz + 1) * ny + y) * nx
-                    q0 = start[base + a0]
-                    q1 = start[base + a1 + 1]
+                q0, q1 = _run(run, p, cx, cy, cz, nx, ny, nz, start)
                 for q in range(q0, q1):
                     rx = xs[q, 0] - x0
                     ry = xs[q, 1] - y0
                     rz = xs[q, 2] - z0
                     cut = reach + xs[q, 3]
-                    if rx * rx + ry * ry + rz * rz < cut * cut:
-                        j = members[q]
-                        bonded = False
-                        for s in range(bond_start[i], bond_start[i + 1]):
-                            if bond_other[s] == j:
-                                bonded = True
-                                break
-                        if bonded:
-                            continue
+                    near[min(found, _NEAR - 1)] = q
+                    found += rx * rx + ry * ry + rz * rz < cut * cut
+            m = 0
+            if found < _NEAR:
+                for e in range(found):
+                    j = members[near[e]]
+                    if not _bonded(i, j, bond_start, bond_other):
                         if m < capacity:
-                            rows[p, m] = j
+                            rows[i, m] = j
                         m += 1
-            counts[p] = m
+            else:  # more within reach than ``near`` holds (a huge skin): test them again
+                for run in range(5):
+                    q0, q1 = _run(run, p, cx, cy, cz, nx, ny, nz, start)
+                    for q in range(q0, q1):
+                        rx = xs[q, 0] - x0
+                        ry = xs[q, 1] - y0
+                        rz = xs[q, 2] - z0
+                        cut = reach + xs[q, 3]
+                        if rx * rx + ry * ry + rz * rz < cut * cut:
+                            j = members[q]
+                            if not _bonded(i, j, bond_start, bond_other):
+                                if m < capacity:
+                                    rows[i, m] = j
+                                m += 1
+            counts[i] = m
     return counts, rows
 
 
 @njit(cache=True)
-def _to_csr(n, counts, rows, members):
-    """The pairs found per sorted position as (min, max) element index in CSR, sorted by (i, j):
-    a counting sort by i, then an insertion sort of each (short) row.  O(n + pairs)."""
+def _to_csr(n, counts, rows):
+    """The pairs found per element (row a: its partners b) as (min, max) element index in CSR,
+    sorted by (i, j): a counting sort by i, then an insertion sort of each (short) row.
+    O(n + pairs)."""
     row_start = np.zeros(n + 1, dtype=np.int64)
-    for p in range(n):
-        a = members[p]
-        for s in range(counts[p]):
-            row_start[min(a, rows[p, s]) + 1] += 1
+    for a in range(n):
+        for s in range(counts[a]):
+            row_start[min(a, rows[a, s]) + 1] += 1
     for e in range(n):
         row_start[e + 1] += row_start[e]
     pair_i = np.empty(row_start[n], dtype=np.int64)
     pair_j = np.empty(row_start[n], dtype=np.int64)
     fill = row_start[:-1].copy()
-    for p in range(n):
-        a = members[p]
-        for s in range(counts[p]):
-            b = rows[p, s]
+    for a in range(n):
+        for s in range(counts[a]):
+            b = rows[a, s]
             i = min(a, b)
             pair_i[fill[i]] = i
             pair_j[fill[i]] = max(a, b)
@@ -310,15 +343,15 @@ def pairs_within(x: np.ndarray, radius: np.ndarray, skin: float, bond_start=None
         bond_start, bond_other = np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
     cell_size = 2.0 * radius.max() + skin
     lo, dims, size = _cell_grid(x, cell_size, max(8 * n, 64))
-    start, members = _bin(x, lo, dims, size)
+    start, members, cell = _bin(x, lo, dims, size)
     capacity = ROW_CAPACITY
     while True:
-        counts, rows = _forward_rows(x, radius, skin, dims, start, members, bond_start,
+        counts, rows = _forward_rows(x, radius, skin, dims, start, members, cell, bond_start,
                                      bond_other, capacity)
         if counts.max() <= capacity:
             break
         capacity = int(counts.max())  # unequal radii or a huge skin: one more pass
-    pair_i, pair_j, row_start = _to_csr(n, counts, rows, members)
+    pair_i, pair_j, row_start = _to_csr(n, counts, rows)
     return pair_i, pair_j, row_start
 
 
