@@ -151,12 +151,26 @@ def _run(run, p, cx, cy, cz, nx, ny, nz, start):
 
 
 @njit(cache=True, inline="always")
-def _bonded(i, j, bond_start, bond_other):
-    """Whether j is among the bonded partners of i."""
+def _within(xs, q, x0, y0, z0, reach):
+    """Whether the element at sorted position q (row of ``xs``: x, y, z, radius) is closer to
+    (x0, y0, z0) than ``reach`` (r_i + skin [m]) plus its radius."""
+    rx = xs[q, 0] - x0
+    ry = xs[q, 1] - y0
+    rz = xs[q, 2] - z0
+    cut = reach + xs[q, 3]
+    return rx * rx + ry * ry + rz * rz < cut * cut
+
+
+@njit(cache=True, inline="always")
+def _add_unbonded(rows, i, j, m, capacity, bond_start, bond_other):
+    """The count m of row i's partners after j: j is stored (where the row has room) and
+    counted unless it is among the bonded partners of i."""
     for s in range(bond_start[i], bond_start[i + 1]):
         if bond_other[s] == j:
-            return True
-    return False
+            return m
+    if m < capacity:
+        rows[i, m] = j
+    return m + 1
 
 
 @njit(cache=True, parallel=True)
@@ -175,7 +189,9 @@ def _forward_rows(x, radius, skin, dims, start, members, cell, bond_start, bond_
     reads each one's bonded partners in the order they lie in memory (in cell order they were
     read at random), while the elements of a cluster, consecutive, read nearby cells.  The
     candidates within reach, about a third, are first collected without a branch, then their
-    bonds checked (1.2 times faster at a million elements; benchmarks/README.md section 6f)."""
+    bonds checked (with the index order, 1.3 times faster at a million elements and 1.2 on the
+    paper's bed; benchmarks/README.md section 6f).  Tasks of ``_CHUNK`` elements run in
+    parallel, each with its own collection buffer."""
     n = x.shape[0]
     xs = np.empty((n, 4))
     position = np.empty(n, dtype=np.int64)
@@ -207,34 +223,20 @@ def _forward_rows(x, radius, skin, dims, start, members, cell, bond_start, bond_
             for run in range(5):
                 q0, q1 = _run(run, p, cx, cy, cz, nx, ny, nz, start)
                 for q in range(q0, q1):
-                    rx = xs[q, 0] - x0
-                    ry = xs[q, 1] - y0
-                    rz = xs[q, 2] - z0
-                    cut = reach + xs[q, 3]
                     near[min(found, _NEAR - 1)] = q
-                    found += rx * rx + ry * ry + rz * rz < cut * cut
+                    found += _within(xs, q, x0, y0, z0, reach)
             m = 0
             if found < _NEAR:
                 for e in range(found):
-                    j = members[near[e]]
-                    if not _bonded(i, j, bond_start, bond_other):
-                        if m < capacity:
-                            rows[i, m] = j
-                        m += 1
+                    m = _add_unbonded(rows, i, members[near[e]], m, capacity, bond_start,
+                                      bond_other)
             else:  # more within reach than ``near`` holds (a huge skin): test them again
                 for run in range(5):
                     q0, q1 = _run(run, p, cx, cy, cz, nx, ny, nz, start)
                     for q in range(q0, q1):
-                        rx = xs[q, 0] - x0
-                        ry = xs[q, 1] - y0
-                        rz = xs[q, 2] - z0
-                        cut = reach + xs[q, 3]
-                        if rx * rx + ry * ry + rz * rz < cut * cut:
-                            j = members[q]
-                            if not _bonded(i, j, bond_start, bond_other):
-                                if m < capacity:
-                                    rows[i, m] = j
-                                m += 1
+                        if _within(xs, q, x0, y0, z0, reach):
+                            m = _add_unbonded(rows, i, members[q], m, capacity, bond_start,
+                                              bond_other)
             counts[i] = m
     return counts, rows
 
