@@ -72,8 +72,8 @@ def test_a_checkpoint_from_before_lanes_loads_and_runs_without_them(tmp_path):
 
 
 def test_the_bond_pass_refuses_a_lane_count_other_than_lanes():
-    # the lane count reaches the kernel at run time (forces._add_element_lanes): a wrong one would add
-    # too few or too many lanes, so the kernel refuses it before any work
+    # the lane count reaches the kernel at run time (forces._add_element_lanes): a wrong one
+    # would add too few or too many lanes, so the kernel refuses it before any work
     import pytest
 
     from granfrag.engine import forces

@@ -71,3 +71,37 @@ def test_forward_cell_search_matches_brute_force_on_degenerate_grids(shape):
     assert len(listed) > 100
     order = np.lexsort((pairs.j, pairs.i))
     np.testing.assert_array_equal(order, np.arange(pairs.count))
+
+
+def test_search_matches_brute_force_past_its_collection_buffer_and_across_tasks():
+    """With a skin of ten radii, elements have more partners within reach in their forward cells
+    than the search collects before checking bonds (``_NEAR``): they are tested again one by one.
+    Over several tasks of ``_CHUNK`` elements the list is still the brute-force set, bonded
+    pairs left out."""
+    from granfrag.engine import neighbours
+
+    rng = np.random.default_rng(11)
+    n = 3 * neighbours._CHUNK + 17
+    x = rng.uniform(-0.021, 0.021, size=(n, 3))
+    radius = np.full(n, 0.001)
+    skin = 0.01
+    bi, bj, bonded = _random_bonds(rng, n, 2000)
+    pairs = build_pair_list(x, radius, skin, bond_partners(n, bi, bj))
+    listed = set(zip(pairs.i.tolist(), pairs.j.tolist()))
+    within = set()
+    for lo in range(0, n, 512):  # the brute-force set in blocks of rows (memory)
+        d = np.linalg.norm(x[lo:lo + 512, None] - x[None], axis=2)
+        i, j = np.nonzero(d < 2 * 0.001 + skin)
+        i = i + lo
+        within.update((a, b) for a, b in zip(i.tolist(), j.tolist()) if a < b)
+    assert listed == within - bonded
+    assert len(bonded & within) > 100  # bonds within reach were left out
+    # partners within reach that each element meets in its forward cells (bonded ones included):
+    # those with a later position in cell order; some elements must exceed the buffer
+    lo_corner, dims, size = neighbours._cell_grid(x, 2 * 0.001 + skin, max(8 * n, 64))
+    _, members, _ = neighbours._bin(x, lo_corner, dims, size)
+    position = np.empty(n, dtype=np.int64)
+    position[members] = np.arange(n)
+    a, b = np.array(sorted(within)).T
+    first = np.where(position[a] < position[b], a, b)
+    assert np.bincount(first, minlength=n).max() >= neighbours._NEAR

@@ -289,8 +289,9 @@ def _add_element_lanes(FT, o, P, sign, torque, lane_count):
     One loop, which LLVM's loop vectoriser packs, for the six rows: each loop at run-time offsets
     into two arrays needs its own run-time check that they do not overlap, and an element's rows
     lie at fixed distances from one base, so six rows in one loop take one check where a loop a
-    row took six (the bond pass 1.10-1.22 times faster with the element loops below,
-    benchmarks/README.md section 6f).  ``lane_count`` is LANES, but known only at run time: a
+    row took six (with the element loops below, the bond pass 1.06-1.33 times faster
+    in-process on the paper's bed and 1.10-1.23 at a million elements, benchmarks/README.md
+    section 6f).  ``lane_count`` is LANES, but known only at run time: a
     loop this small with a known eight iterations is unrolled before the vectoriser sees it,
     and its unrolled adds would stay scalar (no SLP vectoriser, see :func:`_move_lanes`;
     section 6c)."""
@@ -426,7 +427,8 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
     bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
     of one template are one work item, computed in vector lanes (:func:`_lane_springs`; see
     :mod:`.clusters`; ``lane_count`` must be :data:`LANES`, passed at run time for
-    :func:`_add_element_lanes` and :func:`_lane_springs`).  Returns the number of bonds broken in this call.
+    :func:`_add_element_lanes` and :func:`_lane_springs`).  Returns the number of bonds broken in
+    this call.
     (Loop bodies are inlined: numba reference-counts every array handed to a non-inlined call,
     which would cost more than the bond itself.  Arrays come one by one, never unpacked from a
     tuple: numba 0.68 can drop writes to a 1-D array unpacked from a tuple inside a prange

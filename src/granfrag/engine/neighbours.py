@@ -21,9 +21,10 @@ from numba import njit, prange
 #: r_i + r_j + skin; more costs a second pass, never a wrong list).
 ROW_CAPACITY = 32
 
-#: Elements a task of the search takes in turn, and the candidates within reach of one element
-#: that it collects before checking their bonds (more are tested again one by one).
-_CHUNK = 4096
+#: Elements a task of the search takes in turn (tasks run in parallel), and the size of the
+#: buffer that collects an element's candidates within reach before their bonds are checked:
+#: up to _NEAR - 1 are taken from it, more are tested again one by one.
+_CHUNK = 1024
 _NEAR = 128
 
 
@@ -191,7 +192,7 @@ def _forward_rows(x, radius, skin, dims, start, members, cell, bond_start, bond_
     candidates within reach, about a third, are first collected without a branch, then their
     bonds checked (with the index order, 1.3 times faster at a million elements and 1.2 on the
     paper's bed; benchmarks/README.md section 6f).  Tasks of ``_CHUNK`` elements run in
-    parallel, each with its own collection buffer."""
+    parallel, each thread with its own collection buffer."""
     n = x.shape[0]
     xs = np.empty((n, 4))
     position = np.empty(n, dtype=np.int64)
