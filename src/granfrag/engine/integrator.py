@@ -121,8 +121,12 @@ def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston
     normal [N], net force on the piston [N]] (its third entry is the load's work, see _move_walls).
     """
     x = elements[0]
+    # False, typed as a run-time bool: a literal False would compile _evaluate_forces and its
+    # parallel kernels a second time, for the type Literal[bool](False) (benchmarks/README.md
+    # section 6g)
+    no_drift = x.shape[0] < 0
     broken, _ = _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston,
-                                 piston_io, gravity, local_damping, contact, False, x, skin)
+                                 piston_io, gravity, local_damping, contact, no_drift, x, skin)
     return broken
 
 
