@@ -168,9 +168,9 @@ def test_a_killed_worker_has_its_run_retried(tmp_path):
 
 def test_ctrl_c_leaves_a_consistent_table_and_the_rerun_completes(tmp_path):
     """SIGINT to `granfrag sweep` once a row is written: exit status 130, study.csv parses and
-    holds only ended runs; the same command then runs the rest.  The runs are ten times the
-    base's length, the piston stopped after the base's 0.4 ms: with the kernels cached, the
-    base's runs take 0.1 s each, and all six could end before the signal is handled."""
+    holds only ended runs; the same command then runs the rest.  Each run lasts ten times the
+    base's 0.4 ms, its piston stopping after those 0.4 ms: with the kernels cached the base's
+    runs take 0.1 s each, and all six could end before the signal is handled."""
     longer = BASE.replace("duration = 4e-4", "duration = 4e-3").replace(
         "table = [[0.0, 12.0]]", "table = [[0.0, 12.0], [4e-4, 12.0], [4.5e-4, 0.0]]")
     assert "duration = 4e-3" in longer and "[4.5e-4, 0.0]]" in longer
