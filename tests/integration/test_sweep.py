@@ -168,17 +168,15 @@ def test_a_killed_worker_has_its_run_retried(tmp_path):
 
 def test_ctrl_c_leaves_a_consistent_table_and_the_rerun_completes(tmp_path):
     """SIGINT to `granfrag sweep` once a row is written: exit status 130, study.csv parses and
-    holds only ended runs; the same command then runs the rest.  Each run lasts ten times the
-    base's 0.4 ms, its piston stopping after those 0.4 ms: with the kernels cached the base's
-    runs take 0.1 s each, and all six could end before the signal is handled."""
-    longer = BASE.replace("duration = 4e-4", "duration = 4e-3").replace(
-        "table = [[0.0, 12.0]]", "table = [[0.0, 12.0], [4e-4, 12.0], [4.5e-4, 0.0]]")
-    assert "duration = 4e-3" in longer and "[4.5e-4, 0.0]]" in longer
-    (tmp_path / "base.toml").write_text(longer)
+    holds only ended runs; the same command then runs the rest."""
+    (tmp_path / "base.toml").write_text(BASE)
     (tmp_path / "s.toml").write_text(STUDY.replace("seeds = 2", "seeds = 3"))
     cmd = [sys.executable, "-m", "granfrag.cli", "sweep", str(tmp_path / "s.toml"), "-o",
            str(tmp_path / "out"), "--workers", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # a shell starts a background job with SIGINT ignored (`make test &`), and a Python started
+    # so would ignore the signal too: the sweep gets the default disposition back
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     table = tmp_path / "out" / "study.csv"
     deadline = time.time() + 180
     while time.time() < deadline and not (table.is_file() and len(read_table(table)[1]) >= 1):
