@@ -334,6 +334,7 @@ def sweep(file: Path = typer.Argument(..., metavar="STUDY", help="study TOML fil
     Rerunning the same command skips the runs already in study.csv (but those lost or in error);
     Ctrl-C stops with the table
     holding exactly the runs ended so far (exit status 130)."""
+    from .io.signals import interrupt_on_sigint
     from .studies import StudyError, run_study
 
     console, err = _console(), _console(stderr=True)
@@ -356,8 +357,10 @@ def sweep(file: Path = typer.Argument(..., metavar="STUDY", help="study TOML fil
                       markup=False, highlight=False)
 
     try:
-        outcome = run_study(file, output, scheduler=scheduler, workers=workers, threads=threads,
-                            retry_failed=retry_failed, on_start=started, on_row=ended)
+        with interrupt_on_sigint():  # Ctrl-C stops it even started with & from a script
+            outcome = run_study(file, output, scheduler=scheduler, workers=workers,
+                                threads=threads, retry_failed=retry_failed, on_start=started,
+                                on_row=ended)
     except StudyError as exc:
         err.print(str(exc), markup=False, highlight=False)
         raise typer.Exit(EXIT_SCENARIO)

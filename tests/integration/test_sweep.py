@@ -168,15 +168,14 @@ def test_a_killed_worker_has_its_run_retried(tmp_path):
 
 def test_ctrl_c_leaves_a_consistent_table_and_the_rerun_completes(tmp_path):
     """SIGINT to `granfrag sweep` once a row is written: exit status 130, study.csv parses and
-    holds only ended runs; the same command then runs the rest."""
+    holds only ended runs; the same command then runs the rest.  The sweep is started with SIGINT
+    ignored, as a shell starts a job with ``&`` from a script: it must still stop on it."""
     (tmp_path / "base.toml").write_text(BASE)
     (tmp_path / "s.toml").write_text(STUDY.replace("seeds = 2", "seeds = 3"))
     cmd = [sys.executable, "-m", "granfrag.cli", "sweep", str(tmp_path / "s.toml"), "-o",
            str(tmp_path / "out"), "--workers", "1"]
-    # a shell starts a background job with SIGINT ignored (`make test &`), and a Python started
-    # so would ignore the signal too: the sweep gets the default disposition back
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     table = tmp_path / "out" / "study.csv"
     deadline = time.time() + 180
     while time.time() < deadline and not (table.is_file() and len(read_table(table)[1]) >= 1):

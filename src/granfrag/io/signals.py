@@ -6,7 +6,8 @@ closes its outputs and says "interrupted" (SIGINT) or "terminated" (SIGTERM).  A
 stops at once (KeyboardInterrupt), which the atomic writers survive.  The handlers are installed
 even where the signal was ignored, as it is for a job started in the background from a script
 (``granfrag run ... &``), and only in the main thread (a run in a worker thread keeps Python's
-own handling).
+own handling).  :func:`interrupt_on_sigint` gives a command that stops by KeyboardInterrupt
+(``granfrag sweep``) the same reach.
 """
 from __future__ import annotations
 
@@ -74,3 +75,18 @@ def catch_stop_signals(flag: StopFlag | None = None):
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+@contextmanager
+def interrupt_on_sigint():
+    """Inside the block SIGINT raises KeyboardInterrupt (Python's own handler), also where the
+    signal was ignored at start-up, as it is for a job started in the background from a script;
+    in the main thread only."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
