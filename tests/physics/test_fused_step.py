@@ -37,3 +37,22 @@ def test_chunks_of_seven_steps_give_the_bits_of_one_chunk(damping):
     np.testing.assert_array_equal(whole.bonds.shear, cut.bonds.shear)
     np.testing.assert_array_equal(whole.walls.force, cut.walls.force)
     assert whole.time == cut.time
+
+
+def test_the_forces_left_after_a_run_are_the_totals():
+    """Within a chunk the gather that also drifts leaves f and t unstored (the next bond pass
+    overwrites them); the chunk's last step stores them.  So after ``step`` the forces are the
+    totals: bonds and contacts cancel in pairs, and sum f = sum m g + the walls' forces on the
+    elements (the piston pressing, the floor and cylinder holding), to rounding.  Were only the
+    bond sums left, sum f would be about 0 against a weight of 1e-3 N and a piston force of
+    several N."""
+    sim = breaking_bed("velocity", grains=8)
+    sim.serial_below = 0
+    sim.step(7000)
+    assert sim.broken_bond_count > 10
+    el = sim.elements
+    weight = el.mass.sum() * sim.gravity
+    walls = sim.wall_forces().sum(axis=0)
+    assert np.linalg.norm(walls) > 1e3 * np.linalg.norm(weight)  # the piston pushes hard
+    scale = np.abs(sim.forces).sum()
+    np.testing.assert_allclose(sim.forces.sum(axis=0), weight + walls, rtol=0, atol=1e-12 * scale)

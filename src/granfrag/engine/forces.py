@@ -702,7 +702,12 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
     kick and drift need its own force only, so every element goes through the same operations
     as with the two kernels one after the other: the same bits.  (Every row is stored once, at
     the end: LLVM cannot tell the arrays apart, and re-reading a row just stored cost a third of
-    the gather, benchmarks/README.md section 6c.)  Returns max_k |x_k - x_ref_k|^2 [m^2] after
+    the gather, benchmarks/README.md section 6c.)  With ``drift`` the total force and torque are
+    not stored: the next kernel to read f and t is the next step's bond pass, which overwrites
+    them, so f and t hold the total only after a gather without drift (as every compiled call's
+    last step is, integrator.advance); this, and an element's dissipated energy left unread
+    where it adds nothing, take 64 of about 420 bytes an element off the gather's memory
+    traffic (benchmarks/README.md section 6h).  Returns max_k |x_k - x_ref_k|^2 [m^2] after
     that drift (0 without it)."""
     n_walls = kind.shape[0]
     d2max = 0.0
@@ -775,14 +780,15 @@ def gather(x, v, w, vp, wp, f, t, radius, mass, inertia, material, dissipated, p
         if h != 0.0:
             vx, vy, vz, wx, wy, wz = _half_kick(a, c, vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty,
                                                 tz)
-        dissipated[k] += pw * dt
-        _store_row(f, k, fx, fy, fz)
-        _store_row(t, k, tx, ty, tz)
+        if pw != 0.0:  # (adding a zero would change no bit; an undamped bonded element adds none)
+            dissipated[k] += pw * dt
         if drift:
             d2max = max(d2max, _kick_drift_store(k, x, v, w, vp, wp, reference_x, a, c, h, dt,
                                                  vx, vy, vz, wx, wy, wz, fx, fy, fz, tx, ty, tz,
                                                  ax, ay, az, bx, by, bz))
         else:
+            _store_row(f, k, fx, fy, fz)
+            _store_row(t, k, tx, ty, tz)
             _store_row(v, k, vx, vy, vz)
             _store_row(w, k, wx, wy, wz)
             _store_row(vp, k, ax, ay, az)
