@@ -9,7 +9,7 @@ stepping, the order reversed every other round: the cost of each size is compare
 paper's bed's in the same round, so a slow minute slows both.  Reported per size: the state's
 bytes (every array of the simulation's elements, bonds, pairs, walls and clusters) against the
 last-level cache, the cost per element-step [ns] (median and best of the rounds), and the median
-of the round ratios to the smallest bed.
+of the round ratios to the first bed of ``--sizes``.
 
     python benchmarks/bench_scaling.py                         # 24 k to 1 M elements, 2 threads
     python benchmarks/bench_scaling.py --sizes 1 41.4 --rounds 15 --seconds 2
@@ -29,30 +29,35 @@ from bench_step import PAPER_GRAINS, build_bed  # noqa: E402
 
 
 def state_bytes(sim) -> int:
-    """Bytes of every array held by the simulation's elements, bonds, pairs, walls and clusters
-    (the step's working set, within a few per cent: a few of them are read only at a rebuild)."""
+    """Bytes of every array held by the simulation's elements, bonds, pairs, walls and clusters,
+    each buffer counted once (an upper bound on the step's working set: a few of them, such as
+    the break records, are read only when a bond breaks or at a rebuild)."""
     import numpy as np
 
-    total = 0
+    buffers = {}
     for part in (sim.elements, sim.bonds, sim.pairs, sim.walls, sim.clusters):
         for value in vars(part).values():
             if isinstance(value, np.ndarray):
-                total += value.nbytes
-    return total
+                base = value if value.base is None else value.base
+                if isinstance(base, np.ndarray):
+                    buffers[base.__array_interface__["data"][0]] = base.nbytes
+                else:
+                    buffers[value.__array_interface__["data"][0]] = value.nbytes
+    return sum(buffers.values())
 
 
 def last_level_cache_bytes() -> int | None:
     """Size of the largest cache of CPU 0 [bytes] as Linux reports it, None where it does not."""
     base = "/sys/devices/system/cpu/cpu0/cache"
+    scale = {"K": 1024, "M": 1024 ** 2, "G": 1024 ** 3}
     sizes = []
     try:
         for entry in os.listdir(base):
             if entry.startswith("index"):
                 with open(os.path.join(base, entry, "size")) as fh:
                     text = fh.read().strip()
-                scale = {"K": 1024, "M": 1024 ** 2}.get(text[-1], 1)
-                sizes.append(int(text.rstrip("KM")) * scale)
-    except OSError:
+                sizes.append(int(text.rstrip("KMG")) * scale.get(text[-1:], 1))
+    except (OSError, ValueError):
         return None
     return max(sizes) if sizes else None
 

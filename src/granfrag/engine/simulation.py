@@ -310,12 +310,14 @@ class Simulation:
     # --- read-back ------------------------------------------------------------------------------
     @property
     def forces(self) -> np.ndarray:
-        """(n, 3) total force on each element [N] at the last evaluation."""
+        """(n, 3) total force on each element [N] at the last evaluation, once :meth:`step` has
+        returned (a step that an error stopped between its drift and its forces leaves the bond
+        forces only: see :func:`~.forces.gather`)."""
         return self.elements.f
 
     @property
     def torques(self) -> np.ndarray:
-        """(n, 3) total torque on each element [N m] at the last evaluation."""
+        """(n, 3) total torque on each element [N m] at the last evaluation (as :attr:`forces`)."""
         return self.elements.t
 
     def contact_forces(self):
