@@ -49,12 +49,25 @@ class StopFlag:
 
 
 @contextmanager
+def _handled(handler, signals):
+    """Inside the block ``handler`` handles each of ``signals``, also where a signal was ignored
+    at start-up; the previous handlers come back after it.  In the main thread only (Python
+    allows handlers nowhere else): elsewhere the block runs with the handling as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, handler) for s in signals}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+@contextmanager
 def catch_stop_signals(flag: StopFlag | None = None):
     """Handle SIGINT and SIGTERM by setting ``flag`` (module docstring); yields the flag."""
     flag = flag or StopFlag()
-    if threading.current_thread() is not threading.main_thread():
-        yield flag
-        return
 
     def handler(signum, frame):
         name = signal.Signals(signum).name
@@ -69,12 +82,8 @@ def catch_stop_signals(flag: StopFlag | None = None):
         except (OSError, ValueError):
             pass
 
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with _handled(handler, (signal.SIGINT, signal.SIGTERM)):
         yield flag
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
 
 
 @contextmanager
@@ -82,11 +91,5 @@ def interrupt_on_sigint():
     """Inside the block SIGINT raises KeyboardInterrupt (Python's own handler), also where the
     signal was ignored at start-up, as it is for a job started in the background from a script;
     in the main thread only."""
-    if threading.current_thread() is not threading.main_thread():
+    with _handled(signal.default_int_handler, (signal.SIGINT,)):
         yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
