@@ -6,12 +6,17 @@ import pytest
 from granfrag.engine.neighbours import ROW_CAPACITY, bond_partners, build_pair_list
 
 
-def brute_force(x, radius, skin, bonded):
-    d = np.linalg.norm(x[:, None] - x[None], axis=2)
-    reach = radius[:, None] + radius[None] + skin
-    i, j = np.nonzero(np.triu(d < reach, 1))
-    keep = [(a, b) not in bonded for a, b in zip(i, j)]
-    return set(zip(i[keep].tolist(), j[keep].tolist()))
+def brute_force(x, radius, skin, bonded, block=512):
+    """Every pair i < j closer than r_i + r_j + skin, those in ``bonded`` left out (the distances
+    in blocks of ``block`` rows, so that a few thousand elements fit in memory)."""
+    found = set()
+    for lo in range(0, len(x), block):
+        d = np.linalg.norm(x[lo:lo + block, None] - x[None], axis=2)
+        reach = radius[lo:lo + block, None] + radius[None] + skin
+        i, j = np.nonzero(d < reach)
+        i = i + lo
+        found.update((a, b) for a, b in zip(i.tolist(), j.tolist()) if a < b)
+    return found - bonded
 
 
 def test_build_matches_brute_force_with_a_long_row_and_bonds():
@@ -88,12 +93,7 @@ def test_search_matches_brute_force_past_its_collection_buffer_and_across_tasks(
     bi, bj, bonded = _random_bonds(rng, n, 2000)
     pairs = build_pair_list(x, radius, skin, bond_partners(n, bi, bj))
     listed = set(zip(pairs.i.tolist(), pairs.j.tolist()))
-    within = set()
-    for lo in range(0, n, 512):  # the brute-force set in blocks of rows (memory)
-        d = np.linalg.norm(x[lo:lo + 512, None] - x[None], axis=2)
-        i, j = np.nonzero(d < 2 * 0.001 + skin)
-        i = i + lo
-        within.update((a, b) for a, b in zip(i.tolist(), j.tolist()) if a < b)
+    within = brute_force(x, radius, skin, set())  # bonded pairs included
     assert listed == within - bonded
     assert len(bonded & within) > 100  # bonds within reach were left out
     # partners within reach that each element meets in its forward cells (bonded ones included):
