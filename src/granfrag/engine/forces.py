@@ -22,6 +22,7 @@ from ..physics.bonds import MODE_INTACT, failure_mode, rate_factor
 from ..physics.contact import hertz_mindlin_step
 from ..physics.tangent import rotate_into_plane, turn_about_normal
 from .clusters import LANES
+from .prefetch import prefetch_read, prefetch_write
 from .state import WALL_PLANE
 
 if LANES != 8:  # _move_lanes is written out for eight lanes
@@ -261,6 +262,15 @@ _ELEMENT_ROWS = 10
 _FORCE_ROWS = 6  # force and torque rows of an element in the sums FT, laid out alike
 
 
+# How far ahead the lane items ask for their data (.prefetch): the rows of the template bond this
+# many bonds on (d0, intact, shear and force records), and the rows of the element this many on in
+# the element block's fill and write-back.  A lane item streams through about ten arrays at once,
+# more than the hardware prefetchers follow: at a million elements, from memory, the bond pass ran
+# 1.07-1.12 times faster with them (in-process, alternating; 8 to 32 ahead alike), on the paper's bed,
+# from the last-level cache, as fast as without (benchmarks/README.md section 6i).
+_PREFETCH_BONDS = np.uint64(16 * LANES)
+_PREFETCH_ELEMENTS = np.uint64(16)
+
 _U1, _U2, _U3, _U4, _U5, _U6, _U7 = (np.uint64(k) for k in range(1, LANES))
 _R1, _R2, _R3, _R4, _R5, _R6, _R7, _R8, _R9 = (np.uint64(k * LANES) for k in range(1, 10))
 
@@ -471,6 +481,11 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                 for g in range(LANES):
                     for a in range(n_el):
                         el = np.uint64(element_index[element_start[u0 + g]] + a)
+                        ahead = (el + _PREFETCH_ELEMENTS) * _U3
+                        prefetch_read(x, ahead)
+                        prefetch_read(v, ahead)
+                        prefetch_read(w, ahead)
+                        prefetch_read(radius, el + _PREFETCH_ELEMENTS)
                         for r in range(3):
                             E[np.uint64((a * _ELEMENT_ROWS + r) * LANES + g)] = x[el, r]
                             E[np.uint64((a * _ELEMENT_ROWS + 3 + r) * LANES + g)] = v[el, r]
@@ -480,6 +495,13 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                     # template bond k of lane g is stored at first + k LANES + g
                     # (clusters.lane_storage_order): its data for all lanes lie side by side
                     row = first + k * LANES
+                    ahead = np.uint64(row) + _PREFETCH_BONDS
+                    prefetch_read(d0, ahead)
+                    prefetch_read(intact, ahead)
+                    for line in range(3):  # LANES rows of 3 doubles: 3 lines of 8 doubles
+                        offset = ahead * _U3 + np.uint64(8 * line)
+                        prefetch_write(shear, offset)
+                        prefetch_write(force, offset)
                     ia = bi[row] - e_first
                     ib = bj[row] - e_first
                     _move_lanes(P, _D0 * LANES, d0, row)
@@ -528,6 +550,9 @@ def bond_forces(x, v, w, vp, wp, f, t, radius, mass, material, dissipated, bi, b
                 for g in range(LANES):
                     for a in range(n_el):
                         el = np.uint64(element_index[element_start[u0 + g]] + a)
+                        ahead = (el + _PREFETCH_ELEMENTS) * _U3
+                        prefetch_write(f, ahead)
+                        prefetch_write(t, ahead)
                         for r in range(3):
                             f[el, r] = FT[np.uint64((a * _FORCE_ROWS + r) * LANES + g)]
                             t[el, r] = FT[np.uint64((a * _FORCE_ROWS + 3 + r) * LANES + g)]
