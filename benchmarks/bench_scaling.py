@@ -4,12 +4,16 @@ Issue 13 item 5 asks for the cost per element-step to stay within 15 % from the 
 elements to a million.  Measured one size after the other, in fresh processes, the answer moves
 with the machine's speed from minute to minute (benchmarks/README.md sections 6e-6g).  Here every
 bed is built once in one process (the paper's grains on a lattice, ``bench_step.build_bed``,
-loaded at rest) and the sizes take turns in rounds, each a chunk of about ``--seconds`` of
-stepping, the order reversed every other round: the cost of each size is compared with the
-paper's bed's in the same round, so a slow minute slows both.  Reported per size: the state's
-bytes (every array of the simulation's elements, bonds, pairs, walls and clusters) against the
-last-level cache, the cost per element-step [ns] (median and best of the rounds), and the median
-of the round ratios to the first bed of ``--sizes``.
+the piston resting on the bed without load, so that every bed stays as it started however long
+it is stepped) and the sizes take turns in rounds, each a chunk of about ``--seconds`` of
+stepping.  Within a round the first bed of ``--sizes`` (the reference) is stepped before and
+after each other size, and that size's cost is divided by the mean of the two reference chunks
+around it: a minute in which the machine slows slows both sides of the ratio, and a steady drift
+cancels.  The order of the other sizes is reversed every other round.  Reported per size: the
+state's bytes (every array of the simulation's elements, bonds, pairs, walls and clusters)
+against the last-level cache, the cost per element-step [ns] (median and best of the rounds), the
+median of the round ratios to the reference, and the bonds broken and neighbour-list rebuilds
+while timed (both should be 0: the beds at rest).
 
     python benchmarks/bench_scaling.py                         # 24 k to 1 M elements, 2 threads
     python benchmarks/bench_scaling.py --sizes 1 41.4 --rounds 15 --seconds 2
@@ -80,7 +84,7 @@ def main() -> None:
     for fraction in a.sizes:
         grains = max(1, round(PAPER_GRAINS * fraction))
         t0 = time.perf_counter()
-        sim = build_bed(grains)
+        sim = build_bed(grains, load=False)
         sim.serial_below = 0  # the thread count asked for, throughout (as bench_step)
         build_s = time.perf_counter() - t0
         sim.step(1)
@@ -91,23 +95,37 @@ def main() -> None:
         beds.append({"sim": sim, "grains": grains, "elements": sim.elements.count,
                      "bonds": sim.bonds.count, "state_mb": state_bytes(sim) / 1e6,
                      "build_s": build_s, "steps": max(5, round(a.seconds / per_step)),
-                     "costs_ns": [], "builds": sim.pairs.builds})
+                     "costs_ns": [], "builds": sim.pairs.builds,
+                     "broken": sim.broken_bond_count, "reference_ns": []})
+
+    def chunk(k: int) -> float:
+        """Step bed k for its chunk; its cost per element-step [ns]."""
+        bed = beds[k]
+        t0 = time.perf_counter()
+        bed["sim"].step(bed["steps"])
+        cost = 1e9 * (time.perf_counter() - t0) / (bed["elements"] * bed["steps"])
+        bed["costs_ns"].append(cost)
+        return cost
+
     rounds = []
     for r in range(a.rounds):
-        order = list(range(len(beds)))
+        others = list(range(1, len(beds)))
         if r % 2:
-            order.reverse()
-        cost = {}
-        for k in order:
-            bed = beds[k]
-            t0 = time.perf_counter()
-            bed["sim"].step(bed["steps"])
-            wall = time.perf_counter() - t0
-            cost[k] = 1e9 * wall / (bed["elements"] * bed["steps"])
-            bed["costs_ns"].append(cost[k])
+            others.reverse()
+        cost, ratio = {}, {0: 1.0}
+        before = chunk(0)
+        reference = [before]
+        for k in others:
+            cost[k] = chunk(k)
+            after = chunk(0)
+            reference.append(after)
+            ratio[k] = cost[k] / (0.5 * (before + after))
+            beds[k]["reference_ns"] += [before, after]
+            before = after
+        cost[0] = statistics.median(reference)
         rounds.append({"round": r, "load": os.getloadavg()[0],
                        "cost_ns": [cost[k] for k in range(len(beds))],
-                       "ratio_to_first": [cost[k] / cost[0] for k in range(len(beds))]})
+                       "ratio_to_first": [ratio[k] for k in range(len(beds))]})
     llc = last_level_cache_bytes()
     sizes = []
     for k, bed in enumerate(beds):
@@ -121,9 +139,12 @@ def main() -> None:
             "best_cost_ns": min(bed["costs_ns"]),
             "median_element_steps_per_second": 1e9 / statistics.median(bed["costs_ns"]),
             "median_round_ratio": statistics.median(ratios),
-            "best_cost_ratio": min(bed["costs_ns"]) / min(beds[0]["costs_ns"]),
+            # against the best of the reference chunks around this size's (as many as its own)
+            "best_cost_ratio": (min(bed["costs_ns"]) / min(bed["reference_ns"])
+                                if bed["reference_ns"] else 1.0),
             "round_ratios": ratios,
             "neighbour_builds_during_rounds": bed["sim"].pairs.builds - bed["builds"],
+            "bonds_broken_during_rounds": bed["sim"].broken_bond_count - bed["broken"],
         })
     print(json.dumps({"benchmark": "cost_per_element_step_against_size", "threads": a.threads,
                       "cpu_count": os.cpu_count(), "last_level_cache_mb": llc / 1e6 if llc else None,

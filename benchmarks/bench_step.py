@@ -35,10 +35,14 @@ PAPER_GRAINS = 424
 SEGMENTS = 10
 
 
-def build_bed(grains: int, seed: int = 0, crush: bool = False, lanes: bool = True):
+def build_bed(grains: int, seed: int = 0, crush: bool = False, lanes: bool = True,
+              load: bool = True):
     """The paper's bed with ``grains`` grains (424 for full size); returns a Simulation
     (``lanes``: see ``SystemBuilder.build``).
 
+    The piston's load rises from 0 to 20 kN in 1 ms (``load``), or stays 0, the plate resting on
+    the bed under its weight, so that a bed stepped for long stays as it started (about 17
+    neighbour rebuilds every 1000 steps at 1 ms under the load, none at rest).
     ``crush``: bonds 100 times weaker (12 / 36 / 18 N) and the piston driven down at 20 m/s, so
     that after a warm-up the bed is breaking, with many element contacts and neighbour rebuilds."""
     import granfrag as gf
@@ -62,8 +66,10 @@ def build_bed(grains: int, seed: int = 0, crush: bool = False, lanes: bool = Tru
     piston = b.add_plane((0.0, 0.0, top), (0.0, 0.0, -1.0), steel, friction=0.0)
     if crush:
         b.set_piston(piston, mass=0.5, times=[0.0], values=[20.0], mode="velocity")
-    else:
+    elif load:
         b.set_piston(piston, mass=0.5, times=[0.0, 1e-3], values=[0.0, 2.0e4])
+    else:
+        b.set_piston(piston, mass=0.5, times=[0.0], values=[0.0])
     # (lanes passed only when off: --against runs this with older code, which lacks it)
     return b.build(dt=1e-7, max_overlap=2.0, **({} if lanes else {"lanes": False}))
 
