@@ -11,9 +11,14 @@ after each other size, and that size's cost is divided by the mean of the two re
 around it: a minute in which the machine slows slows both sides of the ratio, and a steady drift
 cancels.  The order of the other sizes is reversed every other round.  Reported per size: the
 state's bytes (every array of the simulation's elements, bonds, pairs, walls and clusters)
-against the last-level cache, the cost per element-step [ns] (median and best of the rounds), the
-median of the round ratios to the reference, and the bonds broken and neighbour-list rebuilds
-while timed (both should be 0: the beds at rest).
+against the last-level cache, the steps of one chunk (``steps_per_round``), the cost per
+element-step [ns] (median and best of its chunks: the reference has one more chunk a round than
+there are other sizes), the median of the round ratios to the reference, the best cost against
+the best of the reference chunks around this size's (two for each of its own, listed in
+``reference_chunks_ns``), and the bonds broken and neighbour-list rebuilds while timed (both
+should be 0: the beds at rest).  In ``per_round``, ``cost_ns`` of the reference is the median of
+its chunks in that round, so ``ratio_to_first`` (against the two chunks around each size) is not
+``cost_ns`` divided by it.
 
     python benchmarks/bench_scaling.py                         # 24 k to 1 M elements, 2 threads
     python benchmarks/bench_scaling.py --sizes 1 41.4 --rounds 15 --seconds 2
@@ -139,9 +144,10 @@ def main() -> None:
             "best_cost_ns": min(bed["costs_ns"]),
             "median_element_steps_per_second": 1e9 / statistics.median(bed["costs_ns"]),
             "median_round_ratio": statistics.median(ratios),
-            # against the best of the reference chunks around this size's (as many as its own)
+            # against the best of the reference chunks around this size's (two for each)
             "best_cost_ratio": (min(bed["costs_ns"]) / min(bed["reference_ns"])
                                 if bed["reference_ns"] else 1.0),
+            "reference_chunks_ns": bed["reference_ns"],
             "round_ratios": ratios,
             "neighbour_builds_during_rounds": bed["sim"].pairs.builds - bed["builds"],
             "bonds_broken_during_rounds": bed["sim"].broken_bond_count - bed["broken"],

@@ -1,10 +1,13 @@
 """engine.prefetch: hints that change no value, reach the machine code, and may point past an array."""
+import doctest
+import os
 import platform
 
 import numpy as np
 import pytest
 from numba import njit
 
+from granfrag.engine import prefetch
 from granfrag.engine.prefetch import prefetch_read, prefetch_write
 
 
@@ -38,11 +41,33 @@ def test_a_prefetched_kernel_computes_what_it_would_without():
     assert _sum_of(np.arange(50), flags) == 49 * 50 // 2
 
 
+def _cpu_flags() -> set:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("flags"):
+                    return set(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return set()
+
+
 @pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="x86-64 instructions")
 def test_the_hints_reach_the_machine_code():
-    """A read hint is emitted as prefetcht0 (all cache levels), a write hint as prefetchw."""
+    """A read hint is emitted as prefetcht0 (all cache levels); a write hint as prefetchw where
+    numba compiles for a processor that has it (Linux's cpu flag 3dnowprefetch, with no other
+    NUMBA_CPU_NAME than the host's), else as a second prefetcht0."""
     a = np.ones((4, 3))
     _scaled_copy(a, np.zeros_like(a), 1)
     asm = _scaled_copy.inspect_asm(_scaled_copy.signatures[0])
     assert "prefetcht0" in asm
-    assert "prefetchw" in asm
+    if "3dnowprefetch" in _cpu_flags() and os.environ.get("NUMBA_CPU_NAME", "host") == "host":
+        assert "prefetchw" in asm
+    else:
+        assert asm.count("prefetcht0") >= 2
+
+
+def test_the_module_example_runs():
+    """The module docstring's example (a hint past the end near the end) gives the sum."""
+    failures, tried = doctest.testmod(prefetch, verbose=False)
+    assert tried > 0 and failures == 0

@@ -266,8 +266,9 @@ _FORCE_ROWS = 6  # force and torque rows of an element in the sums FT, laid out 
 # many bonds on (d0, intact, shear and force records), and the rows of the element this many on in
 # the element block's fill and write-back.  A lane item streams through about ten arrays at once,
 # more than the hardware prefetchers follow: at a million elements, from memory, the bond pass ran
-# 1.07-1.12 times faster with them (in-process, alternating; 8 to 32 ahead alike), on the paper's bed,
-# from the last-level cache, as fast as without (benchmarks/README.md section 6i).
+# 1.11-1.15 times faster with them (median of in-process paired ratios; 8 or 32 elements ahead
+# within a few per cent of it); on the paper's bed, from the last-level cache, as fast as without
+# (benchmarks/README.md section 6i).
 _PREFETCH_BONDS = np.uint64(16 * LANES)
 _PREFETCH_ELEMENTS = np.uint64(16)
 

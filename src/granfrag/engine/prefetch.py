@@ -1,9 +1,11 @@
 """Software prefetch hints for the compiled kernels.
 
 ``prefetch_read(a, k)`` and ``prefetch_write(a, k)`` ask the processor to bring the cache line
-that holds element ``k`` of array ``a`` (its flat index in C order) into every cache level, for a
-read or for a write (LLVM's ``llvm.prefetch``, emitted on x86-64 as ``prefetcht0`` and
-``prefetchw``).  A hint changes no value and cannot fault: an index past the end of the array is
+that holds element ``k`` of array ``a`` into every cache level, for a read or for a write (LLVM's
+``llvm.prefetch``, emitted on x86-64 as ``prefetcht0``, and as ``prefetchw`` for a write where
+the processor has it, else ``prefetcht0`` too).  ``k`` counts elements from the array's first
+one, as a flat index of a C-contiguous array does (for another layout the hint points elsewhere:
+still harmless).  A hint changes no value and cannot fault: an index past the end of the array is
 allowed and simply prefetches nothing useful, so a kernel may ask for "the row k ahead" without a
 bounds test.
 
@@ -62,7 +64,8 @@ def _prefetch_intrinsic(for_write: int, doc: str):
     return prefetch
 
 
-prefetch_read = _prefetch_intrinsic(0, "Hint that element ``index`` (flat, C order) of ``array`` "
-                                       "will soon be read.")
-prefetch_write = _prefetch_intrinsic(1, "Hint that element ``index`` (flat, C order) of "
-                                        "``array`` will soon be written.")
+prefetch_read = _prefetch_intrinsic(0, "Hint that element ``index`` of ``array`` (counted from "
+                                       "its first, as a C-order flat index) will soon be read.")
+prefetch_write = _prefetch_intrinsic(1, "Hint that element ``index`` of ``array`` (counted from "
+                                        "its first, as a C-order flat index) will soon be "
+                                        "written.")
