@@ -36,14 +36,28 @@ def edit(text, old, new):
     return text.replace(old, new, 1)
 
 
-@pytest.mark.parametrize("name", ["quick.toml", "paper_2014.toml"])
+#: Every example scenario and the cylinder it is stated to have (docs/physics.md section 5,
+#: AMENDED: the paper's experiment in a 90 mm cylinder; the 64 mm bed kept as the tall example).
+EXAMPLES = {"quick.toml": 30e-3, "paper_2014.toml": 90e-3, "paper_2014_as_printed.toml": 90e-3,
+            "paper_2014_tall.toml": 64e-3}
+
+
+def test_every_example_scenario_is_listed():
+    studies = {p.name for p in (ROOT / "examples").glob("study_*.toml")}
+    assert {p.name for p in (ROOT / "examples").glob("*.toml")} - studies == set(EXAMPLES)
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLES))
 def test_examples_validate(name):
-    """Every example file validates and gives its stated size."""
+    """Every example file validates, gives its stated size and prepares its bed (the paper's three
+    files: 57 x 424 = 24,168 elements, the paper's count, at its dt of 1e-7 s)."""
     scn = load_scenario(ROOT / "examples" / name)
     d = derived_quantities(scn)
     assert d.elements_per_grain == 57
-    if name == "paper_2014.toml":
-        assert d.elements == 24168  # 57 x 424, the paper's count
+    assert scn.container.diameter == EXAMPLES[name]
+    assert scn.bed.prepare is True
+    if name.startswith("paper_2014"):
+        assert d.elements == 24168
         assert scn.run.dt == 1e-7
 
 
