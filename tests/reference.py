@@ -50,6 +50,63 @@ def hertz_contact_time(m_star, v, e_star, r_star):
     return 2.868 * (m_star**2 / (r_star * e_star**2 * v)) ** 0.2
 
 
+#: Jiang et al. 2014 eq. 8 (after Meguro & Hakuno 1991), restated from the paper:
+#: phi(x) = c0 + c1 x + c2 x^2 with x = log10(strain rate / rate unit).
+PHI_TENSION_PAPER = (0.8743, -0.02987, 0.04379)
+PHI_COMPRESSION_PAPER = (1.021, -0.05076, 0.02583)
+#: docs/physics.md section 3 DECISION: x = log10(rate / 1e-6 1/s).
+RATE_UNIT = 1.0e-6
+
+
+def rate_factor(coefficients, strain_rate, rate_unit=RATE_UNIT):
+    """phi(x) of eq. 8 at the normal strain rate [1/s], x held at the parabola's vertex
+    -c1 / (2 c2) below it (docs/physics.md section 3 DECISION: strength never grows as the rate
+    falls; the vertices are x = 0.341 for phi_t and 0.983 for phi_c)."""
+    c0, c1, c2 = coefficients
+    x = max(math.log10(strain_rate / rate_unit), -c1 / (2.0 * c2))
+    return c0 + c1 * x + c2 * x * x
+
+
+def bond_stiffness_elastic(young_modulus, poisson_ratio, r):
+    """(k_n, k_s) [N/m] of the energy-equivalent close-packed lattice (docs/physics.md section 2):
+    k_n = E r / (sqrt2 (1 - 2 nu)), k_s = k_n (1 - 4 nu) / (1 + nu)."""
+    kn = young_modulus * r / (math.sqrt(2.0) * (1.0 - 2.0 * poisson_ratio))
+    return kn, kn * (1.0 - 4.0 * poisson_ratio) / (1.0 + poisson_ratio)
+
+
+def bond_stiffness_ratio(young_modulus, shear_ratio, r):
+    """(k_n, k_s) [N/m] at k_s / k_n = a keeping E (docs/physics.md section 2):
+    k_n = E r (4 + a) / (sqrt2 (2 + 3 a)), k_s = a k_n."""
+    a = shear_ratio
+    kn = young_modulus * r * (4.0 + a) / (math.sqrt(2.0) * (2.0 + 3.0 * a))
+    return kn, a * kn
+
+
+def derived_friction_tangent(tensile, compressive):
+    """tan(phi_b) with sin(phi_b) = (F_c - F_t) / (F_c + F_t) (docs/physics.md section 3 DECISION;
+    1/sqrt(3), 30 degrees, for the paper's 1.2 and 3.6 kN)."""
+    s = (compressive - tensile) / (compressive + tensile)
+    return s / math.sqrt(1.0 - s * s)
+
+
+def rayleigh_time(radius, density, young_modulus, poisson_ratio):
+    """dt_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766) [s], G = E / (2 (1 + nu))
+    (docs/physics.md section 5; the Rayleigh-wave time of Li, Xu & Thornton 2005)."""
+    shear_modulus = young_modulus / (2.0 * (1.0 + poisson_ratio))
+    return math.pi * radius * math.sqrt(density / shear_modulus) / (0.1631 * poisson_ratio + 0.8766)
+
+
+def bond_time(mass, kn, ks):
+    """dt_b = min(sqrt(m / k_n), sqrt(0.4 m / k_s)) [s] (docs/physics.md section 5, AMENDED)."""
+    return min(math.sqrt(mass / kn), math.sqrt(0.4 * mass / ks) if ks > 0 else math.inf)
+
+
+#: docs/physics.md section 5 and docs/scenario.md: a dt above 0.25 of the critical step is refused,
+#: "auto" takes 0.1 of it.
+SAFE_FRACTION_DOC = 0.25
+AUTO_FRACTION_DOC = 0.1
+
+
 def all_pairs_contact_forces(x, v, w, radius, mass, material, e_star, g_star, alpha, mu, history,
                              dt, gravity=(0.0, 0.0, 0.0), v_pred=None, w_pred=None,
                              old_pair_force=None):

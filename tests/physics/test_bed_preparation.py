@@ -9,6 +9,7 @@ to spread slides and spins for seconds before it jams, a slow test of nothing mo
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 
 import numpy as np
@@ -19,7 +20,7 @@ import granfrag as gf
 from granfrag.geometry.bed import BedFileError, read_bed, write_bed
 from granfrag.geometry.settle import cluster_extent, drop_clusters, grain_contacts
 from granfrag.scenario import parse_scenario
-from granfrag.scenario.bed import check_bed, obtain_bed, prepare_bed
+from granfrag.scenario.bed import BedPreparationError, check_bed, obtain_bed, prepare_bed
 
 REDUCED = (TINY_BED.replace("count = 4", "count = 10")
            .replace("diameter = 14e-3", "diameter = 20e-3")
@@ -74,16 +75,27 @@ def test_every_grain_touches_a_neighbour_or_a_wall(prepared):
 
 def test_bed_is_at_rest_and_its_contacts_carry_the_weight(prepared):
     """At rest the floor carries the weight of the bed and of the plate on it within 2 % (the
-    cylinder, with friction 0.5 here, may carry a little), and the kinetic energy left, M v^2 / 2
-    at the bed's root-mean-square speed, is the one of a bed moving by less than
-    settle_speed x quiet_time = 1 um over the quiet window; no contact overlaps 5 % of r."""
+    cylinder, with friction 0.5 here, may carry a little).  The bed's motion, evaluated here from
+    the saved velocities and spins (element mass M / 13 of a grain of 2500 kg/m^3, I = 2/5 m r^2),
+    meets the documented rest criterion (docs/scenario.md, [bed] settle_speed): the kinetic energy
+    of the elements (and plate, whose part can only add) is below 1/2 (M_bed + m_p) settle_speed^2.
+    No contact between two grains overlaps 5 % of r, by the test's own distances, and the plate
+    rests on the highest element."""
     scn, bed = prepared
     s = bed.statistics
     assert s["floor_force_ratio"] == pytest.approx(1.0, abs=0.02)
-    mass = 2500 * 4 / 3 * math.pi * (3e-3) ** 3 * scn.grains.count + scn.piston.mass
-    assert 0.5 * mass * s["rms_speed"] ** 2 == pytest.approx(s["kinetic_energy"], rel=0.05)
-    assert s["rms_speed"] * scn.bed.quiet_time < 1.0e-6
-    assert s["max_overlap"] < 0.05
+    r = scn.grains.element_radius
+    grain_mass = 2500 * 4 / 3 * math.pi * (3e-3) ** 3
+    m = grain_mass / 13  # R/r = 3: 13 hcp elements, the grain's mass kept (docs/physics.md 1)
+    assert len(bed.x) == 13 * scn.grains.count
+    kinetic = 0.5 * m * float(np.sum(bed.v**2)) + 0.5 * 0.4 * m * r**2 * float(np.sum(bed.w**2))
+    assert scn.bed.settle_speed == 5e-4
+    assert kinetic < 0.5 * (grain_mass * scn.grains.count + scn.piston.mass) * 5e-4**2
+    assert kinetic == pytest.approx(s["kinetic_energy"], rel=1e-9)
+    d = np.linalg.norm(bed.x[:, None, :] - bed.x[None, :, :], axis=2)
+    other_grain = bed.grain[:, None] != bed.grain[None, :]
+    assert np.max(np.where(other_grain, 2 * r - d, -np.inf)) < 0.05 * r
+    assert np.max(bed.x[:, 2]) + r == pytest.approx(bed.piston_z[0], abs=0.05 * r)
 
 
 def test_preparation_breaks_no_bond_and_loads_them_lightly(prepared):
@@ -197,3 +209,24 @@ def test_timeseries_floor_column_starts_at_the_weight_of_bed_and_plate(prepared,
     header, rows = read_csv(tmp_path / "out" / "timeseries.csv")
     mass = 2500 * 4 / 3 * math.pi * (3e-3) ** 3 * scn.grains.count + scn.piston.mass
     assert float(rows[0][header.index("floor_N")]) == pytest.approx(mass * 9.81, rel=0.02)
+
+
+@pytest.mark.parametrize("settle_time, quiet_time, moving", [(0.02, 0.05, True), (0.2, 1.0, False)])
+def test_a_bed_not_at_rest_in_time_is_refused_with_a_true_reason(settle_time, quiet_time, moving):
+    """A quiet window longer than the settling time allowed can never be completed: the bed is
+    refused naming bed.settle_time, and the reason agrees with the speed it quotes.  Stopped after
+    0.02 s the bed still moves (above settle_speed); after 0.2 s it is below settle_speed but has
+    not stayed there for the 1 s quiet window (the message once called 1.2 mm/s "> 2 mm/s")."""
+    text = REDUCED.replace("settle_speed = 5e-4", f"settle_speed = 5e-4\nsettle_time = {settle_time}\n"
+                                                   f"quiet_time = {quiet_time}")
+    with pytest.raises(BedPreparationError) as err:
+        prepare_bed(scenario(text))
+    assert err.value.key == "bed.settle_time"
+    rule = err.value.rule
+    speed = float(re.search(r"speed (?:of )?\(?([0-9.e+-]+) m/s", rule).group(1))
+    assert (speed >= 5e-4) == moving, rule
+    if moving:
+        assert "still moves" in rule and ">= bed.settle_speed = 0.0005 m/s" in rule
+    else:
+        assert (f"did not stay below bed.settle_speed = 0.0005 m/s for bed.quiet_time = "
+                f"{quiet_time:g} s") in rule

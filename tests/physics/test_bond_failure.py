@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import granfrag as gf
-from granfrag.physics.bonds import PHI_COMPRESSION, PHI_TENSION, polynomial_minimum
+from reference import PHI_COMPRESSION_PAPER, PHI_TENSION_PAPER, derived_friction_tangent, rate_factor
 
 R = 1e-3
 KN = 1e8
@@ -31,11 +31,11 @@ def _law(**kw):
     return gf.BondLaw(**base)
 
 
-def _pair(law, v_j, rest_length=None, dt=1e-6):
+def _pair(law, v_j, rest_length=None, dt=1e-6, mass=HEAVY):
     b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0))
     mat = b.add_material(gf.Material(30e9, 0.2, 2600.0))
     b.add_elements([[0, 0, 0], [2 * R, 0, 0]], R, mat, velocities=[[0, 0, 0], v_j],
-                   masses=[HEAVY, HEAVY])
+                   masses=[mass, mass])
     b.add_bonds([[0, 1]], law, rest_length=rest_length)
     return b.build(dt=dt)
 
@@ -47,21 +47,23 @@ def _run_until_broken(sim, max_steps):
     return sim.broken_bonds()
 
 
-def _phi(c, x):
-    x = max(x, polynomial_minimum(c))
-    return c[0] + c[1] * x + c[2] * x * x
-
-
-@pytest.mark.parametrize("rate_dependent, speed", [(False, 0.1), (True, 1e-3), (True, 0.5)])
+@pytest.mark.parametrize("rate_dependent, speed", [(False, 0.1), (True, 1e-9), (True, 1e-3),
+                                                   (True, 0.5)])
 def test_tension_break(rate_dependent, speed):
     """Pulled apart at constant speed V: breaks at k_n (d - d0) = F_t phi_t(x), x = log10(V/d0 /
-    1e-6 1/s) (phi = 1 without rate dependence): x = 5.7 and 8.4 here (phi_t 2.13 and 3.71),
-    within one step's increment k_n V dt; mode 'tension'; time = (d - d0)/V within one step."""
+    1e-6 1/s) (phi = 1 without rate dependence; eq. 8's polynomial restated in tests/reference.py):
+    x = -3.3 (held at the vertex 0.341: phi_t = 0.869, the quasi-static floor), 5.7 and 8.4 here
+    (phi_t 2.13 and 3.71), within one step's increment k_n V dt; mode 'tension'; time =
+    (d - d0)/V within one step."""
     law = _law(rate_dependent=rate_dependent)
-    x = math.log10(speed / (2 * R) / 1e-6)
-    strength = 1.2e3 * (_phi(PHI_TENSION, x) if rate_dependent else 1.0)
+    strength = 1.2e3 * (rate_factor(PHI_TENSION_PAPER, speed / (2 * R)) if rate_dependent else 1.0)
+    if rate_dependent:
+        expected_phi = {1e-9: 0.8692, 1e-3: 2.13, 0.5: 3.71}[speed]  # by hand from eq. 8
+        assert strength / 1.2e3 == pytest.approx(expected_phi, abs=6e-3)
     dt = strength / KN / speed / STEPS
-    sim = _pair(law, [speed, 0, 0], dt=dt)
+    # the pair must stay far from its own oscillation (period 2 pi sqrt(m / 2 k_n)) while it is
+    # loaded for strength / (k_n V): 1e12 kg does for V >= 1e-3 m/s, 1e20 kg for 1e-9 m/s
+    sim = _pair(law, [speed, 0, 0], dt=dt, mass=HEAVY if speed >= 1e-3 else 1e20)
     rec = _run_until_broken(sim, 3 * STEPS)
     inc = KN * speed * dt
     assert list(rec["mode"]) == ["tension"]
@@ -81,6 +83,7 @@ def test_shear_break_on_mohr_coulomb_line(normal_load):
     law = _law(rate_dependent=False)
     speed = 0.05
     tan_phi = 1 / math.sqrt(3)
+    assert derived_friction_tangent(1.2e3, 3.6e3) == pytest.approx(tan_phi, rel=1e-12)
     target = 1.8e3 + tan_phi * normal_load
     dt = target / KS / speed / STEPS
     sim = _pair(law, [0, speed, 0], rest_length=2 * R + normal_load / KN, dt=dt)
@@ -97,10 +100,11 @@ def test_shear_break_on_mohr_coulomb_line(normal_load):
 @pytest.mark.parametrize("rate_dependent", [False, True])
 def test_compression_break(rate_dependent):
     """Pushed together at constant speed: breaks at -F_n = F_c phi_c(x) (x = log10(V/d0/1e-6) =
-    4.7, phi_c = 1.35; or phi = 1), within one step's increment; mode 'compression'."""
+    7.7, phi_c = 2.16; or phi = 1), within one step's increment; mode 'compression'."""
     speed = 0.1
-    x = math.log10(speed / (2 * R) / 1e-6)
-    strength = 3.6e3 * (_phi(PHI_COMPRESSION, x) if rate_dependent else 1.0)
+    strength = 3.6e3 * (rate_factor(PHI_COMPRESSION_PAPER, speed / (2 * R)) if rate_dependent
+                        else 1.0)
+    assert strength / 3.6e3 == pytest.approx(2.16 if rate_dependent else 1.0, abs=5e-3)
     dt = strength / KN / speed / STEPS
     sim = _pair(_law(rate_dependent=rate_dependent), [-speed, 0, 0], dt=dt)
     rec = _run_until_broken(sim, 3 * STEPS)

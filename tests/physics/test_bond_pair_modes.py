@@ -21,6 +21,7 @@ import pytest
 
 import granfrag as gf
 from granfrag.geometry import add_grains
+from reference import bond_stiffness_ratio
 
 RADIUS = 1e-3
 RHO = 2600.0
@@ -37,7 +38,8 @@ def _pair(v_i, v_j, w_i=(0, 0, 0), w_j=(0, 0, 0), dt_fraction=0.01):
     b.add_elements(x, RADIUS, mat, velocities=[v_i, v_j], angular_velocities=[w_i, w_j])
     b.add_bonds([[0, 1]], LAW)
     mass = RHO * 4 / 3 * math.pi * RADIUS**3
-    kn, ks = LAW.stiffnesses(RADIUS)
+    kn, ks = bond_stiffness_ratio(30e9, 0.1, RADIUS)   # docs/physics.md section 2, restated
+    assert LAW.stiffnesses(RADIUS) == pytest.approx((kn, ks), rel=1e-12)
     return b.build(dt=dt_fraction * math.sqrt(mass / kn)), mass, kn, ks
 
 
@@ -61,21 +63,31 @@ def _record(sim, signal, periods, omega):
 
 def test_normal_mode_frequency_and_energy():
     """omega_n = sqrt(2 k_n / m) within 0.5 % over 8 periods (dt = 0.01 sqrt(m/k_n): the Verlet
-    frequency error (omega dt)^2 / 24 ~ 1e-5); total energy kinetic + bond conserved to 1e-4
-    (the Verlet energy fluctuation (omega dt)^2 / 8 ~ 3e-5); momentum stays 0 to round-off."""
+    frequency error (omega dt)^2 / 24 ~ 1e-5, the zero crossings interpolated to far better: 1e-3
+    is the period's accuracy over 8 periods with margin); the energy, evaluated here from the
+    state as 1/2 m (|v_i|^2 + |v_j|^2) + 1/2 k_n (d - 2r)^2 with k_n restated, is conserved to 1e-4
+    (the Verlet energy fluctuation (omega dt)^2 / 8 ~ 3e-5) and equals the engine's total at every
+    step (1e-9); momentum stays 0 to round-off."""
     u = 0.01
     sim, m, kn, ks = _pair(-u * N_DIR, u * N_DIR)
     omega = math.sqrt(2 * kn / m)
-    e0 = sim.energies()["total"]
-    energy = []
+    energy, engine = [], []
+
+    def own_energy(s):
+        d = np.linalg.norm(s.elements.x[1] - s.elements.x[0])
+        return 0.5 * m * float(np.sum(s.elements.v**2)) + 0.5 * kn * (d - 2 * RADIUS) ** 2
+
+    e0 = own_energy(sim)
 
     def stretch(s):
-        energy.append(s.energies()["total"])
+        energy.append(own_energy(s))
+        engine.append(s.energies()["total"])
         return np.linalg.norm(s.elements.x[1] - s.elements.x[0]) - 2 * RADIUS
 
     t, s = _record(sim, stretch, 8, omega)
-    assert 2 * math.pi / _period(t, s) == pytest.approx(omega, rel=5e-3)
+    assert 2 * math.pi / _period(t, s) == pytest.approx(omega, rel=1e-3)
     assert max(abs(np.array(energy) - e0)) < 1e-4 * e0
+    assert np.array(engine) == pytest.approx(np.array(energy), rel=1e-9, abs=1e-12 * e0)
     assert np.all(np.abs(sim.momentum) < 1e-12 * m * u)
     assert sim.bonds.intact.all()
 
@@ -105,7 +117,7 @@ def test_vibrating_grain_conserves_energy():
     v = rng.normal(0.0, 0.05, (57, 3))
     v -= v.mean(axis=0)
     m = gs.grain_mass[0] / 57
-    kn, _ = LAW.stiffnesses(RADIUS)
+    kn, _ = bond_stiffness_ratio(30e9, 0.1, RADIUS)
     sim = b.build(dt=0.02 * math.sqrt(m / kn))
     sim.elements.v[:] = v   # bonds are unstressed at t = 0, so the initial forces stay valid
     e0 = sim.energies()["total"]

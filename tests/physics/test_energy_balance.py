@@ -11,6 +11,7 @@ by the broken bonds is 17 % (velocity) and 21 % (force) of the work, the dissipa
 """
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from beds import breaking_bed
@@ -36,3 +37,45 @@ def test_energy_balance_closes_on_a_breaking_bed(drive):
     key = "wall_work" if drive == "velocity" else "load_work"
     assert e[key] == e["work"]
     assert worst < 0.01
+
+
+@pytest.mark.parametrize("drive", ["velocity", "force"])
+def test_work_and_motion_energies_evaluated_independently(drive):
+    """The work and the energies of motion of the balance above, evaluated by the test itself.
+
+    Every step for 2000 steps the test reads the piston plate's velocity and position and the
+    walls' forces, and integrates the work by the trapezoid rule over the steps: with the velocity
+    drive the work the moving plate does on the elements, W = sum over steps of dt (F_k + F_k+1) / 2
+    . v (v = 5 m/s down, F the plate's force on the elements); with the force drive the load's work
+    on the plate, W = sum dt (L(t_k) u_k + L(t_k+1) u_k+1) / 2 with L(t) = 200 N t / 0.1 ms and u
+    the plate's downward speed.  Both agree with the engine's work within 1e-4 (the engine
+    integrates the work over each step by the same rule, so only round-off and the load's
+    evaluation time differ: measured 0 and 1e-7).  The kinetic energy
+    1/2 sum m |v|^2 + 1/5 sum m r^2 |w|^2 and the gravitational energy -sum m g . x, from the state,
+    agree with the engine's terms to round-off."""
+    sim = _bed(drive)
+    top, dt = 2, sim.dt
+    walls = sim.walls
+    down = np.array([0.0, 0.0, -1.0])
+
+    def power():
+        speed = float(walls.velocity[top] @ down)
+        if drive == "velocity":
+            return float(sim.wall_forces()[top] @ walls.velocity[top])
+        return 200.0 * min(sim.time / 1e-4, 1.0) * speed
+
+    work, previous = 0.0, power()
+    for _ in range(2000):
+        sim.step(1)
+        now = power()
+        work += 0.5 * dt * (previous + now)
+        previous = now
+    e = sim.energies()
+    assert e["work"] > 0.0
+    assert work == pytest.approx(e["work"], rel=1e-4)
+    el = sim.elements
+    kinetic = 0.5 * float(np.sum(el.mass * np.sum(el.v**2, axis=1)))
+    spin = 0.5 * float(np.sum(0.4 * el.mass * el.radius**2 * np.sum(el.w**2, axis=1)))
+    assert e["kinetic_translational"] == pytest.approx(kinetic, rel=1e-12)
+    assert e["kinetic_rotational"] == pytest.approx(spin, rel=1e-12)
+    assert e["gravitational"] == pytest.approx(float(np.sum(el.mass * 9.81 * el.x[:, 2])), rel=1e-12)

@@ -23,10 +23,12 @@ import numpy as np
 
 import granfrag as gf
 from granfrag.geometry import add_grains
+from reference import bond_stiffness_ratio
 
 R = 1e-3
 OMEGA = 1000.0
 LAW = gf.BondLaw(stiffness="ratio", young_modulus=30e9, shear_ratio=0.1)
+KN, KS = bond_stiffness_ratio(30e9, 0.1, R)  # docs/physics.md section 2, restated
 
 
 def _spin(sim, axis, centre):
@@ -60,7 +62,7 @@ def test_spinning_dumbbell_has_no_shear_force():
     mat = b.add_material(gf.Material(30e9, 0.2, 2600.0))
     b.add_elements([[-R, 0, 0], [R, 0, 0]], R, mat)
     b.add_bonds([[0, 1]], LAW)
-    kn, _ = LAW.stiffnesses(R)
+    kn = KN
     m = 2600.0 * 4 / 3 * math.pi * R**3
     sim = b.build(dt=0.02 * math.sqrt(m / kn))
     _spin(sim, (0, 0, 1), np.zeros(3))
@@ -89,7 +91,7 @@ def test_spinning_grain_keeps_its_bonds():
     mat = b.add_material(gf.Material(30e9, 0.2, 2600.0))
     gs = add_grains(b, [[0.0, 0.0, 0.0]], 5 * R, R, mat, LAW, seed=1)
     m = gs.grain_mass[0] / 57
-    kn, ks = LAW.stiffnesses(R)
+    kn, ks = KN, KS
     sim = b.build(dt=0.02 * math.sqrt(m / kn))
     om = _spin(sim, (1.0, -2.0, 3.0), np.zeros(3))
     scale = _angular_momentum_scale(sim)
@@ -122,7 +124,7 @@ def test_strained_spinning_pair_conserves_angular_momentum():
     t0 = np.array([2.0, 1.0, -2.0]) / 3.0
     b.add_elements([-R * n0, R * n0], R, mat)
     b.add_bonds([[0, 1]], LAW, rest_length=2 * R * (1 - 1e-3))
-    kn, _ = LAW.stiffnesses(R)
+    kn = KN
     m = 2600.0 * 4 / 3 * math.pi * R**3
     sim = b.build(dt=0.02 * math.sqrt(m / kn))
     shear0 = 0.5 * kn * 2e-3 * R
@@ -153,7 +155,7 @@ def test_shear_spring_turns_with_the_mean_spin_about_the_bond():
     mat = b.add_material(gf.Material(30e9, 0.2, 2600.0))
     b.add_elements([[-R, 0, 0], [R, 0, 0]], R, mat, angular_velocities=[[OMEGA, 0, 0], [3 * OMEGA, 0, 0]])
     b.add_bonds([[0, 1]], LAW)
-    kn, _ = LAW.stiffnesses(R)
+    kn = KN
     m = 2600.0 * 4 / 3 * math.pi * R**3
     sim = b.build(dt=0.02 * math.sqrt(m / kn))
     sim.bonds.shear[0] = (0.0, 1.0, 0.0)

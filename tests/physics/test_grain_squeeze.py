@@ -8,7 +8,7 @@ builds over ~200 us).  The lattice is aligned so that a close-packed layer of 7 
 each plate: the grain then splits in tension, like a Brazilian test.  (With a random orientation
 single elements carry the point loads and are crushed first; the grain needs about 2 mm of travel
 to come apart, too slow for a unit test.)  Checked:
-more than one fragment; every broken bond recorded with its time, grain and mode, and its recorded
+more than one fragment; the plates' forces equal at the first break; every break at its threshold; every broken bond recorded with its time, grain and mode, and its recorded
 forces satisfy the criterion of its mode (tension F_n >= F_t; compression -F_n >= F_c; shear
 |F_s| >= F_coh + tan(phi_b) max(-F_n, 0) while inside the other two); the report's bond counts
 agree with the break records.
@@ -18,10 +18,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 import granfrag as gf
 from granfrag.analysis.fragments import analyse_fragments
 from granfrag.geometry import add_grains
+from reference import bond_stiffness_ratio, derived_friction_tangent
 
 R_GRAIN = 5e-3
 R_EL = 1e-3
@@ -29,7 +31,13 @@ F_T, F_C, F_COH = 1.2e3, 3.6e3, 1.8e3
 
 
 def test_grain_crushed_between_plates_fragments():
-    """Fragments > 1 within 1.5 mm of plate travel (it splits after about 1 mm)."""
+    """Fragments > 1 within 1.5 mm of plate travel (it splits after about 1.1 mm).  At the first
+    break the grain is in quasi-static equilibrium: the two plates push with equal forces (within
+    2 %; measured 1e-4).  Every break happens at its threshold: the recorded force exceeds the
+    strength by less than 10 k V dt (k the spring of its mode, V the plate speed, dt the step:
+    the most a bond force can grow in one step while relative speeds inside the grain stay within
+    ten times the plate's; measured at most 5.8), so a strength read with the wrong factor (a rate
+    factor, the wrong basis) fails it."""
     law = gf.BondLaw(stiffness="ratio", young_modulus=30e9, shear_ratio=0.1, rate_dependent=False,
                      tensile_strength=F_T, compressive_strength=F_C, cohesion=F_COH)
     b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0), contact=gf.ContactLaw(restitution=0.5,
@@ -47,8 +55,11 @@ def test_grain_crushed_between_plates_fragments():
     travel_max = 1.5e-3
     report = analyse_fragments(sim)
     assert report.fragment_count[0] == 1 and report.intact_fraction[0] == 1.0
+    plates_at_first_break = None
     while sim.time * speed < travel_max:
         sim.step(200)
+        if plates_at_first_break is None and sim.broken_bond_count:
+            plates_at_first_break = sim.wall_forces()[:2, 2].copy()
         report = analyse_fragments(sim)
         if report.fragment_count[0] > 1:
             break
@@ -58,15 +69,21 @@ def test_grain_crushed_between_plates_fragments():
     assert np.all(rec["grain"] == gs.grain_ids[0])
     assert np.all((rec["time"] > 0) & (rec["time"] <= sim.time))
     assert np.all(np.diff(rec["time"]) >= 0)
-    tan_phi = law.tan_friction_angle
+    floor, plate = plates_at_first_break
+    assert floor > 0.0 and plate < 0.0
+    assert -plate == pytest.approx(floor, rel=0.02)
+    tan_phi = derived_friction_tangent(F_T, F_C)   # 1/sqrt(3): docs/physics.md section 3
+    kn, ks = bond_stiffness_ratio(30e9, 0.1, R_EL)
+    grows_n, grows_s = 10.0 * kn * speed * sim.dt, 10.0 * ks * speed * sim.dt
     for mode, fn, fs in zip(rec["mode"], rec["fn"], rec["fs"]):
         if mode == "tension":
-            assert fn >= F_T
+            assert F_T <= fn < F_T + grows_n
         elif mode == "compression":
-            assert -fn >= F_C and fn < F_T
+            assert F_C <= -fn < F_C + grows_n and fn < F_T
         else:
             assert mode == "shear"
-            assert fs >= F_COH + tan_phi * max(-fn, 0.0) and fn < F_T and -fn < F_C
+            line = F_COH + tan_phi * max(-fn, 0.0)
+            assert line <= fs < line + grows_s and fn < F_T and -fn < F_C
     modes = set(rec["mode"])
     print(f"\nsqueeze: {len(rec['bond'])} bonds broken by {sorted(modes)} after "
           f"{sim.time * speed * 1e3:.3f} mm; {report.fragment_count[0]} fragments, largest "

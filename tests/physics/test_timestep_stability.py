@@ -22,9 +22,15 @@ import pytest
 
 import granfrag as gf
 from granfrag.geometry import add_grains
+from reference import (SAFE_FRACTION_DOC, bond_stiffness_elastic, bond_stiffness_ratio, bond_time,
+                       rayleigh_time)
 
 R = 1e-3
 STRONG = dict(tensile_strength=1e9, compressive_strength=1e9, cohesion=1e9, rate_dependent=False)
+#: (k_n, k_s) of each law by docs/physics.md section 2's formulas, restated (tests/reference.py).
+STIFFNESS = {"elastic nu=-0.3": bond_stiffness_elastic(30e9, -0.3, R),
+             "ratio a=2": bond_stiffness_ratio(30e9, 2.0, R),
+             "explicit ks=4kn": (1e7, 4e7)}
 LAWS = {
     "elastic nu=-0.3": gf.BondLaw(stiffness="elastic", young_modulus=30e9, poisson_ratio=-0.3, **STRONG),
     "ratio a=2": gf.BondLaw(stiffness="ratio", young_modulus=30e9, shear_ratio=2.0, **STRONG),
@@ -36,13 +42,19 @@ LAWS = {
 @pytest.mark.parametrize("name", list(LAWS))
 def test_vibrating_grain_bounded_at_the_largest_accepted_step(name):
     law = LAWS[name]
-    kn, ks = law.stiffnesses(R)
+    kn, ks = STIFFNESS[name]
+    assert law.stiffnesses(R) == pytest.approx((kn, ks), rel=1e-12)
     assert ks >= kn
     b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0))
     mat = b.add_material(gf.Material(1e9, 0.2, 2600.0))  # soft contacts: the bond limit governs
-    add_grains(b, [[0.0, 0.0, 0.0]], 5 * R, R, mat, law, seed=1)
+    gs = add_grains(b, [[0.0, 0.0, 0.0]], 5 * R, R, mat, law, seed=1)
     limits = b.build(dt="auto").limits
+    m = gs.grain_mass[0] / 57  # the grain's mass kept (docs/physics.md section 1)
+    assert limits.bond == pytest.approx(bond_time(m, kn, ks), rel=1e-12)
+    assert limits.rayleigh == pytest.approx(rayleigh_time(R, m / (4 / 3 * np.pi * R**3), 1e9, 0.2),
+                                            rel=1e-12)
     assert limits.bond < limits.rayleigh
+    assert limits.stable_limit == pytest.approx(SAFE_FRACTION_DOC * limits.bond, rel=1e-15)
     sim = b.build(dt=limits.stable_limit)           # the largest dt the check accepts
     with pytest.raises(ValueError, match="stable limit"):
         b.build(dt=limits.stable_limit * 1.001)

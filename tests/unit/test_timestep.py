@@ -1,7 +1,8 @@
 """The critical time step and its enforcement (docs/physics.md section 5).
 
     dt_R = pi r sqrt(rho / G) / (0.1631 nu + 0.8766),   dt_b = sqrt(m / k_n),
-    refused above SAFE_FRACTION x min(dt_R, dt_b); "auto" = AUTO_FRACTION x min(dt_R, dt_b).
+    refused above 0.25 x min(dt_R, dt_b); "auto" = 0.1 x min(dt_R, dt_b) (the fractions of
+    docs/physics.md section 5 and docs/scenario.md, restated in tests/reference.py).
 """
 from __future__ import annotations
 
@@ -10,16 +11,17 @@ import math
 import pytest
 
 import granfrag as gf
-from granfrag.engine.timestep import (AUTO_FRACTION, SAFE_FRACTION, resolve_time_step,
-                                      time_step_limits)
+from granfrag.engine.timestep import resolve_time_step, time_step_limits
+from reference import AUTO_FRACTION_DOC as AUTO_FRACTION
+from reference import SAFE_FRACTION_DOC as SAFE_FRACTION
+from reference import bond_time, rayleigh_time
 
 GLASS = gf.Material(48e9, 0.20, 2800.0)
 R = 0.01
 
 
 def _rayleigh(material, r):
-    return math.pi * r * math.sqrt(material.density / material.shear_modulus) / (
-        0.1631 * material.poisson_ratio + 0.8766)
+    return rayleigh_time(r, material.density, material.young_modulus, material.poisson_ratio)
 
 
 def _two_spheres(bonded=False):
@@ -50,6 +52,21 @@ def test_bond_time_by_hand():
     mass = GLASS.density * 4.0 / 3.0 * math.pi * R**3
     assert sim.limits.bond == pytest.approx(math.sqrt(mass / 1e9), rel=1e-12)
     assert sim.limits.critical == sim.limits.bond
+
+
+def test_shear_spring_sets_the_bond_time_when_stiffer():
+    """With k_s = 4 k_n the rotation against the shear springs is the faster mode (docs/physics.md
+    section 5, AMENDED): dt_b = sqrt(0.4 m / k_s) = sqrt(m / (10 k_n)), not sqrt(m / k_n)."""
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0))
+    m = b.add_material(GLASS)
+    b.add_elements([[0.0, 0.0, 0.0], [2.0 * R, 0.0, 0.0]], radii=R, material=m)
+    b.add_bonds([[0, 1]], gf.BondLaw(stiffness="explicit", normal_stiffness=1e9,
+                                     shear_stiffness=4e9))
+    sim = b.build(dt="auto")
+    mass = GLASS.density * 4.0 / 3.0 * math.pi * R**3
+    assert sim.limits.bond == pytest.approx(math.sqrt(0.4 * mass / 4e9), rel=1e-12)
+    assert sim.limits.bond == pytest.approx(bond_time(mass, 1e9, 4e9), rel=1e-12)
+    assert sim.dt == pytest.approx(AUTO_FRACTION * sim.limits.bond, rel=1e-12)
 
 
 def test_auto_is_below_the_limit():

@@ -198,11 +198,17 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
                   "piston_force_ratio": float(-sim.piston.reaction) / (
                       scn.piston.mass * float(np.linalg.norm(sim.gravity)))})
     if not result.converged:
+        if result.max_speed >= bed_cfg.settle_speed:
+            state = (f"the bed still moves at a root-mean-square speed of {result.max_speed:.3g} "
+                     f"m/s >= bed.settle_speed = {bed_cfg.settle_speed:g} m/s")
+        else:  # below the speed at the end, but not for a whole quiet window
+            state = (f"the bed's root-mean-square speed ({result.max_speed:.3g} m/s at the end) "
+                     f"did not stay below bed.settle_speed = {bed_cfg.settle_speed:g} m/s for "
+                     f"bed.quiet_time = {bed_cfg.quiet_time:g} s")
         raise BedPreparationError(
             "bed.settle_time", bed_cfg.settle_time,
-            f"the bed still moves at a root-mean-square speed of {result.max_speed:.3g} m/s > "
-            f"bed.settle_speed = {bed_cfg.settle_speed:g} m/s after {result.time:.4g} s; raise "
-            "bed.settle_time or bed.settle_damping")
+            f"{state} within {result.time - t_model:.4g} s of settling; raise bed.settle_time or "
+            "bed.settle_damping")
     if stats["broken_bonds"] > bed_cfg.max_broken * sim.bonds.count:
         raise BedPreparationError(
             "bed.max_broken", bed_cfg.max_broken,
