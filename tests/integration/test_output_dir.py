@@ -4,11 +4,17 @@ A 20 us run of the tiny bed (47 steps) writes into a folder; a second run into i
 unless --overwrite, and a run with --overwrite that fails its checks leaves the first run's files
 byte for byte; --overwrite with fewer outputs leaves none of the old ones.  A file, a path below a
 file, or an unwritable folder given to -o is refused before the bed is built.
+
+The unwritable folder is made so for root too (root ignores permission bits): see
+:func:`read_only_folder`.
 """
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import os
+import subprocess
 
 import pytest
 from typer.testing import CliRunner
@@ -36,6 +42,59 @@ def _files(folder):
 
 def _run(*args):
     return CliRunner().invoke(app, ["run", *map(str, args), "-q"])
+
+
+def _can_create_in(folder) -> bool:
+    """Whether this process can create a file in ``folder`` (tried, then removed)."""
+    try:
+        os.close(os.open(folder / ".probe", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except OSError:
+        return False
+    os.unlink(folder / ".probe")
+    return True
+
+
+def _chattr(flag, folder) -> None:
+    with contextlib.suppress(OSError):  # no chattr here
+        subprocess.run(["chattr", flag, str(folder)], capture_output=True, timeout=60)
+
+
+@contextlib.contextmanager
+def read_only_folder(folder):
+    """Make ``folder`` a place where no file can be created, for root as well; yields how.
+
+    1. ``chmod 0o500``: the kernel refuses a user (EACCES), not root (CAP_DAC_OVERRIDE);
+    2. else ``chattr +i``: an immutable folder, refused by the kernel to root too (EPERM), where
+       the file system has the attribute and the process may set it (CAP_LINUX_IMMUTABLE);
+    3. else (a container without that capability, tmpfs): every ``os.open`` that would create a
+       file in it fails with EROFS, as on a read-only mount, at the call tempfile's probe makes.
+
+    The first two exercise granfrag's check against the kernel itself; all three its handling of
+    the refusal.  The folder is made writable again on the way out."""
+    folder.chmod(0o500)
+    how, tried_chattr = "mode 0o500", False
+    try:
+        with pytest.MonkeyPatch.context() as mp:
+            if _can_create_in(folder):
+                tried_chattr = True
+                _chattr("+i", folder)
+                how = "chattr +i"
+            if _can_create_in(folder):
+                real_open = os.open
+
+                def read_only_open(path, flags, *args, **kwargs):
+                    if flags & os.O_CREAT and os.path.dirname(os.path.abspath(path)) == str(folder):
+                        raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(path))
+                    return real_open(path, flags, *args, **kwargs)
+
+                mp.setattr(os, "open", read_only_open)
+                how = "os.open refused (EROFS)"
+            assert not _can_create_in(folder), how
+            yield how
+    finally:
+        if tried_chattr:
+            _chattr("-i", folder)
+        folder.chmod(0o700)
 
 
 @pytest.fixture
@@ -92,13 +151,11 @@ def test_impossible_folders_refused_before_building(tmp_path, monkeypatch):
     if os.path.isdir("/proc/self"):  # no one, root included, creates files in /proc
         res = _run(tmp_path / "csv.toml", "-o", "/proc/granfrag_out")
         assert res.exit_code == 2 and "cannot write there" in res.output
-    if os.geteuid() != 0:  # root writes anywhere else
-        ro = tmp_path / "ro"
-        ro.mkdir()
-        ro.chmod(0o500)
-        try:
-            res = _run(tmp_path / "csv.toml", "-o", ro / "out")
-            assert res.exit_code == 2 and "cannot write there" in res.output
-        finally:
-            ro.chmod(0o700)
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    with read_only_folder(ro) as how:  # root included
+        for target in (ro, ro / "out"):  # the folder itself, and a new folder below it
+            res = _run(tmp_path / "csv.toml", "-o", target)
+            assert res.exit_code == 2 and "cannot write there" in res.output, (how, res.output)
+        assert list(ro.iterdir()) == []
     assert (tmp_path / "afile").read_text() == "x"

@@ -1,9 +1,15 @@
 """Stopping a real `granfrag run` process with SIGTERM and with SIGINT (as a batch scheduler or a
-user would): the process ends promptly with 143 or 130 (and within seconds of its last output), run.json and results.h5 say
-"terminated"/"interrupted" alike, the breaks table, figures and a loadable checkpoint are there.
+user would): the process stops before the run's end with 143 or 130 and ends at once after its
+last output (``os._exit``), run.json and results.h5 say "terminated"/"interrupted" alike, the
+breaks table, figures and a loadable checkpoint are there.
 
 The SIGINT case starts the process with SIGINT ignored, as a shell does for a job started with
 ``&`` from a script; granfrag must still stop on it.
+
+Nothing here depends on the machine's speed: a signal is sent once the run is seen stepping (its
+second frame written), the kill once layers.csv has its first row; the time limits only turn a hang
+into a failure.  That the process ends at once is shown without a clock: it is started with a
+thread that never ends, which would keep an interpreter that shuts down normally alive for ever.
 """
 from __future__ import annotations
 
@@ -33,18 +39,43 @@ snapshot_times = [0.0]
 """
 
 
+#: Seconds after which a wait that should end counts as a hang (a failure guard, never a delay).
+GUARD = 300.0
+#: ``python -m granfrag.cli`` with one more, non-daemon, thread that waits for ever: a process
+#: that ended through the interpreter's shutdown (instead of ``os._exit``) would wait for it.
+HELD_OPEN = ("import runpy, threading\n"
+             "threading.Thread(target=threading.Event().wait, name='held open').start()\n"
+             "runpy.run_module('granfrag.cli', run_name='__main__', alter_sys=True)\n")
+
+
+def _wait_for(proc, ready, what):
+    """Poll until ``ready()``; fail if the process ends first or after GUARD seconds."""
+    deadline = time.monotonic() + GUARD
+    while not ready():
+        assert proc.poll() is None, proc.communicate()[0]
+        assert time.monotonic() < deadline, f"{what}: not seen in {GUARD:g} s"
+        time.sleep(0.05)
+
+
+def _end(proc):
+    """The output of a process that must end by itself (killed after GUARD seconds: a failure)."""
+    try:
+        return proc.communicate(timeout=GUARD)[0]
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        output = proc.communicate()[0]
+        pytest.fail(f"the process did not end (held open by its thread?):\n{output[-2000:]}")
+
+
 def _start(tmp_path, ignore_sigint=False, figures=True):
     outputs = '' if figures else 'outputs = ["hdf5", "csv", "vtk"]\n'
     (tmp_path / "long.toml").write_text(LONG + outputs)
     pre = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if ignore_sigint else None
-    proc = subprocess.Popen([sys.executable, "-m", "granfrag.cli", "run", "long.toml", "-o", "out",
+    proc = subprocess.Popen([sys.executable, "-c", HELD_OPEN, "run", "long.toml", "-o", "out",
                              "-q"], cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, preexec_fn=pre)
-    deadline = time.time() + 120
-    while not (tmp_path / "out" / "frames" / "bed_00001.vtp").exists():
-        assert proc.poll() is None, proc.communicate()[0]
-        assert time.time() < deadline, "the run never reached its second frame"
-        time.sleep(0.2)
+    _wait_for(proc, (tmp_path / "out" / "frames" / "bed_00001.vtp").exists,
+              "the run's second frame")
     return proc
 
 
@@ -52,17 +83,12 @@ def _start(tmp_path, ignore_sigint=False, figures=True):
                                                (signal.SIGINT, "interrupted", 130)])
 def test_stop_signal(tmp_path, sig, status, code):
     proc = _start(tmp_path, ignore_sigint=sig == signal.SIGINT, figures=sig == signal.SIGTERM)
-    sent = time.time()
     proc.send_signal(sig)
-    output, _ = proc.communicate(timeout=120)
-    ended = time.time()
-    waited = ended - sent
+    output = _end(proc)  # ends although a thread holds it open: os._exit after the last output
     assert proc.returncode == code, output
-    assert waited < 60, f"{waited:.1f} s from the signal to the end of the process"
     out = tmp_path / "out"
-    lag = ended - (out / "run.json").stat().st_mtime
-    assert lag < 10.0, f"the process lived {lag:.1f} s after its last output"  # os._exit
     info = json.loads((out / "run.json").read_text())
+    assert 5e-5 <= info["simulated_time_s"] < 5e-3  # stopped by the signal, not by the run's end
     with h5py.File(out / "results.h5") as f:
         assert f.attrs["status"] == info["status"] == status
         assert "breaks" in f and len(f["series/time"]) >= 5
@@ -75,18 +101,20 @@ def test_stop_signal(tmp_path, sig, status, code):
 
 
 def test_kill_leaves_every_file_whole(tmp_path):
-    """kill -9 in the middle of the run (just after the second frame, while the next samples and
-    frames are being written): every output file left is complete and readable (results.h5 and
-    run.json still say "running"); only temporary files may be left beside them."""
+    """kill -9 in the middle of the run (as soon as layers.csv shows a sixth of the duration done,
+    while that frame's other files and the next samples are being written): every output file
+    left is complete and readable (results.h5 and run.json still say "running"); only temporary
+    files may be left beside them."""
     import xml.etree.ElementTree as ET
 
     from granfrag.io.csv import read_csv
 
     proc = _start(tmp_path, figures=False)
-    time.sleep(0.7)
-    proc.kill()
-    proc.communicate(timeout=60)
     out = tmp_path / "out"
+    layers = out / "layers.csv"  # rewritten whole at each frame, its first row at duration / 6
+    _wait_for(proc, lambda: layers.is_file() and read_csv(layers)[1], "layers.csv's first row")
+    proc.kill()  # that frame's other files, or the next samples, are being written
+    proc.communicate(timeout=GUARD)
     files = [p for p in out.rglob("*") if p.is_file() and not p.name.endswith(".tmp")]
     assert {"results.h5", "run.json", "timeseries.csv", "bed.pvd"} <= {p.name for p in files}
     for p in files:

@@ -2,6 +2,12 @@
 
 The base scenario: 4 grains of R/r = 3 (13 elements) or 4 (19), weak bonds, a piston pushed down at
 12 m/s for 400 us (bonds break), only timeseries.csv and grains.csv written.
+
+A run is caught in flight without a clock: the workers load :data:`HOLD` (a Dask worker preload),
+which stops the chosen runs at their first sample, leaves a mark naming the worker's process and
+waits for ever; the test waits for the mark, then kills the worker or interrupts the sweep, so
+how fast the machine steps never decides what is caught.  Time limits only turn a hang into a
+failure.
 """
 from __future__ import annotations
 
@@ -13,6 +19,8 @@ import sys
 import threading
 import time
 
+import dask
+import distributed  # noqa: F401 - its config defaults exist before dask.config.set below
 import pytest
 from typer.testing import CliRunner
 
@@ -44,6 +52,72 @@ first_seed = 3
 [axes]
 "grains.R_over_r" = [3, 4]
 """
+
+
+#: Worker preload: hold the first attempt of each run whose folder name holds $GRANFRAG_HOLD_MATCH
+#: at its first sample (with $GRANFRAG_HOLD_PASS = 1 the first such run is let through), after
+#: writing the worker's pid to $GRANFRAG_HOLD_DIR/held.pid.  A retry (attempts 2) runs through.
+HOLD = '''
+import os, threading
+from pathlib import Path
+
+import granfrag.io.recorder as recorder
+
+# distributed imports a preload file, then reloads it: patch the original method only once
+sample = getattr(recorder.Recorder, "unheld_sample", recorder.Recorder._sample)
+recorder.Recorder.unheld_sample = sample
+
+
+def _hold(folder):
+    if os.environ["GRANFRAG_HOLD_MATCH"] not in folder.name:
+        return False
+    if (folder / "attempts").read_text().strip() != "1":
+        return False
+    marks = Path(os.environ["GRANFRAG_HOLD_DIR"])
+    if os.environ.get("GRANFRAG_HOLD_PASS") == "1":
+        try:
+            os.close(os.open(marks / "passed", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            return False
+        except FileExistsError:
+            pass
+    (marks / "held.tmp").write_text(str(os.getpid()))
+    os.replace(marks / "held.tmp", marks / "held.pid")
+    return True
+
+
+def held_sample(self):
+    sample(self)
+    if not getattr(self, "_hold_checked", False):
+        self._hold_checked = True
+        if _hold(self.out):
+            threading.Event().wait()
+
+
+recorder.Recorder._sample = held_sample
+'''
+#: Seconds after which a wait that should end counts as a hang (a failure guard, never a delay).
+GUARD = 300.0
+
+
+def hold_runs(tmp_path, monkeypatch, match, let_first_through=False):
+    """Write the preload; set its environment (read by worker processes started from now on);
+    returns (preload path, the mark file to wait for)."""
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    (marks / "hold.py").write_text(HOLD)
+    monkeypatch.setenv("GRANFRAG_HOLD_DIR", str(marks))
+    monkeypatch.setenv("GRANFRAG_HOLD_MATCH", match)
+    monkeypatch.setenv("GRANFRAG_HOLD_PASS", "1" if let_first_through else "0")
+    return marks / "hold.py", marks / "held.pid"
+
+
+def wait_for(ready, what, alive=lambda: True):
+    """Poll until ``ready()``; fail if ``alive()`` turns false first or after GUARD seconds."""
+    deadline = time.monotonic() + GUARD
+    while not ready():
+        assert alive(), f"{what}: ended before it was seen"
+        assert time.monotonic() < deadline, f"{what}: not seen in {GUARD:g} s"
+        time.sleep(0.05)
 
 
 def metrics_one_by_one(folder):
@@ -124,37 +198,31 @@ scenario = "base.toml"
     assert "Runs that did not finish" in (tmp_path / "out" / "study.md").read_text()
 
 
-def test_a_killed_worker_has_its_run_retried(tmp_path):
+def test_a_killed_worker_has_its_run_retried(tmp_path, monkeypatch):
     """SIGKILL the worker process running the run; the nanny restarts it, the scheduler
-    (allowed-failures = 1) runs the task again, and the row is the same as without the kill."""
+    (allowed-failures = 1) runs the task again, and the row is the same as without the kill.
+    The run is held at its first sample until the kill (HOLD), so it is always caught in flight."""
     from granfrag.studies.cluster import local_client, plan_local
 
-    # the piston slows to rest at 400 us, then the run goes on to 2 ms: long enough to be caught
+    # the piston slows to rest at 400 us, then the run goes on to 2 ms
     longer = BASE.replace("[[0.0, 12.0]]", "[[0.0, 12.0], [4e-4, 0.0]]").replace("duration = 4e-4", "duration = 2e-3")
     assert "duration = 2e-3" in longer
     (tmp_path / "base.toml").write_text(longer)
     (tmp_path / "s.toml").write_text(STUDY.replace("seeds = 2", "seeds = 1"))
-    client = local_client(plan_local(1, workers=2, threads=1))
+    preload, held = hold_runs(tmp_path, monkeypatch, "R_over_r=3__")
+    with dask.config.set({"distributed.worker.preload": [str(preload)]}):  # read by the nannies
+        client = local_client(plan_local(1, workers=2, threads=1))
     address = client.scheduler.address
     box = {}
     t = threading.Thread(target=lambda: box.update(out=run_study(
         tmp_path / "s.toml", tmp_path / "out", scheduler=address, summarise=False)))
     t.start()
     try:
-        folder = tmp_path / "out" / "runs" / "R_over_r=3__seed=3"
-        deadline = time.time() + 120
-        victim = None
-        while victim is None and time.time() < deadline:
-            time.sleep(0.05)
-            if not (folder / "timeseries.csv").is_file():
-                continue  # not started yet
-            busy = {w for w, keys in client.processing().items() for k in keys if "R_over_r=3__" in str(k)}
-            if busy:
-                (victim,) = busy
-        assert victim is not None, "the run never started"
-        pid = client.run(os.getpid, workers=[victim])[victim]
+        wait_for(held.is_file, "the run held on its worker", t.is_alive)
+        pid = int(held.read_text())
+        assert pid in client.run(os.getpid).values()
         os.kill(pid, signal.SIGKILL)
-        t.join(timeout=240)
+        t.join(timeout=GUARD)
         assert not t.is_alive()
     finally:
         client.close()
@@ -166,26 +234,33 @@ def test_a_killed_worker_has_its_run_retried(tmp_path):
     assert r["steps"] > 0 and r["sim_time_s"] == pytest.approx(2e-3, abs=1e-6)
 
 
-def test_ctrl_c_leaves_a_consistent_table_and_the_rerun_completes(tmp_path):
-    """SIGINT to `granfrag sweep` once a row is written: exit status 130, study.csv parses and
-    holds only ended runs; the same command then runs the rest.  The sweep is started with SIGINT
+def test_ctrl_c_leaves_a_consistent_table_and_the_rerun_completes(tmp_path, monkeypatch):
+    """SIGINT to `granfrag sweep` once a row is written and the next run is in flight (held at its
+    first sample by HOLD): exit status 130, study.csv parses and holds the one ended run only;
+    the same command (without the hold) then runs the rest.  The sweep is started with SIGINT
     ignored, as a shell starts a job with ``&`` from a script: it must still stop on it."""
     (tmp_path / "base.toml").write_text(BASE)
     (tmp_path / "s.toml").write_text(STUDY.replace("seeds = 2", "seeds = 3"))
     cmd = [sys.executable, "-m", "granfrag.cli", "sweep", str(tmp_path / "s.toml"), "-o",
            str(tmp_path / "out"), "--workers", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    preload, held = hold_runs(tmp_path, monkeypatch, "", let_first_through=True)
+    env = dict(os.environ, DASK_DISTRIBUTED__WORKER__PRELOAD=json.dumps([str(preload)]))
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     table = tmp_path / "out" / "study.csv"
-    deadline = time.time() + 180
-    while time.time() < deadline and not (table.is_file() and len(read_table(table)[1]) >= 1):
-        time.sleep(0.1)
-    proc.send_signal(signal.SIGINT)
-    output, _ = proc.communicate(timeout=120)
+    try:
+        wait_for(lambda: held.is_file() and table.is_file() and len(read_table(table)[1]) >= 1,
+                 "a row written and the next run held", lambda: proc.poll() is None)
+        proc.send_signal(signal.SIGINT)
+        output, _ = proc.communicate(timeout=GUARD)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 130, output
     _, rows = read_table(table)
-    assert 1 <= len(rows) < 6 and all(r["status"] == "finished" for r in rows), output
-    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert len(rows) == 1 and rows[0]["status"] == "finished", output
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=GUARD)
     assert again.returncode == 0, again.stdout + again.stderr
     _, rows2 = read_table(table)
     assert len(rows2) == 6 and all(r["status"] == "finished" for r in rows2)

@@ -4,7 +4,10 @@ Weak 57-element grains in a cylinder crushed by a piston driven down at 5 m/s: b
 cluster-parallel bond kernel), broken bonds act as contacts, grains touch through the Verlet list,
 the list is rebuilt.  Positions, spins, bond states and break records must be equal to the last
 bit whatever the thread count: eight grains in the scalar bond loop (``lanes=False``: eight work
-items), and nineteen with lanes (two lane items and three single grains, issue 13)."""
+items), and nineteen with lanes (two lane items and three single grains, issue 13).
+
+Two threads are needed, not two cores: on a one-CPU machine tests/conftest.py gives numba two
+threads (NUMBA_NUM_THREADS = 2, set before numba is imported), which time-share the core."""
 import numba
 import numpy as np
 import pytest
@@ -23,6 +26,8 @@ def _crush(threads, grains, lanes):
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
+                    reason="NUMBA_NUM_THREADS < 2 set by the user (tests/conftest.py gives 2)")
 @pytest.mark.parametrize("grains, lanes", [(8, False), (19, True)])
 def test_breaking_bed_same_bits_with_one_and_two_threads(grains, lanes):
     one = _crush(1, grains, lanes)

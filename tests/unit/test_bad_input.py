@@ -1,5 +1,13 @@
 """A corpus of malformed scenarios: each is refused with exit status 2 and a short plain line
-naming the key, within seconds, and nothing is written.
+naming the key, before any work starts, and nothing is written.
+
+"Before any work" is checked on what the command does, never on the clock (a cold numba cache or
+a busy machine makes any time limit wrong): the scenario loader refuses the file, so the command
+calls none of its later steps (derived quantities, packing, output-folder check, building the
+bed), no Simulation is made, the Python allocations stay far below what the astronomic sizes
+would need, and the folder holds the same files.  A real process must also run no numba kernel at
+all (in a fresh process every kernel's first call goes through numba's dispatcher compile path,
+cached or not, so a spy there sees any kernel run).
 
 Every case runs through ``granfrag validate`` (CliRunner, in process); a few run through
 ``granfrag run`` too (the output folder must not appear), and a handful through a real process.
@@ -13,11 +21,14 @@ import copy
 import math
 import subprocess
 import sys
-import time
+import tracemalloc
 
 import pytest
 from typer.testing import CliRunner
 
+import granfrag.engine.simulation
+import granfrag.io.outdir
+import granfrag.scenario
 from granfrag.cli import app
 
 BASE = {
@@ -188,14 +199,61 @@ def _check(output: str, key: str) -> None:
     assert "Traceback" not in output
 
 
+#: What the commands do once the scenario is loaded, ``(module, name)`` as the CLI looks them up
+#: (the loader's own checks call its own bindings): none may run for a refusal.
+WORK = [(granfrag.scenario, "derived_quantities"), (granfrag.scenario, "grain_centres"),
+        (granfrag.scenario, "build_simulation"), (granfrag.io.outdir, "check_output_dir")]
+#: Peak of the Python allocations of a refusal [B]: the largest case (a cold compile of the
+#: packing kernels of a dry random packing) takes about 30 MiB; the astronomic cases would need
+#: gigabytes at the least if anything were sized by them.
+PEAK_BYTES = 256 * 2 ** 20
+
+
+class WorkStarted(Exception):
+    """Raised by a spy: a step that must not run for a refused scenario was called."""
+
+
+@pytest.fixture
+def work(monkeypatch):
+    """The list of the later steps called (each spy records its name and stops the command)."""
+    called = []
+
+    def spy(name):
+        def step(*args, **kwargs):
+            called.append(name)
+            raise WorkStarted(name)
+        return step
+
+    for module, name in WORK:
+        monkeypatch.setattr(module, name, spy(name))
+    monkeypatch.setattr(granfrag.engine.simulation.Simulation, "__init__", spy("Simulation"))
+    return called
+
+
+def _invoke(args):
+    """Run the CLI in process; returns (result, peak of the Python allocations [B])."""
+    tracemalloc.start()
+    try:
+        res = CliRunner().invoke(app, args)
+        return res, tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def _listing(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_validate_refuses(tmp_path, case):
+def test_validate_refuses(tmp_path, case, work):
     path = _write(tmp_path, case)
-    t0 = time.perf_counter()
-    res = CliRunner().invoke(app, ["validate", str(path)])
-    assert time.perf_counter() - t0 < 5.0
+    before = _listing(tmp_path)
+    res, peak = _invoke(["validate", str(path)])
+    assert work == [], f"refused only after {work} ran"
     assert res.exit_code == 2, res.output[:2000]
     _check(res.output, case[3])
+    assert peak < PEAK_BYTES, f"{peak / 2 ** 20:.0f} MiB allocated for a refusal"
+    assert _listing(tmp_path) == before
 
 
 RUN_CASES = ["count_astronomic_lattice", "element_radius_tiny", "interval_tiny", "duration_huge",
@@ -203,27 +261,58 @@ RUN_CASES = ["count_astronomic_lattice", "element_radius_tiny", "interval_tiny",
 
 
 @pytest.mark.parametrize("name", RUN_CASES)
-def test_run_refuses_and_writes_nothing(tmp_path, name):
+def test_run_refuses_and_writes_nothing(tmp_path, name, work):
     case = next(c for c in CASES if c[0] == name)
     path = _write(tmp_path, case)
-    before = sorted(p.name for p in tmp_path.iterdir())
-    res = CliRunner().invoke(app, ["run", str(path), "-o", str(tmp_path / "out"), "-q"])
+    before = _listing(tmp_path)
+    res, peak = _invoke(["run", str(path), "-o", str(tmp_path / "out"), "-q"])
+    assert work == [], f"refused only after {work} ran"
     assert res.exit_code == 2, res.output[:2000]
     _check(res.output, case[3])
-    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert peak < PEAK_BYTES, f"{peak / 2 ** 20:.0f} MiB allocated for a refusal"
+    assert _listing(tmp_path) == before
+
+
+#: ``granfrag run`` in a fresh process (the console entry point, ``granfrag.cli.main``) with a spy
+#: on numba's compile path and on the bed's build; the spies report on stderr as the process ends.
+DRIVER = """
+import os, sys
+import numba.core.dispatcher as dispatcher
+kernels, built = [], []
+compile_for_args = dispatcher.Dispatcher._compile_for_args
+def spy(self, *args, **kwargs):
+    kernels.append(self.py_func.__qualname__)
+    return compile_for_args(self, *args, **kwargs)
+dispatcher.Dispatcher._compile_for_args = spy
+import granfrag.scenario
+build_simulation = granfrag.scenario.build_simulation
+def build(*args, **kwargs):
+    built.append(1)
+    return build_simulation(*args, **kwargs)
+granfrag.scenario.build_simulation = build
+exit_now = os._exit
+def report_and_exit(code):
+    print(f"\\nkernels run: {kernels}; beds built: {len(built)}", file=sys.stderr, flush=True)
+    exit_now(code)
+os._exit = report_and_exit
+from granfrag.cli import main
+sys.argv[0] = "granfrag"
+main()
+"""
 
 
 @pytest.mark.parametrize("name", ["scenario_binary", "count_astronomic_random", "lattice_huge"])
 def test_process_refuses(tmp_path, name):
     case = next(c for c in CASES if c[0] == name)
     path = _write(tmp_path, case)
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "granfrag.cli", "run", str(path), "-o",
-                           str(tmp_path / "out")], capture_output=True, text=True, timeout=60)
+    # the timeout only guards against a hang; the assertions are on what the process did
+    proc = subprocess.run([sys.executable, "-c", DRIVER, "run", str(path), "-o",
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 2, proc.stderr[-2000:]
-    _check(proc.stdout + proc.stderr, case[3])
+    report = proc.stderr.rstrip().rsplit("\n", 1)[-1]
+    assert report == "kernels run: []; beds built: 0", proc.stderr[-2000:]
+    _check(proc.stdout + proc.stderr.replace(report, ""), case[3])
     assert not (tmp_path / "out").exists()
-    assert time.perf_counter() - t0 < 30.0
 
 
 def test_messages_are_plain_text(tmp_path):

@@ -3,6 +3,7 @@ interval, the time left from the mean rate, nothing when quiet."""
 from __future__ import annotations
 
 import io
+import threading
 
 from rich.console import Console
 
@@ -84,16 +85,41 @@ def test_clock_text():
     assert clock_text(float("nan")) == "?"
 
 
-def test_lines_keep_coming_without_updates():
-    """A phase that never calls update (compiling, drawing) still prints a line per interval:
-    0.6 s at a 0.2 s interval gives 2 or 3 lines between the start and the end."""
-    import time
+class LineBuffer(io.StringIO):
+    """A console file that lets a test wait, without sleeping, for the n-th line written."""
 
-    buf = io.StringIO()
-    rep = Reporter(Console(file=buf, width=300), terminal=False, interval=0.2)
+    def __init__(self):
+        super().__init__()
+        self.written = threading.Condition()
+
+    def write(self, text):
+        with self.written:
+            n = super().write(text)
+            self.written.notify_all()
+        return n
+
+    def wait_lines(self, n, guard=60.0):
+        """Block until ``n`` lines are written; ``guard`` [s] only turns a hang into a failure."""
+        with self.written:
+            ok = self.written.wait_for(lambda: self.getvalue().count("\n") >= n, timeout=guard)
+        assert ok, f"{n} lines expected, got {self.getvalue().splitlines()}"
+
+
+def test_lines_keep_coming_without_updates():
+    """A phase that never calls update (compiling, drawing) still prints a line per interval, from
+    its ticker thread: on a fake clock advanced by 1, 1, 2.5 intervals and then not at all, exactly
+    three lines come between the start and the end, at 0.25, 0.5 and 1.125 s of elapsed time."""
+    clock = FakeClock()
+    buf = LineBuffer()
+    rep = Reporter(Console(file=buf, width=300), terminal=False, interval=0.25, clock=clock)
     with rep.phase("building the bed"):
-        time.sleep(0.6)
+        buf.wait_lines(1)  # the start line
+        for n, step in enumerate((0.25, 0.25, 0.625), start=2):
+            clock.now += step  # exact binary fractions: each step is due, 2.5 intervals give one
+            buf.wait_lines(n)
     lines = buf.getvalue().splitlines()
-    assert lines[0] == "building the bed: started" and lines[-1].startswith("building the bed: done in")
-    assert 2 <= len(lines) - 2 <= 3, lines
-    assert all(s.startswith("building the bed:  elapsed 0:00:0") for s in lines[1:-1])
+    assert lines == ["building the bed: started",
+                     "building the bed:  elapsed 0:00:00",   # 0.25 s
+                     "building the bed:  elapsed 0:00:00",   # 0.5 s
+                     "building the bed:  elapsed 0:00:01",   # 1.125 s
+                     "building the bed: done in 0:00:01"], lines
