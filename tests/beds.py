@@ -1,9 +1,12 @@
 """Small breaking beds built with the low-level builder, shared by the physics tests."""
 from __future__ import annotations
 
+import numpy as np
+
 import granfrag as gf
 from granfrag.geometry import add_grains
 from granfrag.geometry.packing import lattice_packing
+from granfrag.geometry.settle import grain_contacts
 
 
 def breaking_bed(drive: str = "velocity", lanes: bool = True, grains: int = 8):
@@ -29,3 +32,15 @@ def breaking_bed(drive: str = "velocity", lanes: bool = True, grains: int = 8):
     else:  # a load rising to 200 N over 0.1 ms
         b.set_piston(top, 0.01, [0.0, 1e-4], [0.0, 200.0], mode="force")
     return b.build(dt="auto", max_overlap=1.0, lanes=lanes)
+
+
+def assert_every_grain_touches(scn, bed) -> None:
+    """Every grain of the prepared ``bed`` of ``scn`` has an element touching another grain's
+    element or a wall at t = 0 (docs/physics.md section 7, "a prepared bed is a bed"), by the
+    contacts of the simulation built from it, and the bed's own statistics agree."""
+    sim = gf.build_simulation(scn, bed=bed).simulation
+    pairs, walls = grain_contacts(sim)
+    touching = np.zeros(scn.grains.count, dtype=bool)
+    touching[pairs.ravel()] = True
+    assert np.all(touching | (walls != 0)), bed.statistics
+    assert bed.statistics["loose_grains"] == 0

@@ -23,3 +23,33 @@ diameter = 14e-3
 [bed]
 prepare = false    # the clusters as packed: these tests are about outputs, not beds
 """
+
+
+def prepared_bed(count: int = 4, bed: str = "", duration: str = "1e-4", title: str | None = None,
+                 packing: str = "", diameter: str = "14e-3") -> str:
+    """TINY_BED with ``count`` grains, prepared as a bed (docs/physics.md section 5), with a 0.01 kg
+    plate under a load rising to 50 N over 1 ms and ``duration`` [s] of run (as written in TOML).
+
+    Friction is 0.5 between elements and with the walls: on frictionless walls a bottom layer with
+    room to spread slides and spins for seconds before it jams, a slow test of nothing more.
+    ``bed`` adds [bed] keys (one per line) to ``settle_speed = 5e-4``, ``packing`` [packing] keys
+    to ``kind = "lattice"``; ``diameter`` is the cylinder's [m]."""
+    text = (TINY_BED.replace("count = 4", f"count = {count}")
+            .replace("diameter = 14e-3", f"diameter = {diameter}")
+            .replace('kind = "lattice"', 'kind = "lattice"' + (f"\n{packing}" if packing else ""))
+            .replace("prepare = false    # the clusters as packed: these tests are about outputs, not beds",
+                     "settle_speed = 5e-4" + (f"\n{bed}" if bed else "")))
+    head = f'title = "{title}"\n' if title else ""
+    return head + text + f"""
+[contact]
+friction = 0.5
+[container.bottom]
+friction = 0.5
+[container.cylinder]
+friction = 0.5
+[piston]
+mass = 0.01
+table = [[0.0, 0.0], [1e-3, 50.0]]
+[run]
+duration = {duration}
+"""

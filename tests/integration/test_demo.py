@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from beds import assert_every_grain_touches
 
 import granfrag as gf
-from granfrag.geometry.settle import grain_contacts
 from granfrag.io.csv import read_csv
 from granfrag.scenario import parse_scenario
 from granfrag.scenario.bed import prepare_bed
@@ -54,12 +54,7 @@ def test_every_grain_of_the_demo_bed_touches_a_neighbour_or_a_wall(demo):
     """At t = 0 every one of the 30 grains has an element touching another grain's element or a
     wall, and the plate rests on the highest element (overlap between 0 and 0.05 r)."""
     scn, bed, _, _, _ = demo
-    sim = gf.build_simulation(scn, bed=bed).simulation
-    pairs, walls = grain_contacts(sim)
-    touching = np.zeros(scn.grains.count, dtype=bool)
-    touching[pairs.ravel()] = True
-    assert np.all(touching | (walls != 0)), bed.statistics
-    assert bed.statistics["loose_grains"] == 0
+    assert_every_grain_touches(scn, bed)
     assert 0.0 < bed.statistics["piston_on_highest"] < 0.05 * scn.grains.element_radius
 
 

@@ -14,30 +14,16 @@ import tomllib
 
 import numpy as np
 import pytest
-from scenarios import TINY_BED
+from beds import assert_every_grain_touches
+from scenarios import prepared_bed
 
 import granfrag as gf
 from granfrag.geometry.bed import BedFileError, read_bed, write_bed
-from granfrag.geometry.settle import cluster_extent, drop_clusters, grain_contacts
+from granfrag.geometry.settle import cluster_extent, drop_clusters
 from granfrag.scenario import parse_scenario
 from granfrag.scenario.bed import BedPreparationError, check_bed, obtain_bed, prepare_bed
 
-REDUCED = (TINY_BED.replace("count = 4", "count = 10")
-           .replace("diameter = 14e-3", "diameter = 20e-3")
-           .replace("prepare = false    # the clusters as packed: these tests are about outputs, not beds",
-                    "cache = false\nsettle_speed = 5e-4") + """
-[contact]
-friction = 0.5
-[container.bottom]
-friction = 0.5
-[container.cylinder]
-friction = 0.5
-[piston]
-mass = 0.01
-table = [[0.0, 0.0], [1e-3, 50.0]]
-[run]
-duration = 1e-4
-""")
+REDUCED = prepared_bed(count=10, bed="cache = false", diameter="20e-3")
 
 
 def scenario(text: str = REDUCED):
@@ -64,12 +50,7 @@ def test_cluster_extent_and_drop_by_hand():
 
 def test_every_grain_touches_a_neighbour_or_a_wall(prepared):
     scn, bed = prepared
-    sim = gf.build_simulation(scn, bed=bed).simulation
-    pairs, walls = grain_contacts(sim)
-    touching = np.zeros(scn.grains.count, dtype=bool)
-    touching[pairs.ravel()] = True
-    assert np.all(touching | (walls != 0)), bed.statistics
-    assert bed.statistics["loose_grains"] == 0
+    assert_every_grain_touches(scn, bed)
     assert bed.statistics["coordination"] > 1.0  # the top layer rests on the bottom one
 
 

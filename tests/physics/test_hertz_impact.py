@@ -22,6 +22,21 @@ CHUNK = 1  # steps between samples: every step, about 1000 samples per contact, 
           # sampled within (pi / 2000)^2 / 2 = 1e-6 of its value
 
 
+#: Chung & Ooi 2011 test 1: glass, E 48 GPa, nu 0.20, rho 2800 kg/m^3, R 10 mm.
+GLASS = gf.Material(48e9, 0.20, 2800.0)
+GLASS_RADIUS = 0.010
+
+
+def _glass_pair():
+    """Two glass spheres just touching, meeting head-on at +-10 m/s (e = 1, no friction, no
+    gravity), dt = 4e-8 s: about 1000 steps per contact."""
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0), contact=gf.ContactLaw(restitution=1.0, friction=0.0))
+    m = b.add_material(GLASS)
+    b.add_elements([[0.0, 0.0, 0.0], [2.0 * GLASS_RADIUS, 0.0, 0.0]], radii=GLASS_RADIUS,
+                   material=m, velocities=[[10.0, 0.0, 0.0], [-10.0, 0.0, 0.0]])
+    return b.build(dt=4e-8)
+
+
 def _contact_history(sim, overlap, force, max_steps):
     """Sample (time, overlap, force) every CHUNK steps until the bodies have separated."""
     times, overlaps, forces = [0.0], [overlap(sim)], [force(sim)]
@@ -61,13 +76,8 @@ def test_chung_ooi_test1_two_glass_spheres():
     of order (dt / t_c)^2 = 1e-6, so 0.2 % is twice the references' own accuracy; an error of 0.5 %
     in the Hertz stiffness K moves these quantities by 0.2 % (they scale as K^-0.4 ... K^0.6).
     """
-    glass = gf.Material(48e9, 0.20, 2800.0)
-    radius = 0.010
-    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0), contact=gf.ContactLaw(restitution=1.0, friction=0.0))
-    m = b.add_material(glass)
-    b.add_elements([[0.0, 0.0, 0.0], [2.0 * radius, 0.0, 0.0]], radii=radius, material=m,
-                   velocities=[[10.0, 0.0, 0.0], [-10.0, 0.0, 0.0]])
-    sim = b.build(dt=4e-8)
+    glass, radius = GLASS, GLASS_RADIUS
+    sim = _glass_pair()
     x, f = sim.elements.x, sim.elements.f
     overlap = lambda s: 2.0 * radius - float(np.linalg.norm(x[1] - x[0]))
     force = lambda s: float(np.linalg.norm(f[1]))
@@ -131,13 +141,8 @@ def test_contact_energy_is_the_work_of_the_measured_force():
     (so its energy is not checked against itself: a wrong exponent or prefactor in the energy alone
     fails here, and one in the force alone fails the peak tests above); the engine's kinetic energy
     equals 1/2 m (|v_0|^2 + |v_1|^2) from the velocities to round-off."""
-    glass = gf.Material(48e9, 0.20, 2800.0)
-    radius = 0.010
-    b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0), contact=gf.ContactLaw(restitution=1.0, friction=0.0))
-    m = b.add_material(glass)
-    b.add_elements([[0.0, 0.0, 0.0], [2.0 * radius, 0.0, 0.0]], radii=radius, material=m,
-                   velocities=[[10.0, 0.0, 0.0], [-10.0, 0.0, 0.0]])
-    sim = b.build(dt=4e-8)
+    glass, radius = GLASS, GLASS_RADIUS
+    sim = _glass_pair()
     mass = glass.density * 4.0 / 3.0 * math.pi * radius**3
     relative_kinetic = 0.5 * (mass / 2.0) * 20.0**2
     x, f, v = sim.elements.x, sim.elements.f, sim.elements.v

@@ -1,0 +1,144 @@
+"""The bed cache: `granfrag run` with ``[bed] cache = true`` (the default) prepares a bed once and
+reuses it for every run with the same keys (issue 32, 4.6; scenario/bed.py: bed_key, cache_path,
+obtain_bed).
+
+Every other test sets ``cache = false``; here XDG_CACHE_HOME points at a fresh folder, so the
+user's own cache is never touched, and the cache is walked as a user meets it:
+
+* the first run prepares the bed and writes ``granfrag/beds/bed-<hash>.h5`` (a miss);
+* a second run with the same keys reads it and never prepares (a hit: preparing raises), and the
+  bed it reads is the prepared bed, bit for bit;
+* a change of a key the bed depends on (``packing.seed``, ``piston.mass``: the plate rests on the
+  bed while it settles) misses and prepares a bed of its own, beside the first;
+* a change of a key it does not depend on (the load table, ``run.duration``, the outputs) hits;
+* a damaged cache entry is prepared anew and replaced; ``cache = false`` writes nothing.
+
+The bed: one grain of 13 elements settled on the floor under the plate (about a second to prepare).
+"""
+from __future__ import annotations
+
+import re
+import tomllib
+
+import pytest
+from typer.testing import CliRunner
+
+import granfrag.scenario.bed as bed_module
+from granfrag.cli import app
+from granfrag.geometry.bed import read_bed
+from granfrag.scenario import parse_scenario
+from granfrag.scenario.bed import cache_path, obtain_bed
+from scenarios import prepared_bed
+
+BASE = prepared_bed(count=1, packing="seed = 3", duration="2e-5", title="cached bed") + """
+[output]
+outputs = ["csv"]
+"""
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """A fresh user cache folder, and a record of every bed preparation."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    prepared = []
+    original = bed_module.prepare_bed
+
+    def counting(scn, progress=None):
+        bed = original(scn, progress)
+        prepared.append(bed)
+        return bed
+
+    monkeypatch.setattr(bed_module, "prepare_bed", counting)
+    return tmp_path / "cache" / "granfrag" / "beds", prepared
+
+
+def _run(tmp_path, text: str, name: str):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    res = CliRunner().invoke(app, ["run", str(path), "-o", str(tmp_path / name), "-q"])
+    assert res.exit_code == 0, res.output
+    # the console wraps its lines at 200 characters (a pipe): join them back
+    return " ".join(res.output.split()), parse_scenario(tomllib.loads(text))
+
+
+def _no_preparation(monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("the bed was prepared again: the cache missed")
+
+    monkeypatch.setattr(bed_module, "prepare_bed", refuse)
+
+
+def test_a_bed_is_prepared_once_then_reused_bit_for_bit(tmp_path, cache, monkeypatch):
+    beds, prepared = cache
+    output, scn = _run(tmp_path, BASE, "first")
+    assert len(prepared) == 1 and "bed prepared in" in output
+    path = cache_path(scn)
+    assert path.parent == beds and re.fullmatch(r"bed-[0-9a-f]{16}\.h5", path.name)
+    assert sorted(p.name for p in beds.iterdir()) == [path.name]
+    assert f"saved to {path};" in output
+    assert read_bed(path).same_bits(prepared[0])
+    written = path.read_bytes()
+
+    _no_preparation(monkeypatch)
+    output, _ = _run(tmp_path, BASE, "again")
+    assert f"bed reused from {path};" in output
+    bed, note = obtain_bed(scn)
+    assert note == f"bed reused from {path}" and bed.same_bits(prepared[0])
+    assert path.read_bytes() == written and sorted(p.name for p in beds.iterdir()) == [path.name]
+
+
+@pytest.mark.parametrize("old, new", [('table = [[0.0, 0.0], [1e-3, 50.0]]',
+                                       'table = [[0.0, 0.0], [2e-3, 80.0]]'),
+                                      ("duration = 2e-5", "duration = 4e-5"),
+                                      ('outputs = ["csv"]', 'outputs = ["csv", "hdf5"]')],
+                         ids=["load table", "run.duration", "outputs"])
+def test_a_key_the_bed_does_not_depend_on_hits(tmp_path, cache, monkeypatch, old, new):
+    beds, prepared = cache
+    _, scn = _run(tmp_path, BASE, "first")
+    assert len(prepared) == 1
+    _no_preparation(monkeypatch)
+    changed = BASE.replace(old, new)
+    assert changed != BASE
+    output, other = _run(tmp_path, changed, "changed")
+    assert cache_path(other) == cache_path(scn)
+    assert f"bed reused from {cache_path(scn)};" in output
+    assert obtain_bed(other)[0].same_bits(prepared[0])
+    assert len(list(beds.iterdir())) == 1
+
+
+@pytest.mark.parametrize("old, new", [("seed = 3", "seed = 4"), ("mass = 0.01", "mass = 0.02")],
+                         ids=["packing.seed", "piston.mass"])
+def test_a_key_the_bed_depends_on_misses(tmp_path, cache, old, new):
+    beds, prepared = cache
+    _, scn = _run(tmp_path, BASE, "first")
+    changed = BASE.replace(old, new)
+    assert changed.count(new) == 1 and changed != BASE
+    output, other = _run(tmp_path, changed, "changed")
+    assert len(prepared) == 2 and "bed prepared in" in output
+    assert cache_path(other) != cache_path(scn)
+    assert sorted(p.name for p in beds.iterdir()) == sorted([cache_path(scn).name,
+                                                              cache_path(other).name])
+    assert read_bed(cache_path(other)).same_bits(prepared[1])
+    assert read_bed(cache_path(scn)).same_bits(prepared[0])  # the first bed is kept
+    assert read_bed(cache_path(other)).key["piston" if "mass" in old else "packing"] != \
+        read_bed(cache_path(scn)).key["piston" if "mass" in old else "packing"]
+
+
+def test_a_damaged_cache_entry_is_prepared_anew(tmp_path, cache):
+    beds, prepared = cache
+    scn = parse_scenario(tomllib.loads(BASE))
+    path = cache_path(scn)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"half a bed\n")  # a run killed while writing it, a full disk, ...
+    output, _ = _run(tmp_path, BASE, "first")
+    assert len(prepared) == 1 and "bed prepared in" in output
+    assert read_bed(path).same_bits(prepared[0])
+
+
+def test_no_cache_writes_nothing(tmp_path, cache):
+    beds, prepared = cache
+    text = BASE.replace("settle_speed = 5e-4", "settle_speed = 5e-4\ncache = false")
+    _run(tmp_path, text, "first")
+    _run(tmp_path, text, "again")
+    assert len(prepared) == 2  # prepared for each run
+    assert not beds.exists()

@@ -1,0 +1,112 @@
+"""`granfrag capacity FILE` end to end, as a user runs it (issue 32, 4.4; docs/cli.md).
+
+The bed: one grain of 13 elements settled on the floor under the plate (the reduced bed of
+tests/physics/test_bed_preparation.py's capacity test), prepared on the first command and reused
+from the user cache on the second (XDG_CACHE_HOME points at a folder of this test's own).  Two
+commands, each at the default speeds (0.05 and 0.1 m/s):
+
+* ``capacity FILE -o DIR`` (the default --until 0.1): each crush stops at the first sample where
+  more than 10 % of the 36 bonds (4) are broken, before the travel limit;
+* ``capacity FILE --until 0.9`` (the default folder ``<stem>_capacity``): the grain never loses
+  90 % of its bonds, and each crush stops at the travel limit, a fifth of the plate's starting
+  height.
+
+capacity.csv, capacity.json and capacity.png must be there and agree: each curve's load at each
+level (the largest reaction up to the first sample past the level's fraction of broken bonds) and
+travel there, its peak, the speeds' spread, all recomputed from the csv columns; the printed table
+shows the same loads.
+"""
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from granfrag.cli import app
+from granfrag.io.csv import read_csv
+from granfrag.scenario import parse_scenario
+from granfrag.scenario.bed import obtain_bed
+from granfrag.scenario.capacity import LEVELS
+from scenarios import prepared_bed
+
+BED = prepared_bed(count=1, title="one grain")
+SPEEDS = [0.05, 0.1]
+
+
+@pytest.fixture(scope="module")
+def commands(tmp_path_factory):
+    d = tmp_path_factory.mktemp("capacity")
+    (d / "grain.toml").write_text(BED)
+    runner = CliRunner()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("XDG_CACHE_HOME", str(d / "cache"))  # the user's own cache is not touched
+        mp.chdir(d)
+        by_fraction = runner.invoke(app, ["capacity", "grain.toml", "-o", str(d / "out"), "-q"])
+        assert by_fraction.exit_code == 0, by_fraction.output
+        assert len(list((d / "cache" / "granfrag" / "beds").iterdir())) == 1
+        by_travel = runner.invoke(app, ["capacity", "grain.toml", "--until", "0.9", "-q"])
+        assert by_travel.exit_code == 0, by_travel.output
+        bed, note = obtain_bed(parse_scenario(tomllib.loads(BED)))
+    assert note.startswith("bed reused from")
+    return {"fraction": (d / "out", by_fraction.output, 0.1, f"outputs in {d / 'out'}/"),
+            "travel": (d / "grain_capacity", by_travel.output, 0.9, "outputs in grain_capacity/")
+            }, float(bed.piston_z[0])
+
+
+def _curves(folder) -> dict:
+    header, rows = read_csv(folder / "capacity.csv")
+    assert header == ["speed_m_s", "travel_m", "reaction_N", "broken_fraction", "time_s"]
+    table = np.array(rows, dtype=float)
+    speeds = list(dict.fromkeys(table[:, 0]))  # in the order of the command's speeds
+    return {v: table[table[:, 0] == v, 1:] for v in speeds}
+
+
+@pytest.mark.parametrize("stop", ["fraction", "travel"])
+def test_files_agree_and_the_crush_stops_where_asked(commands, stop):
+    runs, z0 = commands
+    folder, output, until, where = runs[stop]
+    assert sorted(p.name for p in folder.iterdir()) == ["capacity.csv", "capacity.json",
+                                                        "capacity.png"]
+    png = (folder / "capacity.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and png[-8:] == b"IEND\xaeB`\x82"
+    curves = _curves(folder)
+    summary = json.loads((folder / "capacity.json").read_text())
+    assert summary["scenario"] == "grain.toml"
+    assert list(curves) == SPEEDS == [c["speed_m_s"] for c in summary["curves"]]
+    limit = 0.2 * z0  # the default travel limit: a fifth of the plate's starting height
+    for (speed, c), s in zip(curves.items(), summary["curves"]):
+        travel, reaction, broken, time = c.T
+        assert s["bonds"] == 36
+        assert np.allclose(broken * 36, np.round(broken * 36), atol=1e-6)  # whole bonds
+        assert travel[0] == time[0] == broken[0] == 0.0
+        assert np.all(np.diff(time) > 0) and np.allclose(travel, speed * time, rtol=1e-8,
+                                                         atol=1e-15)  # the plate at v
+        # where it stopped: the first sample past --until, or at the travel limit
+        assert np.all(broken[:-1] <= until) and np.all(travel[:-1] < limit)
+        if stop == "fraction":
+            assert broken[-1] > until and travel[-1] < limit
+        else:
+            assert broken[-1] <= until and travel[-1] >= limit
+            assert broken[-1] > 0.1  # the grain broke on the way
+        # each level's load: the largest reaction up to the first sample past the level
+        peak = np.maximum.accumulate(reaction)
+        for name, fraction in LEVELS:
+            past = np.flatnonzero(broken > fraction)
+            load, at = (peak[past[0]], travel[past[0]]) if past.size else (math.nan, math.nan)
+            assert s["load_N"][name] == pytest.approx(load, rel=1e-8, nan_ok=True), name
+            assert s["travel_m"][name] == pytest.approx(at, rel=1e-8, nan_ok=True), name
+        assert s["load_N"]["first break"] > 10.0  # N: the bonds, not the grain's weight (3 mN)
+        assert s["load_N"]["10 % broken"] > s["load_N"]["first break"]
+        assert s["peak_reaction_N"] == pytest.approx(reaction.max(), rel=1e-8)
+        assert s["steps"] > len(travel) - 1  # several steps a sample
+    for name, _ in LEVELS:
+        loads = np.array([s["load_N"][name] for s in summary["curves"]])
+        assert summary["speed_spread"][name] == pytest.approx(np.ptp(loads) / loads.mean())
+        line = next(row for row in output.splitlines() if row.strip("│┃ ").startswith(name))
+        for load in loads:  # the printed table: each speed's load at the level
+            assert f"{load:.4g}" in line
+    assert where in " ".join(output.split())
