@@ -23,7 +23,10 @@ def test_oblique_impact_sliding(restitution, friction):
     """Al-alloy sphere (E 70 GPa, nu 0.30, R 10 mm) on a rigid plane with friction mu and
     restitution e, no gravity, v_n = 1 m/s and tan theta = 2 x 3.5 mu (1 + e) (well inside the
     sliding regime): rebound v_t' = v_t - mu (1 + e) v_n and spin w' = (5/2) mu (1 + e) v_n / R
-    within 2 %, the rebound normal speed e v_n within 1 %, spin about the axis n x v_t."""
+    within 0.1 %, the rebound normal speed e v_n within 0.2 %, spin about the axis n x v_t.
+    docs/physics.md asks 2 %; the impulse relations are exact for any normal force law while the
+    contact slides throughout, and the engine meets them to 3e-7 (measured; e to 9e-7), so the
+    tolerances are the integration's accuracy with margin, not the document's."""
     alloy = gf.Material(70e9, 0.30, 2699.0)
     radius = 0.010
     v_n = 1.0
@@ -43,7 +46,7 @@ def test_oblique_impact_sliding(restitution, friction):
         sim.step(10)
     assert x[0, 2] > radius, "the sphere did not leave the plane"
     impulse = friction * (1.0 + restitution) * v_n
-    assert v[0, 0] == pytest.approx(v_t - impulse, rel=0.02)
-    assert w[0, 1] == pytest.approx(2.5 * impulse / radius, rel=0.02)
-    assert v[0, 2] == pytest.approx(restitution * v_n, rel=0.01)
+    assert v[0, 0] == pytest.approx(v_t - impulse, rel=1e-3)
+    assert w[0, 1] == pytest.approx(2.5 * impulse / radius, rel=1e-3)
+    assert v[0, 2] == pytest.approx(restitution * v_n, rel=2e-3)
     assert abs(v[0, 1]) + abs(w[0, 0]) * radius + abs(w[0, 2]) * radius < 1e-12 * v_t

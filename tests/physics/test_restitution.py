@@ -35,8 +35,10 @@ def _run_until_apart(sim, overlap, max_steps):
 @pytest.mark.parametrize("target", [0.2, 0.5, 0.9])
 def test_restitution_sphere_sphere(target, speed):
     """Two equal glass spheres (R 5 mm) meet head-on at relative speed v in {0.2, 2} m/s, no gravity,
-    no friction: e = (v_1' - v_0') / (v_0 - v_1) along the line of centres within 1 % of the
-    ContactLaw's e in {0.2, 0.5, 0.9}; momentum is unchanged to round-off, and the kinetic energy
+    no friction: e = (v_1' - v_0') / (v_0 - v_1) along the line of centres within 0.2 % of the
+    ContactLaw's e in {0.2, 0.5, 0.9} (docs/physics.md asks 1 %; the alpha(e) mapping is solved to
+    far better and 1000 steps per contact integrate it to 5e-6, measured, so 0.2 % is what a wrong
+    mapping or dashpot could hide behind); momentum is unchanged to round-off, and the kinetic energy
     lost, (1 - e^2) m* v^2 / 2, is booked as dissipated, within 1e-4 relative, and so is
     energies()["total"].  That bookkeeping takes the dashpot power at the overlap rate predicted
     at the time of the force (issue 12): measured 5e-5 at e = 0.2 and 2e-5 at e = 0.5, halving
@@ -55,7 +57,7 @@ def test_restitution_sphere_sphere(target, speed):
     _run_until_apart(sim, lambda: 2.0 * RADIUS - float(np.linalg.norm(x[1] - x[0])),
                      max_steps=2 * STEPS_PER_CONTACT)
     measured = (v[1, 0] - v[0, 0]) / speed
-    assert measured == pytest.approx(target, rel=0.01)
+    assert measured == pytest.approx(target, rel=2e-3)
     assert sim.momentum == pytest.approx(np.zeros(3), abs=1e-15 * mass * speed)
     energies = sim.energies()
     assert energies["dissipated"] == pytest.approx(
@@ -67,7 +69,8 @@ def test_restitution_sphere_sphere(target, speed):
 @pytest.mark.parametrize("target", [0.2, 0.5, 0.9])
 def test_restitution_sphere_plane(target, speed):
     """A glass sphere (R 5 mm) hits a rigid plane (restitution e set on the plane) at v in
-    {0.2, 2} m/s, no gravity, no friction: e = v_z' / v within 1 % of e in {0.2, 0.5, 0.9}."""
+    {0.2, 2} m/s, no gravity, no friction: e = v_z' / v within 0.2 % of e in {0.2, 0.5, 0.9}
+    (measured: 4.2e-4 at e = 0.2, 1.5e-4 at 0.5, 2e-5 at 0.9, the same at both speeds)."""
     b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0), contact=gf.ContactLaw(restitution=1.0, friction=0.0))
     m = b.add_material(GLASS)
     b.add_elements([[0.0, 0.0, RADIUS]], radii=RADIUS, material=m, velocities=[[0.0, 0.0, -speed]])
@@ -78,7 +81,7 @@ def test_restitution_sphere_plane(target, speed):
     sim = b.build(dt=hertz_contact_time(mass, speed, e_star, RADIUS) / STEPS_PER_CONTACT)
     x, v = sim.elements.x, sim.elements.v
     _run_until_apart(sim, lambda: RADIUS - float(x[0, 2]), max_steps=2 * STEPS_PER_CONTACT)
-    assert v[0, 2] / speed == pytest.approx(target, rel=0.01)
+    assert v[0, 2] / speed == pytest.approx(target, rel=2e-3)
 
 
 IRON = gf.Material(110e9, 0.26, 7200.0)  # cast iron
