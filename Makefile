@@ -22,7 +22,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_step.py
 
 # plants each physics error of tests/mutants.py in a copy and runs the physics and unit tests
-# (docs/mutants.md); takes an hour or more
+# (docs/mutants.md); about 25-45 min on 2 cores
 mutants: $(STAMP)
 	$(BIN)/python tests/mutants.py
 

@@ -63,9 +63,10 @@ def test_sticking_oblique_contact_stores_its_tangential_energy():
     1/2 |F_t|^2 / k_t from the test's own overlap and the measured tangential force, within 1e-6
     of the tangential part (measured 1e-13), which is then 6 % of the elastic energy: a wrong k_t
     in the energy alone fails.  (The total is not conserved to the integration's accuracy here:
-    a spring stored as a displacement xi with F_t = -k_t(delta) xi gains 1/2 |xi|^2 dk_t as the
-    overlap grows, and this impact ends 1.4 % above its start; docs/physics.md section 4 allows
-    the displacement form.)"""
+    the stored 1/2 k_t(delta) |xi|^2 of a spring kept as a displacement xi is not the work done on
+    it while k_t changes with the overlap, so the booked energy runs up to 1.4 % above its start
+    during the contact and ends 0.2 % above it, measured; docs/physics.md section 4 allows the
+    displacement form.)"""
     glass = gf.Material(48e9, 0.20, 2800.0)
     radius, v_n, v_t = 0.010, 1.0, 0.3
     b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0), contact=gf.ContactLaw(restitution=1.0, friction=1.0))
