@@ -62,7 +62,9 @@ def test_sticking_oblique_contact_stores_its_tangential_energy():
     largest tangential force the engine's elastic contact energy equals 2/5 K delta^2.5 +
     1/2 |F_t|^2 / k_t from the test's own overlap and the measured tangential force, within 1e-6
     of the tangential part (measured 1e-13), which is then 6 % of the elastic energy: a wrong k_t
-    in the energy alone fails.  (The total is not conserved to the integration's accuracy here:
+    in the energy alone fails.  Up to then nothing has dissipated (e = 1: no dashpot; a spring
+    below its Coulomb limit is conservative; the ledger once booked k_t |v_t|^2 dt / 2 a step
+    there).  (The total is not conserved to the integration's accuracy here:
     the stored 1/2 k_t(delta) |xi|^2 of a spring kept as a displacement xi is not the work done on
     it while k_t changes with the overlap, so the booked energy runs up to 1.4 % above its start
     during the contact and ends 0.2 % above it, measured; docs/physics.md section 4 allows the
@@ -95,7 +97,8 @@ def test_sticking_oblique_contact_stores_its_tangential_energy():
         f_t = f[1] - (f[1] @ n) * n
         tangential = 0.5 * float(f_t @ f_t) / (8.0 * g_star * math.sqrt(r_star * delta))
         if best is None or tangential > best[0]:
-            best = (tangential, 0.4 * k_hertz * delta**2.5, e["elastic_contacts"])
-    tangential, normal, engine = best
+            best = (tangential, 0.4 * k_hertz * delta**2.5, e["elastic_contacts"], e["dissipated"])
+    tangential, normal, engine, dissipated = best
+    assert dissipated == 0.0
     assert tangential > 0.01 * engine
     assert engine - normal == pytest.approx(tangential, rel=1e-6)

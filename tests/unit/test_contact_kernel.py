@@ -123,6 +123,20 @@ def test_tangential_dashpot_is_not_stored():
     assert f[0] == pytest.approx(-KT * 1e-3 * DT - c_t * 1e-3, rel=1e-13)
 
 
+def test_a_sticking_spring_dissipates_only_through_its_dashpot():
+    """Below the Coulomb limit the tangential spring is conservative: over a step it stores what
+    its mean force does on the slip, 1/2 k_t (|xi_new|^2 - |xi_old|^2) = k_t (xi_old + xi_new)/2 .
+    v_t dt, so without damping the dissipated power is 0, and with alpha = 0.3 it is the dashpot's
+    c_t |v_t|^2, c_t = alpha sqrt(m* k_t) (docs/physics.md section 4), beside the normal dashpot's
+    own part (the same call without slip).  A stored spring of 1e-9 m is loaded further by a slip of 1e-3 m/s."""
+    _, _, power, _ = _call((1e-3, 0.0, 0.0), mu=10.0, xi=(1e-9, 0.0, 0.0))
+    assert abs(power) < 1e-12 * KT * 1e-9 * 1e-3
+    _, _, power, _ = _call((1e-3, 0.0, 0.0), alpha=0.3, mu=10.0, xi=(1e-9, 0.0, 0.0))
+    _, _, normal, _ = _call((0.0, 0.0, 0.0), alpha=0.3, mu=10.0)  # the normal dashpot's own part
+    c_t = 0.3 * math.sqrt(M_STAR * KT)
+    assert power - normal == pytest.approx(c_t * 1e-3**2, rel=1e-9)
+
+
 def test_coulomb_cap_and_spring_reset():
     """A stored spring of 1e-5 m along x (k_t xi = 1.4 N >> mu F_n = 0.012 N) with mu = 0.2: the tangential
     force is capped to |F_t| = mu F_n, opposite to the spring, and the spring is reset to

@@ -189,7 +189,8 @@ def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, vpx, vpy, vpz, f_old_n, e_
     ftz = -k_t * xi_z - c_t * tz
     ft = math.sqrt(ftx * ftx + fty * fty + ftz * ftz)
     cap = mu * fn
-    if ft > cap:
+    sliding = ft > cap
+    if sliding:
         scale = cap / ft if ft > 0.0 else 0.0
         ftx *= scale
         fty *= scale
@@ -198,9 +199,15 @@ def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, vpx, vpy, vpz, f_old_n, e_
         xi_y = -fty / k_t
         xi_z = -ftz / k_t
     u_after = 0.5 * k_t * (xi_x * xi_x + xi_y * xi_y + xi_z * xi_z)
-    # tangential work rate on j is F_t . v_t; what the spring did not store was dissipated
     if dt > 0.0:
-        power += -(ftx * tx + fty * ty + ftz * tz) - (u_after - u_before) / dt
+        if sliding:
+            # the work rate of the capped force on j, -F_t . v_t, less what the spring stored
+            power += -(ftx * tx + fty * ty + ftz * tz) - (u_after - u_before) / dt
+        else:
+            # sticking: the spring's work over the step, k_t (xi_old + xi_new) / 2 . v_t dt, is
+            # exactly what it stored; only the dashpot dissipates.  (-F_t . v_t with the new
+            # spring force alone would book k_t |v_t|^2 dt / 2 more every step.)
+            power += c_t * (tx * tx + ty * ty + tz * tz)
     return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, fn, power, xi_x, xi_y, xi_z
 
 
