@@ -36,6 +36,7 @@ import h5py
 import numba
 import numpy as np
 import pytest
+from outputs import h5_datasets
 
 CRUSH = """
 title = "governed crush"
@@ -173,19 +174,11 @@ def runs(tmp_path_factory):
     return root, usage
 
 
-def _h5(path) -> dict:
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda name, obj: out.__setitem__(name, obj[()])
-                     if isinstance(obj, h5py.Dataset) else None)
-        out["status"] = f.attrs["status"]
-    return out
-
 
 def _same_outputs(a: Path, b: Path) -> None:
     for name in CSVS:
         assert (a / name).read_bytes() == (b / name).read_bytes(), (b.name, name)
-    ha, hb = _h5(a / "results.h5"), _h5(b / "results.h5")
+    ha, hb = h5_datasets(a / "results.h5"), h5_datasets(b / "results.h5")
     assert sorted(ha) == sorted(hb), b.name
     for k in ha:
         assert np.array_equal(ha[k], hb[k], equal_nan=np.asarray(ha[k]).dtype.kind == "f"), \

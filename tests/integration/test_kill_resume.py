@@ -30,6 +30,7 @@ from typer.testing import CliRunner
 from granfrag.cli import app
 from granfrag.io.csv import read_csv
 from scenarios import TINY_BED
+from outputs import h5_datasets
 
 RUN = 'title = "killed crush"\n' + TINY_BED.replace("count = 4", "count = 10") + """
 [piston]
@@ -48,14 +49,6 @@ outputs = ["hdf5", "csv", "vtk"]
 """
 FILES = ("timeseries.csv", "grains.csv", "layers.csv", "bed.pvd", "container.pvd")
 
-
-def _h5(path) -> dict:
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda name, obj: out.__setitem__(name, obj[()])
-                     if isinstance(obj, h5py.Dataset) else None)
-        out["status"] = f.attrs["status"]
-    return out
 
 
 def _wait_for(path, proc, what: str, limit_s: float = 300.0) -> None:
@@ -87,7 +80,7 @@ def test_killed_run_resumes_to_the_outputs_of_a_straight_run(tmp_path):
         samples = len(f["extra/recorder/grain_times"][()])
         frames = len(f["extra/recorder/frame_times"][()])
     assert (samples, frames) == (16, 7)  # t = 0, 10, ..., 150 us; frames at 0, 25, ..., 150 us
-    left = _h5(killed / "results.h5")
+    left = h5_datasets(killed / "results.h5")
     assert left["status"] == "running"
     assert len({k.split("/")[1] for k in left if k.startswith("frames/")}) > frames
     assert len(read_csv(killed / "timeseries.csv")[1]) > samples
@@ -101,7 +94,7 @@ def test_killed_run_resumes_to_the_outputs_of_a_straight_run(tmp_path):
     assert res.exit_code == 0, res.output
     straight = tmp_path / "straight"
 
-    a, b = _h5(straight / "results.h5"), _h5(killed / "results.h5")
+    a, b = h5_datasets(straight / "results.h5"), h5_datasets(killed / "results.h5")
     assert a["status"] == b["status"] == "finished"
     assert len(a["series/time"]) == 31 and a["breaks/time"].size > 50  # the bed breaks
     header, rows = read_csv(straight / "grains.csv")

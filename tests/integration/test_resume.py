@@ -24,6 +24,7 @@ from granfrag.io.recorder import run_with_outputs
 from granfrag.io.resume import resume_with_outputs
 from granfrag.io.signals import StopFlag
 from scenarios import TINY_BED
+from outputs import h5_datasets
 
 TINY = 'title = "tiny crush"\n' + TINY_BED + """
 [piston]
@@ -80,19 +81,11 @@ def test_stop_writes_a_checkpoint(runs):
     assert t_stop < stopped.sim_time < t_stop + 4e-5  # at the next sample (every 2e-5 s)
 
 
-def _h5_items(path):
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda name, obj: out.__setitem__(name, obj[()])
-                     if isinstance(obj, h5py.Dataset) else None)
-        out["status"] = f.attrs["status"]
-    return out
-
 
 def test_resumed_outputs_equal_the_straight_run(runs):
     d, straight, _, _, _, resumed, t_stop = runs
     assert resumed.status == "finished" and resumed.sim_time == straight.sim_time
-    a, b = _h5_items(d / "straight" / "results.h5"), _h5_items(d / "resumed" / "results.h5")
+    a, b = h5_datasets(d / "straight" / "results.h5"), h5_datasets(d / "resumed" / "results.h5")
     assert sorted(a) == sorted(b)
     assert len(a["series/time"]) == 16 and a["breaks/time"].size > 0
     assert b["breaks/time"].min() <= t_stop < b["breaks/time"].max()  # breaks on both sides

@@ -1,0 +1,15 @@
+"""Reading a run's output files back, shared by the tests (importable as ``outputs``)."""
+from __future__ import annotations
+
+import h5py
+
+
+def h5_datasets(path) -> dict:
+    """Every dataset of the HDF5 file ``path`` by its full name, as numpy values, and the file's
+    ``status`` attribute under "status": two runs' files are equal when these dicts are."""
+    out = {}
+    with h5py.File(path) as f:
+        f.visititems(lambda name, obj: out.__setitem__(name, obj[()])
+                     if isinstance(obj, h5py.Dataset) else None)
+        out["status"] = f.attrs["status"]
+    return out
