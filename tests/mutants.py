@@ -251,7 +251,7 @@ MUTANTS = [
            "return 2.0 * (2.0 - self.poisson_ratio) / self.shear_modulus",
            "Mindlin G*: each body's share of 1/G* doubled, 2 (2 - nu)/G (the formula of two "
            "identical bodies used per body): k_t half",
-           (T_OBLIQUE, T_NEIGH)),
+           ("tests/unit/test_materials.py", T_OBLIQUE, T_NEIGH)),
     Mutant("restitution_map_unclipped", "src/granfrag/physics/restitution.py",
            ("    return -force if force > 0.0 else 0.0\n",
             "        if ds_new < 0.0 and s_new**1.5 + alpha * s_new**0.25 * ds_new <= 0.0:\n"
