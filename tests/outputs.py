@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import h5py
+import numpy as np
+
+from granfrag.io.csv import read_csv
 
 
 def h5_datasets(path) -> dict:
@@ -13,3 +16,9 @@ def h5_datasets(path) -> dict:
                      if isinstance(obj, h5py.Dataset) else None)
         out["status"] = f.attrs["status"]
     return out
+
+
+def csv_columns(path) -> dict[str, np.ndarray]:
+    """The columns of the numeric CSV file ``path`` (timeseries.csv, say) by name, as floats."""
+    header, rows = read_csv(path)
+    return {name: np.array([float(row[k]) for row in rows]) for k, name in enumerate(header)}

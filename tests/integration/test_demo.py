@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from beds import assert_every_grain_touches
+from outputs import csv_columns
 
 import granfrag as gf
 from granfrag.io.csv import read_csv
@@ -24,12 +25,6 @@ QUICK = Path(__file__).resolve().parents[2] / "examples" / "quick.toml"
 #: Hertz theory holds for overlaps small against the radius; docs/physics.md section 4 and
 #: ``granfrag validate`` take 0.3 r as its limit.
 HERTZ_LIMIT = 0.3
-
-
-def columns(path: Path) -> dict[str, np.ndarray]:
-    """The numeric columns of a CSV file by name."""
-    header, rows = read_csv(path)
-    return {name: np.array([float(row[k]) for row in rows]) for k, name in enumerate(header)}
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +59,7 @@ def test_demo_crushes_the_bed_within_hertz_theory(demo):
     three thirds of the bed (layers.csv, by the grains' initial height)."""
     scn, _, setup, result, out = demo
     assert result.status == "finished"
-    series = columns(out / "timeseries.csv")
+    series = csv_columns(out / "timeseries.csv")
     assert series["time_s"][-1] == pytest.approx(scn.run.duration, abs=setup.simulation.dt)
     assert np.max(series["max_overlap_r"]) < HERTZ_LIMIT
     bonds = setup.simulation.bonds.count

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import granfrag as gf
+from reference import rayleigh_time
 
 
 def _dense_cluster(seed, side=5, radius=1e-3):
@@ -74,8 +75,7 @@ def test_pile_floor_force_equals_weight():
     for normal in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)):
         b.add_plane(-k * radius * np.asarray(normal, float), normal, material=soft, friction=0.0,
                     restitution=0.3)
-    rayleigh = math.pi * radius * math.sqrt(soft.density / soft.shear_modulus) / (
-        0.1631 * soft.poisson_ratio + 0.8766)
+    rayleigh = rayleigh_time(radius, soft.density, soft.young_modulus, soft.poisson_ratio)
     sim = b.build(dt=0.2 * rayleigh, local_damping=0.7)
     assert sim.elements.count == 204
     weight = float(sim.elements.mass.sum()) * 9.81

@@ -59,10 +59,9 @@ def test_work_and_motion_energies_evaluated_independently(drive):
     down = np.array([0.0, 0.0, -1.0])
 
     def power():
-        speed = float(walls.velocity[top] @ down)
         if drive == "velocity":
             return float(sim.wall_forces()[top] @ walls.velocity[top])
-        return 200.0 * min(sim.time / 1e-4, 1.0) * speed
+        return 200.0 * min(sim.time / 1e-4, 1.0) * float(walls.velocity[top] @ down)
 
     work, previous = 0.0, power()
     for _ in range(2000):

@@ -30,7 +30,7 @@ import pytest
 from typer.testing import CliRunner
 
 from granfrag.cli import app
-from granfrag.io.csv import read_csv
+from outputs import csv_columns
 
 BED = """
 title = "energy columns"
@@ -84,8 +84,7 @@ def _columns(tmp_path, damping_ratio: float, local_damping: float) -> dict:
     path.write_text(BED.format(damping_ratio=damping_ratio, local_damping=local_damping))
     res = CliRunner().invoke(app, ["run", str(path), "-o", str(tmp_path / "out"), "-q"])
     assert res.exit_code == 0, res.output
-    header, rows = read_csv(tmp_path / "out" / "timeseries.csv")
-    return {name: np.array([float(r[k]) for r in rows]) for k, name in enumerate(header)}
+    return csv_columns(tmp_path / "out" / "timeseries.csv")
 
 
 def _trapezoid(load: np.ndarray, displacement: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import granfrag as gf
-from reference import reduced
+from reference import hertz_contact_time, reduced
 
 
 def _angular_momentum(sim):
@@ -81,7 +81,7 @@ def test_sticking_oblique_contact_stores_its_tangential_energy():
     r_star = reduced(radius, radius)
     k_hertz = 4.0 / 3.0 * e_star * math.sqrt(r_star)
     mass = glass.density * 4.0 / 3.0 * math.pi * radius**3
-    t_c = 2.868 * (reduced(mass, mass) ** 2 / (r_star * e_star**2 * v_n)) ** 0.2
+    t_c = hertz_contact_time(reduced(mass, mass), v_n, e_star, r_star)
     sim = b.build(dt=t_c / 1000.0)
     x, f = sim.elements.x, sim.elements.f
     best = None
