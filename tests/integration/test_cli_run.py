@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 
 import granfrag as gf
 from granfrag.cli import app
+from granfrag.io import results_read
 from granfrag.io.csv import read_csv
 from granfrag.io.vtk import read_pvd, read_vtp
 from scenarios import TINY_BED
@@ -74,18 +75,20 @@ def test_frames_agree(run_dir):
     HDF5 frame's fragment ids and intact-bond counts."""
     entries = read_pvd(run_dir / "bed.pvd")
     assert len(entries) == 4
-    with h5py.File(run_dir / "results.h5") as f:
-        frames = sorted(f["frames"])
-        assert len(frames) == len(entries)
-        n = len(f["geometry/element_grain"])
-        for (t, _part, name), key in zip(entries, frames):
-            v = read_vtp(run_dir / name)
-            assert v["n_points"] == n == len(v["points"])
-            assert v["TimeValue"] == pytest.approx(t) == pytest.approx(f[f"frames/{key}"].attrs["time"])
-            assert np.array_equal(v["fragment"], f[f"frames/{key}/fragment"][:])
-            assert np.array_equal(v["intact_bonds"], f[f"frames/{key}/intact_bonds"][:])
-            assert np.allclose(v["points"], f[f"frames/{key}/x"][:])
-            assert v["velocity"].shape == (n, 3)
+    path = run_dir / "results.h5"
+    assert results_read.frame_count(path) == len(entries)
+    assert np.allclose(results_read.frame_times(path), [t for t, _part, _name in entries])
+    n = len(results_read.read_geometry(path)["element_grain"])
+    for k, (t, _part, name) in enumerate(entries):
+        v, frame = read_vtp(run_dir / name), results_read.read_frame(path, k)
+        assert v["n_points"] == n == len(v["points"])
+        assert v["TimeValue"] == pytest.approx(t) == pytest.approx(frame.time)
+        assert np.array_equal(v["fragment"], frame.fragment)
+        assert np.array_equal(v["intact_bonds"], frame.intact_bonds)
+        assert np.allclose(v["points"], frame.x)
+        assert v["velocity"].shape == (n, 3) == frame.v.shape
+    with pytest.raises(IndexError, match="frame 4 asked for, the file holds 4"):
+        results_read.read_frame(path, len(entries))
     parts = read_pvd(run_dir / "container.pvd")
     assert len(parts) == 2 * len(entries)
     for _, _, name in parts:
