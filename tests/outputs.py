@@ -8,14 +8,23 @@ from granfrag.io.csv import read_csv
 
 
 def h5_datasets(path) -> dict:
-    """Every dataset of the HDF5 file ``path`` by its full name, as numpy values, and the file's
-    ``status`` attribute under "status": two runs' files are equal when these dicts are."""
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda name, obj: out.__setitem__(name, obj[()])
-                     if isinstance(obj, h5py.Dataset) else None)
-        out["status"] = f.attrs["status"]
+    """Every dataset of the results.h5 ``path`` by its full name, as numpy values (the rows
+    written in full), and the file's status under "status": two runs' files are equal when these
+    dicts are (granfrag.io.results_read.read_all).  A file its writer closed holds no row past
+    those: checked here."""
+    from granfrag.io.results_read import read_all
+    from granfrag.io.swmr import status_flags
+
+    out = read_all(path)
+    if status_flags(path) == 0:
+        with h5py.File(path) as f:
+            f.visititems(lambda name, obj: _same_extent(name, obj, out))
     return out
+
+
+def _same_extent(name, obj, read) -> None:
+    if isinstance(obj, h5py.Dataset) and name in read:
+        assert obj.shape == np.shape(read[name]), (name, obj.shape)
 
 
 def csv_columns(path) -> dict[str, np.ndarray]:

@@ -9,7 +9,10 @@ leftovers by the pattern ``.*.tmp``).  ``durable=True`` also flushes the file an
 the disk (``fsync``), for files a later run relies on: checkpoints, prepared beds, study tables.
 
 This is the one place that writes files atomically; figures use it through
-:func:`granfrag.viz.save.save_figure`.
+:func:`granfrag.viz.save.save_figure`.  A write that fails for lack of room (a full disk, a spent
+quota, a read-only file system) raises :class:`granfrag.diskspace.DiskFull` naming the target,
+with the temporary file removed and the target as it was; ``needed`` [bytes], where the caller
+knows it, is checked against the free space before anything is written.
 """
 from __future__ import annotations
 
@@ -19,6 +22,8 @@ import secrets
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
+
+from .diskspace import writing
 
 
 def temporary_name(path: Path) -> Path:
@@ -40,21 +45,23 @@ def _sync_folder(folder: Path) -> None:
 
 
 @contextmanager
-def replacing(path, durable: bool = False) -> Iterator[Path]:
+def replacing(path, durable: bool = False, needed: int | None = None) -> Iterator[Path]:
     """A temporary path to write in full; on leaving the block without an error it replaces
     ``path``, on any error (a stop signal included) it is removed and ``path`` is left as it was.
+    ``needed`` is the size the file will have [bytes], if known (module doc).
 
     The temporary file is created by the caller (so it gets the usual permissions), which may
     also leave it unwritten: then nothing is replaced."""
     path = Path(path)
     tmp = temporary_name(path)
     try:
-        yield tmp
-        if durable and tmp.exists():
-            with open(tmp, "rb+") as fh:
-                os.fsync(fh.fileno())
-        if tmp.exists():
-            os.replace(tmp, path)
+        with writing(path, needed):
+            yield tmp
+            if durable and tmp.exists():
+                with open(tmp, "rb+") as fh:
+                    os.fsync(fh.fileno())
+            if tmp.exists():
+                os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -65,7 +72,7 @@ def replacing(path, durable: bool = False) -> Iterator[Path]:
 def write_text(path, text: str, durable: bool = False) -> Path:
     """Write ``text`` (UTF-8, newlines as given) to ``path`` atomically; returns the path."""
     path = Path(path)
-    with replacing(path, durable) as tmp:
+    with replacing(path, durable, needed=len(text)) as tmp:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
             fh.write(text)
     return path

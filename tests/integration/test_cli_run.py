@@ -61,7 +61,7 @@ def test_series_agree(run_dir):
         n_breaks = len(f["breaks/time"])
         modes = f["breaks/mode"][:]
         gi = f["grains/intact_fraction"][:]
-        assert f.attrs["status"] == "finished"
+    assert results_read.read_attributes(run_dir / "results.h5")["status"] == "finished"
     assert len(t) == len(csv_t) == 16
     assert np.allclose(t, csv_t, rtol=1e-8)
     assert np.allclose(broken, [float(r[header.index("broken_bonds")]) for r in rows])

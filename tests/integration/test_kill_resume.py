@@ -82,7 +82,7 @@ def test_killed_run_resumes_to_the_outputs_of_a_straight_run(tmp_path):
     assert (samples, frames) == (16, 7)  # t = 0, 10, ..., 150 us; frames at 0, 25, ..., 150 us
     left = h5_datasets(killed / "results.h5")
     assert left["status"] == "running"
-    assert len({k.split("/")[1] for k in left if k.startswith("frames/")}) > frames
+    assert left["frames/time"].size > frames
     assert len(read_csv(killed / "timeseries.csv")[1]) > samples
     assert (killed / "grains.csv").is_file() and (killed / "layers.csv").is_file()
 

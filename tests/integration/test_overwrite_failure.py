@@ -22,6 +22,7 @@ import h5py
 import pytest
 from typer.testing import CliRunner
 
+from granfrag.io.results_read import read_attributes
 from granfrag.cli import app
 from granfrag.io.csv import read_csv
 from scenarios import crushed_tiny_bed, prepared_bed
@@ -99,8 +100,8 @@ def test_an_unstable_run_replaces_the_old_run_by_its_outputs_up_to_the_stop(tmp_
     assert info["status"] == "failed" and info["title"] == "the unstable run"
     stop = info["stopped_at_s"]
     assert 0.0 < stop < 3e-4
+    assert read_attributes(out / "results.h5")["status"] == "failed"
     with h5py.File(out / "results.h5") as f:
-        assert f.attrs["status"] == "failed"
         assert json.loads(f.attrs["scenario"])["title"] == "the unstable run"
         times = f["series/time"][()]
     header, rows = read_csv(out / "timeseries.csv")

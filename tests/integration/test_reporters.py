@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import granfrag as gf
+from granfrag.io.results_read import read_attributes
 from granfrag.io import reporters
 from granfrag.io.reporters import Reporter
 from granfrag.io.resume import resume_with_outputs
@@ -128,8 +129,9 @@ def test_the_toy_state_is_checkpointed_and_resumes_bit_for_bit(runs):
 
 
 def test_a_reporter_that_fails_leaves_a_failed_run(tmp_path):
-    """A reporter's own error (as a full disk would raise) propagates, and the outputs written so
-    far say the run failed, naming the error, not that it finished."""
+    """A reporter's own error (a bug, not a full disk: tests/integration/test_disk_full.py)
+    propagates, and the outputs written so far say the run failed, naming the error, not that it
+    finished."""
     import json
 
     class Broken(Reporter):
@@ -139,17 +141,16 @@ def test_a_reporter_that_fails_leaves_a_failed_run(tmp_path):
             return 1e-4
 
         def at(self, moment):
-            raise OSError(28, "No space left on device")
+            raise OSError(5, "Input/output error")
 
     (tmp_path / "tiny.toml").write_text(TINY)
     scn = gf.load_scenario(tmp_path / "tiny.toml")
-    with pytest.raises(OSError, match="No space left"):
+    with pytest.raises(OSError, match="Input/output error"):
         run_with_outputs(gf.build_simulation(scn), tmp_path / "out", reporters=[Broken()],
                          handle_signals=False)
     info = json.loads((tmp_path / "out" / "run.json").read_text())
-    assert info["status"] == "failed" and "No space left on device" in info["message"]
-    with h5py.File(tmp_path / "out" / "results.h5") as f:
-        assert f.attrs["status"] == "failed"
+    assert info["status"] == "failed" and "Input/output error" in info["message"]
+    assert read_attributes(tmp_path / "out" / "results.h5")["status"] == "failed"
 
 
 def test_reporter_names_must_be_their_own(tmp_path):

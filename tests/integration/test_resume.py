@@ -19,6 +19,7 @@ import pytest
 from typer.testing import CliRunner
 
 import granfrag as gf
+from granfrag.io.results_read import read_attributes
 from granfrag.cli import app
 from granfrag.io.run import run_with_outputs
 from granfrag.io.resume import resume_with_outputs
@@ -50,8 +51,7 @@ def runs(tmp_path_factory):
     stopped = run_with_outputs(gf.build_simulation(scn), d / "resumed", stop_at, stop=flag,
                                handle_signals=False)
     info = json.loads((d / "resumed" / "run.json").read_text())
-    with h5py.File(d / "resumed" / "results.h5") as f:
-        h5_status = f.attrs["status"]
+    h5_status = read_attributes(d / "resumed" / "results.h5")["status"]
     before = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
@@ -120,7 +120,7 @@ def test_resume_until_extends_the_run(runs, tmp_path):
     assert res.exit_code == 0, res.output
     with h5py.File(ext / "results.h5") as f:
         t = f["series/time"][:]
-        assert f.attrs["status"] == "finished"
+    assert read_attributes(ext / "results.h5")["status"] == "finished"
     dt = json.loads((ext / "run.json").read_text())["dt_s"]
     assert abs(t[-1] - 4e-4) <= 0.5 * dt * (1 + 1e-9) and len(t) == 21  # the step nearest 4e-4
     assert np.all(np.diff(t) > 0) and t[15] == pytest.approx(3e-4, abs=dt)

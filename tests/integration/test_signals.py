@@ -23,6 +23,8 @@ import h5py
 import pytest
 
 import granfrag as gf
+from granfrag.io.results_read import frame_count, read_attributes
+from granfrag.io.swmr import open_read
 from scenarios import TINY_BED
 
 LONG = 'title = "long"\n' + TINY_BED + """
@@ -89,8 +91,8 @@ def test_stop_signal(tmp_path, sig, status, code):
     out = tmp_path / "out"
     info = json.loads((out / "run.json").read_text())
     assert 5e-5 <= info["simulated_time_s"] < 5e-3  # stopped by the signal, not by the run's end
+    assert read_attributes(out / "results.h5")["status"] == info["status"] == status
     with h5py.File(out / "results.h5") as f:
-        assert f.attrs["status"] == info["status"] == status
         assert "breaks" in f and len(f["series/time"]) >= 5
     assert "granfrag resume" in info["message"] and "granfrag resume" in output
     if sig == signal.SIGTERM:  # the figures are drawn after a stop (left out of the SIGINT run)
@@ -119,8 +121,8 @@ def test_kill_leaves_every_file_whole(tmp_path):
     assert {"results.h5", "run.json", "timeseries.csv", "bed.pvd"} <= {p.name for p in files}
     for p in files:
         if p.suffix == ".h5":
-            with h5py.File(p) as f:
-                assert f.attrs["status"] == "running" and len(f["frames"]) >= 2
+            assert read_attributes(p)["status"] == "running" and frame_count(p) >= 2
+            with open_read(p) as f:  # SWMR: also if the kill came during a flush
                 f.visititems(lambda name, obj: obj[()] if isinstance(obj, h5py.Dataset) else None)
         elif p.suffix == ".json":
             assert json.loads(p.read_text())["status"] == "running"
@@ -152,6 +154,5 @@ def test_stop_during_the_figures_keeps_the_files_agreeing(tmp_path, monkeypatch)
                                    str(tmp_path / "out"), "-q"])
     assert res.exit_code == 130, res.output
     info = json.loads((tmp_path / "out" / "run.json").read_text())
-    with h5py.File(tmp_path / "out" / "results.h5") as f:
-        assert f.attrs["status"] == info["status"] == "finished"
+    assert read_attributes(tmp_path / "out" / "results.h5")["status"] == info["status"] == "finished"
     assert "figures cut short" in info["message"] and "outputs are complete" in res.output

@@ -2,7 +2,9 @@
 
 Every reader of results.h5 outside the writer goes through these functions, so that the file's
 layout is known in two places only: the writer and here.  Arrays are returned in SI units, as
-stored.
+stored.  The file is opened in HDF5's SWMR mode (:func:`granfrag.io.swmr.open_read`), so it reads
+while a run writes it and after a run was killed; only the samples and frames counted in
+``/committed`` are returned (those of an interrupted flush are not).
 """
 from __future__ import annotations
 
@@ -12,6 +14,8 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+
+from .swmr import open_read
 
 
 @dataclass(frozen=True)
@@ -26,38 +30,39 @@ class Frame:
     intact_bonds: np.ndarray
 
 
-def frame_keys(f: h5py.File) -> list[str]:
-    """The frames' group names in time order."""
-    return sorted(f["frames"], key=int)
+def committed(f: h5py.File) -> tuple[int, int]:
+    """(samples, frames) written in full in the open results.h5 ``f``."""
+    samples, frames = (int(v) for v in f["committed"][()])
+    return samples, frames
 
 
 def frame_count(path) -> int:
     """How many frames results.h5 holds."""
-    with h5py.File(path, "r") as f:
-        return len(f["frames"])
+    with open_read(path) as f:
+        return committed(f)[1]
 
 
 def frame_times(path) -> np.ndarray:
     """The frames' times [s], in order."""
-    with h5py.File(path, "r") as f:
-        return np.array([f["frames"][k].attrs["time"] for k in frame_keys(f)], dtype=np.float64)
+    with open_read(path) as f:
+        return np.array(f["frames/time"][: committed(f)[1]], dtype=np.float64)
 
 
 def read_frame(path, k: int) -> Frame:
     """Frame number ``k`` (0 is the first) of results.h5 at ``path``."""
-    with h5py.File(path, "r") as f:
-        keys = frame_keys(f)
-        if not 0 <= k < len(keys):
-            raise IndexError(f"{path}: frame {k} asked for, the file holds {len(keys)}")
-        g = f["frames"][keys[k]]
-        return Frame(float(g.attrs["time"]), g["x"][:], g["v"][:], g["fragment"][:],
-                     g["intact_bonds"][:])
+    with open_read(path) as f:
+        count = committed(f)[1]
+        if not 0 <= k < count:
+            raise IndexError(f"{path}: frame {k} asked for, the file holds {count}")
+        g = f["frames"]
+        return Frame(float(g["time"][k]), g["x"][k], g["v"][k], g["fragment"][k],
+                     g["intact_bonds"][k])
 
 
 def read_geometry(path) -> dict:
     """The set-up's geometry: the datasets of /geometry as arrays and its attributes
     (grain_radius, cylinder_radius, piston_start, packing_fraction) as floats."""
-    with h5py.File(path, "r") as f:
+    with open_read(path) as f:
         g = f["geometry"]
         out = {name: ds[()] for name, ds in g.items()}
         out.update({name: float(value) for name, value in g.attrs.items()})
@@ -66,12 +71,44 @@ def read_geometry(path) -> dict:
 
 def read_series(path) -> dict[str, np.ndarray]:
     """Every time-series column by name (the columns of timeseries.csv)."""
-    with h5py.File(path, "r") as f:
-        return {name: ds[()] for name, ds in f["series"].items()}
+    with open_read(path) as f:
+        samples = committed(f)[0]
+        return {name: ds[:samples] for name, ds in f["series"].items()}
+
+
+def read_grains(path) -> dict[str, np.ndarray]:
+    """The per-grain histories by name: time (T,) and (T, g) intact_fraction, fragment_count,
+    largest_fraction, detached."""
+    with open_read(path) as f:
+        samples = committed(f)[0]
+        return {name: ds[:samples] for name, ds in f["grains"].items()}
+
+
+def read_breaks(path) -> dict[str, np.ndarray]:
+    """The bond failures (written at the end of the run; empty before)."""
+    with open_read(path) as f:
+        return {name: ds[()] for name, ds in f["breaks"].items()}
 
 
 def read_attributes(path) -> dict:
     """The file's status, granfrag version and scenario (the TOML tables, as a dict)."""
-    with h5py.File(path, "r") as f:
-        return {"status": str(f.attrs["status"]), "granfrag_version": str(f.attrs["granfrag_version"]),
+    with open_read(path) as f:
+        status = f.attrs["status"]
+        status = status.decode("ascii") if isinstance(status, bytes) else str(status)
+        return {"status": status, "granfrag_version": str(f.attrs["granfrag_version"]),
                 "scenario": json.loads(f.attrs["scenario"])}
+
+
+def read_all(path) -> dict:
+    """Every dataset of results.h5 by its full name ("series/time", "frames/x", ...), cut to the
+    rows written in full, and the status under "status" (two runs' files are equal when these
+    dicts are)."""
+    out = {}
+    with open_read(path) as f:
+        samples, frames = committed(f)
+        for group in ("geometry", "series", "grains", "frames", "breaks"):
+            for name, ds in f[group].items():
+                rows = {"series": samples, "grains": samples, "frames": frames}.get(group)
+                out[f"{group}/{name}"] = ds[()] if rows is None else ds[:rows]
+    out["status"] = read_attributes(path)["status"]
+    return out

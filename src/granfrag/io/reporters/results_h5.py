@@ -1,7 +1,9 @@
 """results.h5 (the ``hdf5`` output): the set-up's geometry, every sample of the time series and of
 the per-grain measures, the frames (positions, velocities, fragments, intact bonds of every
 element at ``output.frame_interval``), and at the end the bond failures and the run's status
-(:class:`~granfrag.io.hdf5.HDF5Writer`)."""
+(:class:`~granfrag.io.hdf5.HDF5Writer`, which appends to the file in place).  Before each
+checkpoint its flush is made durable (``fsync``), so a checkpoint never counts a sample the disk
+does not hold."""
 from __future__ import annotations
 
 from ..hdf5 import HDF5Writer
@@ -24,7 +26,8 @@ class ResultsH5(Reporter):
         if self.writer is None:
             from ..._version import __version__
 
-            self.writer = HDF5Writer(run.out / "results.h5", run.setup, __version__)
+            self.writer = HDF5Writer(run.out / "results.h5", run.setup, __version__,
+                                     columns=dict(SERIES))
 
     def due(self) -> float:
         return min(self.samples.next, self.frames.next)
@@ -43,7 +46,7 @@ class ResultsH5(Reporter):
         self.sample_count += 1
 
     def flush(self) -> None:
-        self.writer.flush()
+        self.writer.flush(durable=True)
 
     def finish(self, ending: Ending) -> None:
         if ending.sample:
@@ -62,4 +65,4 @@ class ResultsH5(Reporter):
         self.sample_count, self.frame_count = int(state["samples"]), int(state["frames"])
         self.samples.next, self.frames.next = state["next_sample"], state["next_frame"]
         self.writer = HDF5Writer.reopen(self.run.out / "results.h5", self.sample_count,
-                                        self.frame_count)
+                                        self.frame_count, columns=dict(SERIES))
