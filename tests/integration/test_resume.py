@@ -136,6 +136,7 @@ def test_a_checkpoint_without_a_column_is_refused_and_changes_nothing(runs, tmp_
     shutil.copytree(d / "straight", old)
     with h5py.File(old / "checkpoint.h5", "a") as f:
         del f["extra/reporters/series/rows/floor"]
+        del f.attrs["content_sha256"]  # as a granfrag before issue 29 wrote it (else: damaged)
     before = {p.name: p.read_bytes() for p in old.iterdir() if p.is_file()}
     res = CliRunner().invoke(app, ["resume", str(old), "--until", "4e-4", "-q"])
     assert res.exit_code == 2, res.output

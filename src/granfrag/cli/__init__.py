@@ -3,7 +3,8 @@
 Errors in a scenario, or an output folder that cannot take the run, print one clean line per
 problem (plain text, no traceback) and exit with status 2 before any work; a run stopped by Ctrl-C
 (SIGINT) exits with 130, one stopped by SIGTERM with 143, both after a checkpoint and after
-finishing the outputs written so far; one that went unstable exits with 3.  Long phases report
+finishing the outputs written so far; one that went unstable exits with 3; one stopped by a full
+disk (or quota, or a read-only file system) with 4, the last checkpoint kept.  Long phases report
 their progress (:mod:`granfrag.io.progress`): a bar on a terminal, plain log lines otherwise;
 ``-q`` silences both.  The process ends as soon as its outputs are flushed (:func:`main`).
 """
@@ -13,8 +14,9 @@ import os
 import sys
 
 from . import bed, info, lab, run, study  # noqa: F401  (each registers its commands on app)
-from .common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_SCENARIO, EXIT_STATUS,  # noqa: F401
-                     EXIT_TERMINATED, app)
+from ..diskspace import DiskFull
+from .common import (EXIT_DISK_FULL, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_SCENARIO,  # noqa: F401
+                     EXIT_STATUS, EXIT_TERMINATED, app)
 from .info import threading_layer  # noqa: F401
 from .run import predicted_stops  # noqa: F401
 
@@ -36,6 +38,9 @@ def main() -> None:  # pragma: no cover
             code = 1
     except KeyboardInterrupt:
         code = EXIT_INTERRUPTED
+    except DiskFull as exc:  # one escaped the command's own handling: still one plain line
+        print(f"granfrag: {exc}", file=sys.stderr)
+        code = EXIT_DISK_FULL
     except BaseException:
         import traceback
 

@@ -13,10 +13,11 @@ from typer.core import TyperCommand, TyperGroup
 
 EXIT_SCENARIO = 2
 EXIT_FAILED = 3
+EXIT_DISK_FULL = 4
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
 EXIT_STATUS = {"interrupted": EXIT_INTERRUPTED, "terminated": EXIT_TERMINATED,
-               "failed": EXIT_FAILED}
+               "failed": EXIT_FAILED, "disk full": EXIT_DISK_FULL}
 #: Width of the output when it is not a terminal (a pipe, a file): wide enough that no table wraps.
 PIPE_WIDTH = 200
 
@@ -101,7 +102,7 @@ def _report(result, sim, out, console, err) -> None:
                   f"{steps_rate * sim.elements.count:.3g} element-steps/s); "
                   f"{int((sim.bonds.intact == 0).sum())} bonds broken; outputs in {out}/",
                   markup=False)
-    if result.status in ("interrupted", "terminated"):
+    if result.status in ("interrupted", "terminated", "disk full"):
         err.print(result.message, markup=False)
         raise typer.Exit(EXIT_STATUS[result.status])
     if result.status == "failed":
@@ -113,6 +114,17 @@ def _report(result, sim, out, console, err) -> None:
         raise typer.Exit(EXIT_TERMINATED if result.signal == "SIGTERM" else EXIT_INTERRUPTED)
 
 
+def warn_space(folder, setup, err, resumed: bool = False) -> None:
+    """Print a warning when ``folder``'s file system has less room than the outputs of the run
+    (the rest of it, ``resumed``) need (:func:`granfrag.io.space.space_warning`)."""
+    from ..io.space import space_warning
+
+    sim = setup.simulation
+    line = space_warning(folder, setup, start=sim.time if resumed else 0.0)
+    if line:
+        err.print(f"warning: {line}", markup=False)
+
+
 def _max_speed(sim) -> str:
     return f"{float((sim.elements.v ** 2).sum(axis=1).max()) ** 0.5:.3g} m/s"
 
@@ -120,6 +132,7 @@ def _max_speed(sim) -> str:
 def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kwargs):
     """Pack (or pour), prepare or reuse the bed, and build the Setup, with progress; a problem exits
     with EXIT_SCENARIO and a one-line message."""
+    from ..diskspace import DiskFull
     from ..geometry.bed import BedFileError
     from ..geometry.packing import PackingError
     from ..geometry.statistics import rms_speed
@@ -146,6 +159,9 @@ def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kw
                 packing = grain_centres(scn)
         with progress.phase("building the bed"):
             return build_simulation(scn, packing, **kwargs)
+    except DiskFull as exc:
+        err.print(f"cannot build {file}: {exc}", markup=False, highlight=False)
+        raise typer.Exit(EXIT_DISK_FULL)
     except (ScenarioError, PackingError, BedPreparationError, BedFileError, ValueError) as exc:
         err.print(f"cannot build {file}: {exc}", markup=False, highlight=False)
         raise typer.Exit(EXIT_SCENARIO)

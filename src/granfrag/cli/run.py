@@ -9,8 +9,8 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from .common import (EXIT_SCENARIO, MAX_MEMORY_HELP, _bed_line, _build, _Command, _console,
-                     _load, _report, app)
+from .common import (EXIT_DISK_FULL, EXIT_SCENARIO, MAX_MEMORY_HELP, _bed_line, _build, _Command,
+                     _console, _load, _report, app, warn_space)
 
 def predicted_stops(scn, derived) -> list[str]:
     """Why a run of ``scn`` is expected to stop before its end, from its derived quantities:
@@ -105,6 +105,7 @@ def run(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML fil
                   markup=False)
     if setup.bed is not None:
         console.print(_bed_line(setup.bed, setup.packing.note), markup=False)
+    warn_space(out, setup, err)
     try:
         result = run_with_outputs(setup, out, progress=progress, overwrite=overwrite)
     except OutputDirError as exc:  # the folder changed while the bed was built
@@ -126,9 +127,10 @@ def resume(folder: Path = typer.Argument(..., metavar="DIR",
                                                    "output is not a terminal")) -> None:
     """Continue a stopped run from its checkpoint, writing on into the same outputs."""
 
+    from ..diskspace import DiskFull
     from ..engine.checkpoint import CheckpointError
     from ..io.progress import ProgressDisplay
-    from ..io.resume import ResumeError, load_setup, resume_with_outputs
+    from ..io.resume import ResumeError, load_latest, resume_with_outputs
     from ..scenario import ScenarioError
 
     console, err = _console(), _console(stderr=True)
@@ -139,17 +141,26 @@ def resume(folder: Path = typer.Argument(..., metavar="DIR",
         err.print(f"--log-interval = {log_interval}: must be >= 0 seconds", markup=False)
         raise typer.Exit(EXIT_SCENARIO)
     try:
-        setup, state = load_setup(folder / "checkpoint.h5")
+        (setup, state), note = load_latest(folder)
     except (CheckpointError, ScenarioError) as exc:
         err.print(f"cannot resume {folder}: {exc}", markup=False)
         raise typer.Exit(EXIT_SCENARIO)
+    except DiskFull as exc:
+        err.print(f"cannot resume {folder}: {exc}", markup=False)
+        raise typer.Exit(EXIT_DISK_FULL)
+    if note:
+        err.print(f"warning: {note}", markup=False)
     sim = setup.simulation
     end = until if until is not None else float(state["run_info"]["until"])
     console.print(f"{folder}: resuming at t = {sim.time:.6g} s (step {sim.step_count}) up to "
                   f"t = {end:.6g} s", markup=False)
     progress = ProgressDisplay(console, quiet=quiet, interval=log_interval)
+    warn_space(folder, setup, err, resumed=True)
     try:
         result = resume_with_outputs(folder, until, progress=progress, loaded=(setup, state))
+    except DiskFull as exc:
+        err.print(f"cannot resume {folder}: {exc}", markup=False)
+        raise typer.Exit(EXIT_DISK_FULL)
     except (ResumeError, CheckpointError, ScenarioError, FileNotFoundError) as exc:
         err.print(f"cannot resume {folder}: {exc}", markup=False)
         raise typer.Exit(EXIT_SCENARIO)

@@ -6,7 +6,7 @@ from typing import Optional
 
 import typer
 
-from .common import EXIT_INTERRUPTED, EXIT_SCENARIO, _Command, _console, app
+from .common import EXIT_DISK_FULL, EXIT_INTERRUPTED, EXIT_SCENARIO, _Command, _console, app
 
 
 @app.command(cls=_Command)
@@ -27,7 +27,8 @@ def sweep(file: Path = typer.Argument(..., metavar="STUDY", help="study TOML fil
 
     Rerunning the same command skips the runs already in study.csv (but those lost or in error);
     Ctrl-C stops with the table
-    holding exactly the runs ended so far (exit status 130)."""
+    holding exactly the runs ended so far (exit status 130), a full disk likewise (exit status 4)."""
+    from ..diskspace import DiskFull
     from ..io.signals import interrupt_on_sigint
     from ..studies import StudyError, run_study
 
@@ -58,10 +59,18 @@ def sweep(file: Path = typer.Argument(..., metavar="STUDY", help="study TOML fil
     except StudyError as exc:
         err.print(str(exc), markup=False, highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
+    except DiskFull as exc:  # before any run: the study's folder has no room
+        err.print(f"stopped, the disk is full: {exc}", markup=False, highlight=False)
+        raise typer.Exit(EXIT_DISK_FULL)
     except ValueError as exc:  # a table of another study in the folder
         err.print(str(exc), markup=False, highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
     out = outcome.out_dir
+    if outcome.disk_full:
+        err.print(f"stopped, the disk is full: {outcome.disk_full}; {out / 'study.csv'} holds the "
+                  "runs ended so far: free space, then rerun the same command to carry on",
+                  markup=False, highlight=False)
+        raise typer.Exit(EXIT_DISK_FULL)
     if outcome.interrupted:
         err.print(f"interrupted: {out / 'study.csv'} holds the runs ended so far; rerun the same "
                   "command to carry on", markup=False, highlight=False)

@@ -21,11 +21,20 @@ differs.  A file of format version 1 (granfrag before issue 28, which stored the
 walking them) is refused with a message to finish the run with the granfrag that started it.
 
 The file is written atomically (:func:`granfrag.atomic.replacing`, durable), so an old checkpoint
-is replaced only by a complete new one.
+is replaced only by a complete new one; the free space is checked first against the state's size
+(:func:`state_bytes`; :class:`granfrag.diskspace.DiskFull` when it does not fit).
+
+Damage is detected (issue 29): the file is written in HDF5's latest format, whose metadata
+(superblock, object headers, indices) carries checksums, every non-empty array has HDF5's
+Fletcher-32 checksum, and the root attribute ``content_sha256`` is the SHA-256 of everything the
+loader reads (every attribute and every dataset's type, shape and bytes, in name order), so a
+change anywhere, a scalar or a JSON attribute included, is refused by :func:`load_checkpoint`
+with :class:`DamagedCheckpoint` naming the file and what is damaged, never loaded silently.
 """
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -66,6 +75,15 @@ STORED = (set(COMPONENTS) | set(RECORD_LISTS) | set(SIMULATION_SCALARS) | set(SI
 
 class CheckpointError(ValueError):
     """A checkpoint that cannot be written or read back (the message says why)."""
+
+
+class DamagedCheckpoint(CheckpointError):
+    """A checkpoint whose bytes changed after it was written (a checksum does not match, or its
+    structure cannot be read)."""
+
+
+#: Root attribute holding the SHA-256 of the checkpoint's content (module doc).
+DIGEST = "content_sha256"
 
 
 def _versions() -> dict:
@@ -204,11 +222,59 @@ def read_tree(group: h5py.Group):
 
 
 # --- files ----------------------------------------------------------------------------------------
+def _arrays_bytes(value) -> int:
+    if isinstance(value, np.ndarray):
+        return value.nbytes
+    if isinstance(value, dict):
+        return sum(_arrays_bytes(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return sum(_arrays_bytes(v) for v in value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return sum(_arrays_bytes(getattr(value, f.name)) for f in dataclasses.fields(value))
+    return 0
+
+
+def state_bytes(sim, extra: dict | None = None) -> int:
+    """About the size of the checkpoint of ``sim`` and ``extra`` [bytes]: its arrays, plus HDF5's
+    headers (64 kB)."""
+    return _arrays_bytes([getattr(sim, k, None) for k in STORED]) + _arrays_bytes(extra or {}) \
+        + 65536
+
+
+def _attr_bytes(value) -> bytes:
+    if isinstance(value, str):
+        return value.encode("utf-8", "surrogatepass")
+    if isinstance(value, bytes):
+        return value
+    return np.asarray(value).tobytes()
+
+
+def content_digest(f: h5py.File) -> str:
+    """SHA-256 (hex) of every attribute (but :data:`DIGEST`) and every dataset's type, shape and
+    bytes of the open file ``f``, in name order (module doc)."""
+    h = hashlib.sha256()
+    names = [""]
+    f.visit(names.append)
+    for name in sorted(names):
+        obj = f[name] if name else f
+        h.update(b"\0obj\0" + name.encode())
+        for key in sorted(obj.attrs):
+            if name == "" and key == DIGEST:
+                continue
+            h.update(b"\0attr\0" + key.encode() + b"\0" + _attr_bytes(obj.attrs[key]))
+        if isinstance(obj, h5py.Dataset):
+            value = np.ascontiguousarray(obj[()])
+            h.update(f"\0data\0{value.dtype.str}{value.shape}".encode() + value.tobytes())
+    return h.hexdigest()
+
+
 def save_checkpoint(sim, path, extra: dict | None = None) -> Path:
     """Write the whole state of ``sim`` (and ``extra``, plain data for the layers above the
     engine) to ``path`` atomically; returns the path."""
     path = Path(path)
-    with replacing(path, durable=True) as tmp, h5py.File(tmp, "w") as f:
+    needed = state_bytes(sim, extra)
+    with replacing(path, durable=True, needed=needed) as tmp, \
+            h5py.File(tmp, "w", libver="latest") as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         versions = _versions()
@@ -217,6 +283,8 @@ def save_checkpoint(sim, path, extra: dict | None = None) -> Path:
         f.attrs["saved_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         _write_simulation(f.create_group("simulation"), sim)
         write_tree(f.create_group("extra"), extra or {})
+        f.flush()
+        f.attrs[DIGEST] = content_digest(f)
     return path
 
 
@@ -228,8 +296,13 @@ def _open(path) -> h5py.File:
         raise CheckpointError(f"{path}: no such checkpoint") from None
     except OSError as exc:
         raise CheckpointError(f"{path}: not a readable HDF5 checkpoint ({exc})") from None
-    fmt = f.attrs.get("format")
-    version = f.attrs.get("format_version")
+    try:
+        fmt = f.attrs.get("format")
+        version = f.attrs.get("format_version")
+    except Exception as exc:  # noqa: BLE001 - damaged headers raise many kinds of error
+        f.close()
+        raise DamagedCheckpoint(f"{path}: damaged checkpoint (its root attributes cannot be "
+                                f"read: {exc})") from None
     if fmt != FORMAT:
         f.close()
         raise CheckpointError(f"{path}: not a granfrag checkpoint (format {fmt!r})")
@@ -254,11 +327,23 @@ def load_checkpoint(path, cls):
         try:
             sim = _read_simulation(f["simulation"], cls)
             extra = read_tree(f["extra"])
-        except (KeyError, OSError, ValueError, TypeError) as exc:
-            if isinstance(exc, CheckpointError):
-                raise
-            raise CheckpointError(f"{path}: damaged checkpoint ({exc})") from None
+            stored = f.attrs.get(DIGEST)
+            digest = content_digest(f) if stored is not None else None
+        except CheckpointError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a damaged file raises many kinds of error
+            raise DamagedCheckpoint(f"{path}: damaged checkpoint ({_what(exc)})") from None
+    if stored is not None and stored != digest:
+        raise DamagedCheckpoint(f"{path}: damaged checkpoint (its content differs from the "
+                                "SHA-256 written with it: a byte changed since it was saved)")
     return sim, extra
+
+
+def _what(exc: Exception) -> str:
+    text = " ".join(str(exc).split())
+    if "filter returned failure" in text or "checksum" in text.lower():
+        return f"a checksum does not match: {text[:200]}"
+    return f"{type(exc).__name__}: {text[:200]}"
 
 
 def checkpoint_keys(path) -> list[str]:

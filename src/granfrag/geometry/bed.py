@@ -8,7 +8,11 @@ bed depends on (``key``, a JSON-able dict) and the statistics of its preparation
 
 The file is HDF5 (``format = "granfrag-bed"``, ``version`` = :data:`BED_VERSION`), written to a
 temporary file beside the target and renamed over it only when complete, so a bed file is never
-half written.  Arrays are stored exactly (float64), so a bed read back is the same bits.
+half written.  Arrays are stored exactly (float64), so a bed read back is the same bits.  Damage is
+detected as in a checkpoint (issue 29): HDF5's latest format (checksummed metadata), Fletcher-32 on
+every non-empty array and the SHA-256 of the whole content in the attribute ``content_sha256``
+(:func:`granfrag.engine.checkpoint.content_digest`); a damaged file is refused with
+:class:`BedFileError` naming it and what is damaged.
 """
 from __future__ import annotations
 
@@ -20,6 +24,7 @@ import h5py
 import numpy as np
 
 from ..atomic import replacing
+from ..engine.checkpoint import DIGEST, content_digest
 
 BED_FORMAT = "granfrag-bed"
 BED_VERSION = 2
@@ -105,14 +110,19 @@ def write_bed(bed: Bed, path: str | Path) -> Path:
     """Write ``bed`` to ``path`` atomically (a temporary file renamed over the target)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with replacing(path, durable=True) as tmp:
-        with h5py.File(tmp, "w") as h5:
+    needed = sum(np.asarray(getattr(bed, a)).nbytes for a in ARRAYS) + 65536
+    with replacing(path, durable=True, needed=needed) as tmp:
+        with h5py.File(tmp, "w", libver="latest") as h5:
             h5.attrs["format"] = BED_FORMAT
             h5.attrs["version"] = BED_VERSION
             h5.attrs["key"] = json.dumps(bed.key, sort_keys=True)
             h5.attrs["statistics"] = json.dumps(bed.statistics, sort_keys=True)
             for name in ARRAYS:
-                h5.create_dataset(name, data=getattr(bed, name))
+                data = np.asarray(getattr(bed, name))
+                kw = {"chunks": True, "fletcher32": True} if data.ndim and data.size else {}
+                h5.create_dataset(name, data=data, **kw)
+            h5.flush()
+            h5.attrs[DIGEST] = content_digest(h5)
     return path
 
 
@@ -124,19 +134,37 @@ def read_bed(path: str | Path) -> Bed:
     except OSError as exc:
         raise BedFileError(f"bed file {path}: cannot be read as HDF5 ({exc})") from None
     with h5:
-        if h5.attrs.get("format") != BED_FORMAT:
-            raise BedFileError(f"bed file {path}: not a granfrag bed (format "
-                               f"{h5.attrs.get('format')!r})")
-        version = int(h5.attrs.get("version", -1))
-        if version != BED_VERSION:
-            raise BedFileError(f"bed file {path}: version {version}, this granfrag reads version "
-                               f"{BED_VERSION}; prepare the bed again (granfrag prepare)")
-        missing = [a for a in ARRAYS if a not in h5]
-        if missing:
-            raise BedFileError(f"bed file {path}: incomplete (no {', '.join(missing)})")
-        arrays = {a: h5[a][()] for a in ARRAYS}
-        return Bed(**arrays, key=json.loads(h5.attrs["key"]),
-                   statistics=json.loads(h5.attrs["statistics"]))
+        try:
+            return _read(h5, path)
+        except BedFileError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a damaged file raises many kinds of error
+            text = " ".join(str(exc).split())[:200]
+            what = ("a checksum does not match" if "filter returned failure" in text
+                    else type(exc).__name__)
+            raise BedFileError(f"bed file {path}: damaged ({what}: {text}); prepare the bed "
+                               "again (granfrag prepare)") from None
+
+
+def _read(h5: h5py.File, path: Path) -> Bed:
+    if h5.attrs.get("format") != BED_FORMAT:
+        raise BedFileError(f"bed file {path}: not a granfrag bed (format "
+                           f"{h5.attrs.get('format')!r})")
+    version = int(h5.attrs.get("version", -1))
+    if version != BED_VERSION:
+        raise BedFileError(f"bed file {path}: version {version}, this granfrag reads version "
+                           f"{BED_VERSION}; prepare the bed again (granfrag prepare)")
+    missing = [a for a in ARRAYS if a not in h5]
+    if missing:
+        raise BedFileError(f"bed file {path}: incomplete (no {', '.join(missing)})")
+    arrays = {a: h5[a][()] for a in ARRAYS}
+    bed = Bed(**arrays, key=json.loads(h5.attrs["key"]),
+              statistics=json.loads(h5.attrs["statistics"]))
+    stored = h5.attrs.get(DIGEST)
+    if stored is not None and stored != content_digest(h5):
+        raise BedFileError(f"bed file {path}: damaged (its content differs from the SHA-256 "
+                           "written with it); prepare the bed again (granfrag prepare)")
+    return bed
 
 
 def key_differences(expected: dict, found: dict, prefix: str = "") -> list[str]:

@@ -3,6 +3,12 @@ which steps the simulation to the end with the scheduler of its reporters observ
 them however the run ends (Ctrl-C, SIGTERM, an unstable run), so every output written before the
 stop stays readable: the figures mark the stop on their time axes, the bed is drawn as it was at
 the stop, and run.json lists the snapshots the run never reached.
+
+A full disk (or quota, or a read-only file system: :class:`granfrag.diskspace.DiskFull`) stops
+the run as a signal does, with status "disk full": the outputs are completed where there is room,
+run.json says so where it can be written, and no new checkpoint is written (the outputs may hold
+less than the run's state knows), so the last good checkpoint stays and ``granfrag resume``
+continues from it once space is freed.
 """
 from __future__ import annotations
 
@@ -10,6 +16,7 @@ from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..diskspace import DiskFull, no_room_reason
 from ..engine.simulation import SimulationError
 from ..protocols.loop import step_until
 from .outdir import check_output_dir, clear_previous_run
@@ -23,7 +30,7 @@ from .signals import StopFlag, StopRequested, catch_stop_signals
 @dataclass
 class RunResult:
     """How a run ended: ``status`` is "finished", "interrupted" (SIGINT, Ctrl-C), "terminated"
-    (SIGTERM) or "failed"; ``message`` says why; ``signal`` names a stop signal that arrived
+    (SIGTERM), "disk full" (module doc) or "failed"; ``message`` says why; ``signal`` names a stop signal that arrived
     (also one that only cut the figures short), else None."""
 
     status: str
@@ -74,7 +81,6 @@ def run_with_outputs(setup, out_dir, on_sample=None, progress=None, *, overwrite
     out.mkdir(parents=True, exist_ok=True)
     with _signals(stop, handle_signals) as flag:
         scheduler, _ = outputs_of(setup, out, progress, flag, reporters, on_sample)
-        scheduler.start()
         return drive(scheduler, setup.scenario.run.duration, flag)
 
 
@@ -83,8 +89,8 @@ def _signals(stop, handle_signals):
 
 
 def drive(scheduler: Scheduler, until: float, flag: StopFlag | None = None) -> RunResult:
-    """Run the simulation up to time ``until`` [s] with ``scheduler`` observing, then finish
-    the outputs.  Chunks end on the step nearest to each output time due
+    """Start the outputs of ``scheduler``, run the simulation up to time ``until`` [s] with it
+    observing, then finish the outputs.  Chunks end on the step nearest to each output time due
     (:mod:`.reporters.base`); a resumed run restores the reporters' schedules, so it stops on the
     same steps as the run it continues."""
     run = scheduler.run
@@ -92,6 +98,7 @@ def drive(scheduler: Scheduler, until: float, flag: StopFlag | None = None) -> R
     run.until = until
     status, message, signal_name, error = "finished", "", None, None
     try:
+        scheduler.start()
         scheduler(sim)  # t = 0, or whatever was due when a checkpoint was written
         with run.progress.phase("run", total=until) as phase:
             series = scheduler.samples
@@ -115,9 +122,12 @@ def drive(scheduler: Scheduler, until: float, flag: StopFlag | None = None) -> R
             message += f"; the last checkpoint ({checkpoint.path.name}) can be resumed"
     except SimulationError as exc:
         status, message = "failed", str(exc)
-    except Exception as exc:  # anything else (a full disk, a reporter's own error): the outputs
-        status, message = "failed", f"{type(exc).__name__}: {exc}"  # say so, then it propagates
-        error = exc
+    except Exception as exc:  # a full disk stops; anything else (a reporter's own error): the
+        if isinstance(exc, DiskFull) or no_room_reason(exc):  # outputs say so, then it propagates
+            status, message = "disk full", disk_full_message(exc, sim, checkpoint, run.out)
+        else:
+            status, message = "failed", f"{type(exc).__name__}: {exc}"
+            error = exc
     finally:
         ending = scheduler.finish(status, message)
     if error is not None:
@@ -125,8 +135,20 @@ def drive(scheduler: Scheduler, until: float, flag: StopFlag | None = None) -> R
     if flag is not None and flag.signal_name and signal_name is None:
         signal_name = flag.signal_name
     files = sorted(str(p.relative_to(run.out)) for p in run.out.rglob("*") if p.is_file())
-    return RunResult(status, ending.full_message, run.out, run.wall_time,
+    return RunResult(ending.status, ending.full_message, run.out, run.wall_time,
                      sim.step_count - run.steps0, sim.time, files, signal_name, checkpoint.path)
+
+
+def disk_full_message(exc: BaseException, sim, checkpoint, out: Path) -> str:
+    """What a run stopped by a full disk says: the write that failed, and how to go on."""
+    what = str(exc) if isinstance(exc, DiskFull) else f"disk full: {exc}"
+    where = f"stopped at t = {sim.time:.6g} s"
+    if checkpoint.path is not None and checkpoint.saved_time is not None:
+        return (f"{what}; {where}; the last checkpoint ({checkpoint.path.name}, t = "
+                f"{checkpoint.saved_time:.6g} s) is kept: free space, then continue with "
+                f"`granfrag resume {out}`")
+    return (f"{what}; {where}; no checkpoint had been written (set [output] "
+            "checkpoint_interval to be able to continue a run after a full disk)")
 
 
 def _checkpoint_of(scheduler: Scheduler):

@@ -5,12 +5,15 @@ due from that step on (:meth:`~granfrag.io.reporters.base.Run.is_due`) gets the 
 :class:`~granfrag.io.reporters.base.Moment`, in the order of the list, so what several read is
 computed once; :meth:`Scheduler.next_due` tells the loop where the next chunk must end.  At the
 end :meth:`Scheduler.finish` builds the :class:`~granfrag.io.reporters.base.Ending` and finishes
-every reporter, and run.json (the last of them) says how the run ended.
+every reporter, and run.json (the last of them) says how the run ended.  A reporter that cannot
+finish its files for lack of space (:class:`~granfrag.diskspace.DiskFull`) does not stop the others;
+the run's status becomes "disk full" and run.json names the file.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from ..diskspace import DiskFull
 from .reporters.base import Ending, Moment, Reporter, Run
 
 
@@ -81,5 +84,10 @@ class Scheduler:
         ending = Ending(status, message, sane, moment, sane and (last is None or last < sim.time),
                         stopped_at)
         for r in self.reporters:
-            r.finish(ending)
+            try:
+                r.finish(ending)
+            except DiskFull as exc:
+                if ending.status != "disk full":
+                    ending.status = "disk full"
+                ending.notes.append(f"not completed: {exc}")
         return ending

@@ -24,6 +24,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from ..diskspace import DiskFull
 from ..engine.builder import SystemBuilder
 from ..geometry.bed import BED_VERSION, Bed, BedFileError, key_differences, read_bed, write_bed
 from ..geometry.grains import add_grains
@@ -281,7 +282,12 @@ def obtain_bed(scn: Scenario, path: str | Path | None = None,
             break
     t0 = wallclock.perf_counter()
     bed = prepare_bed(scn, progress)
-    written = [str(write_bed(bed, target)) for target in (path, cached) if target is not None]
+    written = [str(write_bed(bed, path))] if path is not None else []
+    if cached is not None:
+        try:
+            written.append(str(write_bed(bed, cached)))
+        except DiskFull as exc:  # the cache only saves time: the run goes on without it
+            written.append(f"not to the cache ({exc})")
     s = bed.statistics
     note = (f"bed prepared in {wallclock.perf_counter() - t0:.1f} s (compacted "
             f"{s['compaction_time'] * 1e3:.3g} ms" + ("" if s["compaction_converged"] else

@@ -12,7 +12,10 @@ geometry): a point the loader refuses is recorded as "invalid" with the loader's
 sent.  The others are submitted as Dask tasks (:func:`granfrag.studies.runner.execute_run`), in
 order; a row is written the moment each one ends.  A task whose workers died twice comes back as
 ``KilledWorker`` and is recorded as "lost".  Ctrl-C cancels what is left, closes the cluster and
-returns: the table holds exactly the runs ended so far, and the same command carries on.
+returns: the table holds exactly the runs ended so far, and the same command carries on.  A full
+disk (a run that ended "disk full", or a file of the study that could not be written:
+:class:`granfrag.diskspace.DiskFull`) stops the study the same way, with ``disk_full`` saying
+which file; that run gets no row, so the same command reruns it once space is freed.
 """
 from __future__ import annotations
 
@@ -22,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..atomic import write_json
+from ..diskspace import DiskFull
 from .cluster import Plan, local_client, plan_local, remote_client
 from .expand import RunSpec, expand
 from .runner import ATTEMPTS_FILE, SCENARIO_FILE, execute_run
@@ -42,6 +46,11 @@ class StudyOutcome:
     statuses: dict = field(default_factory=dict)
     interrupted: bool = False
     wall_time: float = 0.0
+    disk_full: str | None = None
+
+
+class _DiskFullStop(Exception):
+    """A full disk stops the study (module doc)."""
 
 
 def _base_row(r: RunSpec) -> dict:
@@ -124,8 +133,15 @@ def run_study(study_file, out_dir=None, scheduler: str | None = None, workers: i
     def record(row: dict) -> None:
         nonlocal ended
         ended += 1
+        if row.get("status") == "disk full":
+            outcome.disk_full = f"run {row['run']}: {row.get('message')}"
+            raise _DiskFullStop
         if row.get("status") != "interrupted":
-            table.put(row)
+            try:
+                table.put(row)
+            except DiskFull as exc:
+                outcome.disk_full = str(exc)
+                raise _DiskFullStop from None
         outcome.statuses[row["status"]] = outcome.statuses.get(row["status"], 0) + 1
         if on_row is not None:
             on_row(row, ended, len(pending))
@@ -154,6 +170,11 @@ def run_study(study_file, out_dir=None, scheduler: str | None = None, workers: i
                 _collect(futures, record, out / "runs")
         outcome.ran = ended
     except KeyboardInterrupt:
+        outcome.interrupted = True
+        outcome.ran = ended
+    except (_DiskFullStop, DiskFull) as exc:
+        if isinstance(exc, DiskFull):
+            outcome.disk_full = str(exc)
         outcome.interrupted = True
         outcome.ran = ended
     finally:

@@ -3,7 +3,8 @@
 :func:`execute_run` is what the workers execute.  It never raises for an outcome of the run
 itself: a point the scenario loader refuses (or a packing that does not fit) comes back as status
 "invalid" with the loader's message, an instability (:class:`~granfrag.engine.simulation.SimulationError`) as
-"failed", Ctrl-C as "interrupted", anything else as "error" with the exception's type and text.
+"failed", Ctrl-C as "interrupted", a full disk as "disk full" (the study stops), anything else as
+"error" with the exception's type and text.
 A worker that dies is Dask's business: the scheduler reschedules its task (see
 :mod:`granfrag.studies.execute`).
 
@@ -20,6 +21,7 @@ import time
 from pathlib import Path
 
 from ..atomic import write_json, write_text
+from ..diskspace import DiskFull
 
 SCENARIO_FILE = "scenario.toml"
 ATTEMPTS_FILE = "attempts"
@@ -98,8 +100,11 @@ def execute_run(folder: str, threads: int) -> dict:
     load_scenario, ScenarioError, build_simulation, PackingError, run_with_outputs, \
         SimulationError = _api()
     folder = Path(folder)
-    attempts = _count_attempt(folder)
-    _clear(folder)
+    try:
+        attempts = _count_attempt(folder)
+        _clear(folder)
+    except DiskFull as exc:
+        return {"status": "disk full", "message": str(exc)}
     used = set_threads(threads)
     row = {"attempts": attempts, "threads": used, "worker": f"{os.uname().nodename}:{os.getpid()}"}
     t0 = time.perf_counter()
@@ -113,6 +118,9 @@ def execute_run(folder: str, threads: int) -> dict:
     except KeyboardInterrupt:
         row.update(status="interrupted", message="interrupted while building")
         return row
+    except DiskFull as exc:
+        row.update(status="disk full", message=str(exc))
+        return row
     except Exception as exc:  # noqa: BLE001 - recorded in the table, the study goes on
         row.update(status="error", message=f"{type(exc).__name__}: {exc}",
                    wall_s=time.perf_counter() - t0)
@@ -124,11 +132,21 @@ def execute_run(folder: str, threads: int) -> dict:
     except SimulationError as exc:  # run_with_outputs catches these; kept for safety
         row.update(status="failed", message=str(exc))
         return row
+    except DiskFull as exc:  # run_with_outputs stops on these; kept for safety
+        row.update(status="disk full", message=str(exc))
+        return row
     except Exception as exc:  # noqa: BLE001
         row.update(status="error", message=f"{type(exc).__name__}: {exc}")
         return row
+    if result.status == "disk full":
+        row.update(status=result.status, message=result.message)
+        return row
     metrics, frags = run_metrics(setup, result.wall_time, result.steps)
-    _write_fragments(folder / "fragments.csv", frags)
+    try:
+        _write_fragments(folder / "fragments.csv", frags)
+    except DiskFull as exc:
+        row.update(status="disk full", message=str(exc))
+        return row
     row.update(metrics)
     row.update(status=result.status, message=result.message)
     return row

@@ -52,6 +52,9 @@ class Figures(Reporter):
 
     def finish(self, ending: Ending) -> None:
         m = ending.moment
+        if ending.status == "disk full":  # no room for them: drawn by the resumed run
+            self.missing = [float(t) for t in self.pending]
+            return
         if ending.sane and m is not None:
             self.at(m)
             if ending.stopped_at is not None:  # the bed as it was when the run stopped
