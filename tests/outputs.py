@@ -10,13 +10,13 @@ from granfrag.io.csv import read_csv
 def h5_datasets(path) -> dict:
     """Every dataset of the results.h5 ``path`` by its full name, as numpy values (the rows
     written in full), and the file's status under "status": two runs' files are equal when these
-    dicts are (granfrag.io.results_read.read_all).  A file its writer closed holds no row past
-    those: checked here."""
+    dicts are (granfrag.io.results_read.read_all).  A file whose run ended (its status is no longer
+    "running") holds no row past those: checked here."""
     from granfrag.io.results_read import read_all
     from granfrag.io.swmr import status_flags
 
     out = read_all(path)
-    if status_flags(path) == 0:
+    if status_flags(path) == 0 and out["status"] != "running":
         with h5py.File(path) as f:
             f.visititems(lambda name, obj: _same_extent(name, obj, out))
     return out

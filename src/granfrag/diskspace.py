@@ -30,8 +30,8 @@ NO_ROOM = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "disk quot
            errno.EFBIG: "file too large for the file system",
            errno.EROFS: "read-only file system"}
 _HDF5_ERRNO = re.compile(r"errno = (\d+)")
-#: Room kept free beyond a write's own bytes [bytes]: file-system metadata, HDF5's headers.
-MARGIN = 64 << 10
+#: Room asked for beyond a write's own bytes: 4 kB (a file system block) and 2 % (HDF5's headers).
+MARGIN, MARGIN_SHARE = 4096, 0.02
 
 
 class DiskFull(OSError):
@@ -85,9 +85,9 @@ def no_room_reason(exc: BaseException) -> str | None:
 
 def check_room(path, needed: int) -> None:
     """Raise :class:`DiskFull` if the file system of ``path`` has less than ``needed`` bytes
-    (plus :data:`MARGIN`) free."""
+    (plus :data:`MARGIN` and :data:`MARGIN_SHARE` of it) free."""
     free = free_bytes(path)
-    if free is not None and free < needed + MARGIN:
+    if free is not None and free < needed * (1 + MARGIN_SHARE) + MARGIN:
         raise DiskFull(path, needed, free, "not enough free space")
 
 

@@ -48,22 +48,24 @@ STATUS_BYTES = 16
 GRAIN_MEASURES = ("intact_fraction", "fragment_count", "largest_fraction", "detached")
 FRAME_FIELDS = ("x", "v", "fragment", "intact_bonds")
 BREAK_FIELDS = ("bond", "i", "j", "grain", "time", "mode", "fn", "fs")
-#: Chunks of about this many bytes (Fletcher-32 is computed a chunk at a time).
-CHUNK_BYTES = 1 << 20
-
-
-def status_value(status: str) -> np.ndarray:
-    """``status`` as the fixed-length attribute value."""
-    return np.array(status.encode("ascii")[:STATUS_BYTES], dtype=f"S{STATUS_BYTES}")
+#: A chunk holds at most about CHUNK_BYTES (a frame of many elements is split along them) and
+#: at most CHUNK_ROWS rows, about CHUNK_TARGET bytes when rows are small (Fletcher-32 is computed a
+#: chunk at a time; a small run's file stays small).
+CHUNK_BYTES, CHUNK_TARGET, CHUNK_ROWS = 1 << 20, 1 << 14, 1024
 
 
 def _chunks(shape: tuple, itemsize: int) -> tuple:
     """Chunk shape for a dataset growing along axis 0 with rows of ``shape[1:]``."""
     row = int(np.prod(shape[1:], dtype=np.int64)) * itemsize or itemsize
-    if row >= CHUNK_BYTES:  # a frame: split along the elements
+    if row > CHUNK_BYTES:  # a frame of many elements: split along them
         per = max(1, CHUNK_BYTES // (itemsize * int(np.prod(shape[2:], dtype=np.int64) or 1)))
         return (1, min(shape[1], per)) + tuple(shape[2:])
-    return (max(1, CHUNK_BYTES // row),) + tuple(shape[1:])
+    return (max(1, min(CHUNK_ROWS, CHUNK_TARGET // row)),) + tuple(shape[1:])
+
+
+def status_value(status: str) -> np.ndarray:
+    """``status`` as the fixed-length attribute value."""
+    return np.array(status.encode("ascii")[:STATUS_BYTES], dtype=f"S{STATUS_BYTES}")
 
 
 def create_growing(group, name: str, row_shape: tuple, dtype, unit: str = ""):
@@ -105,6 +107,31 @@ def atomic_update(path):
         shutil.copyfile(path, tmp)
         with h5py.File(tmp, "a", libver="latest") as f:
             yield f
+
+
+#: HDF5 objects of files whose writes failed, kept alive until the process ends (see _session).
+_ABANDONED: list = []
+
+
+class _Tracked:
+    """An open file whose groups and datasets, once taken, are remembered in ``opened``."""
+
+    def __init__(self, f, opened: list):
+        self.f, self.opened = f, opened
+
+    def __getitem__(self, name):
+        obj = self.f[name]
+        self.opened.append(obj)
+        return _Tracked(obj, self.opened) if isinstance(obj, h5py.Group) else obj
+
+    def values(self):
+        out = list(self.f.values())
+        self.opened.extend(out)
+        return out
+
+    @property
+    def attrs(self):
+        return self.f.attrs
 
 
 class HDF5Writer:
@@ -206,16 +233,23 @@ class HDF5Writer:
 
     @contextmanager
     def _session(self, needed: int):
-        """The file open for appending (SWMR) for one flush; a failure leaves it untouched after."""
+        """The file open for appending (SWMR) for one flush.  After a failure the file is never
+        touched again by this process: its HDF5 objects are kept open, not closed (HDF5 cannot
+        close a file whose writes failed: closing it, or letting Python free its objects, retries
+        the writes and may crash the process), until the process ends (``os._exit``)."""
         if self.broken:
             raise OSError(f"{self.path}: an earlier write failed; not written again")
+        opened: list = []
         try:
             with writing(self.path, needed):
                 f = open_write(self.path)
+                opened.append(f)
                 try:
-                    yield f
-                finally:
-                    f.close()
+                    yield _Tracked(f, opened)
+                except BaseException:
+                    _ABANDONED.extend(opened)
+                    raise
+                f.close()
         except BaseException:
             self.broken = True
             raise
@@ -275,12 +309,25 @@ class HDF5Writer:
         if durable and not self.broken:
             sync_file(self.path)
 
+    @staticmethod
+    def _room(arrays, rows_axis: bool = True) -> int:
+        """Bytes to have free before appending ``arrays``: their own, a whole new chunk of each
+        (HDF5 allocates chunks whole) and 64 kB for metadata; HDF5 must never meet a full disk
+        itself, which it does not survive cleanly (the library's state of that file is lost)."""
+        total = 65536
+        for a in arrays:
+            a = np.asarray(a)
+            row = a.shape[1:] if rows_axis else a.shape
+            total += a.nbytes + int(np.prod(_chunks((1,) + row, a.dtype.itemsize))) * a.dtype.itemsize
+        return total
+
     def _write(self, frame: dict | None, status: str | None = None, breaks: dict | None = None):
-        pending, size = self._pending()
+        pending, _ = self._pending()
+        size = self._room(pending.values())
         if frame is not None:
-            size += sum(np.asarray(a).nbytes for a in frame.values())
+            size += self._room(frame.values(), rows_axis=False)
         if breaks is not None:
-            size += sum(np.asarray(a).nbytes for a in breaks.values())
+            size += self._room(breaks.values())
         if not pending and frame is None and status is None:
             return
         if pending:

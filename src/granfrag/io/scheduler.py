@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..diskspace import DiskFull
+from ..diskspace import DiskFull, no_room_reason
 from .reporters.base import Ending, Moment, Reporter, Run
 
 
@@ -71,6 +71,20 @@ class Scheduler:
                                    f"{exc.args[0]} (written by another granfrag, or damaged)"
                                    ) from None
 
+    @staticmethod
+    def _finish_one(r: Reporter, ending: Ending, unfinished: list[str]) -> None:
+        try:
+            r.finish(ending)
+        except OSError as exc:
+            reason = no_room_reason(exc)
+            if reason is None:
+                raise
+            if ending.status != "disk full":  # the run ended; its last writes did not fit
+                ending.status = "disk full"
+                text = str(exc) if isinstance(exc, DiskFull) else f"disk full: {exc}"
+                ending.message = "; ".join(m for m in (ending.message, text) if m)
+            unfinished.append(exc.path.name if isinstance(exc, DiskFull) else r.name)
+
     def finish(self, status: str, message: str = "") -> Ending:
         """Finish every reporter for a run that ended with ``status`` (see
         :class:`~granfrag.io.reporters.base.Ending`); returns the ending."""
@@ -83,11 +97,12 @@ class Scheduler:
             stopped_at = float(sim.time if sane or last is None else last)
         ending = Ending(status, message, sane, moment, sane and (last is None or last < sim.time),
                         stopped_at)
-        for r in self.reporters:
-            try:
-                r.finish(ending)
-            except DiskFull as exc:
-                if ending.status != "disk full":
-                    ending.status = "disk full"
-                ending.notes.append(f"not completed: {exc}")
+        unfinished: list[str] = []
+        *others, last = self.reporters
+        for r in others:
+            self._finish_one(r, ending, unfinished)
+        if unfinished:  # said in run.json, which the last reporter writes
+            ending.notes.append("not completed for lack of space: "
+                                + ", ".join(dict.fromkeys(unfinished)))
+        self._finish_one(last, ending, unfinished)
         return ending

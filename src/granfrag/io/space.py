@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import math
 
-from ..diskspace import free_bytes, size_text
+from .. import diskspace
+from ..diskspace import size_text
 from ..engine.checkpoint import state_bytes
 from .reporters.series import SERIES
 
@@ -50,7 +51,7 @@ def space_warning(folder, setup, start: float = 0.0, until: float | None = None)
     need (:func:`output_space`), else None."""
     need = output_space(setup, start, until)
     total = sum(need.values())
-    free = free_bytes(folder)
+    free = diskspace.free_bytes(folder)
     if free is None or free >= total:
         return None
     parts = ", ".join(f"{k} {size_text(v)}" for k, v in need.items() if v)

@@ -49,6 +49,8 @@ class ResultsH5(Reporter):
         self.writer.flush(durable=True)
 
     def finish(self, ending: Ending) -> None:
+        if self.writer is None:  # the file could not be created
+            return
         if ending.sample:
             self.sample(ending.moment)
         # the buffered samples hold finite values even when the state does not
