@@ -186,5 +186,6 @@ def test_refuses_other_versions_and_files(start, tmp_path):
     with h5py.File(other, "a") as f:
         f.attrs["format_version"] = 2
         del f["simulation/elements/x"]
+        del f.attrs["content_sha256"]  # a schema that differs, not a damaged file
     with pytest.raises(CheckpointError, match="missing \\['x'\\]"):
         gf.Simulation.load(other)

@@ -324,18 +324,20 @@ def load_checkpoint(path, cls):
     Raises :class:`CheckpointError` for a file that is not a checkpoint, of another format
     version, damaged, or whose state does not match this granfrag's schema."""
     with _open(path) as f:
-        try:
+        try:  # the checksum first: a damaged file is called damaged, not of another schema
+            stored = f.attrs.get(DIGEST)
+            if stored is not None and stored != content_digest(f):
+                raise DamagedCheckpoint(
+                    f"{path}: damaged checkpoint (its content differs from the SHA-256 written "
+                    "with it: a byte changed since it was saved)")
             sim = _read_simulation(f["simulation"], cls)
             extra = read_tree(f["extra"])
-            stored = f.attrs.get(DIGEST)
-            digest = content_digest(f) if stored is not None else None
-        except CheckpointError:
+        except DamagedCheckpoint:
             raise
+        except CheckpointError as exc:
+            raise CheckpointError(f"{path}: {exc}") from None
         except Exception as exc:  # noqa: BLE001 - a damaged file raises many kinds of error
             raise DamagedCheckpoint(f"{path}: damaged checkpoint ({_what(exc)})") from None
-    if stored is not None and stored != digest:
-        raise DamagedCheckpoint(f"{path}: damaged checkpoint (its content differs from the "
-                                "SHA-256 written with it: a byte changed since it was saved)")
     return sim, extra
 
 
