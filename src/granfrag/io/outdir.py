@@ -17,7 +17,8 @@ from pathlib import Path
 
 #: Files of a run, by pattern relative to the output folder.
 RUN_FILES = ("results.h5", "timeseries.csv", "grains.csv", "layers.csv", "bed.pvd",
-             "container.pvd", "run.json", "run.log", "checkpoint.h5", "*.tmp", ".*.tmp", "frames",
+             "container.pvd", "run.json", "run.log", "checkpoint.h5", "checkpoint.previous.h5",
+             "checkpoint.damaged.h5", "*.tmp", ".*.tmp", "frames",
              "frames/*", "figures", "figures/*")
 
 
