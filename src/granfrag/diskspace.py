@@ -7,8 +7,9 @@ Every write granfrag makes goes through :func:`writing` (the atomic files of
   write (``needed``) and raises :class:`DiskFull` when it has not, so that the common case stops
   before any byte of the write, and
 * turns an ``OSError`` that says the disk is full (``ENOSPC``), the quota is spent (``EDQUOT``),
-  the file is too large (``EFBIG``) or the file system is read-only (``EROFS``) into
-  :class:`DiskFull`, HDF5's errors too (their text carries ``errno = 28``).
+  the file is too large (``EFBIG``), the file system is read-only (``EROFS``) or the folder cannot
+  be written (``EACCES``, ``EPERM``: made read-only while the run went on) into :class:`DiskFull`,
+  HDF5's errors too (their text carries ``errno = 28``).
 
 The message is one plain line: the file, the space needed and the space free, in MB or GB.  The
 run's driver (:func:`granfrag.io.run.drive`) stops on it as on a stop signal (status "disk full",
@@ -29,6 +30,10 @@ from typing import Iterator
 NO_ROOM = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "disk quota exceeded",
            errno.EFBIG: "file too large for the file system",
            errno.EROFS: "read-only file system"}
+#: errno values that mean "this folder cannot be written", counted as no room by :func:`writing`
+#: only (a folder made read-only while the run went on).
+NOT_WRITABLE = {errno.EACCES: "the folder is not writable (read-only, or no permission)",
+                errno.EPERM: "the folder is not writable (read-only, or no permission)"}
 _HDF5_ERRNO = re.compile(r"errno = (\d+)")
 #: Room asked for beyond a write's own bytes: 4 kB (a file system block) and 2 % (HDF5's headers).
 MARGIN, MARGIN_SHARE = 4096, 0.02
@@ -74,13 +79,14 @@ def free_bytes(path) -> int | None:
         return None
 
 
-def no_room_reason(exc: BaseException) -> str | None:
-    """Why ``exc`` says there is no room to write (:data:`NO_ROOM`), or None if it does not."""
+def no_room_reason(exc: BaseException, write: bool = False) -> str | None:
+    """Why ``exc`` says there is no room to write (:data:`NO_ROOM`; with ``write``, raised by a
+    write, also :data:`NOT_WRITABLE`), or None if it does not."""
     code = getattr(exc, "errno", None)
     if code is None and isinstance(exc, (OSError, RuntimeError)):  # h5py: errno in the text
         m = _HDF5_ERRNO.search(str(exc))
         code = int(m.group(1)) if m else None
-    return NO_ROOM.get(code)
+    return NO_ROOM.get(code) or (NOT_WRITABLE.get(code) if write else None)
 
 
 def check_room(path, needed: int) -> None:
@@ -102,7 +108,7 @@ def writing(path, needed: int | None = None) -> Iterator[None]:
     except DiskFull:
         raise
     except (OSError, RuntimeError) as exc:
-        reason = no_room_reason(exc)
+        reason = no_room_reason(exc, write=True)
         if reason is None:
             raise
         raise DiskFull(path, needed, free_bytes(path), reason) from None

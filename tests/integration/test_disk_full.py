@@ -351,3 +351,18 @@ def test_hdf5_meeting_a_full_disk_is_still_a_clean_stop(small_fs, straight, tmp_
     res = CliRunner().invoke(app, ["resume", str(out), "-q"])
     assert res.exit_code == 0, res.output
     assert_same_outputs(straight, out)
+
+
+def test_the_space_estimate_matches_the_files_of_a_run(straight):
+    """The estimate of io/space.py against the files the straight run wrote: results.h5 and the
+    checkpoint within a factor of 2, the ParaView frames within 20 % (their size is known)."""
+    from granfrag.io.space import output_space
+
+    scn = gf.load_scenario(straight.parent / "run.toml")
+    need = output_space(gf.build_simulation(scn))
+    results = (straight / "results.h5").stat().st_size
+    assert 0.5 < need["results.h5"] / results < 2.0, (need, results)
+    checkpoint = (straight / "checkpoint.h5").stat().st_size
+    assert 0.5 < need["checkpoints"] / (3 * checkpoint) < 2.0, (need, checkpoint)
+    vtp = sum(p.stat().st_size for p in (straight / "frames").glob("*_0*.vtp"))
+    assert 0.8 < need["frames"] / vtp < 1.2, (need, vtp)

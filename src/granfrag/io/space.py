@@ -2,8 +2,10 @@
 
 From the counts of the set-up and the scenario's output intervals (bytes; the sizes follow each
 file's layout): results.h5 holds the geometry (24 bytes an element, 16 a bond), 64 bytes an
-element a frame (x, v, fragment, intact bonds) and 8 bytes a column plus 32 a grain a sample; a
-ParaView frame (base64 of 13 numbers an element) about 139 bytes an element; timeseries.csv
+element a frame (x, v, fragment, intact bonds) and 8 bytes a column plus 32 a grain a sample, and
+a first chunk of each of its growing datasets; a
+ParaView frame (base64 of 13 numbers an element) about 139 bytes an element and 4.5 kB of headers
+and the piston's disc; timeseries.csv
 about 14 characters a value; a checkpoint the size of the state
 (:func:`granfrag.engine.checkpoint.state_bytes`), three of them at the moment a new one is written
 (the last two kept and the new one: :mod:`granfrag.io.reporters.checkpoint`), one for a run without
@@ -16,6 +18,7 @@ import math
 from .. import diskspace
 from ..diskspace import size_text
 from ..engine.checkpoint import state_bytes
+from .hdf5 import CHUNK_TARGET
 from .reporters.series import SERIES
 
 FIGURE_BYTES = 400_000
@@ -34,9 +37,12 @@ def output_space(setup, start: float = 0.0, until: float | None = None) -> dict[
     out = {}
     if "hdf5" in kinds:
         geometry = 0 if start > 0 else 24 * n + 16 * bonds + 32 * grains
-        out["results.h5"] = geometry + 64 * n * frames + (8 * len(SERIES) + 32 * grains) * samples
+        # and a first chunk of each growing dataset (HDF5 allocates chunks whole)
+        chunks = (len(SERIES) + 18) * CHUNK_TARGET if start == 0 else 0
+        out["results.h5"] = (geometry + chunks + 64 * n * frames
+                             + (8 * len(SERIES) + 32 * grains) * samples)
     if "vtk" in kinds:
-        out["frames"] = 139 * n * frames
+        out["frames"] = (139 * n + 4500) * frames  # and the headers, the piston's disc
     if "csv" in kinds:
         out["csv"] = 14 * len(SERIES) * samples + 100 * grains
     if "figures" in kinds:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...diskspace import DiskFull
 from .base import Ending, Moment, Reporter, Run
 from .grains import Grains
 from .series import Series
@@ -71,6 +72,8 @@ class Figures(Reporter):
         except KeyboardInterrupt:  # a second stop signal: run.json still agrees
             ending.notes.append("figures cut short by a stop signal")
             return
+        except DiskFull:
+            raise
         except Exception as exc:  # a figure must never hide the run's own outcome
             failed = [repr(exc)]
         if failed:
@@ -88,6 +91,8 @@ class Figures(Reporter):
         def draw(name, fn, *args, **kw):
             try:
                 out = fn(*args, **kw)
+            except DiskFull:  # no room for this one nor for the others: the run says so
+                raise
             except Exception as exc:  # one figure's failure must not cost the others
                 failed.append(f"{name}: {exc!r}")
                 return None
