@@ -2,8 +2,8 @@
 one plain line, study.csv holds exactly the runs ended before, and the same command carries on
 once space is freed.
 
-The disk fills as soon as study.csv holds its first row: from then on the file system of the
-study's folder shows 8 kB free to the workers (a preload patches
+The disk fills as soon as the first run has ended (its fragments.csv, its last file, written):
+from then on the file system of the study's folder shows 100 bytes free to the workers (a preload patches
 ``granfrag.diskspace.free_bytes`` in each worker process: the runs' writes are checked against it,
 as against a real full disk), so the next run stops "disk full" at its first write.
 """
@@ -37,9 +37,10 @@ out = os.environ["GRANFRAG_FULL_DIR"]
 
 
 def free_bytes(path):
-    table = os.path.join(out, "study.csv")
-    full = os.path.exists(table) and len(open(table).read().splitlines()) >= 2
-    return 8192 if full and os.path.abspath(path).startswith(out) else real(path)
+    runs = os.path.join(out, "runs")
+    full = os.path.isdir(runs) and any(os.path.exists(os.path.join(runs, r, "fragments.csv"))
+                                       for r in os.listdir(runs))
+    return 100 if full and os.path.abspath(path).startswith(out) else real(path)
 
 
 diskspace.free_bytes = free_bytes
@@ -61,7 +62,7 @@ def test_a_full_disk_stops_the_study_and_the_same_command_carries_on(tmp_path):
     assert "Traceback" not in proc.stderr, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.startswith("stopped, the disk")]
     assert len(lines) == 1, proc.stderr
-    assert "disk full: cannot write" in lines[0] and "8.19 kB free there" in lines[0], lines[0]
+    assert "disk full: cannot write" in lines[0] and "100 bytes free there" in lines[0], lines[0]
     assert "rerun the same command" in lines[0]
     _, rows = read_table(out / "study.csv")
     assert len(rows) == 1 and rows[0]["status"] == "finished"  # the disk-full run has no row
