@@ -1,0 +1,140 @@
+"""Fits to the fragment size distribution: a bounded discrete power law and a discrete log-normal
+by maximum likelihood, compared by a likelihood-ratio test (docs/physics.md section 6).
+
+The sample is the fragments' sizes k in elements (an integer, 1 <= k <= k_max; with equal elements
+k is the mass in element masses).  k_max is the largest fragment a grain can shed, K - 1 for
+grains of K elements: a fragment of K elements is a grain that has not broken, not a product of
+breakage, and is left out of the fits (it is counted apart).
+
+* Power law p(k) = k^-alpha / sum_{j = k_min}^{k_max} j^-alpha on k_min <= k <= k_max (Clauset,
+  Shalizi & Newman 2009, with the upper bound): alpha by maximum likelihood, k_min the one whose fit
+  has the smallest Kolmogorov-Smirnov distance to the data at and above it.
+* Log-normal, discretised, p(k) = [Phi((ln(k + 1/2) - mu)/sigma) - Phi((ln(k - 1/2) - mu)/sigma)]
+  / [Phi((ln(k_max + 1/2) - mu)/sigma) - Phi((ln(1/2) - mu)/sigma)] on 1 <= k <= k_max.
+* The comparison: Vuong's normalised log-likelihood ratio R / (sqrt(n) s) of the two forms fitted
+  to the whole sample 1 <= k <= k_max, R > 0 favouring the power law; its two-sided p-value says
+  whether the sign can be trusted (p < 0.1: Clauset et al. 2009, section 5).  The same test on
+  the tail k >= k_min alone is reported beside it: a tail of few sizes seldom tells a log-normal's
+  from a power law's.
+
+The fits are the ``powerlaw`` package's (Alstott, Bullmore & Plenz 2014): ``Fit(discrete=True,
+xmax=k_max)`` normalises the power law exactly with Hurwitz zeta functions,
+zeta(alpha, k_min) - zeta(alpha, k_max + 1), fits alpha numerically (its closed-form estimate
+holds only without k_max) and chooses k_min by the KS distance; its log-normal is the discretised
+one above.  Added here: the interval of alpha.  The package's standard error (alpha - 1) / sqrt(n)
+is the continuous, unbounded law's; the bounded discrete law is an exponential family in ln k, so
+its Fisher information is exactly n Var_alpha(ln k) and the 95 % interval is
+alpha +- 1.96 / sqrt(n Var_alpha(ln k)).
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.special import ndtr
+
+#: Fewest fragments (and distinct sizes) a fit is tried on.
+MIN_FRAGMENTS = 10
+MIN_SIZES = 3
+#: Two-sided p below which the likelihood-ratio test's sign is taken as decided.
+DECIDED_P = 0.1
+#: The exponents searched [(low, high)], wider than the package's default (0, 3).
+ALPHA_RANGE = (0.01, 8.0)
+
+
+@dataclass(frozen=True)
+class SizeFit:
+    """The fits of one sample of fragment sizes (module doc); sizes in elements."""
+
+    n: int                       # fragments fitted (1 <= k <= k_max)
+    k_max: int
+    k_min: int                   # the power law's lower cut-off (KS)
+    n_tail: int                  # fragments at or above k_min
+    alpha: float                 # power-law exponent on [k_min, k_max]
+    alpha_low: float             # its 95 % interval
+    alpha_high: float
+    ks_distance: float           # KS distance of that fit
+    alpha_whole: float           # the exponent fitted on [1, k_max]
+    lognormal_mu: float          # the log-normal's mu and sigma on [1, k_max] (of ln k)
+    lognormal_sigma: float
+    ratio: float                 # normalised log-likelihood ratio, power law vs log-normal
+    p_value: float
+    preferred: str               # "power_law" or "lognormal": the sign of ratio
+    decided: bool                # p_value < DECIDED_P
+    tail_ratio: float            # the same test on k >= k_min
+    tail_p_value: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def power_law_pmf(k, alpha: float, k_min: int, k_max: int) -> np.ndarray:
+    """k^-alpha / sum_{j=k_min}^{k_max} j^-alpha (0 outside [k_min, k_max])."""
+    j = np.arange(k_min, k_max + 1, dtype=float)
+    norm = np.sum(j ** -alpha)
+    k = np.asarray(k, dtype=float)
+    inside = (k >= k_min) & (k <= k_max)
+    return np.where(inside, np.maximum(k, 1) ** -alpha / norm, 0.0)
+
+
+def lognormal_pmf(k, mu: float, sigma: float, k_max: int) -> np.ndarray:
+    """The discretised log-normal on [1, k_max] (module doc)."""
+    def cdf(x):
+        return ndtr((np.log(x) - mu) / sigma)
+    k = np.asarray(k, dtype=float)
+    norm = cdf(k_max + 0.5) - cdf(0.5)
+    inside = (k >= 1) & (k <= k_max)
+    kk = np.clip(k, 1, k_max)
+    return np.where(inside, (cdf(kk + 0.5) - cdf(kk - 0.5)) / norm, 0.0)
+
+
+def alpha_interval(alpha: float, n: int, k_min: int, k_max: int,
+                   z: float = 1.959964) -> tuple[float, float]:
+    """The 95 % interval alpha +- z / sqrt(n Var_alpha(ln k)) of the bounded discrete law."""
+    p = power_law_pmf(np.arange(k_min, k_max + 1), alpha, k_min, k_max)
+    lk = np.log(np.arange(k_min, k_max + 1, dtype=float))
+    var = float(np.sum(p * lk ** 2) - np.sum(p * lk) ** 2)
+    if not (n > 0 and var > 0):
+        return math.nan, math.nan
+    half = z / math.sqrt(n * var)
+    return alpha - half, alpha + half
+
+
+def fit_sizes(sizes, k_max: int) -> SizeFit | None:
+    """Fit the fragment sizes ``sizes`` [elements] (module doc); those above ``k_max`` are left
+    out.  None when fewer than :data:`MIN_FRAGMENTS` fragments or :data:`MIN_SIZES` distinct sizes
+    remain."""
+    import powerlaw
+
+    k = np.asarray(sizes, dtype=float)
+    k = k[(k >= 1) & (k <= k_max)]
+    if k_max < MIN_SIZES or len(k) < MIN_FRAGMENTS or len(np.unique(k)) < MIN_SIZES:
+        return None
+    ranges = {"alpha": list(ALPHA_RANGE)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with np.errstate(all="ignore"):
+            tail = powerlaw.Fit(k, discrete=True, xmax=float(k_max), verbose=0,
+                                parameter_ranges=ranges)
+            whole = powerlaw.Fit(k, discrete=True, xmin=1.0, xmax=float(k_max), verbose=0,
+                                 parameter_ranges=ranges)
+            alpha = float(tail.power_law.alpha)
+            ratio, p = whole.distribution_compare("power_law", "lognormal", nested=False,
+                                                  normalized_ratio=True)
+            tail_ratio, tail_p = tail.distribution_compare("power_law", "lognormal",
+                                                           nested=False, normalized_ratio=True)
+            alpha_whole = float(whole.power_law.alpha)
+            mu, sigma = float(whole.lognormal.mu), float(whole.lognormal.sigma)
+            ks = float(tail.power_law.D)
+    k_min = int(tail.xmin)
+    n_tail = int(np.count_nonzero(k >= k_min))
+    low, high = alpha_interval(alpha, n_tail, k_min, k_max)
+    ratio, p = float(ratio), float(p)
+    return SizeFit(n=len(k), k_max=int(k_max), k_min=k_min, n_tail=n_tail, alpha=alpha,
+                   alpha_low=low, alpha_high=high, ks_distance=ks, alpha_whole=alpha_whole,
+                   lognormal_mu=mu, lognormal_sigma=sigma, ratio=ratio, p_value=p,
+                   preferred="power_law" if ratio > 0 else "lognormal",
+                   decided=bool(p < DECIDED_P), tail_ratio=float(tail_ratio),
+                   tail_p_value=float(tail_p))

@@ -1,0 +1,68 @@
+"""Fits of the fragment size distribution (granfrag.analysis.size_fit) on samples of known law.
+
+The samples are drawn here, by inverse sampling of the exact pmf, not by the module under test."""
+import numpy as np
+import pytest
+
+from granfrag.analysis.size_fit import alpha_interval, fit_sizes, lognormal_pmf, power_law_pmf
+
+
+def bounded_power_law(rng, alpha, k_max, n):
+    """n draws of p(k) = k^-alpha / sum_{j=1}^{k_max} j^-alpha, k = 1 .. k_max."""
+    k = np.arange(1, k_max + 1)
+    p = k ** -float(alpha)
+    return rng.choice(k, size=n, p=p / p.sum())
+
+
+def test_power_law_exponent_recovered():
+    """alpha = 1.8 on 1..500, 20000 fragments: within 0.05 (the 95 % interval is about +-0.01),
+    the interval covers the truth, the KS cut-off stays at the bottom of a pure power law."""
+    rng = np.random.default_rng(20261224)
+    fit = fit_sizes(bounded_power_law(rng, 1.8, 500, 20000), 500)
+    assert abs(fit.alpha - 1.8) < 0.05
+    assert fit.alpha_low < 1.8 < fit.alpha_high
+    assert fit.alpha_high - fit.alpha_low < 0.05
+    assert fit.k_min <= 3
+    assert abs(fit.alpha_whole - 1.8) < 0.05
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_lognormal_called_lognormal(seed):
+    """Sizes round(exp(N(2.5, 0.8))) on 1..500, 5000 fragments: the log-normal wins, decided
+    (p < 0.1), with mu and sigma near the truth (rounding moves them by well under 0.1)."""
+    rng = np.random.default_rng(seed)
+    k = np.rint(np.exp(rng.normal(2.5, 0.8, 6000)))
+    k = k[(k >= 1) & (k <= 500)][:5000]
+    fit = fit_sizes(k, 500)
+    assert fit.preferred == "lognormal" and fit.decided and fit.ratio < 0
+    assert abs(fit.lognormal_mu - 2.5) < 0.1 and abs(fit.lognormal_sigma - 0.8) < 0.1
+
+
+def test_power_law_preferred_on_its_own_data():
+    """A steep power law (alpha = 2.5) over three decades: the ratio's sign favours the power law."""
+    rng = np.random.default_rng(7)
+    fit = fit_sizes(bounded_power_law(rng, 2.5, 1000, 20000), 1000)
+    assert fit.ratio > 0 and fit.preferred == "power_law"
+
+
+def test_sizes_above_kmax_and_small_samples():
+    """Intact grains (k = K > k_max) stay out of the fit; too few fragments give None."""
+    rng = np.random.default_rng(3)
+    k = np.r_[bounded_power_law(rng, 1.8, 56, 3000), np.full(500, 57)]
+    fit = fit_sizes(k, 56)
+    assert fit.n == 3000 and fit.k_max == 56
+    assert fit_sizes([1, 2, 3, 1, 2], 56) is None
+    assert fit_sizes(np.ones(100), 56) is None
+
+
+def test_pmfs_normalised_and_interval_from_fisher_information():
+    """Both pmfs sum to 1 on their ranges; the interval's half-width is 1.96 / sqrt(n Var ln k),
+    Var taken here by direct sums."""
+    k = np.arange(1, 58)
+    assert power_law_pmf(k, 1.8, 1, 57).sum() == pytest.approx(1.0, abs=1e-12)
+    assert power_law_pmf(k, 1.8, 4, 57)[:3].sum() == 0.0
+    assert lognormal_pmf(k, 1.0, 0.7, 57).sum() == pytest.approx(1.0, abs=1e-12)
+    w = k ** -1.8 / np.sum(k ** -1.8)
+    var = np.sum(w * np.log(k) ** 2) - np.sum(w * np.log(k)) ** 2
+    lo, hi = alpha_interval(1.8, 400, 1, 57)
+    assert (hi - lo) / 2 == pytest.approx(1.959964 / np.sqrt(400 * var), rel=1e-9)
