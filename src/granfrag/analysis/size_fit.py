@@ -20,8 +20,12 @@ breakage, and is left out of the fits (it is counted apart).
 The fits are the ``powerlaw`` package's (Alstott, Bullmore & Plenz 2014): ``Fit(discrete=True,
 xmax=k_max)`` normalises the power law exactly with Hurwitz zeta functions,
 zeta(alpha, k_min) - zeta(alpha, k_max + 1), fits alpha numerically (its closed-form estimate
-holds only without k_max) and chooses k_min by the KS distance; its log-normal is the discretised
-one above.  Added here: the interval of alpha.  The package's standard error (alpha - 1) / sqrt(n)
+holds only without k_max) and chooses k_min by the KS distance.  Added here, where the package
+falls short: (1) the log-normal.  With ``xmax`` its discrete log-normal is not normalised (version
+2.0.0: the probabilities of 1..k_max sum to more than 1, 1.32 on a run's fragments), and the
+maximum likelihood runs off to mu = -100, sigma = 12 where the excess is largest; the exact
+discretised law above is fitted here (:func:`fit_lognormal`) and the ratio test is the package's
+``loglikelihood_ratio`` on the two exact log-likelihoods.  (2) The interval of alpha.  The package's standard error (alpha - 1) / sqrt(n)
 is the continuous, unbounded law's; the bounded discrete law is an exponential family in ln k, so
 its Fisher information is exactly n Var_alpha(ln k) and the 95 % interval is
 alpha +- 1.96 / sqrt(n Var_alpha(ln k)).
@@ -79,15 +83,58 @@ def power_law_pmf(k, alpha: float, k_min: int, k_max: int) -> np.ndarray:
     return np.where(inside, np.maximum(k, 1) ** -alpha / norm, 0.0)
 
 
-def lognormal_pmf(k, mu: float, sigma: float, k_max: int) -> np.ndarray:
-    """The discretised log-normal on [1, k_max] (module doc)."""
-    def cdf(x):
-        return ndtr((np.log(x) - mu) / sigma)
+def _between(lo, hi):
+    """P(lo < Z < hi) of a standard normal Z, from the side where it does not cancel."""
+    return np.where(lo > 0, ndtr(-lo) - ndtr(-hi), ndtr(hi) - ndtr(lo))
+
+
+def lognormal_pmf(k, mu: float, sigma: float, k_max: int, k_min: int = 1) -> np.ndarray:
+    """The discretised log-normal on [k_min, k_max] (module doc): the mass of the log-normal in
+    [k - 1/2, k + 1/2] over its mass in [k_min - 1/2, k_max + 1/2]."""
     k = np.asarray(k, dtype=float)
-    norm = cdf(k_max + 0.5) - cdf(0.5)
-    inside = (k >= 1) & (k <= k_max)
-    kk = np.clip(k, 1, k_max)
-    return np.where(inside, (cdf(kk + 0.5) - cdf(kk - 0.5)) / norm, 0.0)
+    inside = (k >= k_min) & (k <= k_max)
+    kk = np.clip(k, k_min, k_max)
+    z = lambda x: (np.log(x) - mu) / sigma  # noqa: E731
+    norm = _between(z(k_min - 0.5), z(k_max + 0.5))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = _between(z(kk - 0.5), z(kk + 0.5)) / norm
+    return np.where(inside, p, 0.0)
+
+
+def fit_lognormal(k, k_max: int, k_min: int = 1) -> tuple[float, float]:
+    """(mu, sigma) of the discretised log-normal on [k_min, k_max] by maximum likelihood
+    (Nelder-Mead on mu, ln sigma from the moments of ln k)."""
+    from scipy.optimize import minimize
+
+    sizes, counts = np.unique(np.asarray(k, dtype=float), return_counts=True)
+    lk = np.log(np.repeat(sizes, counts))
+    start = [float(lk.mean()), math.log(max(float(lk.std()), 0.05))]
+
+    def nll(p):
+        with np.errstate(all="ignore"):
+            pmf = lognormal_pmf(sizes, p[0], math.exp(p[1]), k_max, k_min)
+        return -float(np.sum(counts * np.log(np.maximum(np.nan_to_num(pmf), 1e-300))))
+
+    best = minimize(nll, start, method="Nelder-Mead",
+                    options={"xatol": 1e-7, "fatol": 1e-9, "maxiter": 4000})
+    return float(best.x[0]), float(math.exp(best.x[1]))
+
+
+def compare(k, alpha: float, mu: float, sigma: float, k_min: int, k_max: int
+            ) -> tuple[float, float]:
+    """Vuong's normalised log-likelihood ratio (power law vs log-normal, both on
+    [k_min, k_max]) and its p-value, by ``powerlaw``'s ``loglikelihood_ratio``."""
+    from powerlaw import loglikelihood_ratio
+
+    k = np.asarray(k, dtype=float)
+    k = k[k >= k_min]
+    with np.errstate(divide="ignore"):
+        l1 = np.log(power_law_pmf(k, alpha, k_min, k_max))
+        l2 = np.log(np.maximum(lognormal_pmf(k, mu, sigma, k_max, k_min), 1e-300))
+    if np.allclose(l1, l2, rtol=0, atol=1e-12):
+        return 0.0, 1.0
+    r, p = loglikelihood_ratio(l1, l2, nested=False, normalized_ratio=True)
+    return float(r), float(p)
 
 
 def alpha_interval(alpha: float, n: int, k_min: int, k_max: int,
@@ -120,18 +167,15 @@ def fit_sizes(sizes, k_max: int) -> SizeFit | None:
                                 parameter_ranges=ranges)
             whole = powerlaw.Fit(k, discrete=True, xmin=1.0, xmax=float(k_max), verbose=0,
                                  parameter_ranges=ranges)
-            alpha = float(tail.power_law.alpha)
-            ratio, p = whole.distribution_compare("power_law", "lognormal", nested=False,
-                                                  normalized_ratio=True)
-            tail_ratio, tail_p = tail.distribution_compare("power_law", "lognormal",
-                                                           nested=False, normalized_ratio=True)
-            alpha_whole = float(whole.power_law.alpha)
-            mu, sigma = float(whole.lognormal.mu), float(whole.lognormal.sigma)
+            alpha, alpha_whole = float(tail.power_law.alpha), float(whole.power_law.alpha)
             ks = float(tail.power_law.D)
     k_min = int(tail.xmin)
+    mu, sigma = fit_lognormal(k, k_max)
+    ratio, p = compare(k, alpha_whole, mu, sigma, 1, k_max)
+    tail_ratio, tail_p = compare(k, alpha, *fit_lognormal(k[k >= k_min], k_max, k_min), k_min,
+                                 k_max)
     n_tail = int(np.count_nonzero(k >= k_min))
     low, high = alpha_interval(alpha, n_tail, k_min, k_max)
-    ratio, p = float(ratio), float(p)
     return SizeFit(n=len(k), k_max=int(k_max), k_min=k_min, n_tail=n_tail, alpha=alpha,
                    alpha_low=low, alpha_high=high, ks_distance=ks, alpha_whole=alpha_whole,
                    lognormal_mu=mu, lognormal_sigma=sigma, ratio=ratio, p_value=p,

@@ -186,3 +186,17 @@ class HDF5Writer:
                 g["mode"] = sim.bonds.break_mode[b["bond"]].astype(np.int8)
                 g.attrs["modes"] = "1 tension, 2 compression, 3 shear"
         self._clear()
+
+    def write_group(self, name: str, datasets: dict, attrs: dict | None = None) -> None:
+        """Replace the group ``name`` by ``datasets`` ({name: (array, unit)}) and ``attrs``
+        (a reporter's own data: e.g. ``/fragment_sizes``); the samples stay buffered."""
+        with atomic_update(self.path) as f:
+            if name in f:
+                del f[name]
+            g = f.create_group(name)
+            for key, (values, unit) in datasets.items():
+                g[key] = np.asarray(values)
+                if unit:
+                    g[key].attrs["unit"] = unit
+            for key, value in (attrs or {}).items():
+                g.attrs[key] = value

@@ -11,6 +11,7 @@ from __future__ import annotations
 from .base import Ending, Moment, Periodic, Reporter, Run
 from .checkpoint import CHECKPOINT, Checkpoint
 from .figures import Figures
+from .fragment_sizes import FragmentSizes
 from .frames import Frames
 from .grains import Grains
 from .results_h5 import ResultsH5
@@ -18,7 +19,7 @@ from .run_info import RunInfo, versions
 from .series import SERIES, Series
 
 __all__ = ["Reporter", "Run", "Moment", "Ending", "Periodic", "Series", "Grains", "ResultsH5",
-           "Frames", "Figures", "Checkpoint", "RunInfo", "CHECKPOINT", "SERIES", "versions",
+           "Frames", "Figures", "FragmentSizes", "Checkpoint", "RunInfo", "CHECKPOINT", "SERIES", "versions",
            "standard_reporters", "EverySample"]
 
 
@@ -50,8 +51,10 @@ def standard_reporters(run: Run, scheduler, extra=(), on_sample=None) -> dict[st
         named["frames"] = Frames(run)
     if "figures" in kinds:
         named["figures"] = Figures(run, series, grains)
-    reserved = {"grains", "series", "results_h5", "frames", "figures", "checkpoint", "run_info",
-                "on_sample"}
+    if kinds & {"csv", "hdf5", "figures"}:
+        named["fragment_sizes"] = FragmentSizes(run, named.get("results_h5"))
+    reserved = {"grains", "series", "results_h5", "frames", "figures", "fragment_sizes",
+                "checkpoint", "run_info", "on_sample"}
     for k, r in enumerate(extra):
         name = r.name or f"extra_{k}"
         if name in reserved or name in named:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ...analysis.fragments import analyse_fragments
+from ...analysis.surface import grain_surfaces
 from ...engine.energies import energies
 
 
@@ -112,6 +113,12 @@ class Moment:
     @cached_property
     def fragments(self):
         return analyse_fragments(self.sim)
+
+    @cached_property
+    def surfaces(self):
+        """The grains' surfaces S and S0 (:func:`~granfrag.analysis.surface.grain_surfaces`)."""
+        return grain_surfaces(self.fragments, self.sim.elements.radius,
+                              self.run.setup.grains.lattice)
 
     @cached_property
     def energies(self) -> dict[str, float]:

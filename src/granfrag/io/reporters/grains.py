@@ -8,11 +8,13 @@ import numpy as np
 
 from ...analysis.fragments import analyse_fragments
 from ...analysis.layers import breakage_by_layer, layer_of
+from ...analysis.surface import grain_surfaces
 from ..csv import write_table
 from .base import Ending, Moment, Periodic, Reporter, Run
 
 GRAIN_COLUMNS = ["grain", "x0_m", "y0_m", "z0_m", "layer", "elements", "bonds", "intact_fraction",
-                 "fragments", "largest_fraction", "detached", "first_break_s", "broken_s"]
+                 "fragments", "largest_fraction", "detached", "first_break_s", "broken_s",
+                 "surface_ratio"]
 LAYER_COLUMNS = ["time_s", "layer", "grains", "fragmented_grains", "bonds", "broken_bonds",
                  "broken_fraction"]
 
@@ -36,6 +38,7 @@ class Grains(Reporter):
         frames = bool(run.kinds & {"vtk", "hdf5"})
         self.tables = Periodic(scn.frame_interval if "csv" in run.kinds and frames else None)
         self.last = None  # the fragments of the last moment measured
+        self.surface_ratio = None  # S / S0 of each grain at that moment (analysis.surface)
 
     def due(self) -> float:
         return min(self.samples.next, self.tables.next)
@@ -46,12 +49,14 @@ class Grains(Reporter):
             self.samples.advance(self.run)
         if self.run.is_due(self.tables.next):
             self.last = moment.fragments
+            self.surface_ratio = moment.surfaces.ratio
             self.write_tables()
             self.tables.advance(self.run)
 
     def sample(self, moment: Moment) -> None:
         rep, t = moment.fragments, moment.time
         self.last = rep
+        self.surface_ratio = moment.surfaces.ratio
         self.times.append(t)
         self.intact.append(rep.intact_fraction.copy())
         self.fragments.append(rep.fragment_count.copy())
@@ -71,7 +76,8 @@ class Grains(Reporter):
         rows = [[int(rep.grain_ids[q]), c[q, 0], c[q, 1], c[q, 2], str(layers[q]),
                  int(rep.element_count[q]), int(rep.bond_count[q]), rep.intact_fraction[q],
                  int(rep.fragment_count[q]), rep.largest_fraction[q], int(rep.detached[q]),
-                 self.first_break[q], self.broken_at[q]] for q in range(rep.grain_count)]
+                 self.first_break[q], self.broken_at[q], self.surface_ratio[q]]
+                for q in range(rep.grain_count)]
         write_table(self.run.out / "grains.csv", GRAIN_COLUMNS, rows)
         self.write_layers()
 
@@ -110,3 +116,5 @@ class Grains(Reporter):
         self.broken_at = np.array(state["broken_at"])
         self.samples.next, self.tables.next = state["next_sample"], state["next_table"]
         self.last = analyse_fragments(self.run.sim)
+        self.surface_ratio = grain_surfaces(self.last, self.run.sim.elements.radius,
+                                            self.run.setup.grains.lattice).ratio

@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 
+from ...analysis.breakage import kwh_per_tonne, specific_energy
+from ...analysis.layers import LAYERS, layer_of
 from ...engine.energies import kinetic_energy
 from ...physics.bonds import MODE_COMPRESSION, MODE_SHEAR, MODE_TENSION
 from ...scenario.build import WALL_BOTTOM
@@ -21,7 +23,9 @@ SERIES = [("time", "s"), ("load", "N"), ("piston_velocity", "m/s"), ("piston_z",
           ("broken_tension", ""), ("broken_compression", ""), ("broken_shear", ""),
           ("broken_grains", ""), ("fragments", ""), ("intact_fraction", ""),
           ("kinetic_energy", "J"), ("max_overlap", "r"), ("work", "J"), ("dissipated", "J"),
-          ("released", "J"), ("energy_error", "J")]
+          ("released", "J"), ("energy_error", "J"), ("specific_energy", "J/kg"),
+          ("specific_energy_kwh", "kWh/t"), ("new_surface", "m2"), ("surface_ratio", ""),
+          ("surface_ratio_bottom", ""), ("surface_ratio_middle", ""), ("surface_ratio_top", "")]
 
 
 def csv_columns() -> list[str]:
@@ -39,6 +43,7 @@ class Series(Reporter):
         scn = run.scenario
         self.rows: dict[str, list] = {k: [] for k, _ in SERIES}
         self.energy0: float | None = None  # the energy balance's total at the first sample [J]
+        self.layers = layer_of(run.setup.packing.centres)
         self.samples = Periodic(scn.series_interval)
         self.csv: SeriesCSV | None = None
         frames = bool(run.kinds & {"vtk", "hdf5"})
@@ -84,7 +89,19 @@ class Series(Reporter):
                 "intact_fraction": float(rep.intact_bonds.sum() / max(rep.bond_count.sum(), 1)),
                 "kinetic_energy": ke, "max_overlap": sim.largest_overlap()[0],
                 "work": en["work"], "dissipated": en["dissipated"], "released": en["released"],
-                "energy_error": en["total"] - self.energy0}
+                "energy_error": en["total"] - self.energy0, **self._breakage(m)}
+
+    def _breakage(self, m: Moment) -> dict:
+        """The specific energy W / M of the bed (analysis.breakage) and the surface S / S0 of its
+        grains, in all and per third (analysis.surface)."""
+        rep, surf = m.fragments, m.surfaces
+        e = specific_energy(m.energies["work"], float(rep.grain_mass.sum()))
+        row = {"specific_energy": e, "specific_energy_kwh": kwh_per_tonne(e),
+               "new_surface": surf.new, "surface_ratio": surf.total_ratio()}
+        layers = self.layers[: rep.grain_count]
+        for third in LAYERS:
+            row[f"surface_ratio_{third}"] = surf.total_ratio(layers == third)
+        return row
 
     def at(self, moment: Moment) -> None:
         if self.run.is_due(self.samples.next):

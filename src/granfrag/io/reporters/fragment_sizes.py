@@ -1,0 +1,168 @@
+"""The fragment size distribution of a run: at every sample (``output.interval``) the number and
+mass of the fragments of each size k = 1..K elements, for the bed and for each third of it
+(analysis.layers); at the end the fits of the sizes of the pieces broken off (k <= K - 1:
+analysis.size_fit) for the bed and each third.
+
+Files: fragment_sizes.csv (``csv``: time_s, scope, elements, fragments, mass_kg, the sizes present
+only) and fragment_fits.csv (``csv``: a row a scope), rewritten at every frame time and at the
+end; results.h5's ``/fragment_sizes`` group (``hdf5``: time (T,), elements (K,),
+count_<scope> and mass_<scope> (T, K), the fits as attributes of ``fits/<scope>``); and
+figures/fragment_distribution.png (``figures``: analysis.size_fit's data and fits).
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from ...analysis.layers import LAYERS, layer_of
+from ...analysis.size_fit import fit_sizes
+from ..csv import write_table
+from .base import Ending, Moment, Periodic, Reporter, Run
+
+#: The scopes of the distribution: the bed, then its thirds.
+SCOPES = ("bed",) + LAYERS
+SIZE_COLUMNS = ["time_s", "scope", "elements", "fragments", "mass_kg"]
+FIT_COLUMNS = ["scope", "time_s", "fragments", "whole_grains", "n", "k_max", "k_min", "n_tail",
+               "alpha", "alpha_low", "alpha_high", "ks_distance", "alpha_whole", "lognormal_mu",
+               "lognormal_sigma", "ratio", "p_value", "preferred", "decided", "tail_ratio",
+               "tail_p_value"]
+
+
+def size_histogram(report, layers: np.ndarray, elements: int) -> tuple[np.ndarray, np.ndarray]:
+    """(counts, masses): (4, K) fragments and their mass [kg] by size k = 1..K (column k - 1) for
+    the bed and its bottom, middle and top thirds (``layers``: the third of each grain row)."""
+    k = report.fragment_elements
+    third = np.asarray(layers)[report.fragment_grain]
+    counts = np.zeros((len(SCOPES), elements), dtype=np.int64)
+    masses = np.zeros((len(SCOPES), elements))
+    for s, scope in enumerate(SCOPES):
+        sel = slice(None) if scope == "bed" else third == scope
+        counts[s] = np.bincount(k[sel] - 1, minlength=elements)[:elements]
+        masses[s] = np.bincount(k[sel] - 1, weights=report.fragment_mass[sel],
+                                minlength=elements)[:elements]
+    return counts, masses
+
+
+def fits_of(counts: np.ndarray, elements: int) -> dict:
+    """{scope: the fit of its pieces (k <= K - 1) as a dict, or None}."""
+    sizes = np.arange(1, elements + 1)
+    out = {}
+    for s, scope in enumerate(SCOPES):
+        fit = fit_sizes(np.repeat(sizes, counts[s]), elements - 1)
+        out[scope] = None if fit is None else fit.as_dict()
+    return out
+
+
+class FragmentSizes(Reporter):
+    """The fragment size distribution (module doc); ``results`` is the run's
+    :class:`~.results_h5.ResultsH5` (None without the ``hdf5`` output)."""
+
+    name = "fragment_sizes"
+
+    def __init__(self, run: Run, results=None):
+        self.run, self.results = run, results
+        scn = run.scenario
+        self.elements = int(np.max(run.setup.grains.element_count))
+        self.layers = layer_of(run.setup.packing.centres)
+        self.times: list[float] = []
+        self.counts: list[np.ndarray] = []
+        self.masses: list[np.ndarray] = []
+        self.fits: dict = {}
+        self.samples = Periodic(scn.series_interval)
+        self.tables = Periodic(scn.frame_interval if run.kinds & {"vtk", "hdf5"} else None)
+
+    def due(self) -> float:
+        return min(self.samples.next, self.tables.next)
+
+    def at(self, moment: Moment) -> None:
+        if self.run.is_due(self.samples.next):
+            self.sample(moment)
+            self.samples.advance(self.run)
+        if self.run.is_due(self.tables.next):
+            self.write(final=False)
+            self.tables.advance(self.run)
+
+    def sample(self, moment: Moment) -> None:
+        c, m = size_histogram(moment.fragments, self.layers[: moment.fragments.grain_count],
+                              self.elements)
+        self.times.append(moment.time)
+        self.counts.append(c)
+        self.masses.append(m)
+
+    def finish(self, ending: Ending) -> None:
+        if ending.sample and ending.moment is not None:
+            self.sample(ending.moment)
+        if self.times:
+            self.fits = fits_of(self.counts[-1], self.elements)
+            self.write(final=True)
+
+    def write(self, final: bool) -> None:
+        """The files of the samples so far (the fits and the figure only at the end)."""
+        if not self.times:
+            return
+        kinds = self.run.kinds
+        if "csv" in kinds:
+            self._write_csv(final)
+        if "hdf5" in kinds and self.results is not None and self.results.writer is not None:
+            self.results.writer.write_group("fragment_sizes", self._datasets(),
+                                            {s: json.dumps(f) for s, f in self.fits.items()}
+                                            if final else {})
+        if final and "figures" in kinds:
+            from ...viz.size_fit import plot_size_distribution
+
+            (self.run.out / "figures").mkdir(exist_ok=True)
+            plot_size_distribution(dict(zip(SCOPES, self.counts[-1])), self.fits,
+                                   self.elements - 1,
+                                   self.run.out / "figures" / "fragment_distribution.png",
+                                   title=f"fragments at {self.times[-1] * 1e3:.3g} ms")
+
+    def _datasets(self) -> dict:
+        counts, masses = np.stack(self.counts), np.stack(self.masses)
+        out = {"time": (np.array(self.times), "s"),
+               "elements": (np.arange(1, self.elements + 1), "")}
+        for s, scope in enumerate(SCOPES):
+            out[f"count_{scope}"] = (counts[:, s], "")
+            out[f"mass_{scope}"] = (masses[:, s], "kg")
+        return out
+
+    def _write_csv(self, final: bool) -> None:
+        rows = []
+        for t, c, m in zip(self.times, self.counts, self.masses):
+            for s, scope in enumerate(SCOPES):
+                for k in np.flatnonzero(c[s]):
+                    rows.append([t, scope, int(k + 1), int(c[s, k]), m[s, k]])
+        write_table(self.run.out / "fragment_sizes.csv", SIZE_COLUMNS, rows)
+        if final:
+            fit_rows = []
+            last = self.counts[-1]
+            for s, scope in enumerate(SCOPES):
+                f = self.fits.get(scope) or {}
+                row = {"scope": scope, "time_s": self.times[-1], "fragments": int(last[s].sum()),
+                       "whole_grains": int(last[s, -1]), **f}
+                fit_rows.append([_cell(row.get(c)) for c in FIT_COLUMNS])
+            write_table(self.run.out / "fragment_fits.csv", FIT_COLUMNS, fit_rows)
+
+    def info(self) -> dict:
+        return {"fragment_fit": self.fits.get("bed")} if self.fits else {}
+
+    def state(self) -> dict:
+        shape = (-1, len(SCOPES), self.elements)
+        return {"times": np.array(self.times, dtype=np.float64),
+                "counts": np.array(self.counts, dtype=np.int64).reshape(shape),
+                "masses": np.array(self.masses, dtype=np.float64).reshape(shape),
+                "next_sample": self.samples.next, "next_table": self.tables.next}
+
+    def restore(self, state: dict) -> None:
+        self.times = np.asarray(state["times"]).tolist()
+        self.counts = list(np.asarray(state["counts"]))
+        self.masses = list(np.asarray(state["masses"]))
+        self.samples.next, self.tables.next = state["next_sample"], state["next_table"]
+
+
+def _cell(v):
+    if v is None:
+        return ""
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    return v

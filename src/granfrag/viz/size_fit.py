@@ -1,0 +1,59 @@
+"""The fragment size distribution on log-log axes with its two fits (analysis.size_fit): the
+share of fragments of each size k [elements], the bounded power law on [k_min, k_max] (scaled
+to its share of the sample) and the discretised log-normal on [1, k_max].  Drawn for a run
+(``fragment_distribution.png``), a lab crush (``fragment_distribution.png`` of the lab folder)
+and redrawn from the counts and the fit's numbers alone."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..analysis.size_fit import lognormal_pmf, power_law_pmf
+from .save import save_figure
+
+
+def fit_label(fit: dict) -> str:
+    """One line: the exponent with its interval, the preferred form and its p-value."""
+    if not fit:
+        return "too few fragments to fit"
+    verdict = "decided" if fit["decided"] else "undecided"
+    return (f"alpha = {fit['alpha']:.3g} [{fit['alpha_low']:.3g}, {fit['alpha_high']:.3g}] "
+            f"on k >= {fit['k_min']}; better: {fit['preferred'].replace('_', ' ')} "
+            f"(p = {fit['p_value']:.2g}, {verdict})")
+
+
+def plot_size_distribution(counts: dict, fits: dict, k_max: int, path, title: str = "") -> None:
+    """Draw ``counts`` ({label: (K,) fragments of k = 1..K elements}) and ``fits`` ({label: a
+    :class:`~granfrag.analysis.size_fit.SizeFit` as a dict, or None}); sizes above ``k_max``
+    (whole grains) are left out of the shares, as of the fits."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    k_all = np.arange(1, k_max + 1)
+    lines = []
+    for (label, c), colour in zip(counts.items(), ["k", "tab:blue", "tab:orange", "tab:green"]):
+        c = np.asarray(c, dtype=float)[:k_max]
+        n = c.sum()
+        if n <= 0:
+            continue
+        share = c / n
+        seen = share > 0
+        ax.loglog(k_all[seen], share[seen], "o", ms=4 if label == "bed" else 2.5, color=colour,
+                  alpha=1.0 if label == "bed" else 0.5, label=f"{label} ({int(n)} fragments)")
+        fit = fits.get(label)
+        if not fit or label != "bed":
+            continue
+        ks = np.arange(fit["k_min"], k_max + 1)
+        pl = power_law_pmf(ks, fit["alpha"], fit["k_min"], k_max) * fit["n_tail"] / fit["n"]
+        ax.loglog(ks, pl, "-", color="tab:red", label=f"power law, alpha = {fit['alpha']:.3g}")
+        ln = lognormal_pmf(k_all, fit["lognormal_mu"], fit["lognormal_sigma"], k_max)
+        ax.loglog(k_all, ln, "--", color="tab:purple",
+                  label=f"log-normal, mu = {fit['lognormal_mu']:.3g}, "
+                        f"sigma = {fit['lognormal_sigma']:.3g}")
+        lines.append(fit_label(fit))
+    ax.set_xlabel("fragment size k [elements] (mass / element mass)")
+    ax.set_ylabel("share of the fragments")
+    ax.set_title("\n".join([t for t in [title] + lines if t]), fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, path)
