@@ -1,6 +1,8 @@
 """The fragment size distribution on log-log axes with its two fits (analysis.size_fit): the
-share of fragments of each size k [elements], the bounded power law on [k_min, k_max] (scaled
-to its share of the sample) and the discretised log-normal on [1, k_max].  Drawn for a run
+share of fragments of size k or more, P(K >= k) (the complementary cumulative distribution,
+Clauset et al. 2009's plot, readable with few fragments), the bounded power law's on
+[k_min, k_max] (scaled to the tail's share of the sample) and the discretised log-normal's on
+[1, k_max].  Drawn for a run
 (``fragment_distribution.png``), a lab crush (``fragment_distribution.png`` of the lab folder)
 and redrawn from the counts and the fit's numbers alone."""
 from __future__ import annotations
@@ -35,23 +37,25 @@ def plot_size_distribution(counts: dict, fits: dict, k_max: int, path, title: st
         n = c.sum()
         if n <= 0:
             continue
-        share = c / n
-        seen = share > 0
-        ax.loglog(k_all[seen], share[seen], "o", ms=4 if label == "bed" else 2.5, color=colour,
+        ccdf = np.cumsum(c[::-1])[::-1] / n
+        seen = c > 0
+        ax.loglog(k_all[seen], ccdf[seen], "o", ms=4 if label == "bed" else 2.5, color=colour,
                   alpha=1.0 if label == "bed" else 0.5, label=f"{label} ({int(n)} fragments)")
         fit = fits.get(label)
         if not fit or label != "bed":
             continue
         ks = np.arange(fit["k_min"], k_max + 1)
-        pl = power_law_pmf(ks, fit["alpha"], fit["k_min"], k_max) * fit["n_tail"] / fit["n"]
+        pl = power_law_pmf(ks, fit["alpha"], fit["k_min"], k_max)
+        pl = np.cumsum(pl[::-1])[::-1] * fit["n_tail"] / fit["n"]
         ax.loglog(ks, pl, "-", color="tab:red", label=f"power law, alpha = {fit['alpha']:.3g}")
         ln = lognormal_pmf(k_all, fit["lognormal_mu"], fit["lognormal_sigma"], k_max)
+        ln = np.cumsum(ln[::-1])[::-1]
         ax.loglog(k_all, ln, "--", color="tab:purple",
                   label=f"log-normal, mu = {fit['lognormal_mu']:.3g}, "
                         f"sigma = {fit['lognormal_sigma']:.3g}")
         lines.append(fit_label(fit))
     ax.set_xlabel("fragment size k [elements] (mass / element mass)")
-    ax.set_ylabel("share of the fragments")
+    ax.set_ylabel("share of the fragments of size >= k")
     ax.set_title("\n".join([t for t in [title] + lines if t]), fontsize=8)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
