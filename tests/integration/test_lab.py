@@ -75,6 +75,29 @@ def test_crush_files_agree(crush):
         assert (out / name).stat().st_size > 0, name
 
 
+def test_crush_fragments_and_new_surface(crush):
+    """Each crushed grain's fragments hold its 13 elements; its S / S0 counts two facets a broken
+    bond: 13 hcp elements (a centre and its 12 neighbours) have 36 bonds and
+    12 x 13 - 2 x 36 = 84 outer facets, so S / S0 = 1 + 2 (broken) / 84 (issue 33).  The pooled
+    pieces are fitted per speed (lab.json, lab.md) and drawn."""
+    out, _ = crush
+    col = _columns(out / "lab.csv")
+    assert np.all(col["bonds"] == 36)
+    np.testing.assert_allclose(col["surface_ratio"], 1.0 + col["broken_bonds"] / 42.0, rtol=1e-8)
+    sizes = _columns(out / "fragment_sizes.csv")
+    for sample, speed, frags in zip(col["sample"], col["speed_m_s"], col["fragments"]):
+        mine = (sizes["sample"] == sample) & (sizes["speed_m_s"] == speed)
+        assert np.sum(sizes["elements"][mine] * sizes["fragments"][mine]) == 13
+        assert np.sum(sizes["fragments"][mine]) == frags
+    info = json.loads((out / "lab.json").read_text())
+    assert set(info["fragment_fits"]) == {"0.02", "0.04"}
+    fit = info["fragment_fits"]["0.02"]
+    pieces = sizes["fragments"][(sizes["speed_m_s"] == 0.02) & (sizes["elements"] <= 12)].sum()
+    assert fit is None or fit["n"] == pieces
+    assert "Fragment sizes at 0.02 m/s" in (out / "lab.md").read_text()
+    assert (out / "figures" / "fragment_distribution.png").stat().st_size > 0
+
+
 def test_two_slow_speeds_agree(crush):
     out, output = crush
     q = json.loads((out / "lab.json").read_text())["quasi_static"]

@@ -20,6 +20,8 @@ LABELS = {"strength_Pa": ("crushing strength sigma_c = 0.9 F_c / d^2", "MPa", 1e
           "effective_modulus_Pa": ("grain modulus E / (1 - nu^2) (Hertz fit, platens out)", "MPa",
                                    1e-6),
           "fragments": ("fragments after the test", "", 1.0),
+          "surface_ratio": ("surface S / S0 after the test (new surface of broken bonds)", "",
+                            1.0),
           "ucs_Pa": ("uniaxial compressive strength", "MPa", 1e-6),
           "young_modulus_Pa": ("Young's modulus (secant at half the peak)", "GPa", 1e-9),
           "poisson_ratio": ("Poisson ratio (at half the peak)", "", 1.0),
@@ -32,6 +34,12 @@ LABELS = {"strength_Pa": ("crushing strength sigma_c = 0.9 F_c / d^2", "MPa", 1e
 
 def _scalars(row: dict) -> dict:
     return {k: v for k, v in row.items() if k != "curve" and not isinstance(v, (list, dict))}
+
+
+def _fit_line(v: str, fit) -> str:
+    from ..viz.size_fit import fit_label
+
+    return f"- Fragment sizes at {v} m/s (pieces of all samples pooled): {fit_label(fit)}."
 
 
 def write_lab(result: dict, out_dir, title: str = "") -> list[str]:
@@ -51,6 +59,10 @@ def write_lab(result: dict, out_dir, title: str = "") -> list[str]:
     info = {k: v for k, v in result.items() if k != "rows"}
     write_json(out / "lab.json", info)
     files = ["lab.csv", "curves.csv", "lab.json"] + _figures(result, out, title)
+    if result["test"] == "crush":
+        from .fragments import write_fragments
+
+        files += write_fragments(result, out, title)
     write_text(out / "lab.md", markdown(result, title))
     return files + ["lab.md"]
 
@@ -116,6 +128,8 @@ def markdown(result: dict, title: str = "") -> str:
             lines.append(f"- Weibull at {v} m/s: modulus m = {w['modulus']:.3g} (95 % interval "
                          f"{lo:.3g} to {hi:.3g}; unbiased {w['unbiased_modulus']:.3g}), "
                          f"characteristic strength {w['characteristic_Pa'] * 1e-6:.4g} MPa.")
+        if v in result.get("fragment_fits", {}):
+            lines.append(_fit_line(v, result["fragment_fits"][v]))
         failed = result["by_speed"][v]["failed"]
         if failed < result["by_speed"][v]["samples"]:
             lines.append(f"- At {v} m/s {result['by_speed'][v]['samples'] - failed} samples did "

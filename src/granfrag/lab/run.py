@@ -144,7 +144,12 @@ def run_lab(scn, settings: LabSettings, progress=None) -> dict:
              if main in by_speed[f"{float(v):g}"]}
     quasi = (speeds_agree(means, SPEED_TOLERANCE) if len(means) >= 2
              else {"agree": None, "spread": math.nan, "tolerance": SPEED_TOLERANCE})
-    return {"test": settings.test, "main": main,
+    extra = {}
+    if settings.test == "crush":
+        from .fragments import fragment_fits
+
+        extra["fragment_fits"] = fragment_fits(rows, settings.speeds)
+    return {"test": settings.test, "main": main, **extra,
             "settings": {"samples": settings.samples,
                          "speeds_m_s": [float(v) for v in settings.speeds],
                          "platen_friction": settings.platen_friction, "across": settings.across,

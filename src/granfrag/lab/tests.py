@@ -8,7 +8,7 @@
   E_g / (1 - nu_g^2) from a Hertz fit of its first loading (before any bond breaks) of
   F = (4/3) E* R^(1/2) (delta/2)^(3/2), delta the platens' approach (two contacts in series),
   the platens' own compliance taken out of E* (:func:`grain_modulus`),
-  and the fragments after the test.  A drop counts as failure only once the grain has broken
+  and the fragments after the test (their sizes and the new surface S / S0: lab/fragments.py).  A drop counts as failure only once the grain has broken
   apart (a fifth of its bonds broken: :data:`BROKEN_APART`).
 * ``compression``: a bonded cylinder (:func:`~.setups.cylinder_piece`).  Stress sigma = F / A
   (A = pi D^2 / 4), axial strain from a gauge on the middle half (the change of the distance
@@ -28,6 +28,7 @@ import numpy as np
 
 from ..analysis.fragments import analyse_fragments
 from ..protocols.platens import press
+from .fragments import crush_fragments
 from .setups import cylinder_piece, disc_piece, grain_piece
 
 TESTS = ("crush", "compression", "tension")
@@ -107,6 +108,7 @@ def crush_sample(scn, sample: int, speed: float, platen_friction: float = 0.0,
                 split=_broken_apart, damping=LAB_DAMPING)
     f_c = rec.failure_force if rec.failed else float(np.max(rec.force))
     frag = analyse_fragments(piece.sim)
+    pieces = crush_fragments(frag, piece.sim.elements.radius, scn.grains.lattice)
     return {"failed": rec.failed, "crushing_force_N": f_c,
             "travel_at_failure_m": float(rec.travel[rec.peak]) if rec.failed else math.nan,
             "first_break_N": _first_break_force(rec), "strength_Pa": 0.9 * f_c / d ** 2,
@@ -116,7 +118,7 @@ def crush_sample(scn, sample: int, speed: float, platen_friction: float = 0.0,
             "largest_fraction": float(frag.largest_fraction[0]),
             "broken_bonds": int(rec.broken[-1]), "bonds": int(piece.sim.bonds.count),
             "elements": int(piece.sim.elements.count), "steps": rec.steps,
-            "wall_time_s": rec.wall_time, "curve": _curve(rec)}
+            "wall_time_s": rec.wall_time, "curve": _curve(rec), **pieces}
 
 
 class _Gauges:
