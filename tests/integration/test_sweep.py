@@ -152,6 +152,14 @@ def test_two_by_two_matches_runs_made_one_by_one(study):
         rows[0]["fragments"] != rows[1]["fragments"]
     md = (d / "out" / "study.md").read_text()
     assert "| R_over_r | runs | bonds broken %" in md and (d / "out" / "figures" / "resolution.png").is_file()
+    # issue 33: the breakage index against the specific energy, the exponent against R/r
+    assert all(r["specific_energy_kWh_t"] == pytest.approx(r["specific_energy_J_kg"] / 3600.0,
+                                                           rel=1e-12) for r in rows)
+    assert all(r["surface_ratio"] > 1.0 and r["breakage_n"] == 2 for r in rows)  # t2 at R/r = 3
+    assert "## Breakage index t2 against specific energy" in md
+    assert "## Fragment sizes and new surface against resolution" in md
+    for name in ("breakage_energy.png", "size_resolution.png"):
+        assert (d / "out" / "figures" / name).is_file(), name
 
 
 def test_rerun_skips_finished_runs(study):

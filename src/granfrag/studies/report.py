@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..atomic import write_text
 from ..io.csv import write_table
+from .breakage_energy import breakage_energy, size_resolution
 from .figures import study_figures
 from .metrics import SUMMARISED
 from .schema import Study
@@ -20,6 +21,8 @@ MD_COLUMNS = [("broken_fraction", "bonds broken %", 100.0, 3),
               ("fragments", "fragments", 1.0, 4),
               ("t2", "t2", 1.0, 3), ("t3", "t3", 1.0, 3), ("t10", "t10", 1.0, 3),
               ("largest_fraction", "largest fragment", 1.0, 3),
+              ("specific_energy_kWh_t", "E kWh/t", 1.0, 3), ("surface_ratio", "S/S0", 1.0, 4),
+              ("size_exponent", "size exponent", 1.0, 3),
               ("element_steps", "element-steps", 1.0, 3), ("wall_s", "wall s", 1.0, 3),
               ("element_steps_per_s", "element-steps/s", 1.0, 3)]
 
@@ -92,6 +95,12 @@ def write_summary(study: Study, out_dir) -> Path:
                     if math.isfinite(p_holm) else "not testable"
                 lines.append(f"  - {a} vs {b}: difference {diff * 100:+.3g} % of bonds, Welch t = "
                              f"{_fmt(t, 3)}, p = {_fmt(p, 3)}, Holm p = {_fmt(p_holm, 3)}: {verdict}")
+    energy = breakage_energy(rows, out_dir, out_dir / "figures")
+    sizes = size_resolution(rows, axis_keys, out_dir / "figures")
+    lines += energy["lines"] + sizes["lines"]
+    for name, extra in (("breakage energy", energy), ("size resolution", sizes)):
+        if extra["file"] is not None:
+            figs["files"][name] = extra["file"]
     if figs["files"]:
         lines += ["", "## Figures", ""]
         for name, path in figs["files"].items():
