@@ -9,20 +9,23 @@ from granfrag.geometry.packing import lattice_packing
 from granfrag.geometry.statistics import grain_contacts
 
 
-def breaking_bed(drive: str = "velocity", lanes: bool = True, grains: int = 8):
+def breaking_bed(drive: str = "velocity", lanes: bool = True, grains: int = 8,
+                 element_radius: float = 0.4e-3):
     """``grains`` grains of 57 elements (R = 2 mm, r = 0.4 mm) with weak bonds (F_t0 = 2 N) in
     ordered layers in a 13 mm steel cylinder, under a piston 2 mm above the highest grain centre:
     driven down at 5 m/s (``drive = "velocity"``) or by a load rising to 200 N over 0.1 ms
     (``"force"``).  ``max_overlap`` is 1 r: these beds check bookkeeping, not contact validity.
     ``lanes``: see ``SystemBuilder.build`` (8 grains are one lane item, 19 two and 3 single
-    grains)."""
+    grains).  ``element_radius`` [m]: 0.25 mm gives grains of 257 elements (R/r = 8), with the
+    strengths scaled as r^2 (per area) so that the bonds fail at the same strain."""
+    s = (element_radius / 0.4e-3) ** 2
     law = gf.BondLaw(stiffness="elastic", young_modulus=1e9, poisson_ratio=0.2,
-                     tensile_strength=2.0, compressive_strength=6.0, cohesion=3.0)
+                     tensile_strength=2.0 * s, compressive_strength=6.0 * s, cohesion=3.0 * s)
     b = gf.SystemBuilder(gravity=(0.0, 0.0, -9.81),
                          contact=gf.ContactLaw(restitution=0.5, friction=0.1))
     mat = b.add_material(gf.Material(1e9, 0.2, 2500.0))
     packing = lattice_packing(grains, 2e-3, 6.5e-3)
-    add_grains(b, packing.centres, 2e-3, 0.4e-3, mat, law, seed=7)
+    add_grains(b, packing.centres, 2e-3, element_radius, mat, law, seed=7)
     steel = gf.Material(200e9, 0.3, 7800.0)
     b.add_plane((0, 0, 0), (0, 0, 1), steel)
     b.add_cylinder(6.5e-3, steel, friction=0.2)

@@ -71,3 +71,23 @@ def test_the_bond_pass_refuses_a_lane_count_other_than_lanes():
         bond_pass.bond_forces(sim.elements.kernel_args(), b.kernel_args(), (*layout[:-1], 4),
                               sim._contact_args(), sim._pair_args(), sim.time, sim.dt)
     np.testing.assert_array_equal(f, f_before)
+
+
+def test_fine_grains_in_lanes_give_the_bits_of_the_scalar_bond_pass():
+    """Grains of R/r = 8 (257 elements, 1,206 bonds: above the old 256-element limit of a lane
+    template, clusters.LANE_ELEMENTS, now 1,024) are taken in lanes too (nine grains: one item of
+    eight and one single grain), and through 6,000 steps of crushing (bonds break) agree with the
+    scalar pass to the last bit."""
+    def crush(lanes):
+        sim = breaking_bed("velocity", lanes=lanes, grains=9, element_radius=0.25e-3)
+        sim.serial_below = 0
+        sim.run(steps=6000)
+        return sim
+
+    lanes, scalar = crush(True), crush(False)
+    assert lanes.elements.count == 9 * 257
+    assert lanes.clusters.lane_items == 1 and scalar.clusters.lane_items == 0
+    assert lanes.broken_bond_count == scalar.broken_bond_count > 20
+    for name in ("x", "v", "w", "f", "t"):
+        np.testing.assert_array_equal(getattr(lanes.elements, name),
+                                      getattr(scalar.elements, name), err_msg=name)

@@ -44,9 +44,12 @@ BLOCK_ELEMENTS = 8192
 #: Copies of one template that the bond pass computes side by side (one per vector lane); the
 #: lane kernels of :mod:`.bond_lanes` are written for this width.
 LANES = 8
-#: Largest template taken in lanes: its lane buffers (16 doubles a lane and element) stay in the
-#: core's cache.
-LANE_ELEMENTS = 256
+#: Largest template taken in lanes (its lane buffers hold 16 doubles a lane and element, 1 MiB
+#: at 1,024).  256 until issue 33, which left grains of R/r = 8 (257 hcp elements) and finer to
+#: the scalar pass at a third of the element-steps per second; taken in lanes, R/r = 8 to 12
+#: (257 to 955 elements) run at the bond-steps per second of 57-element grains
+#: (benchmarks/bench_fine_grains.py, docs/speed.md "Fine grains").
+LANE_ELEMENTS = 1024
 
 
 @njit(cache=True)
