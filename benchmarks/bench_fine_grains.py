@@ -66,10 +66,14 @@ def build_bed(ratio: float, elements: int, crush: bool = False):
 
 
 def worker(ratio: float, elements: int, threads: int, steps: int, warmup: int,
-           crush: bool) -> dict:
+           crush: bool, lane_elements: int = 0) -> dict:
     import numba
 
     import granfrag  # noqa: F401
+    from granfrag.engine import clusters as cl
+
+    if lane_elements:  # the largest lane template (engine/clusters.py), e.g. the old 256
+        cl.LANE_ELEMENTS = lane_elements
 
     numba.set_num_threads(threads)
     t0 = time.perf_counter()
@@ -106,7 +110,7 @@ def worker(ratio: float, elements: int, threads: int, steps: int, warmup: int,
             "wall_time_s": wall, "build_time_s": t_build, "first_step_s": t_first,
             "neighbour_builds_during_run": sim.pairs.builds - builds0,
             "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-            "loadavg": os.getloadavg()}
+            "lane_elements": cl.LANE_ELEMENTS, "loadavg": os.getloadavg()}
 
 
 def main(argv=None) -> None:
@@ -117,28 +121,42 @@ def main(argv=None) -> None:
     p.add_argument("--steps", type=int, default=400)
     p.add_argument("--warmup", type=int, default=50)
     p.add_argument("--crush", action="store_true")
-    p.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
+    p.add_argument("--rounds", type=int, default=1, help="repeat every configuration")
+    p.add_argument("--lane-elements", type=int, nargs="+", default=[0],
+                   help="largest lane template(s) to compare (0: the code's own)")
+    p.add_argument("--worker", nargs=7, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.worker:
-        ratio, elements, threads, steps, warmup, crush = a.worker
+        ratio, elements, threads, steps, warmup, crush, lanes = a.worker
         print(json.dumps(worker(float(ratio), int(elements), int(threads), int(steps),
-                                int(warmup), bool(int(crush)))))
+                                int(warmup), bool(int(crush)), int(lanes))))
         return
     runs = []
+    for k in range(a.rounds):  # configurations interleaved round by round (a shared machine)
+        for t in a.threads:
+            for lanes in a.lane_elements:
+                for ratio in a.ratios:
+                    cmd = [sys.executable, __file__, "--worker", str(ratio), str(a.elements),
+                           str(t), str(a.steps), str(a.warmup), str(int(a.crush)), str(lanes)]
+                    out = subprocess.run(cmd, check=True, capture_output=True, text=True)
+                    runs.append(dict(json.loads(out.stdout.strip().splitlines()[-1]), round=k))
+    summary = []
     for t in a.threads:
-        for ratio in a.ratios:
-            cmd = [sys.executable, __file__, "--worker", str(ratio), str(a.elements), str(t),
-                   str(a.steps), str(a.warmup), str(int(a.crush))]
-            out = subprocess.run(cmd, check=True, capture_output=True, text=True)
-            runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
-    base = {r["threads"]: r["best_segment_element_steps_per_second"] for r in runs
-            if r["R_over_r"] == 5.0}
-    for r in runs:
-        if r["threads"] in base:
-            r["best_rate_over_R_over_r_5"] = r["best_segment_element_steps_per_second"] / base[
-                r["threads"]]
+        for lanes in {r["lane_elements"] for r in runs}:
+            mine = [r for r in runs if r["threads"] == t and r["lane_elements"] == lanes]
+            best = {x: max(r["best_segment_element_steps_per_second"] for r in mine
+                           if r["R_over_r"] == x) for x in a.ratios}
+            for x in a.ratios:
+                one = next(r for r in mine if r["R_over_r"] == x)
+                summary.append({"threads": t, "lane_elements": lanes, "R_over_r": x,
+                                "elements_per_grain": one["elements_per_grain"],
+                                "bonds_per_element": one["bonds_per_element"],
+                                "lane_items": one["lane_items"], "grains": one["grains"],
+                                "best_element_steps_per_second": best[x],
+                                "best_bond_steps_per_second": best[x] * one["bonds_per_element"],
+                                "over_R_over_r_5": best[x] / best[5.0] if 5.0 in best else None})
     print(json.dumps({"benchmark": "fine_grains", "loadavg": os.getloadavg(),
-                      "cpus": os.cpu_count(), "runs": runs}, indent=1))
+                      "cpus": os.cpu_count(), "summary": summary, "runs": runs}, indent=1))
 
 
 if __name__ == "__main__":
