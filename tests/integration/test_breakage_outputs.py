@@ -147,4 +147,5 @@ def test_fits_in_csv_h5_and_figure(out):
         assert f["series/surface_ratio"].shape == (91,)
     assert (out / "figures" / "fragment_distribution.png").stat().st_size > 10_000
     info = json.loads((out / "run.json").read_text())
+    assert "figures/fragment_distribution.png" in info["figures"]
     assert info["fragment_fit"]["alpha"] == pytest.approx(bed["alpha"], rel=1e-8)

@@ -45,7 +45,8 @@ def run_dir(tmp_path_factory):
 def test_every_output_written(run_dir):
     for name in ("results.h5", "timeseries.csv", "grains.csv", "bed.pvd", "container.pvd", "run.json",
                  "frames/cylinder.vtp", "figures/load_piston.png", "figures/broken_bonds.png",
-                 "figures/grain_fragmentation.png", "figures/fragment_sizes.png"):
+                 "figures/grain_fragmentation.png", "figures/fragment_sizes.png",
+                 "figures/fragment_distribution.png"):
         assert (run_dir / name).is_file() and (run_dir / name).stat().st_size > 0, name
     assert list((run_dir / "figures").glob("snapshot_*.png"))
 
@@ -175,7 +176,8 @@ def test_interrupted_run_keeps_outputs(tmp_path, monkeypatch):
     assert drawn["requested_s"] == drawn["sampled_s"] == pytest.approx(stop)
     assert drawn["file"].startswith("figures/snapshot_stopped_")
     expected = {"figures/load_piston.png", "figures/broken_bonds.png",
-                "figures/grain_fragmentation.png", "figures/fragment_sizes.png", drawn["file"]}
+                "figures/grain_fragmentation.png", "figures/fragment_sizes.png",
+                "figures/fragment_distribution.png", drawn["file"]}
     assert set(info["figures"]) == expected
     on_disk = {str(p.relative_to(out)) for p in (out / "figures").iterdir()}
     assert on_disk == expected  # and no temporary file left behind

@@ -8,7 +8,8 @@ breakage, and is left out of the fits (it is counted apart).
 
 * Power law p(k) = k^-alpha / sum_{j = k_min}^{k_max} j^-alpha on k_min <= k <= k_max (Clauset,
   Shalizi & Newman 2009, with the upper bound): alpha by maximum likelihood, k_min the one whose fit
-  has the smallest Kolmogorov-Smirnov distance to the data at and above it.
+  has the smallest Kolmogorov-Smirnov distance to the data at and above it, among the tails of at
+  least :data:`MIN_FRAGMENTS` fragments.
 * Log-normal, discretised, p(k) = [Phi((ln(k + 1/2) - mu)/sigma) - Phi((ln(k - 1/2) - mu)/sigma)]
   / [Phi((ln(k_max + 1/2) - mu)/sigma) - Phi((ln(1/2) - mu)/sigma)] on 1 <= k <= k_max.
 * The comparison: Vuong's normalised log-likelihood ratio R / (sqrt(n) s) of the two forms fitted
@@ -20,7 +21,8 @@ breakage, and is left out of the fits (it is counted apart).
 The fits are the ``powerlaw`` package's (Alstott, Bullmore & Plenz 2014): ``Fit(discrete=True,
 xmax=k_max)`` normalises the power law exactly with Hurwitz zeta functions,
 zeta(alpha, k_min) - zeta(alpha, k_max + 1), fits alpha numerically (its closed-form estimate
-holds only without k_max) and chooses k_min by the KS distance.  Added here, where the package
+holds only without k_max); its own search for k_min also tries tails of one or two fragments
+and fails on some, so the candidates are fitted here one by one with ``xmin`` fixed.  Added here, where the package
 falls short: (1) the log-normal.  With ``xmax`` its discrete log-normal is not normalised (version
 2.0.0: the probabilities of 1..k_max sum to more than 1, 1.32 on a run's fragments), and the
 maximum likelihood runs off to mu = -100, sigma = 12 where the excess is largest; the exact
@@ -149,6 +151,35 @@ def alpha_interval(alpha: float, n: int, k_min: int, k_max: int,
     return alpha - half, alpha + half
 
 
+def _power_law_fit(powerlaw, k, k_min: int, k_max: int) -> tuple[float, float]:
+    """(alpha, KS distance) of ``powerlaw``'s bounded discrete power law on [k_min, k_max]."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with np.errstate(all="ignore"):
+            fit = powerlaw.Fit(k, discrete=True, xmin=float(k_min), xmax=float(k_max), verbose=0,
+                               parameter_ranges={"alpha": list(ALPHA_RANGE)})
+            return float(fit.power_law.alpha), float(fit.power_law.D)
+
+
+def _tail_fit(powerlaw, k, k_max: int) -> tuple[int, float, float]:
+    """(k_min, alpha, KS distance): the cut-off of smallest KS distance among the sizes with at
+    least :data:`MIN_FRAGMENTS` fragments and two distinct sizes at or above them (Clauset et
+    al. 2009, section 3.3; ``powerlaw.Fit``'s own search also tries tails of one or two
+    fragments, and fails on some).  Each candidate is fitted by ``powerlaw``."""
+    best = (1, math.nan, math.inf)
+    for c in np.unique(k):
+        tail = k[k >= c]
+        if len(tail) < MIN_FRAGMENTS or len(np.unique(tail)) < 2:
+            break  # the tails only shrink from here
+        try:
+            alpha, d = _power_law_fit(powerlaw, k, int(c), k_max)
+        except (ValueError, ZeroDivisionError, FloatingPointError):
+            continue
+        if math.isfinite(d) and d < best[2]:
+            best = (int(c), alpha, d)
+    return best
+
+
 def fit_sizes(sizes, k_max: int) -> SizeFit | None:
     """Fit the fragment sizes ``sizes`` [elements] (module doc); those above ``k_max`` are left
     out.  None when fewer than :data:`MIN_FRAGMENTS` fragments or :data:`MIN_SIZES` distinct sizes
@@ -159,17 +190,10 @@ def fit_sizes(sizes, k_max: int) -> SizeFit | None:
     k = k[(k >= 1) & (k <= k_max)]
     if k_max < MIN_SIZES or len(k) < MIN_FRAGMENTS or len(np.unique(k)) < MIN_SIZES:
         return None
-    ranges = {"alpha": list(ALPHA_RANGE)}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        with np.errstate(all="ignore"):
-            tail = powerlaw.Fit(k, discrete=True, xmax=float(k_max), verbose=0,
-                                parameter_ranges=ranges)
-            whole = powerlaw.Fit(k, discrete=True, xmin=1.0, xmax=float(k_max), verbose=0,
-                                 parameter_ranges=ranges)
-            alpha, alpha_whole = float(tail.power_law.alpha), float(whole.power_law.alpha)
-            ks = float(tail.power_law.D)
-    k_min = int(tail.xmin)
+    k_min, alpha, ks = _tail_fit(powerlaw, k, k_max)
+    if not math.isfinite(alpha):
+        return None
+    alpha_whole = _power_law_fit(powerlaw, k, 1, k_max)[0]
     mu, sigma = fit_lognormal(k, k_max)
     ratio, p = compare(k, alpha_whole, mu, sigma, 1, k_max)
     tail_ratio, tail_p = compare(k, alpha, *fit_lognormal(k[k >= k_min], k_max, k_min), k_min,

@@ -52,7 +52,8 @@ def standard_reporters(run: Run, scheduler, extra=(), on_sample=None) -> dict[st
     if "figures" in kinds:
         named["figures"] = Figures(run, series, grains)
     if kinds & {"csv", "hdf5", "figures"}:
-        named["fragment_sizes"] = FragmentSizes(run, named.get("results_h5"))
+        named["fragment_sizes"] = FragmentSizes(run, named.get("results_h5"),
+                                                 named.get("figures"))
     reserved = {"grains", "series", "results_h5", "frames", "figures", "fragment_sizes",
                 "checkpoint", "run_info", "on_sample"}
     for k, r in enumerate(extra):

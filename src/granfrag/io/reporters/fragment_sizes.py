@@ -56,12 +56,13 @@ def fits_of(counts: np.ndarray, elements: int) -> dict:
 
 class FragmentSizes(Reporter):
     """The fragment size distribution (module doc); ``results`` is the run's
-    :class:`~.results_h5.ResultsH5` (None without the ``hdf5`` output)."""
+    :class:`~.results_h5.ResultsH5` (None without the ``hdf5`` output), ``figures`` its
+    :class:`~.figures.Figures` (which lists the figure for run.json)."""
 
     name = "fragment_sizes"
 
-    def __init__(self, run: Run, results=None):
-        self.run, self.results = run, results
+    def __init__(self, run: Run, results=None, figures=None):
+        self.run, self.results, self.figures = run, results, figures
         scn = run.scenario
         self.elements = int(np.max(run.setup.grains.element_count))
         self.layers = layer_of(run.setup.packing.centres)
@@ -93,11 +94,15 @@ class FragmentSizes(Reporter):
     def finish(self, ending: Ending) -> None:
         if ending.sample and ending.moment is not None:
             self.sample(ending.moment)
-        if self.times:
+        if not self.times:
+            return
+        try:  # a fit that fails must never cost the files or hide the run's own outcome
             self.fits = fits_of(self.counts[-1], self.elements)
-            self.write(final=True)
+        except Exception as exc:  # noqa: BLE001
+            ending.notes.append(f"fragment size fits failed: {exc!r}")
+        self.write(final=True, ending=ending)
 
-    def write(self, final: bool) -> None:
+    def write(self, final: bool, ending: Ending | None = None) -> None:
         """The files of the samples so far (the fits and the figure only at the end)."""
         if not self.times:
             return
@@ -109,13 +114,23 @@ class FragmentSizes(Reporter):
                                             {s: json.dumps(f) for s, f in self.fits.items()}
                                             if final else {})
         if final and "figures" in kinds:
-            from ...viz.size_fit import plot_size_distribution
+            self._figure(ending)
 
+    def _figure(self, ending: Ending | None) -> None:
+        from ...viz.size_fit import plot_size_distribution
+
+        name = "figures/fragment_distribution.png"
+        try:
             (self.run.out / "figures").mkdir(exist_ok=True)
             plot_size_distribution(dict(zip(SCOPES, self.counts[-1])), self.fits,
-                                   self.elements - 1,
-                                   self.run.out / "figures" / "fragment_distribution.png",
+                                   self.elements - 1, self.run.out / name,
                                    title=f"fragments at {self.times[-1] * 1e3:.3g} ms")
+        except Exception as exc:  # noqa: BLE001 - as every figure (reporters/figures.py)
+            if ending is not None:
+                ending.notes.append(f"figures failed: fragment_distribution.png: {exc!r}")
+            return
+        if self.figures is not None and name not in self.figures.files:
+            self.figures.files.append(name)
 
     def _datasets(self) -> dict:
         counts, masses = np.stack(self.counts), np.stack(self.masses)
