@@ -66,3 +66,14 @@ def test_pmfs_normalised_and_interval_from_fisher_information():
     var = np.sum(w * np.log(k) ** 2) - np.sum(w * np.log(k)) ** 2
     lo, hi = alpha_interval(1.8, 400, 1, 57)
     assert (hi - lo) / 2 == pytest.approx(1.959964 / np.sqrt(400 * var), rel=1e-9)
+
+
+def test_cut_off_keeps_a_decade_below_the_largest_pieces():
+    """A power law of 1.8 on 1..158 with a bump of 20 large pieces at 150-158 (grains that lost
+    a few elements): k_min stays within a decade of k_max (<= 15), where the KS distance over
+    the bump alone would have picked a cut-off near 150 and a steep, meaningless exponent."""
+    rng = np.random.default_rng(11)
+    k = np.r_[bounded_power_law(rng, 1.8, 158, 400), rng.integers(150, 159, 20)]
+    fit = fit_sizes(k, 158)
+    assert fit.k_min <= 15 and fit.n_tail >= 10
+    assert 1.0 < fit.alpha < 2.5

@@ -9,7 +9,7 @@ breakage, and is left out of the fits (it is counted apart).
 * Power law p(k) = k^-alpha / sum_{j = k_min}^{k_max} j^-alpha on k_min <= k <= k_max (Clauset,
   Shalizi & Newman 2009, with the upper bound): alpha by maximum likelihood, k_min the one whose fit
   has the smallest Kolmogorov-Smirnov distance to the data at and above it, among the tails of at
-  least :data:`MIN_FRAGMENTS` fragments.
+  least :data:`MIN_FRAGMENTS` fragments spanning a decade (k_min <= k_max / 10).
 * Log-normal, discretised, p(k) = [Phi((ln(k + 1/2) - mu)/sigma) - Phi((ln(k - 1/2) - mu)/sigma)]
   / [Phi((ln(k_max + 1/2) - mu)/sigma) - Phi((ln(1/2) - mu)/sigma)] on 1 <= k <= k_max.
 * The comparison: Vuong's normalised log-likelihood ratio R / (sqrt(n) s) of the two forms fitted
@@ -44,6 +44,10 @@ from scipy.special import ndtr
 #: Fewest fragments (and distinct sizes) a fit is tried on.
 MIN_FRAGMENTS = 10
 MIN_SIZES = 3
+#: The least span k_max / k_min of the power law's range: a decade, less does not test a power law
+#: (at the top of the range a few large pieces, grains that lost a few elements, would otherwise
+#: give the smallest KS distance to a steep law of no meaning).
+MIN_SPAN = 10.0
 #: Two-sided p below which the likelihood-ratio test's sign is taken as decided.
 DECIDED_P = 0.1
 #: The exponents searched [(low, high)], wider than the package's default (0, 3).
@@ -163,13 +167,13 @@ def _power_law_fit(powerlaw, k, k_min: int, k_max: int) -> tuple[float, float]:
 
 def _tail_fit(powerlaw, k, k_max: int) -> tuple[int, float, float]:
     """(k_min, alpha, KS distance): the cut-off of smallest KS distance among the sizes with at
-    least :data:`MIN_FRAGMENTS` fragments and two distinct sizes at or above them (Clauset et
-    al. 2009, section 3.3; ``powerlaw.Fit``'s own search also tries tails of one or two
+    least :data:`MIN_FRAGMENTS` fragments and two distinct sizes at or above them and a range
+    k_max / k_min of :data:`MIN_SPAN` or more (Clauset et al. 2009, section 3.3; ``powerlaw.Fit``'s own search also tries tails of one or two
     fragments, and fails on some).  Each candidate is fitted by ``powerlaw``."""
     best = (1, math.nan, math.inf)
     for c in np.unique(k):
         tail = k[k >= c]
-        if len(tail) < MIN_FRAGMENTS or len(np.unique(tail)) < 2:
+        if len(tail) < MIN_FRAGMENTS or len(np.unique(tail)) < 2 or k_max < MIN_SPAN * c:
             break  # the tails only shrink from here
         try:
             alpha, d = _power_law_fit(powerlaw, k, int(c), k_max)
@@ -183,12 +187,13 @@ def _tail_fit(powerlaw, k, k_max: int) -> tuple[int, float, float]:
 def fit_sizes(sizes, k_max: int) -> SizeFit | None:
     """Fit the fragment sizes ``sizes`` [elements] (module doc); those above ``k_max`` are left
     out.  None when fewer than :data:`MIN_FRAGMENTS` fragments or :data:`MIN_SIZES` distinct sizes
-    remain."""
+    remain, or k_max < :data:`MIN_SPAN` (no decade to fit)."""
     import powerlaw
 
     k = np.asarray(sizes, dtype=float)
     k = k[(k >= 1) & (k <= k_max)]
-    if k_max < MIN_SIZES or len(k) < MIN_FRAGMENTS or len(np.unique(k)) < MIN_SIZES:
+    if (k_max < max(MIN_SIZES, MIN_SPAN) or len(k) < MIN_FRAGMENTS
+            or len(np.unique(k)) < MIN_SIZES):
         return None
     k_min, alpha, ks = _tail_fit(powerlaw, k, k_max)
     if not math.isfinite(alpha):
