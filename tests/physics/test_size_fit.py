@@ -36,6 +36,7 @@ def test_lognormal_called_lognormal(seed):
     fit = fit_sizes(k, 500)
     assert fit.preferred == "lognormal" and fit.decided and fit.ratio < 0
     assert abs(fit.lognormal_mu - 2.5) < 0.1 and abs(fit.lognormal_sigma - 0.8) < 0.1
+    assert fit.lognormal_mode == pytest.approx(np.exp(2.5 - 0.8 ** 2), rel=0.3)  # 6.4 elements
 
 
 def test_power_law_preferred_on_its_own_data():

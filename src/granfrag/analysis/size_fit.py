@@ -75,6 +75,9 @@ class SizeFit:
     decided: bool                # p_value < DECIDED_P
     tail_ratio: float            # the same test on k >= k_min
     tail_p_value: float
+    lognormal_mode: float        # exp(mu - sigma^2), the log-normal density's peak [elements]:
+    #                              below 1 the fitted log-normal falls over the whole range, a
+    #                              power law whose local exponent 1 + (ln k - mu)/sigma^2 grows
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -210,4 +213,9 @@ def fit_sizes(sizes, k_max: int) -> SizeFit | None:
                    lognormal_mu=mu, lognormal_sigma=sigma, ratio=ratio, p_value=p,
                    preferred="power_law" if ratio > 0 else "lognormal",
                    decided=bool(p < DECIDED_P), tail_ratio=float(tail_ratio),
-                   tail_p_value=float(tail_p))
+                   tail_p_value=float(tail_p), lognormal_mode=_mode(mu, sigma))
+
+
+def _mode(mu: float, sigma: float) -> float:
+    with np.errstate(over="ignore", under="ignore"):
+        return float(np.exp(np.clip(mu - sigma ** 2, -745.0, 709.0)))

@@ -18,9 +18,11 @@ def fit_label(fit: dict) -> str:
     if not fit:
         return "too few fragments to fit"
     verdict = "decided" if fit["decided"] else "undecided"
+    better = fit["preferred"].replace("_", " ")
+    if fit["preferred"] == "lognormal" and fit.get("lognormal_mode", 1.0) < 1.0:
+        better += " (its peak below one element: a power law steepening with size)"
     return (f"alpha = {fit['alpha']:.3g} [{fit['alpha_low']:.3g}, {fit['alpha_high']:.3g}] "
-            f"on k >= {fit['k_min']}; better: {fit['preferred'].replace('_', ' ')} "
-            f"(p = {fit['p_value']:.2g}, {verdict})")
+            f"on k >= {fit['k_min']}; better: {better} (p = {fit['p_value']:.2g}, {verdict})")
 
 
 def plot_size_distribution(counts: dict, fits: dict, k_max: int, path, title: str = "") -> None:

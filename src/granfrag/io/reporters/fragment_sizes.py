@@ -26,7 +26,7 @@ SIZE_COLUMNS = ["time_s", "scope", "elements", "fragments", "mass_kg"]
 FIT_COLUMNS = ["scope", "time_s", "fragments", "whole_grains", "n", "k_max", "k_min", "n_tail",
                "alpha", "alpha_low", "alpha_high", "ks_distance", "alpha_whole", "lognormal_mu",
                "lognormal_sigma", "ratio", "p_value", "preferred", "decided", "tail_ratio",
-               "tail_p_value"]
+               "tail_p_value", "lognormal_mode"]
 
 
 def size_histogram(report, layers: np.ndarray, elements: int) -> tuple[np.ndarray, np.ndarray]:
