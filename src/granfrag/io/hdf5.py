@@ -33,6 +33,7 @@ from __future__ import annotations
 import json
 import shutil
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
@@ -90,6 +91,19 @@ def create_fixed(group, name: str, data, unit: str = ""):
     return ds
 
 
+@dataclass(frozen=True)
+class Declared:
+    """A reporter's dataset ``group/name`` of rows ``row_shape`` and ``dtype``: one row a sample
+    (``per_sample``) or rows written at the end of the run only."""
+
+    group: str
+    name: str
+    row_shape: tuple
+    dtype: object
+    unit: str = ""
+    per_sample: bool = True
+
+
 def _grow(ds, rows: np.ndarray) -> None:
     start = ds.shape[0]
     ds.resize(start + rows.shape[0], axis=0)
@@ -136,10 +150,14 @@ class _Tracked:
 
 class HDF5Writer:
     """Writes results.h5 for a :class:`~granfrag.scenario.Setup` (see the module docstring);
-    ``columns`` ({name: unit}) are the time-series columns created with the file."""
+    ``columns`` ({name: unit}) are the time-series columns created with the file, ``datasets``
+    the other reporters' own datasets (:class:`Declared`), created with it at length 0 so that
+    appending them never copies the file."""
 
-    def __init__(self, path, setup, version: str, columns: dict | None = None):
+    def __init__(self, path, setup, version: str, columns: dict | None = None,
+                 datasets: tuple = ()):
         self.path = Path(path)
+        self.declared = tuple(datasets)
         self._rows: list[dict] = []
         self._grains: list[tuple] = []
         self._extra: dict[tuple, list] = {}
@@ -181,6 +199,8 @@ class HDF5Writer:
             create_growing(fr, "v", (n, 3), sim.elements.v.dtype, "m/s")
             create_growing(fr, "fragment", (n,), np.int64)
             create_growing(fr, "intact_bonds", (n,), np.int64)
+            for d in self.declared:
+                create_growing(f.require_group(d.group), d.name, d.row_shape, d.dtype, d.unit)
             br = f.create_group("breaks")
             br.attrs["modes"] = "1 tension, 2 compression, 3 shear"
             b = sim.bonds
@@ -197,13 +217,16 @@ class HDF5Writer:
                    + len(json.dumps(setup.scenario.raw)) + 65536)
 
     @classmethod
-    def reopen(cls, path, samples: int, frames: int, columns: dict | None = None) -> "HDF5Writer":
+    def reopen(cls, path, samples: int, frames: int, columns: dict | None = None,
+               datasets: tuple = ()) -> "HDF5Writer":
         """Continue the results.h5 of a checkpointed run: keep its first ``samples`` samples and
         ``frames`` frames (those the checkpoint knows), drop later ones and the breaks table.
         A series of ``columns`` ({name: unit}) that the file lacks (a column added since it was
         written) is created with ``samples`` NaN rows, so that every series keeps one row a
-        sample.  A file its writer left open (killed) is made whole first."""
-        self = cls(path, None, "", columns)
+        sample.  A file its writer left open (killed) is made whole first.  Of the ``datasets``
+        declared, those of one row a sample keep ``samples`` rows and those written at the end
+        none."""
+        self = cls(path, None, "", columns, datasets)
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: the run's results.h5 is missing")
         clear_status_flags(self.path)
@@ -226,6 +249,9 @@ class HDF5Writer:
                 ds.resize(min(ds.shape[0], frames), axis=0)
             for ds in f["breaks"].values():
                 ds.resize(0, axis=0)
+            for d in self.declared:
+                ds = f[d.group][d.name]
+                ds.resize(min(ds.shape[0], samples) if d.per_sample else 0, axis=0)
             f["committed"][:] = [samples, frames]
             f.attrs.modify("status", status_value("running"))
         self.samples, self.frames = samples, frames

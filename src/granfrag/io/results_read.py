@@ -84,6 +84,30 @@ def read_grains(path) -> dict[str, np.ndarray]:
         return {name: ds[:samples] for name, ds in f["grains"].items()}
 
 
+def read_fragment_sizes(path) -> dict[str, np.ndarray]:
+    """The fragment size distribution (io/reporters/fragment_sizes.py): time (T,), count_<scope>
+    and mass_<scope> (T, K) [kg] for the scopes bed, bottom, middle, top, and elements (K,: the
+    sizes 1..K, written at the end); empty for a run without it."""
+    with open_read(path) as f:
+        if "fragment_sizes" not in f:
+            return {}
+        samples = committed(f)[0]
+        return {name: ds[()] if name == "elements" else ds[:samples]
+                for name, ds in f["fragment_sizes"].items()}
+
+
+def read_fragment_fits(path) -> list[dict]:
+    """The fits of the fragment sizes at the end of the run, a dict a scope (the columns of
+    fragment_fits.csv; NaN where a fit has no value); empty before the end."""
+    with open_read(path) as f:
+        if "fragment_fits" not in f:
+            return []
+        columns = {name: ds[()] for name, ds in f["fragment_fits"].items()}
+    rows = len(columns.get("scope", ()))
+    return [{name: (v[k].decode("ascii") if isinstance(v[k], bytes) else v[k].item())
+             for name, v in columns.items()} for k in range(rows)]
+
+
 def read_breaks(path) -> dict[str, np.ndarray]:
     """The bond failures (written at the end of the run; empty before)."""
     with open_read(path) as f:
@@ -106,9 +130,11 @@ def read_all(path) -> dict:
     out = {}
     with open_read(path) as f:
         samples, frames = committed(f)
-        for group in ("geometry", "series", "grains", "frames", "breaks"):
-            for name, ds in f[group].items():
-                rows = {"series": samples, "grains": samples, "frames": frames}.get(group)
+        for group in ("geometry", "series", "grains", "frames", "breaks", "fragment_sizes",
+                      "fragment_fits"):
+            for name, ds in f.get(group, {}).items():
+                rows = {"series": samples, "grains": samples, "frames": frames,
+                        "fragment_sizes": None if name == "elements" else samples}.get(group)
                 out[f"{group}/{name}"] = ds[()] if rows is None else ds[:rows]
     out["status"] = read_attributes(path)["status"]
     return out

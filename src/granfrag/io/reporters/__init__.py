@@ -11,6 +11,7 @@ from __future__ import annotations
 from .base import Ending, Moment, Periodic, Reporter, Run
 from .checkpoint import CHECKPOINT, Checkpoint
 from .figures import Figures
+from .fragment_sizes import FragmentSizes
 from .frames import Frames
 from .grains import Grains
 from .results_h5 import ResultsH5
@@ -18,7 +19,7 @@ from .run_info import RunInfo, versions
 from .series import SERIES, Series
 
 __all__ = ["Reporter", "Run", "Moment", "Ending", "Periodic", "Series", "Grains", "ResultsH5",
-           "Frames", "Figures", "Checkpoint", "RunInfo", "CHECKPOINT", "SERIES", "versions",
+           "Frames", "Figures", "FragmentSizes", "Checkpoint", "RunInfo", "CHECKPOINT", "SERIES", "versions",
            "standard_reporters", "EverySample"]
 
 
@@ -43,15 +44,20 @@ def standard_reporters(run: Run, scheduler, extra=(), on_sample=None) -> dict[st
     checkpoint after everything it saves, run.json last (it reports every other)."""
     kinds = run.kinds
     series, grains = Series(run), Grains(run)
+    results = ResultsH5(run, series) if "hdf5" in kinds else None
+    figures = Figures(run, series, grains) if "figures" in kinds else None
     named: dict[str, Reporter] = {"grains": grains, "series": series}
-    if "hdf5" in kinds:
-        named["results_h5"] = ResultsH5(run, series)
+    if kinds & {"csv", "hdf5", "figures"}:
+        # before results.h5: its rows of a moment are buffered before that moment's flush
+        named["fragment_sizes"] = FragmentSizes(run, results, figures)
+    if results is not None:
+        named["results_h5"] = results
     if "vtk" in kinds:
         named["frames"] = Frames(run)
-    if "figures" in kinds:
-        named["figures"] = Figures(run, series, grains)
-    reserved = {"grains", "series", "results_h5", "frames", "figures", "checkpoint", "run_info",
-                "on_sample"}
+    if figures is not None:
+        named["figures"] = figures
+    reserved = {"grains", "series", "results_h5", "frames", "figures", "fragment_sizes",
+                "checkpoint", "run_info", "on_sample"}
     for k, r in enumerate(extra):
         name = r.name or f"extra_{k}"
         if name in reserved or name in named:

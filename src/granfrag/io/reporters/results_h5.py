@@ -6,7 +6,7 @@ checkpoint its flush is made durable (``fsync``), so a checkpoint never counts a
 does not hold."""
 from __future__ import annotations
 
-from ..hdf5 import HDF5Writer
+from ..hdf5 import Declared, HDF5Writer
 from .base import Ending, Moment, Periodic, Reporter, Run
 from .series import SERIES, Series
 
@@ -21,13 +21,19 @@ class ResultsH5(Reporter):
         self.sample_count = 0
         self.frame_count = 0
         self.writer: HDF5Writer | None = None
+        self.declared: list[Declared] = []
+
+    def declare(self, dataset: Declared) -> None:
+        """Have the file hold another reporter's ``dataset`` from its creation (so appending to
+        it never copies the file); call before the run starts."""
+        self.declared.append(dataset)
 
     def start(self, run: Run) -> None:
         if self.writer is None:
             from ..._version import __version__
 
             self.writer = HDF5Writer(run.out / "results.h5", run.setup, __version__,
-                                     columns=dict(SERIES))
+                                     columns=dict(SERIES), datasets=tuple(self.declared))
 
     def due(self) -> float:
         return min(self.samples.next, self.frames.next)
@@ -67,4 +73,5 @@ class ResultsH5(Reporter):
         self.sample_count, self.frame_count = int(state["samples"]), int(state["frames"])
         self.samples.next, self.frames.next = state["next_sample"], state["next_frame"]
         self.writer = HDF5Writer.reopen(self.run.out / "results.h5", self.sample_count,
-                                        self.frame_count, columns=dict(SERIES))
+                                        self.frame_count, columns=dict(SERIES),
+                                        datasets=tuple(self.declared))
