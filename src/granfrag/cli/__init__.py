@@ -1,4 +1,4 @@
-"""The ``granfrag`` command: ``run``, ``resume``, ``validate``, ``sweep`` and ``info``.
+"""The ``granfrag`` command: ``run``, ``resume``, ``validate``, ``sweep``, ``view`` and ``info``.
 
 Errors in a scenario, or an output folder that cannot take the run, print one clean line per
 problem (plain text, no traceback) and exit with status 2 before any work; a run stopped by Ctrl-C
@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import sys
 
-from . import bed, info, lab, run, study  # noqa: F401  (each registers its commands on app)
+from . import bed, info, lab, run, study, view  # noqa: F401  (each registers its commands on app)
 from .common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_SCENARIO, EXIT_STATUS,  # noqa: F401
                      EXIT_TERMINATED, app)
 from .info import threading_layer  # noqa: F401

@@ -247,7 +247,7 @@ class RunConfig(_Table):
         return float(v)
 
 
-OUTPUT_KINDS = ("hdf5", "csv", "vtk", "figures")
+OUTPUT_KINDS = ("hdf5", "csv", "vtk", "figures", "viewer")
 
 
 class OutputConfig(_Table):
@@ -255,12 +255,20 @@ class OutputConfig(_Table):
 
     interval: Optional[float] = Field(None, gt=0, description="time series [s]; default duration/200")
     frame_interval: Optional[float] = Field(None, gt=0, description="frames [s]; default duration/10")
-    outputs: list[Literal["hdf5", "csv", "vtk", "figures"]] = Field(
+    outputs: list[Literal["hdf5", "csv", "vtk", "figures", "viewer"]] = Field(
         default_factory=lambda: list(OUTPUT_KINDS))
     snapshot_times: Optional[list[float]] = Field(None, max_length=MAX_SNAPSHOTS)
     checkpoint_interval: Optional[float] = Field(
         None, gt=0, description="checkpoint.h5 every this much simulated time [s]; default: only "
                                 "when a run is stopped by SIGINT or SIGTERM")
+
+
+    @field_validator("outputs")
+    @classmethod
+    def _viewer_reads_results(cls, v):
+        if "viewer" in v and "hdf5" not in v:
+            raise ValueError('"viewer" is written from results.h5: add "hdf5" or leave "viewer" out')
+        return v
 
 
 class Scenario(_Table):

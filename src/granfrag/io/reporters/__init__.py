@@ -16,9 +16,10 @@ from .grains import Grains
 from .results_h5 import ResultsH5
 from .run_info import RunInfo, versions
 from .series import SERIES, Series
+from .viewer import Viewer
 
 __all__ = ["Reporter", "Run", "Moment", "Ending", "Periodic", "Series", "Grains", "ResultsH5",
-           "Frames", "Figures", "Checkpoint", "RunInfo", "CHECKPOINT", "SERIES", "versions",
+           "Frames", "Figures", "Viewer", "Checkpoint", "RunInfo", "CHECKPOINT", "SERIES", "versions",
            "standard_reporters", "EverySample"]
 
 
@@ -50,8 +51,10 @@ def standard_reporters(run: Run, scheduler, extra=(), on_sample=None) -> dict[st
         named["frames"] = Frames(run)
     if "figures" in kinds:
         named["figures"] = Figures(run, series, grains)
-    reserved = {"grains", "series", "results_h5", "frames", "figures", "checkpoint", "run_info",
-                "on_sample"}
+    if "viewer" in kinds:  # after results_h5, which it reads (the schema asks for both)
+        named["viewer"] = Viewer(run)
+    reserved = {"grains", "series", "results_h5", "frames", "figures", "viewer", "checkpoint",
+                "run_info", "on_sample"}
     for k, r in enumerate(extra):
         name = r.name or f"extra_{k}"
         if name in reserved or name in named:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...analysis.damage import element_bond_counts, element_damage
 from ...analysis.fragments import analyse_fragments
 from ...engine.energies import energies
 
@@ -127,11 +128,8 @@ class Moment:
     @cached_property
     def damage(self) -> np.ndarray:
         """(n,) the share of each element's bonds broken (0 for an element without bonds)."""
-        b, n = self.sim.bonds, self.sim.elements.count
-        bonds = np.bincount(b.i, minlength=n) + np.bincount(b.j, minlength=n)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            d = 1.0 - self.intact_bonds / bonds
-        return np.nan_to_num(d, nan=0.0)
+        b = self.sim.bonds
+        return element_damage(self.intact_bonds, element_bond_counts(b.i, b.j, self.sim.elements.count))
 
     def piston(self) -> tuple[float, float]:
         """(height [m], velocity along the piston's normal [m/s]) of the piston plate."""
