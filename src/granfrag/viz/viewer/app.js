@@ -38,6 +38,22 @@ GF.legend = function (box, mode, meta, frame) {
 
 GF.ms = (t) => `${(t * 1e3).toFixed(3)} ms`;
 
+/* A line on the frame: its broken bonds (the series' sample nearest its time) and fragments. */
+GF.frameStats = function (meta, frame, t) {
+  const out = [], c = meta.curves, bonds = c.columns.find((s) => s.key === "broken_bonds");
+  if (bonds && c.time.length) {
+    let best = 0;
+    c.time.forEach((s, k) => { if (Math.abs(s - t) < Math.abs(c.time[best] - t)) best = k; });
+    if (bonds.values[best] !== null)
+      out.push(`${bonds.values[best].toLocaleString("en")} of ${meta.bonds.toLocaleString("en")} bonds broken`);
+  }
+  const size = GF.fragmentSizes(frame.fragment);
+  let count = 0;
+  for (let k = 1; k < size.length; k++) if (size[k]) count++;
+  out.push(`${count.toLocaleString("en")} fragments`);
+  return out.join(" \u00b7 ");
+};
+
 GF.start = async function () {
   const meta = GF.readMeta(), $ = (id) => document.getElementById(id);
   const keep = meta.elements > 200000 ? 6 : meta.times.length + 2;
@@ -50,7 +66,7 @@ GF.start = async function () {
   const canvas = $("gl"), renderer = new GF.Renderer(canvas, meta, radius);
   const big = meta.cylinder_radius, top = renderer.top;
   const scale = Math.hypot(1.12 * big, top / 2);
-  const camera = new GF.Camera([0, 0, top * 0.45], (1.12 * scale) / Math.sin(15 * Math.PI / 180), scale);
+  const camera = new GF.Camera([0, 0, top * 0.45], (0.98 * scale) / Math.sin(15 * Math.PI / 180), scale);
   const state = { frame: -1, colour: meta.colour, cut: false, walls: true, playing: false, data: null };
   let colours = new Uint8Array(3 * meta.elements), dirty = true, loading = null;
 
@@ -104,6 +120,7 @@ GF.start = async function () {
       recolour();
       slider.value = String(k);
       $("time").textContent = `t = ${GF.ms(meta.times[k])}  (frame ${k + 1} of ${meta.times.length})`;
+      $("stats").textContent = GF.frameStats(meta, state.data, meta.times[k]);
       $("info").hidden = true;
       dirty = false; redraw();
       if (meta.served && k + 1 < meta.times.length) blobs.get(`frame-${k + 1}`);  // ahead of play

@@ -23,7 +23,7 @@ GF.Curves = class {
     const c = meta.curves, cols = Object.fromEntries(c.columns.map((k) => [k.key, k]));
     const forces = ["load", "reaction", "floor"].filter((k) => cols[k]).map((k) => cols[k]);
     this.panels = [];
-    if (forces.length) this.panels.push({ title: "forces [N]", series: forces, scale: 1 });
+    if (forces.length) this.panels.push({ title: "forces on the bed [N]", series: forces, scale: 1 });
     if (cols.broken_bonds) this.panels.push({ title: "broken bonds", series: [cols.broken_bonds], scale: 1 });
     if (cols.piston_displacement)
       this.panels.push({ title: "piston displacement [mm]", series: [cols.piston_displacement], scale: 1e3 });
@@ -60,18 +60,35 @@ GF.Curves = class {
     g.clearRect(0, 0, w, h);
     g.font = "11px system-ui, sans-serif";
     this.left = 52; this.right = 10;
-    const count = Math.max(this.panels.length, 1), gap = 16, bottom = 30;
+    const count = Math.max(this.panels.length, 1), gap = 10, bottom = 30;
     const ph = (h - bottom - gap * count) / count;
     this.panels.forEach((panel, k) => this.drawPanel(g, panel, gap + k * (ph + gap), ph, k === count - 1));
     const x = this.cursorX(t);
     g.strokeStyle = GF.CURSOR; g.lineWidth = 2;
-    g.beginPath(); g.moveTo(x, 4); g.lineTo(x, h - bottom); g.stroke();
+    g.beginPath(); g.moveTo(x, gap + 17); g.lineTo(x, h - bottom); g.stroke();
     g.fillStyle = "#333"; g.textAlign = "center";
     g.fillText("time [ms]", (this.left + w - this.right) / 2, h - 4);
   }
 
-  drawPanel(g, panel, y0, ph, last) {
-    const x0 = this.left, x1 = this.width - this.right, t = this.time;
+  drawPanel(g, panel, top, height, last) {
+    const x0 = this.left, x1 = this.width - this.right, t = this.time, head = 17;
+    const y0 = top + head, ph = height - head;
+    // the header: the panel's title, and a key of its curves when it has several
+    g.fillStyle = "#1d2430"; g.textAlign = "left"; g.font = "600 11px system-ui, sans-serif";
+    g.fillText(panel.title, x0 - 44, top + 11);
+    g.font = "11px system-ui, sans-serif";
+    if (panel.series.length > 1) {
+      let x = x1;
+      for (const s of panel.series.slice().reverse()) {
+        const label = s.label;
+        x -= g.measureText(label).width;
+        g.fillStyle = "#333"; g.fillText(label, x, top + 11);
+        x -= 18;
+        g.strokeStyle = GF.CURVE_COLOURS[s.key] || "#333"; g.lineWidth = 2.5;
+        g.beginPath(); g.moveTo(x, top + 7); g.lineTo(x + 14, top + 7); g.stroke();
+        x -= 10;
+      }
+    }
     let lo = Infinity, hi = -Infinity;
     for (const s of panel.series)
       for (const v of s.values) if (v !== null) { lo = Math.min(lo, v * panel.scale); hi = Math.max(hi, v * panel.scale); }
@@ -93,7 +110,7 @@ GF.Curves = class {
       if (last) g.fillText(GF.fmt(v), X(v), y0 + ph + 13);
     }
     g.strokeStyle = "#9aa1ab"; g.strokeRect(x0, y0, x1 - x0, ph);
-    panel.series.forEach((s, k) => {
+    panel.series.forEach((s) => {
       g.strokeStyle = GF.CURVE_COLOURS[s.key] || "#333"; g.lineWidth = 1.6;
       g.beginPath();
       let pen = false;
@@ -104,13 +121,7 @@ GF.Curves = class {
         pen = true;
       });
       g.stroke();
-      const label = panel.series.length > 1 ? s.label : panel.title;
-      g.fillStyle = GF.CURVE_COLOURS[s.key] || "#333"; g.textAlign = "left";
-      g.fillText(label, x0 + 6 + (panel.series.length > 1 ? 0 : 0), y0 + 13 + 13 * k);
     });
-    if (panel.series.length > 1) {
-      g.fillStyle = "#333"; g.textAlign = "right"; g.fillText(panel.title, x1 - 6, y0 + 13);
-    }
   }
 };
 

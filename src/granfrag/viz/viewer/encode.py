@@ -33,8 +33,10 @@ QUANTA = 65535
 SPEED_PERCENTILE = 99.5
 #: The curves beside the view keep at most this many points (every k-th sample).
 MAX_CURVE_POINTS = 4000
-CURVES = [("load", "load (drive)", "N"), ("reaction", "reaction on the piston", "N"),
-          ("floor", "floor force", "N"), ("broken_bonds", "broken bonds", ""),
+#: (series column, label, unit) of the curves: the drive's load, the bed's reaction on the piston,
+#: the floor's push on the bed (docs/outputs.md, timeseries.csv), the broken bonds, the piston travel.
+CURVES = [("load", "load", "N"), ("reaction", "reaction", "N"),
+          ("floor", "floor", "N"), ("broken_bonds", "broken bonds", ""),
           ("piston_displacement", "piston displacement", "m")]
 
 

@@ -52,9 +52,12 @@ out vec4 outColour;
 ${GF.SHADE}
 void main() {
   vec3 d = normalize(vPoint);
-  float b = dot(d, vCentre), disc = b * b - dot(vCentre, vCentre) + vRadius * vRadius;
-  if (disc < 0.0) discard;
-  vec3 p = d * (b - sqrt(disc));
+  float b = dot(d, vCentre);
+  float miss = sqrt(max(dot(vCentre, vCentre) - b * b, 0.0));  // the ray's distance to the centre
+  float aa = pickMode == 1 ? 0.0 : fwidth(miss);  // one pixel there [m]
+  if (miss > vRadius + 0.5 * aa) discard;
+  float edge = aa > 0.0 ? clamp((vRadius - miss) / aa + 0.5, 0.0, 1.0) : 1.0;
+  vec3 p = d * (b - sqrt(max(vRadius * vRadius - miss * miss, 0.0)));
   vec3 n = (p - vCentre) / vRadius;
   vec4 clip = proj * vec4(p, 1.0);
   gl_FragDepth = 0.5 * clip.z / clip.w + 0.5;
@@ -63,7 +66,7 @@ void main() {
     outColour = vec4(float(id & 255), float((id >> 8) & 255), float((id >> 16) & 255), 255.0) / 255.0;
     return;
   }
-  outColour = vec4(shade(n, -d, vColour), 1.0);
+  outColour = vec4(shade(n, -d, vColour), edge);  // edge: the sample coverage (alpha to coverage)
 }`;
 
 GF.MESH_VS = `#version 300 es
@@ -125,7 +128,7 @@ GF.cylinderMesh = function (r, z0, z1, caps, segments = 96) {
 
 GF.Renderer = class {
   constructor(canvas, meta, radius) {
-    const gl = canvas.getContext("webgl2", { antialias: true, preserveDrawingBuffer: true });
+    const gl = canvas.getContext("webgl2", { antialias: true, alpha: false, preserveDrawingBuffer: true });
     if (!gl) throw new Error("this browser has no WebGL 2");
     this.gl = gl; this.canvas = canvas; this.meta = meta; this.n = meta.elements;
     this.sphere = this.program(GF.SPHERE_VS, GF.SPHERE_FS);
@@ -242,7 +245,9 @@ GF.Renderer = class {
     gl.uniform3fv(s.u.boxSpan, this.boxSpan);
     gl.uniform1i(s.u.pickMode, pick ? 1 : 0);
     gl.bindVertexArray(this.vao);
+    if (!pick) gl.enable(gl.SAMPLE_ALPHA_TO_COVERAGE);
     gl.drawArraysInstanced(gl.TRIANGLE_STRIP, 0, 4, this.n);
+    gl.disable(gl.SAMPLE_ALPHA_TO_COVERAGE);
   }
 
   drawMesh(mesh, m, scene, colour, opts) {
@@ -276,14 +281,14 @@ GF.Renderer = class {
     gl.enable(gl.DEPTH_TEST);
     gl.depthMask(true);
     gl.disable(gl.BLEND);
-    if (scene.walls) this.drawMesh(this.meshes.floor, m, scene, [0.60, 0.62, 0.66, 1], {});
+    if (scene.walls) this.drawMesh(this.meshes.floor, m, { ...scene, cut: false }, [0.60, 0.62, 0.66, 1], {});
     this.drawSpheres(m, scene, false);
     if (!scene.walls) return;
     gl.enable(gl.BLEND);
     gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
     gl.depthMask(false);
     this.drawMesh(this.rims, m, scene, [0.35, 0.40, 0.48, 0.9], { lines: true });
-    this.drawMesh(this.meshes.piston, m, scene, [0.42, 0.47, 0.55, 0.62],
+    this.drawMesh(this.meshes.piston, m, scene, [0.45, 0.50, 0.58, 0.5],
       { z: scene.pistonZ, transparent: true });
     this.drawMesh(this.meshes.wall, m, scene, [0.62, 0.74, 0.86, 0.07],
       { glass: true, transparent: true });
