@@ -93,6 +93,13 @@ def test_the_run_writes_the_viewer_by_default(run):
     assert meta["frame_numbers"] == list(range(rr.frame_count(run / "results.h5")))
 
 
+def test_a_run_with_its_viewer_can_be_overwritten(run):
+    """viewer.html is one of a run's files: ``granfrag run --overwrite`` may clear the folder."""
+    from granfrag.io.outdir import foreign_files
+
+    assert (run / "viewer.html").exists() and foreign_files(run) == []
+
+
 def test_the_viewer_output_needs_hdf5(tmp_path):
     (tmp_path / "s.toml").write_text(crushed_tiny_bed(output='outputs = ["csv", "viewer"]'))
     with pytest.raises(ScenarioError) as e:

@@ -17,8 +17,8 @@ from pathlib import Path
 
 #: Files of a run, by pattern relative to the output folder.
 RUN_FILES = ("results.h5", "timeseries.csv", "grains.csv", "layers.csv", "bed.pvd",
-             "container.pvd", "run.json", "run.log", "checkpoint.h5", "*.tmp", ".*.tmp", "frames",
-             "frames/*", "figures", "figures/*")
+             "container.pvd", "run.json", "run.log", "checkpoint.h5", "viewer.html", "*.tmp",
+             ".*.tmp", "frames", "frames/*", "figures", "figures/*")
 
 
 class OutputDirError(ValueError):
