@@ -170,6 +170,31 @@ def test_the_cut_hides_the_front_half(opened, run):
     assert set(page.evaluate("viewer.drawn()")) == whole
 
 
+def test_a_click_on_an_element_inspects_it_through_the_frames(opened, run):
+    """A click at an element's projected centre names it, its grain, fragment and damage (as
+    results.h5 has them), marks it, and the note follows it to the next frame."""
+    page = opened.page
+    h5 = run / "results.h5"
+    x, damage = _frame_truth(run, 0)
+    grain = rr.read_geometry(h5)["element_grain"]
+    i, (px, py) = next(iter(_visible(page, x, range(len(x))).items()))
+    before = pixels(page)[int(py) - 8:int(py) + 9, int(px) - 8:int(px) + 9]
+    page.mouse.click(px, py)
+    page.wait_for_function("!document.getElementById('info').hidden")
+    text = page.inner_text("#info")
+    f = rr.read_frame(h5, 0)
+    assert f"element {i} · grain {grain[i]} · fragment {f.fragment[i]}" in text
+    assert f"damage {damage[i]:.2f}" in text
+    after = pixels(page)[int(py) - 8:int(py) + 9, int(px) - 8:int(px) + 9]
+    assert np.abs(after - before).max() > 0.2  # marked
+    page.keyboard.press("ArrowRight")
+    page.wait_for_function("viewer.state.frame === 1")
+    f1 = rr.read_frame(h5, 1)
+    assert f"element {i} · grain {grain[i]} · fragment {f1.fragment[i]}" in page.inner_text("#info")
+    page.keyboard.press("Escape")
+    page.wait_for_function("document.getElementById('info').hidden")
+
+
 def test_every_colouring_draws_with_its_legend(opened):
     page = opened.page
     images = {}

@@ -67,7 +67,7 @@ GF.start = async function () {
   const big = meta.cylinder_radius, top = renderer.top;
   const scale = Math.hypot(1.12 * big, top / 2);
   const camera = new GF.Camera([0, 0, top * 0.45], (0.98 * scale) / Math.sin(15 * Math.PI / 180), scale);
-  const state = { frame: -1, colour: meta.colour, cut: false, walls: true, playing: false, data: null };
+  const state = { frame: -1, colour: meta.colour, cut: false, walls: true, playing: false, data: null, selected: -1 };
   let colours = new Uint8Array(3 * meta.elements), dirty = true, loading = null;
 
   const summary = [`${meta.elements.toLocaleString("en")} elements`, `${meta.grains} grains`,
@@ -85,7 +85,7 @@ GF.start = async function () {
     setFrame(best);
   });
 
-  const scene = () => ({ pistonZ: meta.piston_z[Math.max(state.frame, 0)], cut: state.cut, walls: state.walls, cutNormal: camera.cutNormal() });
+  const scene = () => ({ pistonZ: meta.piston_z[Math.max(state.frame, 0)], cut: state.cut, walls: state.walls, cutNormal: camera.cutNormal(), selected: state.selected });
   const resize = () => {
     const dpr = window.devicePixelRatio || 1, w = Math.round(canvas.clientWidth * dpr), h = Math.round(canvas.clientHeight * dpr);
     if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
@@ -121,7 +121,7 @@ GF.start = async function () {
       slider.value = String(k);
       $("time").textContent = `t = ${GF.ms(meta.times[k])}  (frame ${k + 1} of ${meta.times.length})`;
       $("stats").textContent = GF.frameStats(meta, state.data, meta.times[k]);
-      $("info").hidden = true;
+      if (state.selected >= 0) inspect(null, null, state.selected);  // the same element, now
       dirty = false; redraw();
       if (meta.served && k + 1 < meta.times.length) blobs.get(`frame-${k + 1}`);  // ahead of play
     })());
@@ -167,6 +167,7 @@ GF.start = async function () {
     else if (e.key === "c") { $("cut").checked = !$("cut").checked; $("cut").dispatchEvent(new Event("change")); }
     else if (e.key === "w") { $("walls").checked = !$("walls").checked; $("walls").dispatchEvent(new Event("change")); }
     else if (e.key === "r") { camera.reset(); redraw(); }
+    else if (e.key === "Escape") inspect(null, null, -1);
   });
 
   // orbit (drag), pan (shift- or right-drag), zoom (wheel), inspect (click)
@@ -194,13 +195,15 @@ GF.start = async function () {
     const dpr = canvas.width / canvas.clientWidth;
     return renderer.pick(camera, scene(), x * dpr, y * dpr);
   };
-  function inspect(x, y) {
-    const i = pickAt(x, y), box = $("info");
+  function inspect(x, y, known) {
+    const i = known === undefined ? pickAt(x, y) : known, box = $("info");
+    state.selected = i;
+    redraw();
     if (i < 0 || !state.data) { box.hidden = true; return; }
     const d = state.data, lo = meta.box.lo, hi = meta.box.hi;
     const p = [0, 1, 2].map((a) => lo[a] + (d.position[3 * i + a] / 65535) * (hi[a] - lo[a]));
     const size = GF.fragmentSizes(d.fragment)[d.fragment[i]];
-    box.innerHTML = `element ${i} &middot; grain ${grain[i]} &middot; fragment ${d.fragment[i] - 1} (${size} elements)<br>` +
+    box.innerHTML = `element ${i} &middot; grain ${meta.grain_ids[grain[i]]} &middot; fragment ${d.fragment[i] - 1} (${size} elements)<br>` +
       `damage ${(d.damage[i] / 255).toFixed(2)} &middot; speed ${GF.fmt((d.speed[i] / 255) * meta.speed_scale)} m/s` +
       `${d.speed[i] === 255 ? " or more" : ""} &middot; (x, y, z) = (${p.map((v) => (v * 1e3).toFixed(2)).join(", ")}) mm`;
     box.hidden = false;

@@ -153,6 +153,7 @@ def read_viewer_data(path, every: int = 1, colour: str = "damage") -> ViewerData
     meta = {
         "title": scenario.get("title", "") or "granfrag run", "status": attrs["status"],
         "version": attrs["granfrag_version"], "elements": n, "grains": int(len(np.unique(grain))),
+        "grain_ids": np.unique(grain).tolist(),  # the grain id of each rank in the grain blob
         "bonds": int(len(geometry.get("bond_i", []))),
         "times": times.tolist(), "frame_numbers": frames, "frames_in_run": count,
         "box": {"lo": lo.tolist(), "hi": hi.tolist()}, "layout": layout,

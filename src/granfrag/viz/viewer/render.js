@@ -47,7 +47,7 @@ in vec3 vCentre, vPoint, vColour;
 in float vRadius;
 flat in int vId;
 uniform mat4 proj;
-uniform int pickMode;
+uniform int pickMode, selected;
 out vec4 outColour;
 ${GF.SHADE}
 void main() {
@@ -66,7 +66,9 @@ void main() {
     outColour = vec4(float(id & 255), float((id >> 8) & 255), float((id >> 16) & 255), 255.0) / 255.0;
     return;
   }
-  outColour = vec4(shade(n, -d, vColour), edge);  // edge: the sample coverage (alpha to coverage)
+  vec3 c = shade(n, -d, vColour);
+  if (vId == selected) c = miss > 0.72 * vRadius ? vec3(0.84, 0.0, 0.47) : mix(c, vec3(1.0), 0.35);
+  outColour = vec4(c, edge);  // edge: the sample coverage (alpha to coverage)
 }`;
 
 GF.MESH_VS = `#version 300 es
@@ -244,6 +246,7 @@ GF.Renderer = class {
     gl.uniform3fv(s.u.boxLo, this.boxLo);
     gl.uniform3fv(s.u.boxSpan, this.boxSpan);
     gl.uniform1i(s.u.pickMode, pick ? 1 : 0);
+    gl.uniform1i(s.u.selected, scene.selected === undefined ? -1 : scene.selected);
     gl.bindVertexArray(this.vao);
     if (!pick) gl.enable(gl.SAMPLE_ALPHA_TO_COVERAGE);
     gl.drawArraysInstanced(gl.TRIANGLE_STRIP, 0, 4, this.n);
