@@ -208,6 +208,25 @@ def test_every_colouring_draws_with_its_legend(opened):
     assert opened.errors == []
 
 
+def test_per_element_radii_draw_as_the_single_radius(run, context, tmp_path):
+    """A run whose elements differ in radius gets a radius blob (float32) instead of one radius:
+    the same run's radii given that way draw the same image."""
+    from granfrag.viz.viewer import read_viewer_data, write_viewer
+
+    data = read_viewer_data(run / "results.h5")
+    assert data.meta["radius"] == pytest.approx(1e-3)
+    data.meta["radius"] = None
+    write_viewer(data, tmp_path / "radii.html")
+    images = []
+    for page_file in (run / "viewer.html", tmp_path / "radii.html"):
+        w = Watched(context)
+        w.open(page_file.as_uri())
+        images.append(pixels(w.page, "#gl"))
+        assert w.errors == []
+        w.page.close()
+    assert np.abs(images[0] - images[1]).max() < 0.02
+
+
 def test_the_served_page_reads_frames_on_demand(run, context):
     from granfrag.viz.viewer import read_viewer_data
     from granfrag.viz.viewer.serve import make_server

@@ -15,7 +15,7 @@ COLOURS = ("damage", "fragment", "grain", "speed")
 def view(run_dir: Path = typer.Argument(..., metavar="RUN_DIR",
                                         help="a run's results folder (it must hold results.h5)"),
          html: Optional[Path] = typer.Option(None, "--html", metavar="FILE",
-                                             help="the page to write (default RUN_DIR/viewer.html)"),
+                                             help="the page (default RUN_DIR/viewer.html)"),
          every: int = typer.Option(1, "--every", metavar="K",
                                    help="show every K-th frame of the run (and always the last)"),
          color: str = typer.Option("damage", "--color", metavar="damage|fragment|grain|speed",
@@ -23,7 +23,8 @@ def view(run_dir: Path = typer.Argument(..., metavar="RUN_DIR",
          serve: bool = typer.Option(False, "--serve",
                                     help="serve the page from 127.0.0.1, reading frames on demand"),
          port: int = typer.Option(8000, "--port", help="the port of --serve (0: any free one)"),
-         quiet: bool = typer.Option(False, "-q", "--quiet", help="print nothing but errors")) -> None:
+         quiet: bool = typer.Option(False, "-q", "--quiet", help="print nothing but errors"),
+         ) -> None:
     """Write the run's 3-D viewer (one HTML file that opens offline), or serve it with --serve."""
     from ..viz.viewer import read_viewer_data, write_viewer
 
@@ -56,21 +57,22 @@ def view(run_dir: Path = typer.Argument(..., metavar="RUN_DIR",
     if not quiet:
         out.print(f"{target}: {size / 1e6:.3g} MB, {len(data.frames)} frames of "
                   f"{data.meta['elements']} elements; open it in a browser (no network needed)",
-                  markup=False)
+                  markup=False, soft_wrap=True)
 
 
 def _serve(data, port: int, out, quiet: bool) -> None:
     from ..viz.viewer.serve import make_server
 
     try:
-        server = make_server(data, port, log=None if quiet else lambda line: out.print(line, markup=False))
+        log = None if quiet else (lambda line: out.print(line, markup=False, soft_wrap=True))
+        server = make_server(data, port, log=log)
     except OSError as exc:
         _console(stderr=True).print(f"--port = {port}: cannot listen there ({exc})", markup=False)
         raise typer.Exit(EXIT_SCENARIO)
     if not quiet:
-        out.print(f"serving {data.path.parent} at http://127.0.0.1:{server.server_address[1]}/ "
-                  f"({len(data.frames)} frames of {data.meta['elements']} elements, read on "
-                  f"demand); Ctrl-C stops", markup=False)
+        out.print(f"http://127.0.0.1:{server.server_address[1]}/ serves the viewer of "
+                  f"{data.path.parent} ({len(data.frames)} frames of {data.meta['elements']} "
+                  f"elements, read on demand); Ctrl-C stops", markup=False, soft_wrap=True)
     try:
         server.serve_forever()
     except KeyboardInterrupt:

@@ -129,7 +129,8 @@ class Moment:
     def damage(self) -> np.ndarray:
         """(n,) the share of each element's bonds broken (0 for an element without bonds)."""
         b = self.sim.bonds
-        return element_damage(self.intact_bonds, element_bond_counts(b.i, b.j, self.sim.elements.count))
+        bonds = element_bond_counts(b.i, b.j, self.sim.elements.count)
+        return element_damage(self.intact_bonds, bonds)
 
     def piston(self) -> tuple[float, float]:
         """(height [m], velocity along the piston's normal [m/s]) of the piston plate."""

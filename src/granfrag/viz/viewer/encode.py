@@ -34,7 +34,8 @@ SPEED_PERCENTILE = 99.5
 #: The curves beside the view keep at most this many points (every k-th sample).
 MAX_CURVE_POINTS = 4000
 #: (series column, label, unit) of the curves: the drive's load, the bed's reaction on the piston,
-#: the floor's push on the bed (docs/outputs.md, timeseries.csv), the broken bonds, the piston travel.
+#: the floor's push on the bed (docs/outputs.md, timeseries.csv), the broken bonds, the piston's
+#: travel.
 CURVES = [("load", "load", "N"), ("reaction", "reaction", "N"),
           ("floor", "floor", "N"), ("broken_bonds", "broken bonds", ""),
           ("piston_displacement", "piston displacement", "m")]
@@ -145,7 +146,8 @@ def read_viewer_data(path, every: int = 1, colour: str = "damage") -> ViewerData
     layout = frame_layout(n, fragment_dtype)
     grain = np.asarray(geometry["element_grain"], np.int64)
     radius = np.asarray(geometry["element_radius"], np.float32)
-    st, pz = np.asarray(series.get("time", []), float), np.asarray(series.get("piston_z", []), float)
+    st = np.asarray(series.get("time", []), float)
+    pz = np.asarray(series.get("piston_z", []), float)
     ok = np.isfinite(pz)
     piston = (np.interp(times, st[ok], pz[ok]) if ok.any()
               else np.full(len(times), geometry["piston_start"]))
@@ -163,10 +165,8 @@ def read_viewer_data(path, every: int = 1, colour: str = "damage") -> ViewerData
         "damage_lut": _lut(DAMAGE_CMAP), "speed_lut": _lut(matplotlib.colormaps["viridis"]),
         "radius": float(radius[0]) if n and np.all(radius == radius[0]) else None,
     }
-    data = ViewerData(path, frames, meta, lo, hi,
-                      element_bond_counts(geometry.get("bond_i", []), geometry.get("bond_j", []), n),
-                      vs, fragment_dtype, layout, grain, radius)
-    return data
+    bonds = element_bond_counts(geometry.get("bond_i", []), geometry.get("bond_j", []), n)
+    return ViewerData(path, frames, meta, lo, hi, bonds, vs, fragment_dtype, layout, grain, radius)
 
 
 def static_arrays(data: ViewerData) -> dict[str, bytes]:

@@ -20,7 +20,8 @@ HOST = "127.0.0.1"
 
 class FrameStore:
     """The page and the blobs of one run, each frame encoded once while it is among the
-    :data:`FRAMES_KEPT` last asked for; ``requests`` counts the frames encoded (read from the file)."""
+    :data:`FRAMES_KEPT` last asked for; ``encoded`` counts the frames encoded (each read from
+    results.h5)."""
 
     def __init__(self, data: ViewerData):
         self.data = data
