@@ -2,8 +2,8 @@
 the page a small run writes opens from file:// without a console error or any request beyond the
 file itself, draws the bed (pixels read back from screenshots), shows a damaged and an intact
 element in their damage colours where they are projected, follows the time slider (frame, image and
-the curves' cursor), hides the front half when cut, and is served from 127.0.0.1 with the frames
-read on demand.
+the curves' cursor), plays, hides the front half when cut, moves its camera by mouse, describes a
+clicked element, and is served from 127.0.0.1 with the frames read on demand.
 
 The run is tests/viewer/conftest.py's (7 frames of the tiny crushing bed).
 """
@@ -193,6 +193,63 @@ def test_a_click_on_an_element_inspects_it_through_the_frames(opened, run):
     assert f"element {i} · grain {grain[i]} · fragment {f1.fragment[i]}" in page.inner_text("#info")
     page.keyboard.press("Escape")
     page.wait_for_function("document.getElementById('info').hidden")
+
+
+def test_drag_orbits_shift_drag_pans_and_the_wheel_zooms(opened):
+    """Mouse input moves the camera by its stated rates (app.js: 0.008 rad a pixel of drag,
+    distance x exp(0.0012 a wheel unit), pan by the view's metres a pixel) and the image with it;
+    "reset view" goes back."""
+    page = opened.page
+    cam = "({a: viewer.camera.azimuth, e: viewer.camera.elevation, d: viewer.camera.distance, t: viewer.camera.target})"
+    box = page.locator("#gl").bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    c0, img0 = page.evaluate(cam), pixels(page, "#gl")
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + 50, cy + 25, steps=5)
+    page.mouse.up()
+    c1 = page.evaluate(cam)
+    assert c1["a"] - c0["a"] == pytest.approx(-50 * 0.008, abs=1e-9)
+    assert c1["e"] - c0["e"] == pytest.approx(25 * 0.008, abs=1e-9)
+    img1 = pixels(page, "#gl")
+    assert np.abs(img1 - img0).max(axis=2).mean() > 0.01
+    page.mouse.wheel(0, 200)
+    page.wait_for_function(f"viewer.camera.distance > {c1['d'] * 1.01}")
+    c2 = page.evaluate(cam)
+    assert c2["d"] / c1["d"] == pytest.approx(np.exp(200 * 0.0012), rel=1e-6)
+    page.keyboard.down("Shift")
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + 40, cy, steps=4)
+    page.mouse.up()
+    page.keyboard.up("Shift")
+    c3 = page.evaluate(cam)
+    per_pixel = 2 * c3["d"] * np.tan(np.radians(15)) / box["height"]
+    # (the page divides by the canvas's clientHeight, a whole number of pixels: 1e-3 apart)
+    assert np.linalg.norm(np.subtract(c3["t"], c2["t"])) == pytest.approx(40 * per_pixel, rel=2e-3)
+    assert c3["a"] == c2["a"] and c3["e"] == c2["e"]
+    page.click("#reset")
+    assert page.evaluate(cam) == c0
+    assert np.abs(pixels(page, "#gl") - img0).max() < 0.02
+
+
+def test_play_runs_through_every_frame_and_stops_at_the_last(opened, run):
+    page = opened.page
+    last = len(rr.frame_times(run / "results.h5")) - 1
+    page.evaluate("""() => { window.seen = []; const s = document.getElementById('time');
+        new MutationObserver(() => seen.push(viewer.state.frame)).observe(s, {childList: true}); }""")
+    page.select_option("#fps", "16")
+    page.click("#play")
+    page.wait_for_function(f"viewer.state.frame === {last} && !viewer.state.playing", timeout=60000)
+    assert page.evaluate("seen") == list(range(1, last + 1))
+    page.select_option("#fps", "1")
+    page.click("#play")  # from the end: starts again at the first frame
+    page.wait_for_function(f"seen.length > {last}", timeout=60000)
+    assert page.evaluate("seen")[last] == 0
+    page.click("#play")  # pause, within the first second
+    frame = page.evaluate("viewer.state.frame")
+    page.wait_for_timeout(1500)
+    assert page.evaluate("viewer.state.playing") is False and page.evaluate("viewer.state.frame") == frame
 
 
 def test_every_colouring_draws_with_its_legend(opened):
