@@ -93,6 +93,20 @@ def test_the_run_writes_the_viewer_by_default(run):
     assert meta["frame_numbers"] == list(range(rr.frame_count(run / "results.h5")))
 
 
+def test_a_run_keeps_its_page_small_by_showing_fewer_frames(run):
+    """every_for_size: the frames that fit in the size, the last one always kept."""
+    from granfrag.viz.viewer.encode import every_for_size, frame_layout, shown_frames
+
+    per_frame = 4 / 3 * frame_layout(52, "<u2")["bytes"]
+    assert every_for_size(run / "results.h5", 100e6) == 1
+    assert every_for_size(run / "results.h5", 7.5 * per_frame) == 1  # all 7 fit
+    assert every_for_size(run / "results.h5", 4.5 * per_frame) == 2  # 4 fit: 0, 2, 4, 6
+    assert shown_frames(7, 2) == [0, 2, 4, 6]
+    assert every_for_size(run / "results.h5", 3.5 * per_frame) == 3  # 3 fit: 0, 3, 6
+    assert shown_frames(7, every_for_size(run / "results.h5", 1.0)) == [0, 6]  # the ends at least
+    assert json.loads((run / "run.json").read_text())["viewer_every"] == 1
+
+
 def test_a_run_with_its_viewer_can_be_overwritten(run):
     """viewer.html is one of a run's files: ``granfrag run --overwrite`` may clear the folder."""
     from granfrag.io.outdir import foreign_files

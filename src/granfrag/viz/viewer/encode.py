@@ -80,6 +80,17 @@ def shown_frames(count: int, every: int) -> list[int]:
     return keep
 
 
+def every_for_size(path, max_bytes: float) -> int:
+    """The least K for which every K-th frame of the run at ``path`` (and the last) embeds in
+    about ``max_bytes`` of page (base64: 4/3 of a frame's bytes each); at least the first and the
+    last frame are kept whatever their size."""
+    n = len(rr.read_geometry(path)["element_radius"])
+    count = rr.frame_count(path)
+    per_frame = 4 / 3 * frame_layout(n, "<u2" if n < QUANTA else "<u4")["bytes"]
+    fit = max(int(max_bytes // per_frame) - 1, 1)  # frames that fit, the last one aside
+    return max(1, math.ceil(max(count - 1, 1) / fit))
+
+
 def speed_scale(path, frames: list[int]) -> float:
     """v_s [m/s]: the :data:`SPEED_PERCENTILE` percentile of the elements' speeds over
     ``frames`` (1 m/s where they are all at rest)."""
