@@ -91,7 +91,7 @@ GF.start = async function () {
     if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
   };
   const render = () => {
-    if (!dirty) return;
+    if (!dirty || !state.data) return;  // nothing to draw before the first frame is in
     dirty = false;
     resize();
     renderer.draw(camera, scene());
