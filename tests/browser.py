@@ -16,9 +16,12 @@ ARGS = ["--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-u
         "--disable-background-networking", "--disable-component-update", "--disable-sync",
         "--no-first-run", "--disable-quic", "--disable-default-apps", "--mute-audio"]
 VIEWPORT = {"width": 1280, "height": 760}
+#: A browser without WebGL: no GPU and no software renderer.
+NO_WEBGL = [a for a in ARGS if not a.startswith(("--use-gl", "--use-angle", "--enable-unsafe"))] + [
+    "--disable-gpu", "--disable-webgl", "--disable-webgl2"]
 
 
-def launch(playwright, profile: Path):
+def launch(playwright, profile: Path, args=ARGS):
     """A persistent headless Chromium context with its own fresh profile folder."""
     if not CHROMIUM.exists():
         message = f"{CHROMIUM} is missing (apt-get install chromium; .ci/run does)"
@@ -26,7 +29,7 @@ def launch(playwright, profile: Path):
             pytest.fail(message)
         pytest.skip(message)
     return playwright.chromium.launch_persistent_context(
-        str(profile), executable_path=str(CHROMIUM), headless=True, args=ARGS,
+        str(profile), executable_path=str(CHROMIUM), headless=True, args=args,
         viewport=VIEWPORT, device_scale_factor=1, accept_downloads=False)
 
 

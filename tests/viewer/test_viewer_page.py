@@ -14,7 +14,7 @@ import threading
 import numpy as np
 import pytest
 
-from browser import Watched, launch, pixels
+from browser import NO_WEBGL, Watched, launch, pixels
 from granfrag.analysis.damage import element_bond_counts, element_damage
 from granfrag.io import results_read as rr
 from granfrag.viz.style import DAMAGE_CMAP
@@ -282,6 +282,21 @@ def test_per_element_radii_draw_as_the_single_radius(run, context, tmp_path):
         assert w.errors == []
         w.page.close()
     assert np.abs(images[0] - images[1]).max() < 0.02
+
+
+def test_without_webgl_the_page_says_what_to_do(run, tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        ctx = launch(p, tmp_path / "profile", args=NO_WEBGL)
+        try:
+            w = Watched(ctx)
+            w.page.goto((run / "viewer.html").as_uri())
+            w.page.wait_for_selector("#error:not([hidden])")
+            text = w.page.inner_text("#error")
+            assert "no WebGL 2" in text and "hardware acceleration" in text
+        finally:
+            ctx.close()
 
 
 def test_the_served_page_reads_frames_on_demand(run, context):

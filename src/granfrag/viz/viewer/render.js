@@ -131,7 +131,7 @@ GF.cylinderMesh = function (r, z0, z1, caps, segments = 96) {
 GF.Renderer = class {
   constructor(canvas, meta, radius) {
     const gl = canvas.getContext("webgl2", { antialias: true, alpha: false, preserveDrawingBuffer: true });
-    if (!gl) throw new Error("this browser has no WebGL 2");
+    if (!gl) throw new Error("this browser has no WebGL 2 (turn on its hardware acceleration, or open the page in a current Firefox, Chrome, Edge or Safari)");
     this.gl = gl; this.canvas = canvas; this.meta = meta; this.n = meta.elements;
     this.sphere = this.program(GF.SPHERE_VS, GF.SPHERE_FS);
     this.mesh = this.program(GF.MESH_VS, GF.MESH_FS);
