@@ -24,13 +24,18 @@ CURSOR = np.array([214, 0, 120]) / 255  # the curves' cursor (curves.js)
 
 
 @pytest.fixture(scope="module")
-def context(tmp_path_factory):
+def playwright():
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        ctx = launch(p, tmp_path_factory.mktemp("profile"))
-        yield ctx
-        ctx.close()
+        yield p
+
+
+@pytest.fixture(scope="module")
+def context(playwright, tmp_path_factory):
+    ctx = launch(playwright, tmp_path_factory.mktemp("profile"))
+    yield ctx
+    ctx.close()
 
 
 @pytest.fixture()
@@ -284,19 +289,16 @@ def test_per_element_radii_draw_as_the_single_radius(run, context, tmp_path):
     assert np.abs(images[0] - images[1]).max() < 0.02
 
 
-def test_without_webgl_the_page_says_what_to_do(run, tmp_path):
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        ctx = launch(p, tmp_path / "profile", args=NO_WEBGL)
-        try:
-            w = Watched(ctx)
-            w.page.goto((run / "viewer.html").as_uri())
-            w.page.wait_for_selector("#error:not([hidden])")
-            text = w.page.inner_text("#error")
-            assert "no WebGL 2" in text and "hardware acceleration" in text
-        finally:
-            ctx.close()
+def test_without_webgl_the_page_says_what_to_do(run, playwright, tmp_path):
+    ctx = launch(playwright, tmp_path / "profile", args=NO_WEBGL)
+    try:
+        w = Watched(ctx)
+        w.page.goto((run / "viewer.html").as_uri())
+        w.page.wait_for_selector("#error:not([hidden])")
+        text = w.page.inner_text("#error")
+        assert "no WebGL 2" in text and "hardware acceleration" in text
+    finally:
+        ctx.close()
 
 
 def test_the_served_page_reads_frames_on_demand(run, context):

@@ -17,8 +17,8 @@ from ...atomic import write_text
 from .encode import ViewerData, encode_frame, static_arrays
 
 ASSETS = Path(__file__).resolve().parent
-#: The scripts, in the order they run (each is one job: maths, data, renderer, curves, the app).
-SCRIPTS = ("math.js", "data.js", "render.js", "curves.js", "app.js")
+#: The scripts, in the order they run (each one job: maths, data, camera, renderer, curves, app).
+SCRIPTS = ("math.js", "data.js", "camera.js", "render.js", "curves.js", "app.js")
 
 
 def asset(name: str) -> str:
