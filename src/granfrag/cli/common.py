@@ -122,19 +122,17 @@ def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kw
     with EXIT_SCENARIO and a one-line message."""
     from ..geometry.bed import BedFileError
     from ..geometry.packing import PackingError
-    from ..geometry.statistics import rms_speed
     from ..io.progress import SimulationProgress
     from ..scenario import ScenarioError, build_simulation, grain_centres
     from ..scenario.bed import BedPreparationError
 
+    from ..warmup import ensure_kernels
+
+    ensure_kernels(progress)
     try:
         if scn.bed.prepare:
-            b = scn.bed
-            with progress.phase("preparing the bed", total=2.0 * b.settle_time, bound=True) as phase:
-                settling = SimulationProgress(phase, extra=lambda s: {
-                    "rms speed": f"{rms_speed(s.elements):.3g} m/s (at rest below "
-                                 f"{b.settle_speed:g})"})
-                return build_simulation(scn, bed_file=bed_file, progress=settling, **kwargs)
+            return build_simulation(scn, bed_file=bed_file, progress=bed_stages(progress),
+                                    **kwargs)
         p = scn.packing
         if p.kind == "poured":
             with progress.phase("pouring", total=p.settle_time, bound=True) as phase:
@@ -149,6 +147,33 @@ def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kw
     except (ScenarioError, PackingError, BedPreparationError, BedFileError, ValueError) as exc:
         err.print(f"cannot build {file}: {exc}", markup=False, highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
+
+
+class _StageReport:
+    """A stage of the bed preparation shown as a phase (see :func:`bed_stages`)."""
+
+    def __init__(self, phase, fields):
+        from ..io.progress import SimulationProgress
+
+        self.phase = phase
+        self.loop = SimulationProgress(phase, extra=fields) if fields is not None else \
+            (lambda sim, done, total: phase.update(done / total if total else None))
+
+    def update(self, fraction=None, fields=None) -> None:
+        self.phase.update(fraction, fields)
+
+
+def bed_stages(progress):
+    """The ``stage`` of :func:`granfrag.scenario.bed.prepare_bed` for a ProgressDisplay: each stage
+    a phase "preparing the bed: <stage>", its fraction the simulated time against the stage's
+    most time (so "left at most"), its numbers those of the stage's stop test."""
+    from contextlib import contextmanager
+
+    @contextmanager
+    def stage(name, total, fields):
+        with progress.phase(f"preparing the bed: {name}", total=total, bound=True) as phase:
+            yield _StageReport(phase, fields)
+    return stage
 
 
 def _bed_line(bed, note: str) -> str:

@@ -265,7 +265,8 @@ class SystemBuilder:
                      history=np.zeros((n, k, 3)), force=np.zeros((n, k, 3)))
 
     def build(self, dt="auto", skin: float | None = None, local_damping: float = 0.0,
-              max_overlap: float = 0.5, bounds=None, lanes: bool = True):
+              max_overlap: float = 0.5, bounds=None, lanes: bool = True,
+              first_forces: bool = True):
         """Assemble the arrays and return a ready :class:`~granfrag.engine.simulation.Simulation`.
 
         Parameters
@@ -285,6 +286,9 @@ class SystemBuilder:
             Store the bonds of runs of eight copies of one grain template so that the bond pass
             computes them in vector lanes (engine/clusters.py; default).  False keeps every bond
             in cluster order and the pass scalar: the same bits, more slowly.
+        first_forces : bool
+            Evaluate the forces at t = 0 (default); False leaves them zero, for a simulation
+            whose kernels are only to be compiled (:mod:`granfrag.warmup`).
         """
         from .simulation import Simulation
 
@@ -307,4 +311,4 @@ class SystemBuilder:
                           materials=list(self.materials), contact_law=self.contact,
                           gravity=self.gravity.copy(), dt=dt, skin=skin,
                           local_damping=local_damping, bond_laws=laws, max_overlap=max_overlap,
-                          bounds=bounds)
+                          bounds=bounds, first_forces=first_forces)

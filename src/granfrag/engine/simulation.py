@@ -82,7 +82,7 @@ class Simulation:
     def __init__(self, elements: Elements, bonds: Bonds, walls: Walls, piston: Piston,
                  materials: list[Material], contact_law: ContactLaw, gravity: np.ndarray, dt,
                  skin: float, local_damping: float = 0.0, bond_laws: Sequence[BondLaw] = (),
-                 max_overlap: float = 0.5, bounds=None):
+                 max_overlap: float = 0.5, bounds=None, first_forces: bool = True):
         self.elements = elements
         self.bonds = bonds
         self.walls = walls
@@ -116,7 +116,8 @@ class Simulation:
         self._pending = False  # a step stopped after its drift for a neighbour rebuild
         self.serial_below = SERIAL_BELOW
         self._governor: ThreadGovernor | None = None
-        self._evaluate(dt_spring=0.0)  # forces at t = 0 for the first half-kick
+        if first_forces:  # (False: a simulation whose kernels are only compiled, granfrag.warmup)
+            self._evaluate(dt_spring=0.0)  # forces at t = 0 for the first half-kick
 
     # --- the loop -------------------------------------------------------------------------------
     def _contact_args(self):
@@ -145,6 +146,30 @@ class Simulation:
                                self._pair_args(), self.walls.kernel_args(),
                                self.piston.kernel_args(), self._piston_io, self.gravity,
                                self.local_damping, self._contact_args(), self.skin)
+
+    def evaluate(self, dt_spring: float) -> None:
+        """Forces and torques at the current state into ``elements.f``, ``t`` (no kick), the
+        tangential springs advanced over ``dt_spring`` [s]: one force evaluation of a step, for
+        a protocol that moves the elements itself (:mod:`.rigid`)."""
+        self._evaluate(dt_spring)
+
+    def rebuild_neighbours(self) -> None:
+        """Check the state (as a step does) and rebuild the neighbour list at the current
+        positions, carrying the tangential springs over."""
+        self._check_sane()
+        self._rebuild()
+
+    def exclude_pairs(self, pairs) -> None:
+        """Leave the element pairs ``pairs`` ((p, 2) ids) out of the contact list from now on, as
+        bonded pairs are: the elements of one rigid cluster (:mod:`.rigid`) never touch."""
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        b = self.bonds
+        self._bond_lookup = bond_partners(self.elements.count, np.concatenate([b.i, pairs[:, 0]]),
+                                          np.concatenate([b.j, pairs[:, 1]]))
+        self.pairs = build_pair_list(self.elements.x, self.elements.radius, self.skin,
+                                     self._bond_lookup)
+        self._mark_near_walls()
+        self._evaluate(dt_spring=0.0)
 
     def _rebuild(self) -> None:
         self.pairs = build_pair_list(self.elements.x, self.elements.radius, self.skin,

@@ -42,7 +42,7 @@ class Separation:
 
 def separate_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, element_radius: float,
                       cylinder_radius: float, floor: float = 0.0, tolerance: float = 1.0e-4,
-                      relax: float = 0.6, max_iterations: int = 5000
+                      relax: float = 0.6, max_iterations: int = 5000, progress=None
                       ) -> tuple[np.ndarray, Separation]:
     """Move rigid clusters apart until no two elements of different clusters, and no element and
     the floor (z = ``floor``) or the cylinder wall (radius ``cylinder_radius`` about the z axis),
@@ -57,6 +57,9 @@ def separate_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, eleme
         r [m] (equal elements).
     cylinder_radius : float
         Inner radius of the container [m].
+    progress : callable, optional
+        ``progress(None, fields)`` every 10 passes, ``fields`` the pass and the deepest overlap
+        against ``tolerance`` (the stop test).
 
     Returns
     -------
@@ -100,6 +103,9 @@ def separate_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, eleme
         push[:, :2] -= out[:, None] * inward / norm[:, None]
         worst = max(float(depth.max()) if len(depth) else 0.0, float(below.max()),
                     float(out.max())) / r
+        if progress is not None and iteration % 10 == 0:
+            progress(None, {"pass": f"{iteration}", "deepest overlap":
+                            f"{worst:.3g} r (done below {tolerance:g} r)"})
         if worst <= tolerance or iteration == max_iterations:
             break  # (no move after the last measurement: max_overlap describes the x returned)
         x += relax * push[grain]

@@ -19,6 +19,7 @@ import hashlib
 import json
 import os
 import time as wallclock
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Optional
 
@@ -29,10 +30,11 @@ from ..geometry.bed import BED_VERSION, Bed, BedFileError, key_differences, read
 from ..geometry.grains import add_grains
 from ..geometry.lattice import sphere_lattice
 from ..geometry.separate import cluster_extent, drop_clusters, separate_clusters
-from ..geometry.statistics import bed_statistics
+from ..geometry.statistics import bed_statistics, rms_speed_of
 from ..protocols.compact import compact_softened
 from ..protocols.settle import settle_until_at_rest
 from . import records
+from .rigid_bed import bonded_state, settle_rigid
 from .packing import grain_centres
 from .schema import Scenario
 
@@ -125,6 +127,10 @@ def add_piston(b: SystemBuilder, scn: Scenario, z: float, times, values,
     return wall
 
 
+def _max_speed(sim) -> float:
+    return float(np.sqrt(np.max(np.einsum("ij,ij->i", sim.elements.v, sim.elements.v))))
+
+
 def bond_order_map(first: np.ndarray, template_pairs: np.ndarray, bonds) -> np.ndarray:
     """Index into ``bonds`` (a built Simulation's Bonds) of each bond in add_grains order."""
     n_key = int(max(bonds.j.max(), bonds.i.max())) + 1 if bonds.count else 1
@@ -137,19 +143,45 @@ def bond_order_map(first: np.ndarray, template_pairs: np.ndarray, bonds) -> np.n
     return where
 
 
-def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float], None]] = None
-                ) -> Bed:
-    """Prepare the settled bed of ``scn`` (module docstring); ``progress(sim, done, total)`` is
-    called as it goes on, with ``total`` = 2 ``bed.settle_time`` (the compaction, then the final
-    settle).  Raises :class:`BedPreparationError` if the clusters cannot be separated
-    (``bed.pack_ratio``), if the bed does not come to rest within ``bed.settle_time``, if its weight
-    breaks more than ``bed.max_broken`` of its bonds or loads one beyond ``bed.max_bond_load``."""
+class _Silent:
+    """The report of a stage nobody watches."""
+
+    def loop(self, sim, done: float, total: float) -> None:
+        pass
+
+    def update(self, fraction=None, fields=None) -> None:
+        pass
+
+
+@contextmanager
+def silent_stage(name: str, total, fields):
+    """A stage reported to nobody (the default ``stage`` of :func:`prepare_bed`)."""
+    yield _Silent()
+
+
+def prepare_bed(scn: Scenario, stage: Optional[Callable] = None) -> Bed:
+    """Prepare the settled bed of ``scn`` (module docstring).
+
+    ``stage(name, total, fields)`` opens the report of each stage as a context manager ("pour",
+    "separate", "drop", "compact", "settle rigid" and "settle": the last with the bonds on);
+    ``total`` is the stage's most simulated time [s] (None for a stage of geometry) and
+    ``fields(sim)`` the numbers of its stop test.  The report it yields has ``loop(sim, done,
+    total)``, the one loop's progress callback, and ``update(fraction, fields)``.  Raises
+    :class:`BedPreparationError` if the clusters cannot be separated (``bed.pack_ratio``), if the
+    bed does not come to rest within ``bed.settle_time``, if its weight breaks more than
+    ``bed.max_broken`` of its bonds or loads one beyond ``bed.max_bond_load``."""
     t_start = wallclock.perf_counter()
+    stage = stage or silent_stage
     g, bed_cfg = scn.grains, scn.bed
     rc = scn.container.diameter / 2.0
     template = sphere_lattice(g.radius, g.element_radius, g.lattice)
     extent = cluster_extent(template, g.element_radius)
-    packing = grain_centres(_frictionless(scn), radius=bed_cfg.pack_ratio * extent)
+    p = scn.packing
+    with stage("pour", p.settle_time if p.kind == "poured" else None,
+               lambda sim: {"max speed": f"{_max_speed(sim):.3g} m/s (settled below "
+                                         f"{p.settle_speed:g})"}) as report:
+        packing = grain_centres(_frictionless(scn), radius=bed_cfg.pack_ratio * extent,
+                                progress=report.loop, quick=bed_cfg.method == "rigid")
     law = records.bond_law(scn)
     # the clusters at the packed centres, with the orientations a run would give them (added to a
     # builder that is then dropped: add_grains is where the orientations come from)
@@ -157,46 +189,61 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
     grains = add_grains(scratch, packing.centres, g.radius, g.element_radius, mat, law,
                         lattice=g.lattice, orientation=g.orientation, seed=scn.run.seed,
                         element_density=g.element_density)
-    x, separation = separate_clusters(grains.element_positions(), grains.first_element,
-                                      grains.element_count, g.element_radius, rc)
+    with stage("separate", None, None) as report:
+        x, separation = separate_clusters(grains.element_positions(), grains.first_element,
+                                          grains.element_count, g.element_radius, rc,
+                                          progress=report.update)
     if not separation.converged:
         raise BedPreparationError(
             "bed.pack_ratio", bed_cfg.pack_ratio,
             f"the clusters packed as spheres of {bed_cfg.pack_ratio:g} x their extent were not "
             f"separated within {separation.iterations} passes (elements still overlap by "
             f"{separation.max_overlap:.3g} r); raise bed.pack_ratio towards 1")
-    x, drops = drop_clusters(x, grains.first_element, grains.element_count, g.element_radius)
-    t = grains.template
-    rest = np.linalg.norm(t[grains.template_pairs[:, 1]] - t[grains.template_pairs[:, 0]], axis=1)
-    state = {"x": x, "v": np.zeros_like(x), "w": np.zeros_like(x),
-             "rest_length": np.tile(rest, grains.count)}
+    with stage("drop", None, None):
+        x, drops = drop_clusters(x, grains.first_element, grains.element_count, g.element_radius)
+    rigid = None
+    if bed_cfg.method == "rigid":
+        rigid = settle_rigid(scn, grains, x, lambda b, top: (add_container(b, scn), add_piston(
+            b, scn, top, [0.0], [0.0]))[1], stage)
+        state = bonded_state(grains, rigid.x)
+        plate_z = rigid.plate_z
+    else:
+        t = grains.template
+        rest = np.linalg.norm(t[grains.template_pairs[:, 1]] - t[grains.template_pairs[:, 0]],
+                              axis=1)
+        state = {"x": x, "v": np.zeros_like(x), "w": np.zeros_like(x),
+                 "rest_length": np.tile(rest, grains.count)}
+        plate_z = float(np.max(x[:, 2])) + g.element_radius
     b, mat = _preparation_builder(scn, scn.run.gravity)
     add_grains(b, packing.centres, g.radius, g.element_radius, mat, law, lattice=g.lattice,
                seed=scn.run.seed, element_density=g.element_density, rotations=grains.rotations,
                state=state)
     add_container(b, scn)
-    plate = add_piston(b, scn, float(np.max(x[:, 2])) + g.element_radius, [0.0], [0.0])
+    plate = add_piston(b, scn, plate_z, [0.0], [0.0])
     sim = b.build(dt="auto", local_damping=bed_cfg.settle_damping)
     sim.dt = sim.limits.stable_limit  # the largest step the engine accepts
-    span = 2.0 * bed_cfg.settle_time  # compaction, then the settle of the model itself
-
-    def compacting(sim, done, _):
-        if progress is not None:
-            progress(sim, done, span)
-
-    # bonds held while the bed collapses softened (protocols/compact.py); released for the settle
-    # of the model itself, where the bed's own weight may break a bond, as in the loaded run
-    compaction = compact_softened(sim, bed_cfg.softening, bed_cfg.compaction_gravity,
-                                  bed_cfg.settle_time, hold_bonds=True, progress=compacting)
+    settle_fields = lambda s: {"rms speed": f"{rms_speed_of(s):.3g} m/s (at rest below "
+                                            f"{bed_cfg.settle_speed:g})"}
+    if rigid is not None:
+        # bonds switched on unloaded at the rigid clusters' rest, the contacts' springs kept
+        sim.restore_springs(np.zeros((sim.bonds.count, 3)), rigid.pair_i, rigid.pair_j,
+                            rigid.pair_history, rigid.wall_history, rigid.wall_touching,
+                            walls=[0, 1, plate])
+        compaction = rigid.compaction
+        min_time = 0.0  # the rigid settle has settled at least bed.min_time
+    else:
+        with stage("compact", bed_cfg.settle_time, settle_fields) as report:
+            # bonds held while the bed collapses softened (protocols/compact.py); released for
+            # the settle of the model itself, where the bed's own weight may break a bond
+            compaction = compact_softened(sim, bed_cfg.softening, bed_cfg.compaction_gravity,
+                                          bed_cfg.settle_time, hold_bonds=True,
+                                          progress=report.loop)
+        min_time = bed_cfg.min_time
     t_model = sim.time
-
-    def settling(sim, done, _):
-        if progress is not None:
-            progress(sim, bed_cfg.settle_time + done, span)
-
-    result = settle_until_at_rest(sim, bed_cfg.settle_speed, bed_cfg.settle_time,
-                                  min_time=bed_cfg.min_time, quiet_time=bed_cfg.quiet_time,
-                                  kinetic_damping=True, progress=settling)
+    with stage("settle", bed_cfg.settle_time, settle_fields) as report:
+        result = settle_until_at_rest(sim, bed_cfg.settle_speed, bed_cfg.settle_time,
+                                      min_time=min_time, quiet_time=bed_cfg.quiet_time,
+                                      kinetic_damping=True, progress=report.loop)
     stats = bed_statistics(sim, g.radius, rc)
     top = float(np.max(sim.elements.x[:, 2])) + g.element_radius
     plate_z = float(sim.walls.point[plate, 2])
@@ -236,7 +283,11 @@ def prepare_bed(scn: Scenario, progress: Optional[Callable[[object, float, float
         "compaction_time": compaction.time, "compaction_wall_time": compaction.wall_time,
         "compaction_converged": compaction.converged, "settle_time": result.time - t_model,
         "settle_steps": result.steps, "settle_dt": sim.dt,
-        "kinetic_damping_resets": result.resets + compaction.resets,
+        "kinetic_damping_resets": result.resets + compaction.resets
+        + (0 if rigid is None else rigid.settle.resets), "method": bed_cfg.method,
+        "rigid_dt": None if rigid is None else rigid.dt,
+        "rigid_settle_time": None if rigid is None else rigid.settle.time,
+        "rigid_settle_steps": None if rigid is None else rigid.settle.steps,
         "wall_time": wallclock.perf_counter() - t_start, "packing_note": packing.note})
     return Bed(x=sim.elements.x.copy(), v=sim.elements.v.copy(), w=sim.elements.w.copy(),
                grain=sim.elements.grain.copy(), rotations=grains.rotations.copy(),
@@ -260,7 +311,7 @@ def check_bed(bed: Bed, scn: Scenario, source) -> None:
 
 
 def obtain_bed(scn: Scenario, path: str | Path | None = None,
-               progress: Optional[Callable[[object, float, float], None]] = None) -> tuple[Bed, str]:
+               progress: Optional[Callable] = None) -> tuple[Bed, str]:
     """The bed for ``scn`` and a note of where it came from (module docstring).
 
     ``path`` (or ``[bed] file``) names a bed file: read and checked if it exists, else written once

@@ -156,6 +156,9 @@ class BedConfig(_Table):
                                             "packed spheres, as packed)")
     file: Optional[str] = Field(None, description="bed file to reuse, or to write once prepared")
     cache: bool = Field(True, description="keep prepared beds in the user cache folder")
+    method: Literal["rigid", "bonded"] = Field(
+        "rigid", description="settle the clusters as rigid bodies, then switch their bonds on "
+        "unloaded ('rigid'), or settle them bonded throughout ('bonded'; docs/physics.md 5)")
     pack_ratio: float = Field(0.9, gt=0.5, le=1, description="pour spheres of this fraction of "
                               "the cluster's extent, then push the clusters apart (docs/physics.md 5)")
     softening: float = Field(10.0, ge=1, le=1000, description="contact stiffness divided by this "

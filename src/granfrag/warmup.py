@@ -1,0 +1,142 @@
+"""The first compile of the kernels: seen as its own phase, and shared between two processes.
+
+numba compiles granfrag's kernels the first time they run and keeps them in the kernel cache
+(:mod:`granfrag.kernel_cache`), once per installed version of the sources.  Nearly all of that
+time goes into two parallel kernels that do not call each other, the bond pass
+(``engine.bond_pass.bond_forces``) and the gather (``engine.gather.gather``), which the force
+evaluation of every step (``engine.integrator.evaluate_forces``, ``advance``) calls and links in
+(benchmarks/bench_compile.py measures it).  :func:`ensure_kernels` finds out whether the kernels are
+in the cache and, if not, compiles the bond pass in one worker process and the gather and the
+smaller kernels in another, at the same time, then the force evaluation and the step in this one,
+which loads both passes from the cache; it shows this as the phase "compiling the kernels".
+
+A worker compiles a kernel by calling it once on a tiny system built for the purpose
+(:func:`warmup_system`), with the types the step passes it: numba caches one machine code per
+argument types, so the step finds it.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+from typing import Optional
+
+#: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
+#: docs/speed.md "Compile time"): shown while it runs.
+USUAL_SECONDS = 45
+#: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
+ENV = "GRANFRAG_WARMUP"
+
+
+def warmup_system(first_forces: bool = False):
+    """A tiny system with every kind of part the step has: two bonded grains of 13 elements in a
+    cylinder on a floor, under a force-driven piston plate; forces left unevaluated unless
+    ``first_forces``."""
+    import numpy as np
+
+    from .engine.builder import SystemBuilder
+    from .geometry.grains import add_grains
+    from .physics.bonds import BondLaw
+    from .physics.contact import ContactLaw
+    from .physics.materials import Material
+
+    b = SystemBuilder(gravity=(0.0, 0.0, -9.81), contact=ContactLaw(restitution=0.5, friction=0.1))
+    mat = b.add_material(Material(1e9, 0.2, 2500.0))
+    law = BondLaw(stiffness="elastic", young_modulus=1e9, poisson_ratio=0.2,
+                  tensile_strength=2.0, compressive_strength=6.0, cohesion=3.0)
+    add_grains(b, np.array([[0.0, 0.0, 3.1e-3], [0.0, 0.0, 9.3e-3]]), 3e-3, 1e-3, mat, law, seed=1)
+    steel = Material(200e9, 0.3, 7800.0)
+    b.add_plane((0, 0, 0), (0, 0, 1), steel)
+    b.add_cylinder(5e-3, steel)
+    top = b.add_plane((0, 0, 12.5e-3), (0, 0, -1), steel)
+    b.set_piston(top, 0.01, [0.0, 1e-4], [0.0, 10.0], mode="force")
+    return b.build(dt="auto", first_forces=first_forces)
+
+
+def _compile_bond_pass() -> None:
+    from .engine.bond_pass import bond_forces
+
+    sim = warmup_system()
+    bond_forces(sim.elements.kernel_args(), sim.bonds.kernel_args(), sim.clusters.kernel_args(),
+                sim._contact_args(), sim._pair_args(), 0.0, sim.dt)
+
+
+def _compile_gather_and_small() -> None:
+    import numpy as np
+
+    from .analysis.fragments import analyse_fragments
+    from .engine.gather import gather
+    from .engine.rigid import grain_momenta, rigid_update
+
+    sim = warmup_system()
+    el, w = sim.elements, sim.walls
+    no_drift = el.x.shape[0] < 0  # a run-time bool, as the step passes it
+    gather(el.kernel_args(), sim._pair_args(), w.kernel_args(), np.int64(0), sim.gravity,
+           sim.local_damping, sim._contact_args(), sim.dt, 0.5 * sim.dt, no_drift,
+           sim.pairs.reference_x)
+    sim.largest_overlap()
+    sim.energies()
+    analyse_fragments(sim)
+    g = 2
+    first, count = np.array([0, 13]), np.array([13, 13])
+    eye = np.broadcast_to(np.eye(3), (g, 3, 3)).copy()
+    zeros = np.zeros((g, 3))
+    grain_momenta(el.x, el.v, el.w, el.mass, el.inertia, first, count, zeros.copy(),
+                  zeros.copy(), zeros.copy())
+    rigid_update(el.x, el.v, el.w, el.v_pred, el.w_pred, el.f, el.t, first, count, el.x.copy(),
+                 zeros.copy(), zeros.copy(), zeros.copy(), eye, eye.copy(), np.ones(g), sim.dt,
+                 0.1, sim.pairs.reference_x)
+
+
+_PARTS = {"bond pass": _compile_bond_pass, "gather": _compile_gather_and_small}
+
+
+def _compile_part(name: str) -> str:
+    _PARTS[name]()
+    return name
+
+
+def kernels_cached() -> bool:
+    """True when the step's kernels are in the kernel cache for these sources (their numba index
+    files exist and match the source files)."""
+    from .engine.bond_pass import bond_forces
+    from .engine.gather import gather
+    from .engine.integrator import advance, evaluate_forces
+
+    try:
+        for kernel in (bond_forces, gather, evaluate_forces, advance):
+            if not kernel._cache._cache_file._load_index():  # {} when absent or stale
+                return False
+    except Exception:  # a numba without this layout: say nothing, compile as the kernels run
+        return True
+    return True
+
+
+def ensure_kernels(progress=None, workers: int = 2) -> Optional[float]:
+    """Compile the step's kernels into the cache if they are not there (module docstring), shown
+    as the phase "compiling the kernels" of ``progress`` (a ProgressDisplay); returns the seconds
+    it took, or None when the kernels were cached (or ``GRANFRAG_WARMUP=0``)."""
+    import time
+
+    if os.environ.get(ENV, "1") == "0" or kernels_cached():
+        return None
+    name = (f"compiling the kernels (once per installed version; usually about {USUAL_SECONDS} s "
+            "on 2 cores)")
+    start = time.perf_counter()
+    phase = progress.phase(name) if progress is not None else None
+    if phase is not None:
+        phase.__enter__()
+    try:
+        context = multiprocessing.get_context("spawn")
+        with context.Pool(max(1, min(workers, len(_PARTS)))) as pool:
+            for done in pool.imap_unordered(_compile_part, list(_PARTS)):
+                if phase is not None:
+                    phase.update(fields={"done": done})
+        sim = warmup_system(first_forces=True)  # the force evaluation, both passes now cached
+        sim.step(2)  # and the step
+    finally:
+        if phase is not None:
+            phase.__exit__(None, None, None)
+    return time.perf_counter() - start
+
+
+__all__ = ["ENV", "USUAL_SECONDS", "ensure_kernels", "kernels_cached", "warmup_system"]
