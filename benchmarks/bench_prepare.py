@@ -1,0 +1,106 @@
+"""Bed preparation time against bed size: the paper's grains in a cylinder scaled with the bed.
+
+Each size is ``examples/paper_2014.toml`` with ``[grains] count`` N and a cylinder of diameter
+90 mm (N / 424)^(1/3) (the paper's bed, 424 grains in 90 mm, scaled at the same aspect), prepared
+in its own process with an empty bed cache (the kernels cached): the wall time of each stage
+(pour, separate, drop, compact, settle rigid, settle), the whole, the peak resident memory and the
+bed's statistics.  17,554 grains is a million elements (1,000,578).  ``--method bonded`` times the
+preparation that settles bonded throughout, for comparison.
+
+    .venv/bin/python benchmarks/bench_prepare.py --grains 53 106 212 424
+    .venv/bin/python benchmarks/bench_prepare.py --grains 17554 --timeout 3600
+
+Prints JSON (with ``os.getloadavg()`` before and after each size) on stdout.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "examples" / "paper_2014.toml"
+
+CHILD = r"""
+import json, resource, sys, time
+from contextlib import contextmanager
+from granfrag.scenario import load_scenario
+from granfrag.scenario.bed import prepare_bed
+count, diameter, method = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+scn = load_scenario(sys.argv[4])
+scn = scn.model_copy(update={
+    "grains": scn.grains.model_copy(update={"count": count}),
+    "container": scn.container.model_copy(update={"diameter": diameter}),
+    "bed": scn.bed.model_copy(update={"method": method, "cache": False})})
+stages = {}
+
+class Report:
+    def loop(self, sim, done, total):
+        pass
+
+    def update(self, fraction=None, fields=None):
+        pass
+
+@contextmanager
+def stage(name, total, fields):
+    t = time.perf_counter()
+    print(f"  {name} ...", file=sys.stderr, flush=True)
+    yield Report()
+    stages[name] = time.perf_counter() - t
+
+t = time.perf_counter()
+bed = prepare_bed(scn, stage)
+wall = time.perf_counter() - t
+s = bed.statistics
+keys = ("coordination", "packing_fraction", "floor_force_ratio", "max_overlap", "bond_load_ratio",
+        "piston_force_ratio", "broken_bonds", "kinetic_energy", "rigid_dt", "settle_dt",
+        "compaction_time", "settle_time", "settle_steps")
+print(json.dumps({"grains": count, "elements": int(bed.element_count), "diameter_m": diameter,
+                  "method": method, "wall_time_s": wall, "stage_s": stages,
+                  "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "statistics": {k: s.get(k) for k in keys}}))
+"""
+
+
+def diameter_for(grains: int) -> float:
+    """Cylinder diameter [m] holding ``grains`` of the paper's grains at its bed's aspect."""
+    return 90.0e-3 * (grains / 424.0) ** (1.0 / 3.0)
+
+
+def run_size(grains: int, method: str, timeout: float) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    before = os.getloadavg()
+    try:
+        out = subprocess.run([sys.executable, "-c", CHILD, str(grains), repr(diameter_for(grains)),
+                              method, str(PAPER)], capture_output=True, text=True, env=env,
+                             timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"grains": grains, "method": method, "timed_out_after_s": timeout,
+                "load_before": before, "load_after": os.getloadavg()}
+    if out.returncode != 0:
+        return {"grains": grains, "method": method, "error": out.stderr[-2000:]}
+    row = json.loads(out.stdout.strip().splitlines()[-1])
+    row.update(load_before=before, load_after=os.getloadavg())
+    return row
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grains", type=int, nargs="+", default=[53, 106, 212, 424])
+    ap.add_argument("--method", choices=("rigid", "bonded"), default="rigid")
+    ap.add_argument("--timeout", type=float, default=1800.0, help="seconds per size")
+    args = ap.parse_args(argv)
+    runs = []
+    for grains in args.grains:
+        print(f"{grains} grains ({args.method})", file=sys.stderr, flush=True)
+        runs.append(run_size(grains, args.method, args.timeout))
+        print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
+    print(json.dumps({"benchmark": "bed preparation against size", "cpu_count": os.cpu_count(),
+                      "runs": runs}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
