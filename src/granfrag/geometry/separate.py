@@ -150,15 +150,21 @@ def drop_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, element_r
     lows = np.array([x[f:f + c, 2].min() for f, c in zip(first, count)])
     order = np.argsort(lows, kind="stable")
     drops = np.zeros(len(first))
-    placed = np.zeros(len(x), dtype=bool)
+    # the placed elements by square cells of side 2r in (x, y): a falling element can only meet
+    # one within 2r horizontally, so only the cells under its cluster's footprint are searched
+    cell = 2.0 * r
+    placed: dict[tuple[int, int], list[int]] = {}
     for q in order:
         sl = slice(first[q], first[q] + count[q])
         p = x[sl]
         drop = float(p[:, 2].min()) - r - floor
-        if placed.any():
-            lo = p[:, :2].min(axis=0) - 2.0 * r
-            hi = p[:, :2].max(axis=0) + 2.0 * r
-            cand = np.flatnonzero(placed)
+        lo = p[:, :2].min(axis=0) - 2.0 * r
+        hi = p[:, :2].max(axis=0) + 2.0 * r
+        (c0, c1), (d0, d1) = np.floor(lo / cell).astype(int), np.floor(hi / cell).astype(int)
+        found = [placed[key] for key in ((a, b) for a in range(c0, d0 + 1)
+                                         for b in range(c1, d1 + 1)) if key in placed]
+        if found:
+            cand = np.sort(np.concatenate([np.asarray(f, dtype=np.int64) for f in found]))
             qx = x[cand]
             near = np.all((qx[:, :2] >= lo) & (qx[:, :2] <= hi), axis=1) & (qx[:, 2] < p[:, 2].max())
             qx = qx[near]
@@ -171,5 +177,6 @@ def drop_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, element_r
         drop = max(drop, 0.0)
         x[sl, 2] -= drop
         drops[q] = drop
-        placed[sl] = True
+        for k, (a, b) in zip(range(sl.start, sl.stop), np.floor(x[sl, :2] / cell).astype(int)):
+            placed.setdefault((int(a), int(b)), []).append(k)
     return x, drops

@@ -83,7 +83,8 @@ def compact_softened(sim, factor: float, gravity_factor: float, max_time: float,
     bring stiffness and gravity back to the model's in ``ramp_stages`` geometric stages of
     ``ramp_time`` [s] each (with the simulation's local damping), and restore every engine table
     bit for bit.  Bonds are held throughout when ``hold_bonds``.  ``progress(sim, done, total)``:
-    simulated seconds of compaction done and ``max_time``, at every check of the collapse."""
+    simulated seconds of compaction done and ``max_time``, at every check of the collapse and of
+    the ramp."""
     clock, start, start_step = wallclock.perf_counter(), sim.time, sim.step_count
     r = float(np.min(sim.elements.radius))
     with engine_overrides(sim, stiffness_factor=factor, gravity_factor=gravity_factor,
@@ -102,7 +103,8 @@ def compact_softened(sim, factor: float, gravity_factor: float, max_time: float,
                           gravity_factor=1.0 + (gravity_factor - 1.0) * left,
                           hold_bonds=hold_bonds)
             step_until(sim, steps=max(1, int(ramp_time / sim.dt)), every=check_steps,
-                       observers=[damper])
+                       observers=[damper], progress=None if progress is None else (
+                           lambda s, done, _: progress(s, s.time - start, max_time)))
     return CompactionResult(sim.time - start, sim.step_count - start_step, damper.resets,
                             sinking.sinking, wallclock.perf_counter() - clock, sinking.converged)
 

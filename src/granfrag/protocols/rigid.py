@@ -77,6 +77,7 @@ class RigidClusters:
     contact_tables = property(lambda self: self.sim.contact_tables)
     time = property(lambda self: self.sim.time)
     step_count = property(lambda self: self.sim.step_count)
+    broken_bond_count = property(lambda self: self.sim.broken_bond_count)
 
     @property
     def gravity(self) -> np.ndarray:

@@ -162,8 +162,8 @@ def silent_stage(name: str, total, fields):
 def prepare_bed(scn: Scenario, stage: Optional[Callable] = None) -> Bed:
     """Prepare the settled bed of ``scn`` (module docstring).
 
-    ``stage(name, total, fields)`` opens the report of each stage as a context manager ("pour",
-    "separate", "drop", "compact", "settle rigid" and "settle": the last with the bonds on);
+    ``stage(name, total, fields)`` opens the report of each stage as a context manager ("pour" or
+    "pack", "separate", "drop", "compact", "settle rigid" and "settle": the last with the bonds on);
     ``total`` is the stage's most simulated time [s] (None for a stage of geometry) and
     ``fields(sim)`` the numbers of its stop test.  The report it yields has ``loop(sim, done,
     total)``, the one loop's progress callback, and ``update(fraction, fields)``.  Raises
@@ -177,7 +177,8 @@ def prepare_bed(scn: Scenario, stage: Optional[Callable] = None) -> Bed:
     template = sphere_lattice(g.radius, g.element_radius, g.lattice)
     extent = cluster_extent(template, g.element_radius)
     p = scn.packing
-    with stage("pour", p.settle_time if p.kind == "poured" else None,
+    poured = p.kind == "poured"
+    with stage("pour" if poured else "pack", p.settle_time if poured else None,
                lambda sim: {"max speed": f"{_max_speed(sim):.3g} m/s (settled below "
                                          f"{p.settle_speed:g})"}) as report:
         packing = grain_centres(_frictionless(scn), radius=bed_cfg.pack_ratio * extent,
