@@ -7,8 +7,9 @@ time goes into two parallel kernels that do not call each other, the bond pass
 evaluation of every step (``engine.integrator.evaluate_forces``, ``advance``) calls and links in
 (benchmarks/bench_compile.py measures it).  :func:`ensure_kernels` finds out whether the kernels are
 in the cache and, if not, compiles the bond pass in one worker process and the gather and the
-smaller kernels in another, at the same time, then the force evaluation and the step in this one,
-which loads both passes from the cache; it shows this as the phase "compiling the kernels".
+smaller kernels in another, at the same time, then, in the same two workers, the force evaluation
+and the step, each loading both passes from the cache; it shows this as the phase "compiling the
+kernels".
 
 A worker compiles a kernel by calling it once on a tiny system built for the purpose
 (:func:`warmup_system`), with the types the step passes it: numba caches one machine code per
@@ -87,7 +88,19 @@ def _compile_gather_and_small() -> None:
                  0.1, sim.pairs.reference_x)
 
 
-_PARTS = {"bond pass": _compile_bond_pass, "gather": _compile_gather_and_small}
+def _compile_force_evaluation() -> None:
+    warmup_system(first_forces=True)  # integrator.evaluate_forces, both passes from the cache
+
+
+def _compile_step() -> None:
+    sim = warmup_system()
+    sim._step(2)  # integrator.advance, both passes from the cache
+
+
+#: What the workers compile, in two rounds: the passes, then the two kernels that link them in.
+_ROUNDS = (("bond pass", "gather"), ("force evaluation", "step"))
+_PARTS = {"bond pass": _compile_bond_pass, "gather": _compile_gather_and_small,
+          "force evaluation": _compile_force_evaluation, "step": _compile_step}
 
 
 def _compile_part(name: str) -> str:
@@ -127,12 +140,13 @@ def ensure_kernels(progress=None, workers: int = 2) -> Optional[float]:
         phase.__enter__()
     try:
         context = multiprocessing.get_context("spawn")
-        with context.Pool(max(1, min(workers, len(_PARTS)))) as pool:
-            for done in pool.imap_unordered(_compile_part, list(_PARTS)):
-                if phase is not None:
-                    phase.update(fields={"done": done})
-        sim = warmup_system(first_forces=True)  # the force evaluation, both passes now cached
-        sim.step(2)  # and the step
+        with context.Pool(max(1, min(workers, 2))) as pool:
+            finished = []
+            for parts in _ROUNDS:
+                for done in pool.imap_unordered(_compile_part, parts):
+                    finished.append(done)
+                    if phase is not None:
+                        phase.update(fields={"compiled": ", ".join(finished)})
     finally:
         if phase is not None:
             phase.__exit__(None, None, None)

@@ -101,8 +101,12 @@ class RigidClusters:
         grain_momenta(el.x, el.v, el.w, el.mass, el.inertia, self.first, self.count, self.centre,
                       self.velocity, self.momentum)
         threads = numba.get_num_threads()
-        if threads == 1 or el.count < sim.serial_below:
-            self._steps(int(n))
+        if threads == 1 or el.count < sim.serial_below:  # small: one thread (engine.simulation)
+            numba.set_num_threads(1)
+            try:
+                self._steps(int(n))
+            finally:
+                numba.set_num_threads(threads)
             return
         if self._governor is None or self._governor.threads != threads:
             self._governor = ThreadGovernor(threads)
