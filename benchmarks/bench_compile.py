@@ -7,7 +7,12 @@ compile is the difference (the bed is prepared and the load run in both).  Modes
 * ``serial``: ``GRANFRAG_WARMUP=0``, the kernels compile one after the other as they first run
   (before issue 31);
 * ``parallel``: the default, the phase "compiling the kernels" (granfrag/warmup.py), the bond pass
-  and the gather compiled in two processes at once; its own duration is read from its end line.
+  and the gather compiled in two processes at once; its own duration is read from its end line,
+  with each part's CPU seconds.
+
+On a busy machine wall times say little: ``compile_cpu_s`` is the CPU time of the cold run less
+the warm one's (all processes), and ``idle_two_core_estimate_s`` the sum over the two rounds of
+the longer part's CPU time, what the phase would last on two idle cores.
 
     .venv/bin/python benchmarks/bench_compile.py
     .venv/bin/python benchmarks/bench_compile.py --modes parallel
@@ -20,6 +25,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -29,6 +35,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PHASE_END = re.compile(r"compiling the kernels .*: done in (\d+):(\d\d):(\d\d)")
+PART = re.compile(r"(bond pass|gather|force evaluation|step) ([0-9.]+) s")
+#: The two workers' rounds (granfrag/warmup.py): the passes, then the kernels that link them.
+ROUNDS = (("bond pass", "gather"), ("force evaluation", "step"))
 
 
 def _run(cache: Path, out: Path, warmup: str, scenario: Path) -> dict:
@@ -36,17 +45,23 @@ def _run(cache: Path, out: Path, warmup: str, scenario: Path) -> dict:
                PYTHONPATH=str(ROOT / "src"))
     env.pop("NUMBA_CACHE_DIR", None)
     before = os.getloadavg()
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu0 = usage.ru_utime + usage.ru_stime
     t = time.perf_counter()
     res = subprocess.run([sys.executable, "-m", "granfrag", "run", str(scenario), "-o", str(out),
                           "--overwrite"], capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t
-    phase = None
+    phase, parts = None, {}
     for line in res.stdout.splitlines():
         m = PHASE_END.search(line)
         if m:
             h, mi, s = (int(g) for g in m.groups())
             phase = 3600 * h + 60 * mi + s
-    return {"wall_s": wall, "exit_code": res.returncode, "compile_phase_s": phase,
+            parts = {name: float(sec) for name, sec in PART.findall(line.split("CPU time)")[-1])}
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = usage.ru_utime + usage.ru_stime - cpu0
+    return {"wall_s": wall, "cpu_s": cpu, "exit_code": res.returncode, "compile_phase_s": phase,
+            "part_cpu_s": parts,
             "load_before": before, "load_after": os.getloadavg(),
             **({"stderr": res.stderr[-1500:]} if res.returncode else {})}
 
@@ -67,8 +82,14 @@ def main(argv=None) -> None:
             shutil.rmtree(cache / "granfrag" / "beds", ignore_errors=True)
             print(f"{mode}: warm run", file=sys.stderr, flush=True)
             warm = _run(cache, out, warmup, args.scenario)
-            runs.append({"mode": mode, "cold": cold, "warm": warm,
-                         "compile_s": cold["wall_s"] - warm["wall_s"]})
+            row = {"mode": mode, "cold": cold, "warm": warm,
+                   "compile_s": cold["wall_s"] - warm["wall_s"],
+                   "compile_cpu_s": cold["cpu_s"] - warm["cpu_s"]}
+            parts = cold["part_cpu_s"]
+            if parts:  # on 2 idle cores each round lasts as long as its longer part
+                row["idle_two_core_estimate_s"] = sum(max(parts.get(p, 0.0) for p in r)
+                                                      for r in ROUNDS)
+            runs.append(row)
             print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
     print(json.dumps({"benchmark": "first compile of make demo", "scenario": str(args.scenario),
                       "cpu_count": os.cpu_count(), "runs": runs}, indent=1))

@@ -103,9 +103,13 @@ _PARTS = {"bond pass": _compile_bond_pass, "gather": _compile_gather_and_small,
           "force evaluation": _compile_force_evaluation, "step": _compile_step}
 
 
-def _compile_part(name: str) -> str:
+def _compile_part(name: str) -> tuple[str, float]:
+    """Compile one part; returns its name and the CPU seconds it took in this worker."""
+    import time
+
+    start = time.process_time()
     _PARTS[name]()
-    return name
+    return name, time.process_time() - start
 
 
 def kernels_cached() -> bool:
@@ -143,10 +147,10 @@ def ensure_kernels(progress=None, workers: int = 2) -> Optional[float]:
         with context.Pool(max(1, min(workers, 2))) as pool:
             finished = []
             for parts in _ROUNDS:
-                for done in pool.imap_unordered(_compile_part, parts):
-                    finished.append(done)
+                for done, cpu in pool.imap_unordered(_compile_part, parts):
+                    finished.append(f"{done} {cpu:.0f} s")
                     if phase is not None:
-                        phase.update(fields={"compiled": ", ".join(finished)})
+                        phase.update(fields={"compiled (CPU time)": ", ".join(finished)})
     finally:
         if phase is not None:
             phase.__exit__(None, None, None)
