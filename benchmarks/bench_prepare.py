@@ -3,8 +3,8 @@
 Each size is ``examples/paper_2014.toml`` with ``[grains] count`` N and a cylinder of diameter
 90 mm (N / 424)^(1/3) (the paper's bed, 424 grains in 90 mm, scaled at the same aspect), prepared
 in its own process with an empty bed cache (the kernels cached): the wall time of each stage
-(pour, separate, drop, compact, settle rigid, settle), the whole, the peak resident memory and the
-bed's statistics.  17,554 grains is a million elements (1,000,578).  ``--method bonded`` times the
+(pour, separate, drop, compact, settle rigid, settle), the whole, the process's CPU time (on a busy
+machine the closer measure of the work), the peak resident memory and the bed's statistics.  17,554 grains is a million elements (1,000,578).  ``--method bonded`` times the
 preparation that settles bonded throughout, for comparison.
 
     .venv/bin/python benchmarks/bench_prepare.py --grains 53 106 212 424
@@ -60,6 +60,7 @@ keys = ("coordination", "packing_fraction", "floor_force_ratio", "max_overlap", 
         "compaction_time", "settle_time", "settle_steps")
 print(json.dumps({"grains": count, "elements": int(bed.element_count), "diameter_m": diameter,
                   "method": method, "wall_time_s": wall, "stage_s": stages,
+                  "cpu_s": sum(resource.getrusage(resource.RUSAGE_SELF)[:2]),
                   "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                   "statistics": {k: s.get(k) for k in keys}}))
 """
