@@ -17,6 +17,10 @@ before and after each phase.
 
     .venv/bin/python benchmarks/bench_workflow.py
     .venv/bin/python benchmarks/bench_workflow.py --keep /tmp/clone   # keep the clone
+    .venv/bin/python benchmarks/bench_workflow.py --reuse-env .venv/bin/python  # no install
+
+``--reuse-env PYTHON`` skips the install: each command runs as ``PYTHON -m granfrag`` on the
+clone's sources (``PYTHONPATH``), ``make demo`` as the command it runs.
 
 Prints JSON on stdout.
 """
@@ -66,6 +70,8 @@ def _timed(command: list[str], cwd: Path, env: dict) -> dict:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--keep", type=Path, help="clone here and keep it (default: a temporary folder)")
+    ap.add_argument("--reuse-env", type=Path, metavar="PYTHON",
+                    help="an interpreter with granfrag's dependencies: no install")
     args = ap.parse_args(argv)
     base = args.keep or Path(tempfile.mkdtemp(prefix="granfrag-workflow-"))
     clone = base / "granfrag"
@@ -75,24 +81,31 @@ def main(argv=None) -> None:
     env = dict(os.environ, XDG_CACHE_HOME=str(base / "cache"))
     for key in ("NUMBA_CACHE_DIR", "PYTHONPATH", "VIRTUAL_ENV"):
         env.pop(key, None)
-    granfrag = str(clone / ".venv" / "bin" / "granfrag")
     out = {"benchmark": "paper workflow from a fresh clone", "cpu_count": os.cpu_count(),
            "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=clone,
                                     capture_output=True, text=True).stdout.strip()}
-    t = time.perf_counter()
-    install = subprocess.run(["make", ".venv/.installed"], cwd=clone, env=env,
-                             capture_output=True, text=True)
-    out["install_s"] = time.perf_counter() - t
-    if install.returncode:
-        out["install_error"] = install.stderr[-2000:]
-        print(json.dumps(out, indent=1))
-        return
+    if args.reuse_env is None:
+        granfrag = [str(clone / ".venv" / "bin" / "granfrag")]
+        demo = ["make", "demo"]
+        t = time.perf_counter()
+        install = subprocess.run(["make", ".venv/.installed"], cwd=clone, env=env,
+                                 capture_output=True, text=True)
+        out["install_s"] = time.perf_counter() - t
+        if install.returncode:
+            out["install_error"] = install.stderr[-2000:]
+            print(json.dumps(out, indent=1))
+            return
+    else:
+        env["PYTHONPATH"] = str(clone / "src")
+        granfrag = [str(args.reuse_env), "-m", "granfrag"]
+        demo = granfrag + ["run", "examples/quick.toml", "-o", "demo_output", "--overwrite"]
+        out["install_s"] = None
     steps = {
-        "demo": ["make", "demo"],
-        "prepare": [granfrag, "prepare", "examples/paper_2014.toml"],
-        "capacity": [granfrag, "capacity", "examples/paper_2014.toml", "--speed", "0.025",
-                     "--speed", "0.05", "--until", "0.01", "-o", "capacity_output"],
-        "run": [granfrag, "run", "examples/paper_2014.toml", "-o", "paper_output", "--overwrite"],
+        "demo": demo,
+        "prepare": granfrag + ["prepare", "examples/paper_2014.toml"],
+        "capacity": granfrag + ["capacity", "examples/paper_2014.toml", "--speed", "0.025",
+                                "--speed", "0.05", "--until", "0.01", "-o", "capacity_output"],
+        "run": granfrag + ["run", "examples/paper_2014.toml", "-o", "paper_output", "--overwrite"],
     }
     for name, command in steps.items():
         print(f"{name}: {' '.join(command)}", file=sys.stderr, flush=True)
