@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+from contextlib import contextmanager
 import json
 import time
 from pathlib import Path
@@ -235,10 +236,11 @@ def _arrays_bytes(value) -> int:
 
 
 def state_bytes(sim, extra: dict | None = None) -> int:
-    """About the size of the checkpoint of ``sim`` and ``extra`` [bytes]: its arrays, plus HDF5's
-    headers (64 kB)."""
-    return _arrays_bytes([getattr(sim, k, None) for k in STORED]) + _arrays_bytes(extra or {}) \
-        + 65536
+    """About the size of the checkpoint of ``sim`` and ``extra`` [bytes], on the large side: its
+    arrays and 15 % (chunks, checksums; 6 % measured on examples/quick.toml), plus 128 kB of
+    HDF5's headers."""
+    arrays = _arrays_bytes([getattr(sim, k, None) for k in STORED]) + _arrays_bytes(extra or {})
+    return int(1.15 * arrays) + 131072
 
 
 def _attr_bytes(value) -> bytes:
@@ -268,13 +270,33 @@ def content_digest(f: h5py.File) -> str:
     return h.hexdigest()
 
 
+#: h5py files whose writes failed (a full disk): kept open until the process ends, since closing
+#: them, or letting Python free them, makes HDF5 retry the writes and may crash the process.
+_ABANDONED: list = []
+
+
+@contextmanager
+def new_h5_file(path):
+    """A new HDF5 file (latest format: checksummed metadata) at ``path``, closed after the block,
+    or kept open (:data:`_ABANDONED`) when a write in it failed."""
+    f = h5py.File(path, "w", libver="latest")
+    try:
+        yield f
+    except (OSError, RuntimeError):
+        _ABANDONED.append(f)
+        raise
+    except BaseException:
+        f.close()
+        raise
+    f.close()
+
+
 def save_checkpoint(sim, path, extra: dict | None = None) -> Path:
     """Write the whole state of ``sim`` (and ``extra``, plain data for the layers above the
     engine) to ``path`` atomically; returns the path."""
     path = Path(path)
     needed = state_bytes(sim, extra)
-    with replacing(path, durable=True, needed=needed) as tmp, \
-            h5py.File(tmp, "w", libver="latest") as f:
+    with replacing(path, durable=True, needed=needed) as tmp, new_h5_file(tmp) as f:
         f.attrs["format"] = FORMAT
         f.attrs["format_version"] = FORMAT_VERSION
         versions = _versions()

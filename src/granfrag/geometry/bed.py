@@ -24,7 +24,7 @@ import h5py
 import numpy as np
 
 from ..atomic import replacing
-from ..engine.checkpoint import DIGEST, content_digest
+from ..engine.checkpoint import DIGEST, content_digest, new_h5_file
 
 BED_FORMAT = "granfrag-bed"
 BED_VERSION = 2
@@ -112,7 +112,7 @@ def write_bed(bed: Bed, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     needed = sum(np.asarray(getattr(bed, a)).nbytes for a in ARRAYS) + 65536
     with replacing(path, durable=True, needed=needed) as tmp:
-        with h5py.File(tmp, "w", libver="latest") as h5:
+        with new_h5_file(tmp) as h5:
             h5.attrs["format"] = BED_FORMAT
             h5.attrs["version"] = BED_VERSION
             h5.attrs["key"] = json.dumps(bed.key, sort_keys=True)

@@ -40,6 +40,7 @@ import numpy as np
 
 from ..atomic import replacing
 from ..diskspace import sync_file, writing
+from ..engine.checkpoint import new_h5_file
 from .swmr import clear_status_flags, open_write
 
 FLUSH_EVERY = 10
@@ -151,7 +152,7 @@ class HDF5Writer:
         sim = setup.simulation
         n, g = sim.elements.count, setup.grains.count
         with replacing(self.path, needed=self._geometry_bytes(setup)) as tmp, \
-                h5py.File(tmp, "w", libver="latest") as f:
+                new_h5_file(tmp) as f:
             f.attrs["scenario"] = json.dumps(setup.scenario.raw)
             f.attrs["granfrag_version"] = version
             f.attrs["status"] = status_value("running")

@@ -147,6 +147,9 @@ def disk_full_message(exc: BaseException, sim, checkpoint, out: Path) -> str:
         return (f"{what}; {where}; the last checkpoint ({checkpoint.path.name}, t = "
                 f"{checkpoint.saved_time:.6g} s) is kept: free space, then continue with "
                 f"`granfrag resume {out}`")
+    if getattr(checkpoint.run.scenario.output, "checkpoint_interval", None):
+        return (f"{what}; {where}; no checkpoint had been written yet, so nothing can be "
+                "resumed: free space and run it again")
     return (f"{what}; {where}; no checkpoint had been written (set [output] "
             "checkpoint_interval to be able to continue a run after a full disk)")
 

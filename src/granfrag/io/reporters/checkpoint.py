@@ -75,13 +75,16 @@ class Checkpoint(Reporter):
         path = self.run.out / CHECKPOINT
         new = path.with_name(f".{CHECKPOINT}.{os.getpid()}.new.tmp")
         try:
-            self.run.sim.save(new, extra=extra)
-        except DiskFull:
-            older = path.with_name(PREVIOUS)
-            if not (older.exists() and path.exists()):
-                raise
-            older.unlink()  # room for the new one; the last good one stays
-            self.run.sim.save(new, extra=extra)
+            try:
+                self.run.sim.save(new, extra=extra)
+            except DiskFull:
+                older = path.with_name(PREVIOUS)
+                if not (older.exists() and path.exists()):
+                    raise
+                older.unlink()  # room for the new one; the last good one stays
+                self.run.sim.save(new, extra=extra)
+        except DiskFull as exc:  # named as the user knows it
+            raise DiskFull(path, exc.needed, exc.free, exc.reason) from None
         rotate_in(new, path)
         self.path, self.saved_time = path, self.run.sim.time
         return self.path
