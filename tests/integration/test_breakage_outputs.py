@@ -121,8 +121,12 @@ def test_fragment_masses_sum_to_the_bed_mass_at_every_sample(out):
             if scope == "bed":
                 assert rows["mass_kg"][sel].sum() == pytest.approx(8 * GRAIN_MASS, rel=1e-12)
                 assert np.sum(rows["elements"][sel] * rows["fragments"][sel]) == 8 * 57
-        thirds = (rows["time_s"] == t) & (rows["scope"] != "bed")
+        thirds = (rows["time_s"] == t) & np.isin(rows["scope"], ["bottom", "middle", "top"])
         assert rows["mass_kg"][thirds].sum() == pytest.approx(8 * GRAIN_MASS, rel=1e-12)
+        # the debris: every fragment but the largest of each of the 8 grains
+        bed = (rows["time_s"] == t) & (rows["scope"] == "bed")
+        chips = (rows["time_s"] == t) & (rows["scope"] == "debris")
+        assert rows["fragments"][chips].sum() == rows["fragments"][bed].sum() - 8
     first = rows[rows["time_s"] == times[0]]
     assert set(first["elements"]) == {57}  # the bed starts as whole grains
 
@@ -139,6 +143,7 @@ def test_fits_in_csv_h5_and_figure(out):
         g = f["fragment_sizes"]
         counts = g["count_bed"][()]
         assert counts.shape == (91, 57)
+        assert np.all(g["count_debris"][()].sum(axis=1) == counts.sum(axis=1) - 8)
         assert np.all(counts @ np.arange(1, 58) == 8 * 57)
         np.testing.assert_allclose(g["mass_bed"][()].sum(axis=1), 8 * GRAIN_MASS, rtol=1e-12)
         fit = json.loads(g.attrs["bed"])

@@ -83,6 +83,18 @@ class SizeFit:
         return asdict(self)
 
 
+def debris(report) -> np.ndarray:
+    """(f,) True for every fragment of a :class:`~granfrag.analysis.fragments.FragmentReport`
+    but the largest of each grain (the first of equals): the debris, without the residue of a
+    chipped grain (or the grain itself, unbroken)."""
+    out = np.ones(len(report.fragment_mass), dtype=bool)
+    if len(out):
+        order = np.lexsort((-report.fragment_mass, report.fragment_grain))
+        first = np.r_[True, np.diff(report.fragment_grain[order]) != 0]
+        out[order[first]] = False
+    return out
+
+
 def power_law_pmf(k, alpha: float, k_min: int, k_max: int) -> np.ndarray:
     """k^-alpha / sum_{j=k_min}^{k_max} j^-alpha (0 outside [k_min, k_max])."""
     j = np.arange(k_min, k_max + 1, dtype=float)

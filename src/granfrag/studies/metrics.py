@@ -10,7 +10,8 @@ fragment's mass fraction of its grain, averaged over grains.  Breakage (issue 33
 energy W / M in J/kg and kWh/t (analysis.breakage), the surface S / S0 (analysis.surface), the
 breakage index t_n at the largest n <= 10 the grains resolve (``breakage_n``), and the fit of the
 pieces' sizes (analysis.size_fit): the power-law exponent with its 95 % interval and cut-off, the
-pieces fitted, the preferred form (``power_law`` or ``lognormal``) and its p-value.  Cost: the work, element-steps
+pieces fitted, the preferred form (``power_law`` or ``lognormal``) and its p-value; the same
+for the debris (every fragment but each grain's largest).  Cost: the work, element-steps
 (elements x steps, the same on any machine), the wall time, and element-steps per second.
 """
 from __future__ import annotations
@@ -28,7 +29,8 @@ METRICS = ["elements", "bonds", "grains", "dt_s", "steps", "sim_time_s", "elemen
            "damaged_grains", "fragments", "t2", "t3", "t10", "largest_fraction",
            "specific_energy_J_kg", "specific_energy_kWh_t", "surface_ratio", "breakage_n",
            "breakage_index", "size_exponent", "size_exponent_low", "size_exponent_high",
-           "size_k_min", "size_fragments", "size_preferred", "size_form_p"]
+           "size_k_min", "size_fragments", "size_preferred", "size_form_p", "debris_exponent",
+           "debris_preferred", "debris_form_p"]
 
 #: Metrics summarised per point (mean, sd, 95 % CI) in the statistics and study.md.
 SUMMARISED = ["broken_fraction", "broken_tension", "broken_compression", "broken_shear",
@@ -83,7 +85,7 @@ def resolvable_n(report, largest: int = 10) -> int | None:
 def breakage_metrics(setup, report) -> dict:
     """Specific energy, S / S0, the breakage index and the size fit of the final state."""
     from ..analysis.breakage import kwh_per_tonne, specific_energy
-    from ..analysis.size_fit import fit_sizes
+    from ..analysis.size_fit import debris, fit_sizes
     from ..analysis.surface import grain_surfaces
     from ..engine.energies import energies
 
@@ -92,6 +94,7 @@ def breakage_metrics(setup, report) -> dict:
     n = resolvable_n(report)
     K = int(report.element_count.max()) if report.grain_count else 0
     fit = fit_sizes(report.fragment_elements, K - 1) if K > 1 else None
+    chips = fit_sizes(report.fragment_elements[debris(report)], K - 1) if K > 1 else None
     surf = grain_surfaces(report, sim.elements.radius, setup.grains.lattice)
     return {"specific_energy_J_kg": e, "specific_energy_kWh_t": kwh_per_tonne(e),
             "surface_ratio": surf.total_ratio(), "breakage_n": n,
@@ -102,4 +105,7 @@ def breakage_metrics(setup, report) -> dict:
             "size_k_min": None if fit is None else fit.k_min,
             "size_fragments": None if fit is None else fit.n,
             "size_preferred": None if fit is None else fit.preferred,
-            "size_form_p": None if fit is None else fit.p_value}
+            "size_form_p": None if fit is None else fit.p_value,
+            "debris_exponent": None if chips is None else chips.alpha,
+            "debris_preferred": None if chips is None else chips.preferred,
+            "debris_form_p": None if chips is None else chips.p_value}

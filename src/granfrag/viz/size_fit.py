@@ -34,28 +34,33 @@ def plot_size_distribution(counts: dict, fits: dict, k_max: int, path, title: st
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     k_all = np.arange(1, k_max + 1)
     lines = []
-    for (label, c), colour in zip(counts.items(), ["k", "tab:blue", "tab:orange", "tab:green"]):
+    colours = ["k", "tab:blue", "tab:orange", "tab:green", "tab:gray"]
+    for (label, c), colour in zip(counts.items(), colours):
         c = np.asarray(c, dtype=float)[:k_max]
         n = c.sum()
         if n <= 0:
             continue
         ccdf = np.cumsum(c[::-1])[::-1] / n
         seen = c > 0
-        ax.loglog(k_all[seen], ccdf[seen], "o", ms=4 if label == "bed" else 2.5, color=colour,
-                  alpha=1.0 if label == "bed" else 0.5, label=f"{label} ({int(n)} fragments)")
+        main = label in ("bed", "debris")
+        ax.loglog(k_all[seen], ccdf[seen], "o" if label != "debris" else "s",
+                  ms=4 if main else 2.5, color=colour, alpha=1.0 if main else 0.5,
+                  label=f"{label} ({int(n)} fragments)")
         fit = fits.get(label)
-        if not fit or label != "bed":
+        if not fit or not main:
             continue
+        style = {} if label == "bed" else {"alpha": 0.6, "lw": 1.0}
         ks = np.arange(fit["k_min"], k_max + 1)
         pl = power_law_pmf(ks, fit["alpha"], fit["k_min"], k_max)
         pl = np.cumsum(pl[::-1])[::-1] * fit["n_tail"] / fit["n"]
-        ax.loglog(ks, pl, "-", color="tab:red", label=f"power law, alpha = {fit['alpha']:.3g}")
+        ax.loglog(ks, pl, "-", color="tab:red", **style,
+                  label=f"{label}: power law, alpha = {fit['alpha']:.3g}")
         ln = lognormal_pmf(k_all, fit["lognormal_mu"], fit["lognormal_sigma"], k_max)
         ln = np.cumsum(ln[::-1])[::-1]
-        ax.loglog(k_all, ln, "--", color="tab:purple",
-                  label=f"log-normal, mu = {fit['lognormal_mu']:.3g}, "
+        ax.loglog(k_all, ln, "--", color="tab:purple", **style,
+                  label=f"{label}: log-normal, mu = {fit['lognormal_mu']:.3g}, "
                         f"sigma = {fit['lognormal_sigma']:.3g}")
-        lines.append(fit_label(fit))
+        lines.append(f"{label}: {fit_label(fit)}")
     ax.set_xlabel("fragment size k [elements] (mass / element mass)")
     ax.set_ylabel("share of the fragments of size >= k")
     ax.set_title("\n".join([t for t in [title] + lines if t]), fontsize=8)

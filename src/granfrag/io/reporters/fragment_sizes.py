@@ -1,10 +1,10 @@
 """The fragment size distribution of a run: at every sample (``output.interval``) the number and
 mass of the fragments of each size k = 1..K elements, for the bed and for each third of it
-(analysis.layers); at the end the fits of the sizes of the pieces broken off (k <= K - 1:
-analysis.size_fit) for the bed and each third.
+(analysis.layers), and for the debris (every fragment but each grain's largest); at the end the
+fits of the sizes of the pieces broken off (k <= K - 1: analysis.size_fit) for each of them.
 
-Files: fragment_sizes.csv (``csv``: time_s, scope, elements, fragments, mass_kg, the sizes present
-only) and fragment_fits.csv (``csv``: a row a scope), rewritten at every frame time and at the
+Files: fragment_sizes.csv (``csv``: time_s, scope (bed, bottom, middle, top, debris), elements,
+fragments, mass_kg, the sizes present only) and fragment_fits.csv (``csv``: a row a scope), rewritten at every frame time and at the
 end; results.h5's ``/fragment_sizes`` group (``hdf5``: time (T,), elements (K,),
 count_<scope> and mass_<scope> (T, K), the fits as attributes of ``fits/<scope>``); and
 figures/fragment_distribution.png (``figures``: analysis.size_fit's data and fits).
@@ -16,12 +16,13 @@ import json
 import numpy as np
 
 from ...analysis.layers import LAYERS, layer_of
-from ...analysis.size_fit import fit_sizes
+from ...analysis.size_fit import debris, fit_sizes
 from ..csv import write_table
 from .base import Ending, Moment, Periodic, Reporter, Run
 
-#: The scopes of the distribution: the bed, then its thirds.
-SCOPES = ("bed",) + LAYERS
+#: The scopes of the distribution: the bed, its thirds, and the bed's debris: every fragment but
+#: the largest of each grain (the residue of a chipped grain).
+SCOPES = ("bed",) + LAYERS + ("debris",)
 SIZE_COLUMNS = ["time_s", "scope", "elements", "fragments", "mass_kg"]
 FIT_COLUMNS = ["scope", "time_s", "fragments", "whole_grains", "n", "k_max", "k_min", "n_tail",
                "alpha", "alpha_low", "alpha_high", "ks_distance", "alpha_whole", "lognormal_mu",
@@ -30,14 +31,17 @@ FIT_COLUMNS = ["scope", "time_s", "fragments", "whole_grains", "n", "k_max", "k_
 
 
 def size_histogram(report, layers: np.ndarray, elements: int) -> tuple[np.ndarray, np.ndarray]:
-    """(counts, masses): (4, K) fragments and their mass [kg] by size k = 1..K (column k - 1) for
-    the bed and its bottom, middle and top thirds (``layers``: the third of each grain row)."""
+    """(counts, masses): (5, K) fragments and their mass [kg] by size k = 1..K (column k - 1) for
+    the bed, its bottom, middle and top thirds (``layers``: the third of each grain row) and the
+    debris (:data:`SCOPES`)."""
     k = report.fragment_elements
     third = np.asarray(layers)[report.fragment_grain]
     counts = np.zeros((len(SCOPES), elements), dtype=np.int64)
     masses = np.zeros((len(SCOPES), elements))
+    chips = debris(report)
     for s, scope in enumerate(SCOPES):
-        sel = slice(None) if scope == "bed" else third == scope
+        sel = (slice(None) if scope == "bed" else chips if scope == "debris"
+               else third == scope)
         counts[s] = np.bincount(k[sel] - 1, minlength=elements)[:elements]
         masses[s] = np.bincount(k[sel] - 1, weights=report.fragment_mass[sel],
                                 minlength=elements)[:elements]
@@ -169,6 +173,10 @@ class FragmentSizes(Reporter):
                 "next_sample": self.samples.next, "next_table": self.tables.next}
 
     def restore(self, state: dict) -> None:
+        shape = np.shape(state["counts"])[1:]
+        if shape != (len(SCOPES), self.elements):
+            raise KeyError(f"counts of {len(SCOPES)} scopes x {self.elements} sizes "
+                           f"(it holds {shape})")
         self.times = np.asarray(state["times"]).tolist()
         self.counts = list(np.asarray(state["counts"]))
         self.masses = list(np.asarray(state["masses"]))
