@@ -121,8 +121,12 @@ def test_fragment_masses_sum_to_the_bed_mass_at_every_sample(out):
             if scope == "bed":
                 assert rows["mass_kg"][sel].sum() == pytest.approx(8 * GRAIN_MASS, rel=1e-12)
                 assert np.sum(rows["elements"][sel] * rows["fragments"][sel]) == 8 * 57
-        thirds = (rows["time_s"] == t) & (rows["scope"] != "bed")
+        thirds = (rows["time_s"] == t) & np.isin(rows["scope"], ["bottom", "middle", "top"])
         assert rows["mass_kg"][thirds].sum() == pytest.approx(8 * GRAIN_MASS, rel=1e-12)
+        # the debris: every fragment but the largest of each of the 8 grains
+        bed = (rows["time_s"] == t) & (rows["scope"] == "bed")
+        chips = (rows["time_s"] == t) & (rows["scope"] == "debris")
+        assert rows["fragments"][chips].sum() == rows["fragments"][bed].sum() - 8
     first = rows[rows["time_s"] == times[0]]
     assert set(first["elements"]) == {57}  # the bed starts as whole grains
 
@@ -140,12 +144,13 @@ def test_fits_in_csv_h5_and_figure(out):
     assert counts.shape == (91, 57)
     assert np.array_equal(sizes["elements"], np.arange(1, 58))
     assert np.all(counts @ sizes["elements"] == 8 * 57)
+    assert np.all(sizes["count_debris"].sum(axis=1) == counts.sum(axis=1) - 8)
     np.testing.assert_allclose(sizes["mass_bed"].sum(axis=1), 8 * GRAIN_MASS, rtol=1e-12)
     for scope in ("bottom", "middle", "top"):  # the thirds add up to the bed
         assert counts.shape == sizes[f"count_{scope}"].shape
     assert np.array_equal(sum(sizes[f"count_{s}"] for s in ("bottom", "middle", "top")), counts)
     h5_fits = {row["scope"]: row for row in results_read.read_fragment_fits(out / "results.h5")}
-    assert list(h5_fits) == ["bed", "bottom", "middle", "top"]
+    assert list(h5_fits) == ["bed", "bottom", "middle", "top", "debris"]
     assert h5_fits["bed"]["alpha"] == pytest.approx(bed["alpha"], rel=1e-8)
     assert h5_fits["bed"]["preferred"] == bed["preferred"]
     assert h5_fits["bed"]["n"] == counts[-1, :56].sum()
