@@ -5,7 +5,9 @@
 :mod:`granfrag.protocols.settle`): spheres of ``bed.pack_ratio`` times the clusters' real extent
 poured frictionless, each filled with its cluster, the clusters pushed apart and dropped onto each
 other, the bed compacted with softened springs under the resting piston plate, stiffened back and
-settled with the model itself until at rest.  :func:`obtain_bed` returns the
+settled with the model itself until at rest; with ``[bed] method = "rigid"`` (the default) the
+compaction and a first settle move the clusters as rigid bodies (:mod:`.rigid_bed`), and the bonds
+are switched on, unloaded, for the last settle.  :func:`obtain_bed` returns the
 bed for a scenario: read from ``[bed] file`` (or ``--bed``) or from the user cache
 (``~/.cache/granfrag/beds/<key hash>.h5``) when one made from the same keys exists, else prepared
 and written there.  A bed file made from other keys is refused, naming each key that differs.
@@ -202,10 +204,13 @@ def prepare_bed(scn: Scenario, stage: Optional[Callable] = None) -> Bed:
             f"{separation.max_overlap:.3g} r); raise bed.pack_ratio towards 1")
     with stage("drop", None, None):
         x, drops = drop_clusters(x, grains.first_element, grains.element_count, g.element_radius)
+    def walls(builder, top: float) -> int:  # the container, and the plate laid on at ``top``
+        add_container(builder, scn)
+        return add_piston(builder, scn, top, [0.0], [0.0])
+
     rigid = None
     if bed_cfg.method == "rigid":
-        rigid = settle_rigid(scn, grains, x, lambda b, top: (add_container(b, scn), add_piston(
-            b, scn, top, [0.0], [0.0]))[1], stage)
+        rigid = settle_rigid(scn, grains, x, walls, stage)
         state = bonded_state(grains, rigid.x)
         plate_z = rigid.plate_z
     else:
@@ -219,12 +224,13 @@ def prepare_bed(scn: Scenario, stage: Optional[Callable] = None) -> Bed:
     add_grains(b, packing.centres, g.radius, g.element_radius, mat, law, lattice=g.lattice,
                seed=scn.run.seed, element_density=g.element_density, rotations=grains.rotations,
                state=state)
-    add_container(b, scn)
-    plate = add_piston(b, scn, plate_z, [0.0], [0.0])
+    plate = walls(b, plate_z)
     sim = b.build(dt="auto", local_damping=bed_cfg.settle_damping)
     sim.dt = sim.limits.stable_limit  # the largest step the engine accepts
-    settle_fields = lambda s: {"rms speed": f"{rms_speed_of(s):.3g} m/s (at rest below "
-                                            f"{bed_cfg.settle_speed:g})"}
+
+    def settle_fields(s) -> dict:
+        return {"rms speed": f"{rms_speed_of(s):.3g} m/s (at rest below "
+                             f"{bed_cfg.settle_speed:g})"}
     if rigid is not None:
         # bonds switched on unloaded at the rigid clusters' rest, the contacts' springs kept
         sim.restore_springs(np.zeros((sim.bonds.count, 3)), rigid.pair_i, rigid.pair_j,
