@@ -18,7 +18,6 @@ from ..engine.loop import step_until
 from ..geometry.packing import PackingError
 from ..physics.contact import ContactLaw
 from ..physics.materials import Material
-from .settle import KineticDamping
 
 #: Simulated time between the checks of a pour [s].
 CHECK_TIME = 0.005
@@ -35,8 +34,7 @@ class WallSpec:
 
 def pour(centres: np.ndarray, radius: float, cylinder_radius: float, *, material: Material,
          contact: ContactLaw, gravity, bottom: WallSpec, cylinder: WallSpec, max_time: float,
-         damping: float, speed: float, progress=None, quick: bool = False
-         ) -> tuple[np.ndarray, str]:
+         damping: float, speed: float, progress=None) -> tuple[np.ndarray, str]:
     """Drop single spheres of ``radius`` [m] from ``centres`` under ``gravity`` [m/s^2] and settle them.
 
     Uses the engine with the grains' ``material``, the ``contact`` law, a bottom plane and the
@@ -45,13 +43,7 @@ def pour(centres: np.ndarray, radius: float, cylinder_radius: float, *, material
     half the time a grain at the top needs to fall to the floor) or at ``max_time`` [s], which
     raises :class:`~granfrag.geometry.packing.PackingError`.  Returns the centres and a note.
     ``progress(sim, done, total)``, if given, is called at every check: simulated seconds done and
-    ``max_time``.
-
-    ``quick``: a pour that only places grains for a bed preparation (whose clusters are then
-    pushed apart and settled anew) steps at the stable limit (SAFE_FRACTION of the critical time,
-    :mod:`granfrag.engine.timestep`) instead of ``"auto"``, and resets every velocity by kinetic
-    damping (:class:`~granfrag.protocols.settle.KineticDamping`) at a check where the kinetic
-    energy fell once half the fall time has passed, so the last rattling spheres stop sooner."""
+    ``max_time``."""
     b = SystemBuilder(gravity=tuple(gravity), contact=contact)
     mat = b.add_material(material)
     b.add_elements(centres, radius, material=mat)
@@ -59,24 +51,16 @@ def pour(centres: np.ndarray, radius: float, cylinder_radius: float, *, material
     b.add_cylinder(cylinder_radius, cylinder.material, friction=cylinder.friction,
                    restitution=cylinder.restitution)
     sim = b.build(dt="auto", local_damping=damping)
-    if quick:
-        sim.dt = sim.limits.stable_limit
     g = float(np.linalg.norm(gravity))
     fall = math.sqrt(2.0 * float(np.max(centres[:, 2])) / g)
     fastest = [math.inf]
-    damper = KineticDamping(sim, active=lambda s: s.time > 0.5 * fall) if quick else None
-    resets = [0]
 
     def settled(sim) -> bool:
         fastest[0] = float(np.max(np.linalg.norm(sim.elements.v, axis=1)))
-        if damper is not None and damper.resets != resets[0]:  # just stopped: not yet settled
-            resets[0] = damper.resets
-            return False
         return sim.time > 0.5 * fall and fastest[0] < speed
 
     result = step_until(sim, every=max(1, int(CHECK_TIME / sim.dt)), stop=settled,
-                        max_time=max_time, progress=progress,
-                        observers=[] if damper is None else [damper])
+                        max_time=max_time, progress=progress)
     vmax = fastest[0]
     if not result.converged:
         raise PackingError("packing.settle_time", max_time,

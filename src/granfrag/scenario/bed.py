@@ -184,7 +184,7 @@ def prepare_bed(scn: Scenario, stage: Optional[Callable] = None) -> Bed:
                lambda sim: {"max speed": f"{_max_speed(sim):.3g} m/s (settled below "
                                          f"{p.settle_speed:g})"}) as report:
         packing = grain_centres(_frictionless(scn), radius=bed_cfg.pack_ratio * extent,
-                                progress=report.loop, quick=bed_cfg.method == "rigid")
+                                progress=report.loop)
     law = records.bond_law(scn)
     # the clusters at the packed centres, with the orientations a run would give them (added to a
     # builder that is then dropped: add_grains is where the orientations come from)

@@ -14,13 +14,13 @@ from .schema import Scenario
 
 
 def grain_centres(scn: Scenario, dry: bool = False, progress=None,
-                  radius: float | None = None, quick: bool = False) -> Packing:
+                  radius: float | None = None) -> Packing:
     """The packing a scenario asks for, of spheres of the grain radius or of ``radius`` [m] (the
     bed preparation packs the clusters' real extent).
 
     ``dry=True`` only checks that it can be made (for ``poured``: the loose column it is dropped
     from), without running the engine.  ``progress`` is handed to the settling of a poured
-    packing (:func:`~granfrag.protocols.pour.pour`), and so is ``quick``, for a bed preparation."""
+    packing (:func:`~granfrag.protocols.pour.pour`)."""
     p, g = scn.packing, scn.grains
     if radius is not None:
         g = g.model_copy(update={"radius": float(radius)})
@@ -51,6 +51,6 @@ def grain_centres(scn: Scenario, dry: bool = False, progress=None,
                    cylinder=WallSpec(records.wall_material(scn, "cylinder"), c.cylinder.friction,
                                      c.cylinder.restitution),
                    max_time=p.settle_time, damping=p.settle_damping, speed=p.settle_speed,
-                   progress=progress, quick=quick)
+                   progress=progress)
     frac, top = packing_fraction(x, g.radius, rc)
     return Packing(x, g.radius, rc, "poured", int(seed), frac, top, note)
