@@ -23,7 +23,7 @@ from typing import Optional
 
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
 #: docs/speed.md "Compile time"): shown while it runs.
-USUAL_SECONDS = 45
+USUAL_SECONDS = 50
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
 
