@@ -100,7 +100,10 @@ def test_files_agree_and_the_crush_stops_where_asked(commands, stop):
             assert s["load_N"][name] == pytest.approx(load, rel=1e-8, nan_ok=True), name
             assert s["travel_m"][name] == pytest.approx(at, rel=1e-8, nan_ok=True), name
         assert s["load_N"]["first break"] > 10.0  # N: the bonds, not the grain's weight (3 mN)
-        assert s["load_N"]["10 % broken"] > s["load_N"]["first break"]
+        # the levels in order (a grain whose bonds carry only its weight, as the rigid-cluster
+        # preparation leaves them, may break from the first bond to 10 % in one burst, at one load)
+        assert s["load_N"]["10 % broken"] >= s["load_N"]["first break"]
+        assert s["travel_m"]["10 % broken"] >= s["travel_m"]["first break"]
         assert s["peak_reaction_N"] == pytest.approx(reaction.max(), rel=1e-8)
         assert s["steps"] > len(travel) - 1  # several steps a sample
     for name, _ in LEVELS:
