@@ -122,7 +122,8 @@ def test_overwrite_clears_the_previous_run(first):
     out = first / "out"
     res = _run(first / "csv.toml", "-o", out, "--overwrite")
     assert res.exit_code == 0, res.output
-    assert sorted(_files(out)) == ["grains.csv", "layers.csv", "run.json", "timeseries.csv"]
+    assert sorted(_files(out)) == ["fragment_fits.csv", "fragment_sizes.csv", "grains.csv",
+                                   "layers.csv", "run.json", "timeseries.csv"]
     run = json.loads((out / "run.json").read_text())
     assert run["title"] == "short"
     assert run["bond_pass"] == {"clusters": 4, "clusters_in_lanes": 0}  # 4 grains: no run of 8

@@ -16,7 +16,8 @@ import tempfile
 from pathlib import Path
 
 #: Files of a run, by pattern relative to the output folder.
-RUN_FILES = ("results.h5", "timeseries.csv", "grains.csv", "layers.csv", "bed.pvd",
+RUN_FILES = ("results.h5", "timeseries.csv", "grains.csv", "layers.csv", "fragment_sizes.csv",
+             "fragment_fits.csv", "bed.pvd",
              "container.pvd", "run.json", "run.log", "checkpoint.h5", "*.tmp", ".*.tmp", "frames",
              "frames/*", "figures", "figures/*")
 

@@ -4,10 +4,10 @@ mass of the fragments of each size k = 1..K elements, for the bed and for each t
 fits of the sizes of the pieces broken off (k <= K - 1: analysis.size_fit) for each of them.
 
 Files: fragment_sizes.csv (``csv``: time_s, scope (bed, bottom, middle, top, debris), elements,
-fragments, mass_kg, the sizes present only) and fragment_fits.csv (``csv``: a row a scope), rewritten at every frame time and at the
-end; results.h5's ``/fragment_sizes`` group (``hdf5``: time (T,), elements (K,),
-count_<scope> and mass_<scope> (T, K), the fits as attributes of ``fits/<scope>``); and
-figures/fragment_distribution.png (``figures``: analysis.size_fit's data and fits).
+fragments, mass_kg, the sizes present only), rewritten at every frame time and at the end;
+at the end fragment_fits.csv (``csv``: a row a scope), results.h5's ``/fragment_sizes`` group
+(``hdf5``: time (T,), elements (K,), count_<scope> and mass_<scope> (T, K), the fits as JSON
+attributes ``<scope>``) and figures/fragment_distribution.png (``figures``).
 """
 from __future__ import annotations
 
@@ -113,10 +113,12 @@ class FragmentSizes(Reporter):
         kinds = self.run.kinds
         if "csv" in kinds:
             self._write_csv(final)
-        if "hdf5" in kinds and self.results is not None and self.results.writer is not None:
+        # results.h5 at the end only: one more copy of it at every frame would double the
+        # moments a kill -9 can catch it in (the CSV keeps the samples meanwhile)
+        if (final and "hdf5" in kinds and self.results is not None
+                and self.results.writer is not None):
             self.results.writer.write_group("fragment_sizes", self._datasets(),
-                                            {s: json.dumps(f) for s, f in self.fits.items()}
-                                            if final else {})
+                                            {s: json.dumps(f) for s, f in self.fits.items()})
         if final and "figures" in kinds:
             self._figure(ending)
 
