@@ -3,8 +3,8 @@ mass of the fragments of each size k = 1..K elements, for the bed and for each t
 (analysis.layers), and for the debris (every fragment but each grain's largest); at the end the
 fits of the sizes of the pieces broken off (k <= K - 1: analysis.size_fit) for each of them.
 
-Files: fragment_sizes.csv (``csv``: time_s, scope (bed, bottom, middle, top, debris), elements, fragments, mass_kg, the sizes present
-only) and fragment_fits.csv (``csv``: a row a scope), rewritten at every frame time and at the
+Files: fragment_sizes.csv (``csv``: time_s, scope (bed, bottom, middle, top, debris), elements,
+fragments, mass_kg, the sizes present only) and fragment_fits.csv (``csv``: a row a scope), rewritten at every frame time and at the
 end; in results.h5 (``hdf5``, appended in place with its other samples) ``/fragment_sizes``:
 time (T,), count_<scope> and mass_<scope> (T, K), and at the end elements (K,: the sizes 1..K),
 and ``/fragment_fits``: a row a scope of the columns of fragment_fits.csv (NaN where a fit has no
