@@ -124,6 +124,8 @@ class FragmentSizes(Reporter):
                 self.writer.append("fragment_sizes", f"mass_{scope}", m[s][None], "kg")
 
     def finish(self, ending: Ending) -> None:
+        if ending.status == "disk full":  # no room for the tables: the resumed run writes them
+            return
         if ending.sample and ending.moment is not None:
             self.sample(ending.moment)
         if not self.times:

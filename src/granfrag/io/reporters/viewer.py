@@ -25,6 +25,9 @@ class Viewer(Reporter):
         from ...viz.viewer.encode import every_for_size
 
         results = self.run.out / "results.h5"
+        if ending.status == "disk full":  # no room for it: the resumed run writes it
+            ending.notes.append("viewer not written: the disk is full")
+            return
         try:
             with self.run.progress.phase("viewer"):
                 self.every = every_for_size(results, MAX_PAGE_BYTES)
