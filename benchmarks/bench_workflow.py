@@ -8,8 +8,8 @@ cache (``XDG_CACHE_HOME`` in the folder: no kernels, no beds)
 2. ``granfrag prepare examples/paper_2014.toml`` (``prepare``);
 3. ``granfrag capacity examples/paper_2014.toml --speed 0.025 --speed 0.05 --until 0.01``
    (``capacity``: the bed reused from the cache);
-4. ``granfrag run examples/paper_2014.toml`` (``run``: ``step`` from its "N steps in X s" line and
-   ``outputs`` the rest, the figures included; the bed reused).
+4. ``granfrag run examples/paper_2014.toml`` (``run``: ``step`` its phase "run", the steps with
+   their sampled outputs, and ``outputs`` its phase "figures"; the bed reused).
 
 ``paper_total_s`` is the sum from the clone to the paper's figures, the install left out (it is
 pip's and the network's).  Busy machines give busy numbers: the JSON has ``os.getloadavg()``
@@ -116,8 +116,8 @@ def main(argv=None) -> None:
     run = out["run"]
     out["summary_s"] = {
         "compile": compile_s, "demo": out["demo"]["wall_s"], "prepare": out["prepare"]["wall_s"],
-        "capacity": out["capacity"]["wall_s"], "step": run.get("step_s"),
-        "outputs": run["wall_s"] - run.get("step_s", 0.0),
+        "capacity": out["capacity"]["wall_s"], "step": run["phases_s"].get("run"),
+        "outputs": run["phases_s"].get("figures"),
         "paper_total_s": sum(out[k]["wall_s"] for k in steps)}
     print(json.dumps(out, indent=1))
     if args.keep is None:
