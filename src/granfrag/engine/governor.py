@@ -24,6 +24,7 @@ never a result.
 from __future__ import annotations
 
 import math
+import time
 
 
 class ThreadGovernor:
@@ -69,6 +70,25 @@ class ThreadGovernor:
         than a quarter slice, so that probes stay about one step in ``4 probe_every``."""
         return max(self.probe_every,
                    math.ceil(4 * self.probe_every * self.probe_steps() / self.slice_steps))
+
+    def run(self, steps: int, advance) -> None:
+        """Make ``steps`` steps by ``advance(k)`` in slices, each on the thread count
+        :meth:`next_slice` picks, timing each for :meth:`record`; numba's thread count is put back
+        afterwards.  The one loop of the simulation's and the rigid clusters' steps."""
+        import numba
+
+        threads = numba.get_num_threads()
+        remaining = int(steps)
+        try:
+            while remaining > 0:
+                use, k = self.next_slice(remaining)
+                numba.set_num_threads(use)
+                t0 = time.perf_counter()
+                advance(k)
+                self.record(use, k, time.perf_counter() - t0)
+                remaining -= k
+        finally:
+            numba.set_num_threads(threads)
 
     def next_slice(self, remaining: int) -> tuple[int, int]:
         """(threads, steps) of the next slice of a run with ``remaining`` steps left."""

@@ -7,7 +7,6 @@ observers between chunks.  Physics lives in the kernels, output in observers.
 """
 from __future__ import annotations
 
-import time
 from contextlib import contextmanager
 from typing import Callable, Sequence
 
@@ -192,17 +191,8 @@ class Simulation:
             return
         if self._governor is None or self._governor.threads != threads:
             self._governor = ThreadGovernor(threads)
-        remaining = int(n)
-        try:
-            while remaining > 0:
-                use, k = self._governor.next_slice(remaining)
-                numba.set_num_threads(use)
-                t0 = time.perf_counter()
-                self._step(k, check=False)  # checked once below, not every slice (0.3 ms)
-                self._governor.record(use, k, time.perf_counter() - t0)
-                remaining -= k
-        finally:
-            numba.set_num_threads(threads)
+        # checked once below, not every slice (0.3 ms)
+        self._governor.run(n, lambda k: self._step(k, check=False))
         self._check_sane()
 
     def _step(self, remaining: int, check: bool = True) -> None:

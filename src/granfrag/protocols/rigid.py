@@ -18,7 +18,6 @@ observer that zeroes the element velocities (kinetic damping) stops the grains.
 """
 from __future__ import annotations
 
-import time as wallclock
 
 import numba
 import numpy as np
@@ -110,17 +109,7 @@ class RigidClusters:
             return
         if self._governor is None or self._governor.threads != threads:
             self._governor = ThreadGovernor(threads)
-        remaining = int(n)
-        try:
-            while remaining > 0:
-                use, k = self._governor.next_slice(remaining)
-                numba.set_num_threads(use)
-                t0 = wallclock.perf_counter()
-                self._steps(k)
-                self._governor.record(use, k, wallclock.perf_counter() - t0)
-                remaining -= k
-        finally:
-            numba.set_num_threads(threads)
+        self._governor.run(n, self._steps)
 
     def _steps(self, n: int) -> None:
         sim = self.sim
