@@ -7,6 +7,8 @@ Clauset et al. 2009's plot, readable with few fragments), the bounded power law'
 and redrawn from the counts and the fit's numbers alone."""
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 
 from ..analysis.size_fit import lognormal_pmf, power_law_pmf
@@ -20,7 +22,7 @@ def fit_label(fit: dict) -> str:
     verdict = "decided" if fit["decided"] else "undecided"
     better = fit["preferred"].replace("_", " ")
     if fit["preferred"] == "lognormal" and fit.get("lognormal_mode", 1.0) < 1.0:
-        better += " (its peak below one element: a power law steepening with size)"
+        better += " (peak below one element: a power law steepening with size)"
     return (f"alpha = {fit['alpha']:.3g} [{fit['alpha_low']:.3g}, {fit['alpha_high']:.3g}] "
             f"on k >= {fit['k_min']}; better: {better} (p = {fit['p_value']:.2g}, {verdict})")
 
@@ -63,7 +65,9 @@ def plot_size_distribution(counts: dict, fits: dict, k_max: int, path, title: st
         lines.append(f"{label}: {fit_label(fit)}")
     ax.set_xlabel("fragment size k [elements] (mass / element mass)")
     ax.set_ylabel("share of the fragments of size >= k")
-    ax.set_title("\n".join([t for t in [title] + lines if t]), fontsize=8)
+    # each line wrapped to the axes' width (about 100 characters at 8 pt on 6.4 inches)
+    wrapped = [textwrap.fill(t, 100) for t in [title] + lines if t]
+    ax.set_title("\n".join(wrapped), fontsize=8)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7)
     fig.tight_layout()
