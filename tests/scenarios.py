@@ -64,3 +64,57 @@ def crushed_tiny_bed(speed: float = 20.0, seed: int = 5, output: str = "",
     return (head + TINY_BED + "[piston]\nmass = 0.01\ndrive = \"velocity\"\n"
             f"table = [[0.0, {speed!r}]]\n[run]\nduration = {duration}\nseed = {seed}\n"
             + (f"[output]\n{output}\n" if output else ""))
+
+
+def breaking_bed(title: str, outputs: str = '["csv"]', damping_ratio: float = 0.0,
+                 local_damping: float = 0.0, frame_interval: str | None = None) -> str:
+    """8 grains of 57 elements (R/r = 5) with weak bonds in ordered layers in a 13 mm cylinder,
+    unprepared, under a 0.01 kg plate whose force rises to 200 N in 0.1 ms: most bonds break within
+    the 0.9 ms run.  ``outputs`` is the TOML list of output kinds, ``damping_ratio`` the bonds'
+    dashpot, ``local_damping`` Cundall's, ``frame_interval`` [s] (as written in TOML) the frames'."""
+    frames = f"\nframe_interval = {frame_interval}" if frame_interval else ""
+    return f"""
+title = "{title}"
+[material]
+young_modulus = 1e9
+poisson_ratio = 0.2
+density = 2500
+[bond]
+stiffness = "elastic"
+tensile_strength = 2.0
+compressive_strength = 6.0
+cohesion = 3.0
+damping_ratio = {damping_ratio!r}
+[contact]
+restitution = 0.5
+friction = 0.1
+[grains]
+count = 8
+radius = 2e-3
+element_radius = 0.4e-3
+[packing]
+kind = "lattice"
+[container]
+diameter = 13e-3
+[container.bottom]
+young_modulus = 200e9
+[container.cylinder]
+young_modulus = 200e9
+friction = 0.2
+[container.piston]
+young_modulus = 200e9
+[bed]
+prepare = false    # the clusters as packed: the outputs, not the bed, are under test
+[piston]
+mass = 0.01
+drive = "force"
+table = [[0.0, 0.0], [1e-4, 200.0]]
+[run]
+duration = 9e-4
+seed = 7
+local_damping = {local_damping!r}
+max_overlap = 1.0  # a bookkeeping test, not a test of contact validity
+[output]
+interval = 1e-5{frames}
+outputs = {outputs}
+"""

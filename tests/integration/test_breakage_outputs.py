@@ -23,51 +23,10 @@ from typer.testing import CliRunner
 from granfrag.cli import app
 from granfrag.io import results_read
 from outputs import csv_columns
+from scenarios import breaking_bed
 
-BED = """
-title = "breakage outputs"
-[material]
-young_modulus = 1e9
-poisson_ratio = 0.2
-density = 2500
-[bond]
-stiffness = "elastic"
-tensile_strength = 2.0
-compressive_strength = 6.0
-cohesion = 3.0
-[contact]
-restitution = 0.5
-friction = 0.1
-[grains]
-count = 8
-radius = 2e-3
-element_radius = 0.4e-3
-[packing]
-kind = "lattice"
-[container]
-diameter = 13e-3
-[container.bottom]
-young_modulus = 200e9
-[container.cylinder]
-young_modulus = 200e9
-friction = 0.2
-[container.piston]
-young_modulus = 200e9
-[bed]
-prepare = false
-[piston]
-mass = 0.01
-drive = "force"
-table = [[0.0, 0.0], [1e-4, 200.0]]
-[run]
-duration = 9e-4
-seed = 7
-max_overlap = 1.0
-[output]
-interval = 1e-5
-frame_interval = 3e-4
-outputs = ["csv", "hdf5", "figures"]
-"""
+BED = breaking_bed("breakage outputs", outputs='["csv", "hdf5", "figures"]',
+                  frame_interval="3e-4")
 GRAIN_MASS = 2500.0 * 4.0 / 3.0 * math.pi * 2e-3 ** 3  # [kg]
 
 

@@ -31,57 +31,13 @@ from typer.testing import CliRunner
 
 from granfrag.cli import app
 from outputs import csv_columns
-
-BED = """
-title = "energy columns"
-[material]
-young_modulus = 1e9
-poisson_ratio = 0.2
-density = 2500
-[bond]
-stiffness = "elastic"
-tensile_strength = 2.0
-compressive_strength = 6.0
-cohesion = 3.0
-damping_ratio = {damping_ratio}
-[contact]
-restitution = 0.5
-friction = 0.1
-[grains]
-count = 8
-radius = 2e-3
-element_radius = 0.4e-3
-[packing]
-kind = "lattice"
-[container]
-diameter = 13e-3
-[container.bottom]
-young_modulus = 200e9
-[container.cylinder]
-young_modulus = 200e9
-friction = 0.2
-[container.piston]
-young_modulus = 200e9
-[bed]
-prepare = false    # the clusters as packed: the balance, not the bed, is under test
-[piston]
-mass = 0.01
-drive = "force"
-table = [[0.0, 0.0], [1e-4, 200.0]]
-[run]
-duration = 9e-4
-seed = 7
-local_damping = {local_damping}
-max_overlap = 1.0  # a bookkeeping test, not a test of contact validity
-[output]
-interval = 1e-5
-outputs = ["csv"]
-"""
+from scenarios import breaking_bed
 
 
 def _columns(tmp_path, damping_ratio: float, local_damping: float) -> dict:
     path = tmp_path / "bed.toml"
-    path.write_text(BED.format(damping_ratio=damping_ratio, local_damping=local_damping))
+    path.write_text(breaking_bed("energy columns", damping_ratio=damping_ratio,
+                                 local_damping=local_damping))
     res = CliRunner().invoke(app, ["run", str(path), "-o", str(tmp_path / "out"), "-q"])
     assert res.exit_code == 0, res.output
     return csv_columns(tmp_path / "out" / "timeseries.csv")
