@@ -66,3 +66,36 @@ def test_does_not_fit_says_why():
 def test_cylinder_too_narrow():
     with pytest.raises(PackingError, match="container.diameter"):
         lattice_packing(3, R, 0.9 * R)
+
+
+def _direct_rsa(count, radius, cylinder_radius, height, gap, seed):
+    """Random sequential addition tested against every placed centre, as random_packing drew it
+    before the cell grid (the same batches of 512 trials from the same generator)."""
+    rng = np.random.default_rng(seed)
+    reach, s2 = cylinder_radius - radius, (2.0 * radius + gap) ** 2
+    placed, trials = [], 0
+    while len(placed) < count:
+        rr = reach * np.sqrt(rng.random(512))
+        th = 2.0 * math.pi * rng.random(512)
+        zz = radius + (height - 2.0 * radius) * rng.random(512)
+        for c in np.column_stack([rr * np.cos(th), rr * np.sin(th), zz]):
+            trials += 1
+            if not placed or np.min(((np.asarray(placed) - c) ** 2).sum(1)) >= s2:
+                placed.append(c)
+                if len(placed) == count:
+                    break
+    return np.asarray(placed), trials
+
+
+@pytest.mark.parametrize("count, fraction, height", [(60, 0.25, None), (30, 0.15, None),
+                                                      (12, None, 0.5)])
+def test_the_cell_grid_accepts_the_same_trials_as_the_direct_test(count, fraction, height):
+    """The cell grid of geometry/rsa.py changes no packing: for the same draws it keeps the same
+    trials, in a column at 0.25 and at 0.15 and in a tall sparse one (0.5 m for 12 grains: the
+    grid's cells grown beyond 2R + gap to stay within 8 per grain), bit for bit."""
+    gap = 0.05 * R
+    h = height or default_height(count, R, RC, fraction)
+    grid = random_packing(count, R, RC, h, gap=gap, seed=11)
+    direct, trials = _direct_rsa(count, R, RC, h, gap, 11)
+    assert np.array_equal(grid.centres, direct)
+    assert grid.note.startswith(f"{trials} trials")

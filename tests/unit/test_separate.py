@@ -49,3 +49,17 @@ def test_a_separation_cut_short_is_reported_not_converged():
     floor = max(r - moved[:, 2].min(), 0.0)
     wall = max(np.hypot(moved[:, 0], moved[:, 1]).max() + r - 1.5, 0.0)
     assert sep.max_overlap == pytest.approx(max(2.0 * r - d.min(), floor, wall) / r, rel=1e-12)
+
+
+def test_a_cluster_drops_onto_the_one_below_by_the_contact_formula():
+    """A one-element cluster above another, 1.2 r off its axis, falls until the two touch:
+    by p_z - q_z - sqrt(4 r^2 - h^2) = 10 - 1 - 1.6 = 7.4 r; one beside them (h = 5 r > 2 r)
+    falls to the floor (z = r); the lowest is already on the floor and does not move."""
+    from granfrag.geometry.separate import drop_clusters
+
+    r = 1.0
+    x = np.array([[0.0, 0.0, 1.0], [1.2, 0.0, 11.0], [5.0, 0.0, 6.0]])
+    moved, drops = drop_clusters(x, np.arange(3), np.ones(3, dtype=np.int64), r)
+    assert drops.tolist() == pytest.approx([0.0, 11.0 - 1.0 - 1.6, 5.0], abs=1e-12)
+    assert np.linalg.norm(moved[1] - moved[0]) == pytest.approx(2.0 * r, abs=1e-12)
+    assert moved[2, 2] == pytest.approx(r, abs=1e-12)

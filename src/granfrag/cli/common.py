@@ -125,8 +125,10 @@ def warn_space(folder, setup, err, resumed: bool = False) -> None:
         err.print(f"warning: {line}", markup=False)
 
 
-def _max_speed(sim) -> str:
-    return f"{float((sim.elements.v ** 2).sum(axis=1).max()) ** 0.5:.3g} m/s"
+def _rms_speed(sim) -> str:
+    from ..protocols.pour import rms_speed
+
+    return f"{rms_speed(sim.elements.v):.3g} m/s"
 
 
 def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kwargs):
@@ -150,7 +152,7 @@ def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kw
         if p.kind == "poured":
             with progress.phase("pouring", total=p.settle_time, bound=True) as phase:
                 settling = SimulationProgress(phase, extra=lambda s: {
-                    "max speed": f"{_max_speed(s)} (settled below {p.settle_speed:g})"})
+                    "rms speed": f"{_rms_speed(s)} (settled below {p.settle_speed:g})"})
                 packing = grain_centres(scn, progress=settling)
         else:
             with progress.phase("packing"):

@@ -11,9 +11,10 @@ Three kinds, each reproducible from a seed:
   cylinder of height H are accepted when they keep a clearance ``gap`` to every grain placed; it jams
   near a fraction of 0.38 in bulk, less against walls.  H is ``packing.height`` or, by default, the
   height at which the grains fill ``packing.fraction`` of the cylinder.
-* ``poured``: a loose random packing (fraction 0.15) dropped under gravity as single spheres of the
-  grain's radius, material and contact law, settled by the engine with Cundall local damping until
-  every speed is below ``settle_speed`` (the pouring protocol, :func:`granfrag.protocols.pour.pour`);
+* ``poured``: a loose random packing (random sequential addition at a fraction of 0.25, or 0.15
+  where that does not fit) dropped under gravity as single spheres of the grain's radius, material
+  and contact law, settled by the engine with Cundall local damping until their root-mean-square
+  speed is below ``settle_speed`` (the pouring protocol, :func:`granfrag.protocols.pour.pour`);
   the grains are then filled with elements by the caller.
 
 Each function takes plain numbers; :func:`granfrag.scenario.packing.grain_centres` turns a
@@ -29,7 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-POURED_FRACTION = 0.15      # fraction of the loose column the grains are dropped from
+from .rsa import CellGrid, accept_trials
+
+POURED_FRACTION = 0.15      # fraction of the loose column the grains are dropped from ...
+POURED_FALLBACK_FRACTION = 0.15  # ... or this, where RSA cannot reach POURED_FRACTION
 RSA_TRIALS_PER_GRAIN = 4000  # random sequential addition gives up after count x this many trials
 RSA_MAX_FRACTION = 0.45     # ... and at once when asked for more (it jams near 0.38 in bulk)
 
@@ -157,7 +161,8 @@ def random_packing(count: int, radius: float, cylinder_radius: float, height: fl
             f"{RSA_MAX_FRACTION:g}): raise packing.height (or lower packing.fraction), widen "
             "container.diameter or use fewer grains"))
     rng = np.random.default_rng(seed)
-    s2 = (2.0 * radius + gap) ** 2
+    s = 2.0 * radius + gap
+    grid = CellGrid((-reach, -reach, radius), (reach, reach, height - radius), s, count)
     placed = np.empty((count, 3))
     n, trials, limit = 0, 0, RSA_TRIALS_PER_GRAIN * count
     while n < count and trials < limit:
@@ -166,13 +171,9 @@ def random_packing(count: int, radius: float, cylinder_radius: float, height: fl
         th = 2.0 * math.pi * rng.random(batch)
         zz = radius + (height - 2.0 * radius) * rng.random(batch)
         cand = np.column_stack([rr * np.cos(th), rr * np.sin(th), zz])
-        for c in cand:
-            trials += 1
-            if n == 0 or np.min(((placed[:n] - c) ** 2).sum(1)) >= s2:
-                placed[n] = c
-                n += 1
-                if n == count:
-                    break
+        n, used = accept_trials(cand, placed, n, count, s * s, grid.low, grid.cell, grid.cells,
+                                grid.head, grid.link)
+        trials += used
     if n < count:
         frac = n * 4.0 / 3.0 * math.pi * radius ** 3 / (math.pi * cylinder_radius ** 2 * height)
         raise PackingError(key, height, (

@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 
@@ -145,38 +146,51 @@ def drop_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, element_r
         The moved centres (a copy) and each cluster's drop [m].
     """
     x = np.array(x, dtype=float, copy=True)
+    first = np.asarray(first, dtype=np.int64)
+    count = np.asarray(count, dtype=np.int64)
     r = float(element_radius)
-    four_r2 = 4.0 * r * r
-    lows = np.array([x[f:f + c, 2].min() for f, c in zip(first, count)])
+    if len(first) == 0:
+        return x, np.zeros(0)
+    lows = np.minimum.reduceat(x[:, 2], first)
     order = np.argsort(lows, kind="stable")
-    drops = np.zeros(len(first))
     # the placed elements by square cells of side 2r in (x, y): a falling element can only meet
-    # one within 2r horizontally, so only the cells under its cluster's footprint are searched
+    # one within 2r horizontally, so only the 3 x 3 cells about it are searched
     cell = 2.0 * r
-    placed: dict[tuple[int, int], list[int]] = {}
-    for q in order:
-        sl = slice(first[q], first[q] + count[q])
-        p = x[sl]
-        drop = float(p[:, 2].min()) - r - floor
-        lo = p[:, :2].min(axis=0) - 2.0 * r
-        hi = p[:, :2].max(axis=0) + 2.0 * r
-        (c0, c1), (d0, d1) = np.floor(lo / cell).astype(int), np.floor(hi / cell).astype(int)
-        found = [placed[key] for key in ((a, b) for a in range(c0, d0 + 1)
-                                         for b in range(c1, d1 + 1)) if key in placed]
-        if found:
-            cand = np.sort(np.concatenate([np.asarray(f, dtype=np.int64) for f in found]))
-            qx = x[cand]
-            near = np.all((qx[:, :2] >= lo) & (qx[:, :2] <= hi), axis=1) & (qx[:, 2] < p[:, 2].max())
-            qx = qx[near]
-            if len(qx):
-                h2 = ((p[:, None, :2] - qx[None, :, :2]) ** 2).sum(-1)
-                below = (h2 < four_r2) & (qx[None, :, 2] < p[:, None, 2])
-                if below.any():
-                    gap = p[:, None, 2] - qx[None, :, 2] - np.sqrt(np.maximum(four_r2 - h2, 0.0))
-                    drop = min(drop, float(gap[below].min()))
-        drop = max(drop, 0.0)
-        x[sl, 2] -= drop
-        drops[q] = drop
-        for k, (a, b) in zip(range(sl.start, sl.stop), np.floor(x[sl, :2] / cell).astype(int)):
-            placed.setdefault((int(a), int(b)), []).append(k)
+    low = x[:, :2].min(axis=0) - cell
+    cells = (np.floor((x[:, :2].max(axis=0) + cell - low) / cell) + 1).astype(np.int64)
+    drops = np.zeros(len(first))
+    _drop_in_order(x, first, count, order, r, float(floor), low, cell, cells, drops)
     return x, drops
+
+
+@njit(cache=True)
+def _drop_in_order(x, first, count, order, r, floor, low, cell, cells, drops):
+    """The drops of :func:`drop_clusters`, cluster ``order[0]`` first, on a grid of (x, y) cells
+    of side ``cell`` >= 2r from ``low`` [m] (``cells`` per axis); moves ``x`` and fills ``drops``."""
+    four_r2 = 4.0 * r * r
+    head = np.full(cells[0] * cells[1], -1, dtype=np.int64)
+    link = np.full(x.shape[0], -1, dtype=np.int64)
+    for q in order:
+        a0, a1 = first[q], first[q] + count[q]
+        drop = np.inf
+        for k in range(a0, a1):
+            drop = min(drop, x[k, 2] - r - floor)
+            ci = int((x[k, 0] - low[0]) / cell)
+            cj = int((x[k, 1] - low[1]) / cell)
+            for i in range(max(ci - 1, 0), min(ci + 2, cells[0])):
+                for j in range(max(cj - 1, 0), min(cj + 2, cells[1])):
+                    m = head[i * cells[1] + j]
+                    while m >= 0:
+                        dx = x[k, 0] - x[m, 0]
+                        dy = x[k, 1] - x[m, 1]
+                        h2 = dx * dx + dy * dy
+                        if h2 < four_r2 and x[m, 2] < x[k, 2]:
+                            drop = min(drop, x[k, 2] - x[m, 2] - np.sqrt(four_r2 - h2))
+                        m = link[m]
+        drop = max(drop, 0.0)
+        drops[q] = drop
+        for k in range(a0, a1):
+            x[k, 2] -= drop
+            key = int((x[k, 0] - low[0]) / cell) * cells[1] + int((x[k, 1] - low[1]) / cell)
+            link[k] = head[key]
+            head[key] = k

@@ -2,12 +2,25 @@
 
 The ``poured`` packing of :mod:`granfrag.geometry.packing`: a loose random packing of spheres of
 the grain's radius, material and contact law, dropped onto the floor of the container and settled
-with Cundall local damping on the one loop (:func:`~granfrag.engine.loop.step_until`) until every
-speed is below a threshold.  The grains are then filled with elements by the caller
+with Cundall local damping on the one loop (:func:`~granfrag.engine.loop.step_until`), at the
+largest time step the engine accepts (0.25 of the critical one,
+:attr:`~granfrag.engine.timestep.TimeStepLimits.stable_limit`), until the spheres' root-mean-square
+speed sqrt(2 T / M) is below a threshold.  The grains are then filled with elements by the caller
 (:func:`granfrag.scenario.packing.grain_centres`).
+
+**DECISION** (issue 31): the stop test is on the whole pour's kinetic energy, not on its fastest
+sphere.  Once the spheres have landed, a frictionless pour creeps: here and there a sphere drops
+into a hollow at a few cm/s while the bed around it is still, so the fastest speed stays near
+0.1 m/s for most of a second of simulated time (the paper's bed: the last 0.7 s of 1.05 s, in which
+its centre of mass sank by 2 % of its height) and, as those events grow in number with the bed,
+a bed of 17,554 grains never had all its spheres below 0.02 m/s at once.  The root-mean-square
+speed is an average, the same for a bed of any size, as the bed settle's test
+(:func:`~granfrag.protocols.settle.settle_until_at_rest`) is; the clusters' own compaction under the
+plate then takes the bed the rest of the way (docs/physics.md section 5).
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -21,6 +34,10 @@ from ..physics.materials import Material
 
 #: Simulated time between the checks of a pour [s].
 CHECK_TIME = 0.005
+#: The window over which the centre of mass must have stopped sinking [s] ...
+SINK_WINDOW = 0.05
+#: ... by less than this fraction of its height above the floor.
+SINK_FRACTION = 2.0e-4
 
 
 @dataclass(frozen=True)
@@ -38,12 +55,13 @@ def pour(centres: np.ndarray, radius: float, cylinder_radius: float, *, material
     """Drop single spheres of ``radius`` [m] from ``centres`` under ``gravity`` [m/s^2] and settle them.
 
     Uses the engine with the grains' ``material``, the ``contact`` law, a bottom plane and the
-    cylinder wall, Cundall local damping ``damping`` and dt = "auto"; checks every
-    :data:`CHECK_TIME` of simulated time and stops when every speed is below ``speed`` [m/s] (after
-    half the time a grain at the top needs to fall to the floor) or at ``max_time`` [s], which
-    raises :class:`~granfrag.geometry.packing.PackingError`.  Returns the centres and a note.
-    ``progress(sim, done, total)``, if given, is called at every check: simulated seconds done and
-    ``max_time``."""
+    cylinder wall, Cundall local damping ``damping`` and the stable time step (0.25 of the
+    critical one); checks every :data:`CHECK_TIME` of simulated time and stops when the spheres'
+    root-mean-square speed sqrt(sum |v|^2 / n) is below ``speed`` [m/s] (after half the time a
+    grain at the top needs to fall to the floor) or at ``max_time`` [s], which raises
+    :class:`~granfrag.geometry.packing.PackingError`.  Returns the centres and a note (with the
+    fastest sphere's speed at the end).  ``progress(sim, done, total)``, if given, is called at
+    every check: simulated seconds done and ``max_time``."""
     b = SystemBuilder(gravity=tuple(gravity), contact=contact)
     mat = b.add_material(material)
     b.add_elements(centres, radius, material=mat)
@@ -51,23 +69,39 @@ def pour(centres: np.ndarray, radius: float, cylinder_radius: float, *, material
     b.add_cylinder(cylinder_radius, cylinder.material, friction=cylinder.friction,
                    restitution=cylinder.restitution)
     sim = b.build(dt="auto", local_damping=damping)
+    sim.dt = sim.limits.stable_limit  # the largest step the engine accepts
     g = float(np.linalg.norm(gravity))
     fall = math.sqrt(2.0 * float(np.max(centres[:, 2])) / g)
-    fastest = [math.inf]
+    rms = [math.inf]
+    times: list[float] = []  # each check's time [s] ...
+    heights: list[float] = []  # ... and the spheres' centre of mass then [m]
 
     def settled(sim) -> bool:
-        fastest[0] = float(np.max(np.linalg.norm(sim.elements.v, axis=1)))
-        return sim.time > 0.5 * fall and fastest[0] < speed
+        rms[0] = rms_speed(sim.elements.v)
+        times.append(sim.time)
+        heights.append(float(np.mean(sim.elements.x[:, 2])))
+        back = bisect.bisect_right(times, sim.time - SINK_WINDOW) - 1  # a window ago
+        if sim.time <= 0.5 * fall or rms[0] >= speed or back < 0:
+            return False
+        return heights[back] - heights[-1] < SINK_FRACTION * heights[-1]
 
     result = step_until(sim, every=max(1, int(CHECK_TIME / sim.dt)), stop=settled,
                         max_time=max_time, progress=progress)
-    vmax = fastest[0]
     if not result.converged:
         raise PackingError("packing.settle_time", max_time,
-                           f"the poured grains still move at {vmax:.3g} m/s > packing.settle_speed "
-                           f"= {speed:g} m/s; raise packing.settle_time or packing.settle_damping")
-    return sim.elements.x.copy(), (f"settled in {sim.time:.4g} s ({sim.step_count} steps), max "
-                                   f"speed {vmax:.2g} m/s")
+                           f"the poured grains still move at a root-mean-square speed of "
+                           f"{rms[0]:.3g} m/s >= packing.settle_speed = {speed:g} m/s; raise "
+                           "packing.settle_time or packing.settle_damping")
+    vmax = float(np.sqrt(np.max(np.einsum("ij,ij->i", sim.elements.v, sim.elements.v))))
+    return sim.elements.x.copy(), (f"settled in {sim.time:.4g} s ({sim.step_count} steps of "
+                                   f"{sim.dt:.3g} s), rms speed {rms[0]:.2g} m/s, max speed "
+                                   f"{vmax:.2g} m/s")
 
 
-__all__ = ["CHECK_TIME", "WallSpec", "pour"]
+def rms_speed(v: np.ndarray) -> float:
+    """Root-mean-square speed sqrt(sum |v_i|^2 / n) [m/s] of the velocities ``v`` (n, 3) [m/s]
+    (of equal spheres: sqrt(2 T / M))."""
+    return float(np.sqrt(np.einsum("ij,ij->", v, v) / max(len(v), 1)))
+
+
+__all__ = ["CHECK_TIME", "WallSpec", "pour", "rms_speed"]

@@ -35,6 +35,7 @@ from ..geometry.lattice import sphere_lattice
 from ..geometry.separate import cluster_extent, drop_clusters, separate_clusters
 from ..geometry.statistics import bed_statistics, rms_speed_of
 from ..protocols.compact import compact_softened
+from ..protocols.pour import rms_speed
 from ..protocols.settle import settle_until_at_rest
 from . import records
 from .rigid_bed import bonded_state, settle_rigid
@@ -130,10 +131,6 @@ def add_piston(b: SystemBuilder, scn: Scenario, z: float, times, values,
     return wall
 
 
-def _max_speed(sim) -> float:
-    return float(np.sqrt(np.max(np.einsum("ij,ij->i", sim.elements.v, sim.elements.v))))
-
-
 def bond_order_map(first: np.ndarray, template_pairs: np.ndarray, bonds) -> np.ndarray:
     """Index into ``bonds`` (a built Simulation's Bonds) of each bond in add_grains order."""
     n_key = int(max(bonds.j.max(), bonds.i.max())) + 1 if bonds.count else 1
@@ -182,7 +179,7 @@ def prepare_bed(scn: Scenario, stage: Optional[Callable] = None) -> Bed:
     p = scn.packing
     poured = p.kind == "poured"
     with stage("pour" if poured else "pack", p.settle_time if poured else None,
-               lambda sim: {"max speed": f"{_max_speed(sim):.3g} m/s (settled below "
+               lambda sim: {"rms speed": f"{rms_speed(sim.elements.v):.3g} m/s (settled below "
                                          f"{p.settle_speed:g})"}) as report:
         packing = grain_centres(_frictionless(scn), radius=bed_cfg.pack_ratio * extent,
                                 progress=report.loop)

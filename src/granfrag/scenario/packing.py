@@ -6,8 +6,8 @@ made as a :class:`~granfrag.geometry.packing.PackingError` naming the key to cha
 """
 from __future__ import annotations
 
-from ..geometry.packing import (POURED_FRACTION, Packing, PackingError, default_height,
-                                lattice_packing, packing_fraction, random_packing)
+from ..geometry.packing import (POURED_FALLBACK_FRACTION, POURED_FRACTION, Packing, PackingError,
+                                default_height, lattice_packing, packing_fraction, random_packing)
 from ..protocols.pour import WallSpec, pour
 from . import records
 from .schema import Scenario
@@ -38,9 +38,7 @@ def grain_centres(scn: Scenario, dry: bool = False, progress=None,
                 raise PackingError(key, p.fraction, exc.rule) from None
             raise
     # poured: a loose column (its height is never the limit), then settle
-    height = default_height(g.count, g.radius, rc, POURED_FRACTION)
-    loose = random_packing(g.count, g.radius, rc, height, max(p.gap, 0.05 * g.radius), seed,
-                           "packing.kind")
+    loose = loose_column(g.count, g.radius, rc, max(p.gap, 0.05 * g.radius), seed)
     if dry:
         return loose
     c = scn.container
@@ -54,3 +52,18 @@ def grain_centres(scn: Scenario, dry: bool = False, progress=None,
                    progress=progress)
     frac, top = packing_fraction(x, g.radius, rc)
     return Packing(x, g.radius, rc, "poured", int(seed), frac, top, note)
+
+
+def loose_column(count: int, radius: float, cylinder_radius: float, gap: float,
+                 seed: int) -> Packing:
+    """The column a pour drops: random sequential addition at the fraction POURED_FRACTION (0.25:
+    a short fall, the impact and the time to land a fraction of a column at 0.15), or at
+    POURED_FALLBACK_FRACTION where it jams first (a cylinder a few grains wide)."""
+    try:
+        return random_packing(count, radius, cylinder_radius,
+                              default_height(count, radius, cylinder_radius, POURED_FRACTION),
+                              gap, seed, "packing.kind")
+    except PackingError:
+        return random_packing(count, radius, cylinder_radius,
+                              default_height(count, radius, cylinder_radius,
+                                             POURED_FALLBACK_FRACTION), gap, seed, "packing.kind")
