@@ -11,8 +11,8 @@ Three kinds, each reproducible from a seed:
   cylinder of height H are accepted when they keep a clearance ``gap`` to every grain placed; it jams
   near a fraction of 0.38 in bulk, less against walls.  H is ``packing.height`` or, by default, the
   height at which the grains fill ``packing.fraction`` of the cylinder.
-* ``poured``: a loose random packing (random sequential addition at a fraction of 0.25, or 0.15
-  where that does not fit) dropped under gravity as single spheres of the grain's radius, material
+* ``poured``: a loose random packing (random sequential addition at a fraction of 0.15) dropped
+  under gravity as single spheres of the grain's radius, material
   and contact law, settled by the engine with Cundall local damping until their root-mean-square
   speed is below ``settle_speed`` (the pouring protocol, :func:`granfrag.protocols.pour.pour`);
   the grains are then filled with elements by the caller.
@@ -32,8 +32,7 @@ import numpy as np
 
 from .rsa import CellGrid, accept_trials
 
-POURED_FRACTION = 0.15      # fraction of the loose column the grains are dropped from ...
-POURED_FALLBACK_FRACTION = 0.15  # ... or this, where RSA cannot reach POURED_FRACTION
+POURED_FRACTION = 0.15      # fraction of the loose column the grains are dropped from
 RSA_TRIALS_PER_GRAIN = 4000  # random sequential addition gives up after count x this many trials
 RSA_MAX_FRACTION = 0.45     # ... and at once when asked for more (it jams near 0.38 in bulk)
 

@@ -5,18 +5,19 @@ the grain's radius, material and contact law, dropped onto the floor of the cont
 with Cundall local damping on the one loop (:func:`~granfrag.engine.loop.step_until`), at the
 largest time step the engine accepts (0.25 of the critical one,
 :attr:`~granfrag.engine.timestep.TimeStepLimits.stable_limit`), until the spheres' root-mean-square
-speed sqrt(2 T / M) is below a threshold.  The grains are then filled with elements by the caller
+speed sqrt(2 T / M) is below a threshold and their centre of mass no longer sinks.  The grains are then filled with elements by the caller
 (:func:`granfrag.scenario.packing.grain_centres`).
 
-**DECISION** (issue 31): the stop test is on the whole pour's kinetic energy, not on its fastest
-sphere.  Once the spheres have landed, a frictionless pour creeps: here and there a sphere drops
-into a hollow at a few cm/s while the bed around it is still, so the fastest speed stays near
-0.1 m/s for most of a second of simulated time (the paper's bed: the last 0.7 s of 1.05 s, in which
-its centre of mass sank by 2 % of its height) and, as those events grow in number with the bed,
-a bed of 17,554 grains never had all its spheres below 0.02 m/s at once.  The root-mean-square
-speed is an average, the same for a bed of any size, as the bed settle's test
-(:func:`~granfrag.protocols.settle.settle_until_at_rest`) is; the clusters' own compaction under the
-plate then takes the bed the rest of the way (docs/physics.md section 5).
+**DECISION** (issue 31): the stop test is on the whole pour, not on its fastest sphere.  Once the
+spheres have landed, a frictionless pour creeps: here and there a sphere drops into a hollow at a
+few cm/s while the bed around it is still, so the fastest speed stays near 0.1 m/s for most of a
+second of simulated time, and the more spheres, the more such events at any one time (a pour of
+17,554 grains was still running after 20 minutes).  The pour is settled once the spheres'
+root-mean-square speed is below ``speed`` and their centre of mass has sunk by less than
+:data:`SINK_FRACTION` of its height over the last :data:`SINK_WINDOW`: averages, the same for a
+bed of any size, and the second one keeps the pour going while the bed still compacts (on the
+paper's bed, over three packing seeds, the spheres' centre of mass ends at 27.72 mm against
+27.70 mm with the fastest-sphere test, a difference within the seeds' scatter of 0.1 mm).
 """
 from __future__ import annotations
 

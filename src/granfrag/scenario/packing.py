@@ -6,8 +6,8 @@ made as a :class:`~granfrag.geometry.packing.PackingError` naming the key to cha
 """
 from __future__ import annotations
 
-from ..geometry.packing import (POURED_FALLBACK_FRACTION, POURED_FRACTION, Packing, PackingError,
-                                default_height, lattice_packing, packing_fraction, random_packing)
+from ..geometry.packing import (POURED_FRACTION, Packing, PackingError, default_height,
+                                lattice_packing, packing_fraction, random_packing)
 from ..protocols.pour import WallSpec, pour
 from . import records
 from .schema import Scenario
@@ -56,14 +56,10 @@ def grain_centres(scn: Scenario, dry: bool = False, progress=None,
 
 def loose_column(count: int, radius: float, cylinder_radius: float, gap: float,
                  seed: int) -> Packing:
-    """The column a pour drops: random sequential addition at the fraction POURED_FRACTION (0.25:
-    a short fall, the impact and the time to land a fraction of a column at 0.15), or at
-    POURED_FALLBACK_FRACTION where it jams first (a cylinder a few grains wide)."""
-    try:
-        return random_packing(count, radius, cylinder_radius,
-                              default_height(count, radius, cylinder_radius, POURED_FRACTION),
-                              gap, seed, "packing.kind")
-    except PackingError:
-        return random_packing(count, radius, cylinder_radius,
-                              default_height(count, radius, cylinder_radius,
-                                             POURED_FALLBACK_FRACTION), gap, seed, "packing.kind")
+    """The column a pour drops: random sequential addition at the fraction POURED_FRACTION (0.15).
+
+    A denser column (0.25-0.3, tried for issue 31) falls a shorter way but packs looser, 0.485-0.51
+    against 0.53 for the paper's bed: the impact of the falling column is what compacts the bed."""
+    return random_packing(count, radius, cylinder_radius,
+                          default_height(count, radius, cylinder_radius, POURED_FRACTION), gap,
+                          seed, "packing.kind")

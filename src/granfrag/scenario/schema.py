@@ -146,7 +146,8 @@ class PackingConfig(_Table):
     gap: float = Field(0.0, ge=0, le=MAX_LENGTH, description="least clearance between grains [m]")
     settle_time: float = Field(1.0, gt=0, le=MAX_TIME, description="'poured': most settling time [s]")
     settle_damping: float = Field(0.3, ge=0, lt=1, description="'poured': Cundall local damping")
-    settle_speed: float = Field(0.02, gt=0, description="'poured': settled below this speed [m/s]")
+    settle_speed: float = Field(0.02, gt=0, description="'poured': settled once the spheres' "
+                                "root-mean-square speed is below this [m/s] (and they stop sinking)")
 
 
 class BedConfig(_Table):
