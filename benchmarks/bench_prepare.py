@@ -94,7 +94,8 @@ def run_size(grains: int, method: str, timeout: float, max_bond_load=None) -> di
     try:
         out = subprocess.run([sys.executable, "-c", CHILD, str(grains), repr(diameter_for(grains)),
                               method, str(PAPER), repr(max_bond_load)],
-                             stdout=subprocess.PIPE, text=True, env=env, timeout=timeout)  # the stages' lines pass through on stderr
+                             stdout=subprocess.PIPE, text=True, env=env, timeout=timeout)
+        # (the stages' lines pass through on stderr)
     except subprocess.TimeoutExpired:
         return {"grains": grains, "method": method, "timed_out_after_s": timeout,
                 "load_before": before, "load_after": os.getloadavg()}

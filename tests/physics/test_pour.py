@@ -90,10 +90,11 @@ def test_no_overlap_beyond_the_weight_of_the_whole_pour(poured):
 
 def test_the_pour_is_dense_and_settled_in_time(poured):
     """Poured from a column at 0.15 (checked), the spheres fill 0.46-0.56 of the cylinder up to the
-    top of the highest one (measured: 0.49, 0.50, 0.50 for seeds 3-5; the walls and the free surface keep a
-    poured bed of 6 spheres across below the bulk's random packing, 0.64), and the stop test ends
-    the pour after the spheres have fallen (0.2 s from the column's top) and well within its
-    limit: between 0.1 and 1 s of simulated time at the stable step (measured: 0.47-0.58 s)."""
+    top of the highest one (measured: 0.49, 0.50, 0.50 for seeds 3-5; the walls and the free
+    surface keep a poured bed of 6 spheres across below the bulk's random packing, 0.64), and the
+    stop test ends the pour after the spheres have fallen (0.12 s from the column's top, 74 mm)
+    and well within its limit: between 0.1 and 1 s of simulated time at the stable step
+    (measured: 0.47-0.58 s)."""
     loose, x, note = poured
     assert loose.fraction < 0.16
     fraction, _ = packing_fraction(x, R, RC)

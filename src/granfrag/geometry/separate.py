@@ -166,7 +166,7 @@ def drop_clusters(x: np.ndarray, first: np.ndarray, count: np.ndarray, element_r
 @njit(cache=True)
 def _drop_in_order(x, first, count, order, r, floor, low, cell, cells, drops):
     """The drops of :func:`drop_clusters`, cluster ``order[0]`` first, on a grid of (x, y) cells
-    of side ``cell`` >= 2r from ``low`` [m] (``cells`` per axis); moves ``x`` and fills ``drops``."""
+    of side ``cell`` >= 2r from ``low`` [m] (``cells`` per axis); moves ``x``, fills ``drops``."""
     four_r2 = 4.0 * r * r
     head = np.full(cells[0] * cells[1], -1, dtype=np.int64)
     link = np.full(x.shape[0], -1, dtype=np.int64)

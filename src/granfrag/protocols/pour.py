@@ -5,8 +5,8 @@ the grain's radius, material and contact law, dropped onto the floor of the cont
 with Cundall local damping on the one loop (:func:`~granfrag.engine.loop.step_until`), at the
 largest time step the engine accepts (0.25 of the critical one,
 :attr:`~granfrag.engine.timestep.TimeStepLimits.stable_limit`), until the spheres' root-mean-square
-speed sqrt(2 T / M) is below a threshold and their centre of mass no longer sinks.  The grains are then filled with elements by the caller
-(:func:`granfrag.scenario.packing.grain_centres`).
+speed sqrt(2 T / M) is below a threshold and their centre of mass no longer sinks.  The grains
+are then filled with elements by the caller (:func:`granfrag.scenario.packing.grain_centres`).
 
 **DECISION** (issue 31): the stop test is on the whole pour, not on its fastest sphere.  Once the
 spheres have landed, a frictionless pour creeps: here and there a sphere drops into a hollow at a
@@ -17,7 +17,7 @@ root-mean-square speed is below ``speed`` and their centre of mass has sunk by l
 :data:`SINK_FRACTION` of its height over the last :data:`SINK_WINDOW`: averages, the same for a
 bed of any size, and the second one keeps the pour going while the bed still compacts (on the
 paper's bed, over three packing seeds, the spheres' centre of mass ends at 27.72 mm against
-27.70 mm with the fastest-sphere test, a difference within the seeds' scatter of 0.1 mm).
+27.70 mm with the fastest-sphere test, a difference well within the seeds' own, up to 0.23 mm).
 """
 from __future__ import annotations
 
@@ -58,8 +58,10 @@ def pour(centres: np.ndarray, radius: float, cylinder_radius: float, *, material
     Uses the engine with the grains' ``material``, the ``contact`` law, a bottom plane and the
     cylinder wall, Cundall local damping ``damping`` and the stable time step (0.25 of the
     critical one); checks every :data:`CHECK_TIME` of simulated time and stops when the spheres'
-    root-mean-square speed sqrt(sum |v|^2 / n) is below ``speed`` [m/s] (after half the time a
-    grain at the top needs to fall to the floor) or at ``max_time`` [s], which raises
+    root-mean-square speed sqrt(sum |v|^2 / n) is below ``speed`` [m/s] and their centre of mass
+    has sunk by less than :data:`SINK_FRACTION` of its height over the last :data:`SINK_WINDOW`
+    (after half the time a grain at the top needs to fall to the floor), or at ``max_time`` [s],
+    which raises
     :class:`~granfrag.geometry.packing.PackingError`.  Returns the centres and a note (with the
     fastest sphere's speed at the end).  ``progress(sim, done, total)``, if given, is called at
     every check: simulated seconds done and ``max_time``."""
@@ -105,4 +107,4 @@ def rms_speed(v: np.ndarray) -> float:
     return float(np.sqrt(np.einsum("ij,ij->", v, v) / max(len(v), 1)))
 
 
-__all__ = ["CHECK_TIME", "WallSpec", "pour", "rms_speed"]
+__all__ = ["CHECK_TIME", "SINK_FRACTION", "SINK_WINDOW", "WallSpec", "pour", "rms_speed"]
