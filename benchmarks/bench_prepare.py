@@ -8,7 +8,7 @@ per stage (on a busy machine the closer measure of the work), the peak resident 
 preparation that settles bonded throughout, for comparison.
 
     .venv/bin/python benchmarks/bench_prepare.py --grains 53 106 212 424
-    .venv/bin/python benchmarks/bench_prepare.py --grains 17554 --timeout 3600
+    .venv/bin/python benchmarks/bench_prepare.py --grains 17554 --timeout 3600 --max-bond-load 1.0
 
 Prints JSON (with ``os.getloadavg()`` before and after each size) on stdout.
 """
