@@ -38,9 +38,7 @@ def grain_centres(scn: Scenario, dry: bool = False, progress=None,
                 raise PackingError(key, p.fraction, exc.rule) from None
             raise
     # poured: a loose column (its height is never the limit), then settle
-    height = default_height(g.count, g.radius, rc, POURED_FRACTION)
-    loose = random_packing(g.count, g.radius, rc, height, max(p.gap, 0.05 * g.radius), seed,
-                           "packing.kind")
+    loose = loose_column(g.count, g.radius, rc, max(p.gap, 0.05 * g.radius), seed)
     if dry:
         return loose
     c = scn.container
@@ -54,3 +52,14 @@ def grain_centres(scn: Scenario, dry: bool = False, progress=None,
                    progress=progress)
     frac, top = packing_fraction(x, g.radius, rc)
     return Packing(x, g.radius, rc, "poured", int(seed), frac, top, note)
+
+
+def loose_column(count: int, radius: float, cylinder_radius: float, gap: float,
+                 seed: int) -> Packing:
+    """The column a pour drops: random sequential addition at the fraction POURED_FRACTION (0.15).
+
+    A denser column (0.25-0.3, tried for issue 31) falls a shorter way but packs looser, 0.485-0.51
+    against 0.53 for the paper's bed: the impact of the falling column is what compacts the bed."""
+    return random_packing(count, radius, cylinder_radius,
+                          default_height(count, radius, cylinder_radius, POURED_FRACTION), gap,
+                          seed, "packing.kind")
