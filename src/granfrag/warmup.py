@@ -53,6 +53,32 @@ def warmup_system(first_forces: bool = False):
     return b.build(dt="auto", first_forces=first_forces)
 
 
+def _compile_bond_lanes() -> None:
+    """bond_pass.lane_item, by its signature: the tiny system has no lane item to call it on."""
+    import numpy as np
+    from numba import typeof
+
+    from .engine.bond_pass import lane_item
+
+    sim = warmup_system()
+    args = (sim.elements.kernel_args(), sim.bonds.kernel_args(), sim.clusters.kernel_args(),
+            sim._contact_args(), 0.0, sim.dt, np.int64(0))
+    lane_item.compile(tuple(typeof(a) for a in args))
+
+
+def _compile_bond_units() -> None:
+    import numpy as np
+
+    from .engine.bond_pass import pair_share, scalar_units
+
+    sim = warmup_system()
+    none = np.int64(0)  # empty ranges: compiled, nothing done
+    scalar_units(sim.elements.kernel_args(), sim.bonds.kernel_args(), sim.clusters.kernel_args(),
+                 sim._contact_args(), 0.0, sim.dt, none, none)
+    pair_share(sim.elements.kernel_args(), sim._contact_args(), sim._pair_args(), sim.dt, none,
+               none)
+
+
 def _compile_bond_pass() -> None:
     from .engine.bond_pass import bond_forces
 
@@ -61,12 +87,10 @@ def _compile_bond_pass() -> None:
                 sim._contact_args(), sim._pair_args(), 0.0, sim.dt)
 
 
-def _compile_gather_and_small() -> None:
+def _compile_gather() -> None:
     import numpy as np
 
-    from .analysis.fragments import analyse_fragments
     from .engine.gather import gather
-    from .engine.rigid import grain_momenta, rigid_update
 
     sim = warmup_system()
     el, w = sim.elements, sim.walls
@@ -74,6 +98,17 @@ def _compile_gather_and_small() -> None:
     gather(el.kernel_args(), sim._pair_args(), w.kernel_args(), np.int64(0), sim.gravity,
            sim.local_damping, sim._contact_args(), sim.dt, 0.5 * sim.dt, no_drift,
            sim.pairs.reference_x)
+
+
+def _compile_small() -> None:
+    """The kernels that outputs and the rigid settling of a bed call."""
+    import numpy as np
+
+    from .analysis.fragments import analyse_fragments
+    from .engine.rigid import grain_momenta, rigid_update
+
+    sim = warmup_system()
+    el = sim.elements
     sim.largest_overlap()
     sim.energies()
     analyse_fragments(sim)
@@ -97,10 +132,19 @@ def _compile_step() -> None:
     sim._step(2)  # integrator.advance, both passes from the cache
 
 
-#: What the workers compile, in two rounds: the passes, then the two kernels that link them in.
-_ROUNDS = (("bond pass", "gather"), ("force evaluation", "step"))
-_PARTS = {"bond pass": _compile_bond_pass, "gather": _compile_gather_and_small,
-          "force evaluation": _compile_force_evaluation, "step": _compile_step}
+#: What the workers compile: each part with the parts whose kernels it loads from the cache
+#: (they must be compiled first, or it would compile them again), longest first.  The bond pass
+#: is three kernels the parallel loop of ``bond_pass.bond_forces`` calls (engine/bond_pass.py),
+#: the gather one (engine/gather.py): compiled on their own, they spread over the two workers.
+_PARTS = {
+    "bond lanes": (_compile_bond_lanes, ()),
+    "bond units": (_compile_bond_units, ()),
+    "small kernels": (_compile_small, ()),
+    "gather": (_compile_gather, ()),
+    "bond pass": (_compile_bond_pass, ("bond lanes", "bond units")),
+    "force evaluation": (_compile_force_evaluation, ("bond pass", "gather")),
+    "step": (_compile_step, ("force evaluation",)),
+}
 
 
 def _compile_part(name: str) -> tuple[str, float]:
@@ -108,19 +152,48 @@ def _compile_part(name: str) -> tuple[str, float]:
     import time
 
     start = time.process_time()
-    _PARTS[name]()
+    _PARTS[name][0]()
     return name, time.process_time() - start
+
+
+def _schedule(pool, workers: int, report) -> None:
+    """Run every part of :data:`_PARTS` on ``pool``, at most ``workers`` at once, each as soon as
+    the parts it depends on are done, the first listed first; ``report(name, cpu_seconds)``
+    after each."""
+    import time
+
+    waiting = list(_PARTS)
+    running = {}
+    done = set()
+    while waiting or running:
+        for name in list(waiting):
+            if len(running) >= workers:
+                break
+            if all(d in done for d in _PARTS[name][1]):
+                waiting.remove(name)
+                running[name] = pool.apply_async(_compile_part, (name,))
+        if not running:
+            raise RuntimeError(f"warm-up parts wait on parts that never run: {waiting}")
+        finished = [n for n, r in running.items() if r.ready()]
+        if not finished:
+            time.sleep(0.05)
+            continue
+        for name in finished:
+            _, cpu = running.pop(name).get()  # re-raises a worker's error
+            done.add(name)
+            report(name, cpu)
 
 
 def kernels_cached() -> bool:
     """True when the step's kernels are in the kernel cache for these sources (their numba index
     files exist and match the source files)."""
-    from .engine.bond_pass import bond_forces
-    from .engine.gather import gather
+    from .engine.bond_pass import bond_forces, lane_item, pair_share, scalar_units
+    from .engine.gather import gather, gather_range
     from .engine.integrator import advance, evaluate_forces
 
     try:
-        for kernel in (bond_forces, gather, evaluate_forces, advance):
+        for kernel in (lane_item, scalar_units, pair_share, bond_forces, gather_range, gather,
+                       evaluate_forces, advance):
             if not kernel._cache._cache_file._load_index():  # {} when absent or stale
                 return False
     except Exception:  # a numba without this layout: say nothing, compile as the kernels run
@@ -144,13 +217,16 @@ def ensure_kernels(progress=None, workers: int = 2) -> Optional[float]:
         phase.__enter__()
     try:
         context = multiprocessing.get_context("spawn")
-        with context.Pool(max(1, min(workers, 2))) as pool:
-            finished = []
-            for parts in _ROUNDS:
-                for done, cpu in pool.imap_unordered(_compile_part, parts):
-                    finished.append(f"{done} {cpu:.0f} s")
-                    if phase is not None:
-                        phase.update(fields={"compiled (CPU time)": ", ".join(finished)})
+        workers = max(1, min(workers, 2))
+        finished = []
+
+        def report(done: str, cpu: float) -> None:
+            finished.append(f"{done} {cpu:.0f} s")
+            if phase is not None:
+                phase.update(fields={"compiled (CPU time)": ", ".join(finished)})
+
+        with context.Pool(workers) as pool:
+            _schedule(pool, workers, report)
     finally:
         if phase is not None:
             phase.__exit__(None, None, None)
