@@ -6,13 +6,14 @@ compile is the difference (the bed is prepared and the load run in both).  Modes
 
 * ``serial``: ``GRANFRAG_WARMUP=0``, the kernels compile one after the other as they first run
   (before issue 31);
-* ``parallel``: the default, the phase "compiling the kernels" (granfrag/warmup.py), the bond pass
-  and the gather compiled in two processes at once; its own duration is read from its end line,
-  with each part's CPU seconds.
+* ``parallel``: the default, the phase "compiling the kernels" (granfrag/warmup.py), its parts
+  compiled in two processes, each as soon as the parts it loads are done; its own duration is
+  read from its end line, with each part's CPU seconds.
 
 On a busy machine wall times say little: ``compile_cpu_s`` is the CPU time of the cold run less
-the warm one's (all processes), and ``idle_two_core_estimate_s`` the sum over the two rounds of
-the longer part's CPU time, what the phase would last on two idle cores.
+the warm one's (all processes), and ``idle_two_core_estimate_s`` what the phase would last on two
+idle cores: the parts' CPU times scheduled as the warm-up schedules them (two workers, each part
+once the parts it depends on are done, in the order of ``warmup._PARTS``).
 
     .venv/bin/python benchmarks/bench_compile.py
     .venv/bin/python benchmarks/bench_compile.py --modes parallel
@@ -35,9 +36,25 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PHASE_END = re.compile(r"compiling the kernels .*: done in (\d+):(\d\d):(\d\d)")
-PART = re.compile(r"(bond pass|gather|force evaluation|step) ([0-9.]+) s")
-#: The two workers' rounds (granfrag/warmup.py): the passes, then the kernels that link them.
-ROUNDS = (("bond pass", "gather"), ("force evaluation", "step"))
+PART = re.compile(r"([a-z][a-z ]*?) ([0-9.]+) s")
+
+
+def idle_estimate(cpu: dict, workers: int = 2) -> float:
+    """Seconds the warm-up's parts take on ``workers`` idle cores, each part lasting its CPU
+    seconds ``cpu[name]`` and scheduled as granfrag.warmup._schedule does."""
+    sys.path.insert(0, str(ROOT / "src"))
+    from granfrag.warmup import _PARTS
+
+    waiting, running, done, now = list(_PARTS), {}, {}, 0.0
+    while waiting or running:
+        for name in list(waiting):
+            if len(running) < workers and all(d in done for d in _PARTS[name][1]):
+                waiting.remove(name)
+                running[name] = now + cpu.get(name, 0.0)
+        name = min(running, key=running.get)
+        now = running.pop(name)
+        done[name] = now
+    return now
 
 
 def _run(cache: Path, out: Path, warmup: str, scenario: Path) -> dict:
@@ -86,9 +103,8 @@ def main(argv=None) -> None:
                    "compile_s": cold["wall_s"] - warm["wall_s"],
                    "compile_cpu_s": cold["cpu_s"] - warm["cpu_s"]}
             parts = cold["part_cpu_s"]
-            if parts:  # on 2 idle cores each round lasts as long as its longer part
-                row["idle_two_core_estimate_s"] = sum(max(parts.get(p, 0.0) for p in r)
-                                                      for r in ROUNDS)
+            if parts:
+                row["idle_two_core_estimate_s"] = idle_estimate(parts)
             runs.append(row)
             print(json.dumps(runs[-1]), file=sys.stderr, flush=True)
     print(json.dumps({"benchmark": "first compile of make demo", "scenario": str(args.scenario),

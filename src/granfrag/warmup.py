@@ -1,15 +1,15 @@
 """The first compile of the kernels: seen as its own phase, and shared between two processes.
 
 numba compiles granfrag's kernels the first time they run and keeps them in the kernel cache
-(:mod:`granfrag.kernel_cache`), once per installed version of the sources.  Nearly all of that
-time goes into two parallel kernels that do not call each other, the bond pass
-(``engine.bond_pass.bond_forces``) and the gather (``engine.gather.gather``), which the force
-evaluation of every step (``engine.integrator.evaluate_forces``, ``advance``) calls and links in
-(benchmarks/bench_compile.py measures it).  :func:`ensure_kernels` finds out whether the kernels are
-in the cache and, if not, compiles the bond pass in one worker process and the gather and the
-smaller kernels in another, at the same time, then, in the same two workers, the force evaluation
-and the step, each loading both passes from the cache; it shows this as the phase "compiling the
-kernels".
+(:mod:`granfrag.kernel_cache`), once per installed version of the sources.  Most of that time
+goes into the bond pass (``engine.bond_pass``: the lane items, the scalar units and the contact
+pairs, three kernels that its parallel loop calls) and the gather (``engine.gather``), which the
+force evaluation of every step (``engine.integrator.evaluate_forces``, ``advance``) calls and
+links in (benchmarks/bench_compile.py measures it).  numba loads a cached kernel's machine code
+when it compiles a caller, so the parts (:data:`_PARTS`) can be compiled in separate processes:
+:func:`ensure_kernels` finds out whether the kernels are in the cache and, if not, compiles the
+parts in two worker processes, each part as soon as those it loads are done; it shows this as
+the phase "compiling the kernels", with each part's CPU time as it finishes.
 
 A worker compiles a kernel by calling it once on a tiny system built for the purpose
 (:func:`warmup_system`), with the types the step passes it: numba caches one machine code per
@@ -133,7 +133,9 @@ def _compile_step() -> None:
 
 
 #: What the workers compile: each part with the parts whose kernels it loads from the cache
-#: (they must be compiled first, or it would compile them again), longest first.  The bond pass
+#: (they must be compiled first, or it would compile them again), longest first.  The force
+#: evaluation and the step both compile ``integrator._evaluate_forces`` (2 s), the one that
+#: finishes second saving it again: cheaper than a step waiting for the force evaluation.  The bond pass
 #: is three kernels the parallel loop of ``bond_pass.bond_forces`` calls (engine/bond_pass.py),
 #: the gather one (engine/gather.py): compiled on their own, they spread over the two workers.
 _PARTS = {
@@ -143,7 +145,7 @@ _PARTS = {
     "gather": (_compile_gather, ()),
     "bond pass": (_compile_bond_pass, ("bond lanes", "bond units")),
     "force evaluation": (_compile_force_evaluation, ("bond pass", "gather")),
-    "step": (_compile_step, ("force evaluation",)),
+    "step": (_compile_step, ("bond pass", "gather")),
 }
 
 
