@@ -61,8 +61,9 @@ def _compile_bond_lanes() -> None:
     from .engine.bond_pass import lane_item
 
     sim = warmup_system()
+    block = np.empty(1)  # the item's blocks (only their type matters here)
     args = (sim.elements.kernel_args(), sim.bonds.kernel_args(), sim.clusters.kernel_args(),
-            sim._contact_args(), 0.0, sim.dt, np.int64(0))
+            sim._contact_args(), 0.0, sim.dt, np.int64(0), block, block, block)
     lane_item.compile(tuple(typeof(a) for a in args))
 
 

@@ -53,9 +53,13 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     parfor passes take longest over, holds only the calls (docs/speed.md, "Compile time").  Within
     each, the loop bodies are inlined: numba reference-counts every array handed to a
     non-inlined call, which, once per bond, would cost more than the bond itself; once per work
-    item of hundreds of bonds it is nothing.  (numba 0.68.1 drops writes, inside a prange loop,
-    to a 1-D array unpacked from a tuple, see engine/state.py: the loop hands the tuples on.)"""
-    (_element_start, _element_index, _bond_start, phase_start, item_start, item_order,
+    item of hundreds of bonds it is nothing, and the three are compiled without numba's runtime
+    (``_nrt=False``), which takes the reference counting of the arrays they unpack out of each
+    call (with it, some fifty atomic increments and as many decrements a call, on counters that
+    every thread shares).  They allocate nothing: the lane item's blocks are allocated here.
+    (numba 0.68.1 drops writes, inside a prange loop, to a 1-D array unpacked from a tuple, see
+    engine/state.py: the loop hands the tuples on.)"""
+    (element_start, _element_index, _bond_start, phase_start, item_start, item_order,
      lane_count) = layout
     if lane_count != LANES:
         raise ValueError("bond_forces: lane_count must be clusters.LANES")
@@ -76,13 +80,20 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                 pair_share(elements, contact, pairs, dt, n_pairs * item // n_first,
                            n_pairs * (item + 1) // n_first)
             if u1 - u0 == LANES and phase == 0:
-                broken += lane_item(elements, bonds, layout, contact, time, dt, u0)
+                # the lane item's element block and its force sums (rows of bond_lanes), each
+                # element's eight lanes side by side, allocated here: the kernels it calls
+                # run without numba's reference counting (see lane_item)
+                n_el = element_start[u0 + 1] - element_start[u0]
+                E = np.empty(ELEMENT_ROWS * n_el * LANES)
+                FT = np.zeros(FORCE_ROWS * n_el * LANES)
+                P = np.empty(ROWS * LANES)
+                broken += lane_item(elements, bonds, layout, contact, time, dt, u0, E, FT, P)
             else:
                 broken += scalar_units(elements, bonds, layout, contact, time, dt, u0, u1)
     return broken
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def pair_share(elements, contact, pairs, dt, p0, p1):
     """The contact forces of the listed (unbonded) pairs p0 <= p < p1
     (:func:`.contact_pass.listed_pair`), each stored in its own rows."""
@@ -96,12 +107,14 @@ def pair_share(elements, contact, pairs, dt, p0, p1):
                     pnxf, ppower, dt)
 
 
-@njit(cache=True)
-def lane_item(elements, bonds, layout, contact, time, dt, u0):
+@njit(cache=True, _nrt=False)
+def lane_item(elements, bonds, layout, contact, time, dt, u0, E, FT, P):
     """The lane item of the LANES units from ``u0`` (copies of one template): their elements'
     forces and torques set to the sum of their bonds, template bond k of all copies at once
     (:func:`.bond_lanes.lane_springs`), each lane that is broken or may fail by the scalar
-    :func:`.bond_record.bond`.  Returns the number of bonds broken now."""
+    :func:`.bond_record.bond`.  ``E`` (ELEMENT_ROWS n LANES), ``FT`` (FORCE_ROWS n LANES,
+    zeros) and ``P`` (ROWS LANES) are the item's element block, force sums and bond rows, n its
+    clusters' elements each.  Returns the number of bonds broken now."""
     x, v, w, f, t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
     dissipated = elements[ELEMENTS_DISSIPATED]
     (bi, bj, d0, kind, constants, rate_table, shear, _intact, _break_time, _break_mode,
@@ -123,13 +136,9 @@ def lane_item(elements, bonds, layout, contact, time, dt, u0):
     c = kind[first]
     kn = constants[c, BOND_KN]
     ks = constants[c, BOND_KS]
-    # the lane item's element block and its force sums (rows above), each element's
-    # eight lanes side by side; filled and written back lane by lane, so that the
-    # reads and writes run through each cluster's rows in order (at a million
-    # elements, from memory: docs/speed.md, "Memory-bound sizes and prefetch")
-    E = np.empty(ELEMENT_ROWS * n_el * LANES)
-    FT = np.zeros(FORCE_ROWS * n_el * LANES)
-    P = np.empty(ROWS * LANES)
+    # the lane item's element block E and its force sums FT are filled and written back lane
+    # by lane, so that the reads and writes run through each cluster's rows in order (at a
+    # million elements, from memory: docs/speed.md, "Memory-bound sizes and prefetch")
     for g in range(LANES):
         for a in range(n_el):
             el = np.uint64(element_index[element_start[u0 + g]] + a)
@@ -213,7 +222,7 @@ def lane_item(elements, bonds, layout, contact, time, dt, u0):
     return broken
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def scalar_units(elements, bonds, layout, contact, time, dt, u0, u1):
     """Units u0 <= unit < u1 one bond at a time (:func:`.bond_record.bond`): their elements'
     forces and torques zeroed, then each bond added in the unit's order.  Returns the number of

@@ -97,7 +97,9 @@ def gather(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h
     The parallel loop runs over :data:`CHUNKS` chunks of elements, each a call of
     :func:`gather_range`, a kernel of its own (not inlined), which holds the element's
     operations: it is compiled and cached on its own, and numba's parfor passes, which take
-    longest over a large loop body, see only the call (docs/speed.md, "Compile time")."""
+    longest over a large loop body, see only the call (docs/speed.md, "Compile time").  It runs
+    without numba's runtime (``_nrt=False``): no reference counting of the arrays it unpacks, a
+    call (see bond_pass.bond_forces)."""
     n = elements[0].shape[0]
     chunks = min(n, CHUNKS)
     d2max = 0.0
@@ -108,7 +110,7 @@ def gather(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h
     return d2max
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def gather_range(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h, drift,
                  reference_x, k0, k1):
     """:func:`gather` for the elements k0 <= k < k1, one after the other; returns their
