@@ -102,11 +102,16 @@ def _compile_gather() -> None:
 
 
 def _compile_small() -> None:
-    """The kernels that outputs and the rigid settling of a bed call."""
+    """The kernels that outputs and the rigid settling of a bed call, and the small kernels of
+    the step (``integrator.advance``'s and ``_evaluate_forces``'s, which call no pass): so that
+    the force evaluation and the step, which wait for the passes, have little left to compile."""
     import numpy as np
 
     from .analysis.fragments import analyse_fragments
+    from .engine.integrator import (_move_walls, _piston_half_kick, _wall_work, interpolate,
+                                    kick_drift, two_largest_displacements)
     from .engine.rigid import grain_momenta, rigid_update
+    from .engine.wall_reach import moved_walls
 
     sim = warmup_system()
     el = sim.elements
@@ -122,6 +127,17 @@ def _compile_small() -> None:
     rigid_update(el.x, el.v, el.w, el.v_pred, el.w_pred, el.f, el.t, first, count, el.x.copy(),
                  zeros.copy(), zeros.copy(), zeros.copy(), eye, eye.copy(), np.ones(g), sim.dt,
                  0.1, sim.pairs.reference_x)
+    # the step's small kernels with the types advance passes them (h = dt = 0: nothing moves)
+    walls, piston, io = sim.walls.kernel_args(), sim.piston.kernel_args(), sim._piston_io
+    kick_drift(el.x, el.v, el.w, el.f, el.t, el.mass, el.inertia, 0.0, 0.0,
+               sim.pairs.reference_x, el.v_pred, el.w_pred)
+    two_largest_displacements(el.x, sim.pairs.reference_x)
+    _move_walls(walls, piston, io, 0.0, 0.0)
+    _piston_half_kick(walls, piston, io, 0.0)
+    moved_walls(walls[0], walls[1], walls[2], walls[3], walls[14], float(sim.skin))
+    _wall_work(el.x.shape[0], walls[0], walls[4], walls[10], walls[11], walls[12].copy(),
+               np.int64(-1), 0.0)
+    interpolate(piston[3], piston[4], 0.0)
 
 
 def _compile_force_evaluation() -> None:
@@ -142,8 +158,8 @@ def _compile_step() -> None:
 _PARTS = {
     "bond lanes": (_compile_bond_lanes, ()),
     "bond units": (_compile_bond_units, ()),
-    "small kernels": (_compile_small, ()),
     "gather": (_compile_gather, ()),
+    "small kernels": (_compile_small, ()),
     "bond pass": (_compile_bond_pass, ("bond lanes", "bond units")),
     "force evaluation": (_compile_force_evaluation, ("bond pass", "gather")),
     "step": (_compile_step, ("bond pass", "gather")),
