@@ -23,8 +23,9 @@ from typing import Optional
 
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
 #: docs/speed.md "Compile time"): shown while it runs.  Its parts' CPU times scheduled on two
-#: idle cores gave 35 s at load 8-12, where 0012380 gave 68 s (43 s measured on a quiet machine).
-USUAL_SECONDS = 30
+#: idle cores gave 26 s at load 12-14, where 0012380 gave 68 s at load 10-14 and its phase took
+#: 43 s on a quiet machine; the quiet figure is thus about 20 s, and the process start more.
+USUAL_SECONDS = 25
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
 
