@@ -2,8 +2,7 @@
 
 numba compiles granfrag's kernels the first time they run and keeps them in the kernel cache
 (:mod:`granfrag.kernel_cache`), once per installed version of the sources.  Most of that time
-goes into the bond pass (``engine.bond_pass``: the lane items, the scalar units and the contact
-pairs, three kernels that its parallel loop calls) and the gather (``engine.gather``), which the
+goes into the bond pass (``engine.bond_pass.bond_forces``) and the gather (``engine.gather``), which the
 force evaluation of every step (``engine.integrator.evaluate_forces``, ``advance``) calls and
 links in (benchmarks/bench_compile.py measures it).  numba loads a cached kernel's machine code
 when it compiles a caller, so the parts (:data:`_PARTS`) can be compiled in separate processes:
@@ -23,9 +22,8 @@ from typing import Optional
 
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
 #: docs/speed.md "Compile time"): shown while it runs.  Its parts' CPU times scheduled on two
-#: idle cores gave 26 s at load 12-14, where 0012380 gave 68 s at load 10-14 and its phase took
-#: 43 s on a quiet machine; the quiet figure is thus about 20 s, and the process start more.
-USUAL_SECONDS = 25
+#: idle cores: 43 s on a quiet machine (the bond pass's 36 CPU s the longest part).
+USUAL_SECONDS = 45
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
 
@@ -53,33 +51,6 @@ def warmup_system(first_forces: bool = False):
     top = b.add_plane((0, 0, 12.5e-3), (0, 0, -1), steel)
     b.set_piston(top, 0.01, [0.0, 1e-4], [0.0, 10.0], mode="force")
     return b.build(dt="auto", first_forces=first_forces)
-
-
-def _compile_bond_lanes() -> None:
-    """bond_pass.lane_item, by its signature: the tiny system has no lane item to call it on."""
-    import numpy as np
-    from numba import typeof
-
-    from .engine.bond_pass import lane_item
-
-    sim = warmup_system()
-    block = np.empty(1)  # the item's blocks (only their type matters here)
-    args = (sim.elements.kernel_args(), sim.bonds.kernel_args(), sim.clusters.kernel_args(),
-            sim._contact_args(), 0.0, sim.dt, np.int64(0), block, block, block)
-    lane_item.compile(tuple(typeof(a) for a in args))
-
-
-def _compile_bond_units() -> None:
-    import numpy as np
-
-    from .engine.bond_pass import pair_share, scalar_units
-
-    sim = warmup_system()
-    none = np.int64(0)  # empty ranges: compiled, nothing done
-    scalar_units(sim.elements.kernel_args(), sim.bonds.kernel_args(), sim.clusters.kernel_args(),
-                 sim._contact_args(), 0.0, sim.dt, none, none)
-    pair_share(sim.elements.kernel_args(), sim._contact_args(), sim._pair_args(), sim.dt, none,
-               none)
 
 
 def _compile_bond_pass() -> None:
@@ -154,15 +125,11 @@ def _compile_step() -> None:
 #: What the workers compile: each part with the parts whose kernels it loads from the cache
 #: (they must be compiled first, or it would compile them again), longest first.  The force
 #: evaluation and the step both compile ``integrator._evaluate_forces`` (2 s), the one that
-#: finishes second saving it again: cheaper than a step waiting for the force evaluation.  The bond pass
-#: is three kernels the parallel loop of ``bond_pass.bond_forces`` calls (engine/bond_pass.py),
-#: the gather one (engine/gather.py): compiled on their own, they spread over the two workers.
+#: finishes second saving it again: cheaper than a step waiting for the force evaluation.
 _PARTS = {
-    "bond lanes": (_compile_bond_lanes, ()),
-    "bond units": (_compile_bond_units, ()),
+    "bond pass": (_compile_bond_pass, ()),
     "gather": (_compile_gather, ()),
     "small kernels": (_compile_small, ()),
-    "bond pass": (_compile_bond_pass, ("bond lanes", "bond units")),
     "force evaluation": (_compile_force_evaluation, ("bond pass", "gather")),
     "step": (_compile_step, ("bond pass", "gather")),
 }
@@ -208,13 +175,12 @@ def _schedule(pool, workers: int, report) -> None:
 def kernels_cached() -> bool:
     """True when the step's kernels are in the kernel cache for these sources (their numba index
     files exist and match the source files)."""
-    from .engine.bond_pass import bond_forces, lane_item, pair_share, scalar_units
-    from .engine.gather import gather, gather_range
+    from .engine.bond_pass import bond_forces
+    from .engine.gather import gather
     from .engine.integrator import advance, evaluate_forces
 
     try:
-        for kernel in (lane_item, scalar_units, pair_share, bond_forces, gather_range, gather,
-                       evaluate_forces, advance):
+        for kernel in (bond_forces, gather, evaluate_forces, advance):
             if not kernel._cache._cache_file._load_index():  # {} when absent or stale
                 return False
     except Exception:  # a numba without this layout: say nothing, compile as the kernels run

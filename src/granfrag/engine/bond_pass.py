@@ -34,37 +34,41 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     (engine/state.py, Clusters.kernel_args, Simulation._pair_args), ``contact`` = (E*, G* tables,
     alpha, mu, k_t model, k_t).  The unbonded contact pairs of ``pairs``
     (:func:`.contact_pass.contact_forces`) are evaluated in the same parallel region,
-    spread over the work items of phase 0 in proportion to their count (:func:`pair_share`): one
-    fork-join a step fewer.  A pair writes its own rows only and reads no array the bonds write,
-    so the result is the same bits as the two kernels one after the other.
+    spread over the work items of phase 0 in proportion to their count: one fork-join a step
+    fewer.  A pair writes its own rows only and reads no array the bonds write, so the result is
+    the same bits as the two kernels one after the other.
 
     Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
     sums its bonds in the cluster's (i, j) order (a lane item too, whose bonds are stored
     interleaved).  A cluster too large for one thread comes as slabs and the
     bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
-    of one template are one work item, computed in vector lanes (:func:`lane_item`; see
-    :mod:`.clusters`; the layout's lane count must be :data:`LANES`, passed at run time for
-    :func:`.bond_lanes.add_element_lanes` and :func:`.bond_lanes.lane_springs`), the other units
-    one bond at a time (:func:`scalar_units`).  Returns the number of bonds broken in this call.
-
-    The three parts a work item runs are kernels of their own, called once per item, not
-    inlined: each is compiled (and cached) on its own, so the first compile can make them in
-    separate processes at once (granfrag/warmup.py), and this parallel loop, which numba's
-    parfor passes take longest over, holds only the calls (docs/speed.md, "Compile time").  Within
-    each, the loop bodies are inlined: numba reference-counts every array handed to a
-    non-inlined call, which, once per bond, would cost more than the bond itself; once per work
-    item of hundreds of bonds it is nothing, and the three are compiled without numba's runtime
-    (``_nrt=False``), which takes the reference counting of the arrays they unpack out of each
-    call (with it, some fifty atomic increments and as many decrements a call, on counters that
-    every thread shares).  They allocate nothing: the lane item's blocks are allocated here.
-    (numba 0.68.1 drops writes, inside a prange loop, to a 1-D array unpacked from a tuple, see
-    engine/state.py: the loop hands the tuples on.)"""
-    (element_start, _element_index, _bond_start, phase_start, item_start, item_order,
+    of one template are one work item, computed in vector lanes (:func:`.bond_lanes.lane_springs`;
+    see :mod:`.clusters`; the layout's lane count must be :data:`LANES`, passed at run time for
+    :func:`.bond_lanes.add_element_lanes` and :func:`.bond_lanes.lane_springs`).  Returns the
+    number of bonds broken in this call.
+    (Loop bodies are inlined: numba reference-counts every array handed to a non-inlined call,
+    which would cost more than the bond itself.  The tuples are unpacked here, outside the loop,
+    but the 1-D arrays this kernel writes are taken by index: numba 0.68.1 drops writes, inside a
+    prange loop, to a 1-D array unpacked from a tuple, see engine/state.py.)"""
+    x, v, w, f, t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
+    dissipated = elements[ELEMENTS_DISSIPATED]
+    (bi, bj, d0, kind, constants, rate_table, shear, _intact, _break_time, _break_mode,
+     _break_fn, _break_fs, force, _break_energy) = bonds
+    intact = bonds[BONDS_INTACT]
+    break_time = bonds[BONDS_BREAK_TIME]
+    break_mode = bonds[BONDS_BREAK_MODE]
+    break_fn = bonds[BONDS_BREAK_FN]
+    break_fs = bonds[BONDS_BREAK_FS]
+    break_energy = bonds[BONDS_BREAK_ENERGY]
+    (element_start, element_index, bond_start, phase_start, item_start, item_order,
      lane_count) = layout
+    e_star, g_star, alpha, mu, kt_model, kt_const = contact
+    pair_i, pair_j, phistory, pforce, pnxf, _ppower, _start, _index, _sign = pairs
+    ppower = pairs[PAIRS_POWER]
     if lane_count != LANES:
         raise ValueError("bond_forces: lane_count must be clusters.LANES")
     broken = 0
-    n_pairs = pairs[0].shape[0]
+    n_pairs = pair_i.shape[0]
     n_items = item_start.shape[0] - 1
     n_first = max(n_items, 1)
     for phase in range(phase_start.shape[0] - 1):
@@ -77,186 +81,122 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                 q = item_order[item]
                 u0 = item_start[q]
                 u1 = item_start[q + 1]
-                pair_share(elements, contact, pairs, dt, n_pairs * item // n_first,
-                           n_pairs * (item + 1) // n_first)
+                for p in range(n_pairs * item // n_first, n_pairs * (item + 1) // n_first):
+                    listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material,
+                                 e_star, g_star, alpha, mu, kt_model, kt_const, phistory, pforce,
+                                 pnxf, ppower, dt)
             if u1 - u0 == LANES and phase == 0:
-                # the lane item's element block and its force sums (rows of bond_lanes), each
-                # element's eight lanes side by side, allocated here: the kernels it calls
-                # run without numba's reference counting (see lane_item)
+                # LANES copies of one template, bond k of all of them at once (lanes above)
                 n_el = element_start[u0 + 1] - element_start[u0]
+                first = bond_start[u0]
+                e_first = element_index[element_start[u0]]
+                c = kind[first]
+                kn = constants[c, BOND_KN]
+                ks = constants[c, BOND_KS]
+                # the lane item's element block and its force sums (rows above), each element's
+                # eight lanes side by side; filled and written back lane by lane, so that the
+                # reads and writes run through each cluster's rows in order (at a million
+                # elements, from memory: docs/speed.md, "Memory-bound sizes and prefetch")
                 E = np.empty(ELEMENT_ROWS * n_el * LANES)
                 FT = np.zeros(FORCE_ROWS * n_el * LANES)
                 P = np.empty(ROWS * LANES)
-                broken += lane_item(elements, bonds, layout, contact, time, dt, u0, E, FT, P)
-            else:
-                broken += scalar_units(elements, bonds, layout, contact, time, dt, u0, u1)
-    return broken
-
-
-@njit(cache=True, _nrt=False)
-def pair_share(elements, contact, pairs, dt, p0, p1):
-    """The contact forces of the listed (unbonded) pairs p0 <= p < p1
-    (:func:`.contact_pass.listed_pair`), each stored in its own rows."""
-    x, v, w, _f, _t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
-    e_star, g_star, alpha, mu, kt_model, kt_const = contact
-    pair_i, pair_j, phistory, pforce, pnxf, _ppower, _start, _index, _sign = pairs
-    ppower = pairs[PAIRS_POWER]
-    for p in range(p0, p1):
-        listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material,
-                    e_star, g_star, alpha, mu, kt_model, kt_const, phistory, pforce,
-                    pnxf, ppower, dt)
-
-
-@njit(cache=True, _nrt=False)
-def lane_item(elements, bonds, layout, contact, time, dt, u0, E, FT, P):
-    """The lane item of the LANES units from ``u0`` (copies of one template): their elements'
-    forces and torques set to the sum of their bonds, template bond k of all copies at once
-    (:func:`.bond_lanes.lane_springs`), each lane that is broken or may fail by the scalar
-    :func:`.bond_record.bond`.  ``E`` (ELEMENT_ROWS n LANES), ``FT`` (FORCE_ROWS n LANES,
-    zeros) and ``P`` (ROWS LANES) are the item's element block, force sums and bond rows, n its
-    clusters' elements each.  Returns the number of bonds broken now."""
-    x, v, w, f, t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
-    dissipated = elements[ELEMENTS_DISSIPATED]
-    (bi, bj, d0, kind, constants, rate_table, shear, _intact, _break_time, _break_mode,
-     _break_fn, _break_fs, force, _break_energy) = bonds
-    intact = bonds[BONDS_INTACT]
-    break_time = bonds[BONDS_BREAK_TIME]
-    break_mode = bonds[BONDS_BREAK_MODE]
-    break_fn = bonds[BONDS_BREAK_FN]
-    break_fs = bonds[BONDS_BREAK_FS]
-    break_energy = bonds[BONDS_BREAK_ENERGY]
-    (element_start, element_index, bond_start, _phase_start, _item_start, _item_order,
-     lane_count) = layout
-    e_star, g_star, alpha, mu, kt_model, kt_const = contact
-    broken = 0
-    # LANES copies of one template, bond k of all of them at once (lanes above)
-    n_el = element_start[u0 + 1] - element_start[u0]
-    first = bond_start[u0]
-    e_first = element_index[element_start[u0]]
-    c = kind[first]
-    kn = constants[c, BOND_KN]
-    ks = constants[c, BOND_KS]
-    # the lane item's element block E and its force sums FT are filled and written back lane
-    # by lane, so that the reads and writes run through each cluster's rows in order (at a
-    # million elements, from memory: docs/speed.md, "Memory-bound sizes and prefetch")
-    for g in range(LANES):
-        for a in range(n_el):
-            el = np.uint64(element_index[element_start[u0 + g]] + a)
-            ahead = (el + PREFETCH_ELEMENTS) * U3
-            prefetch_read(x, ahead)
-            prefetch_read(v, ahead)
-            prefetch_read(w, ahead)
-            prefetch_read(radius, el + PREFETCH_ELEMENTS)
-            for r in range(3):
-                E[np.uint64((a * ELEMENT_ROWS + r) * LANES + g)] = x[el, r]
-                E[np.uint64((a * ELEMENT_ROWS + 3 + r) * LANES + g)] = v[el, r]
-                E[np.uint64((a * ELEMENT_ROWS + 6 + r) * LANES + g)] = w[el, r]
-            E[np.uint64((a * ELEMENT_ROWS + 9) * LANES + g)] = radius[el]
-    for k in range(bond_start[u0 + 1] - first):
-        # template bond k of lane g is stored at first + k LANES + g
-        # (clusters.lane_storage_order): its data for all lanes lie side by side
-        row = first + k * LANES
-        ahead = np.uint64(row) + PREFETCH_BONDS
-        prefetch_read(d0, ahead)
-        prefetch_read(intact, ahead)
-        for line in range(3):  # LANES rows of 3 doubles: 3 lines of 8 doubles
-            offset = ahead * U3 + np.uint64(8 * line)
-            prefetch_write(shear, offset)
-            prefetch_write(force, offset)
-        ia = bi[row] - e_first
-        ib = bj[row] - e_first
-        move_lanes(P, D0 * LANES, d0, row)
-        for g in range(LANES):
-            bl = np.uint64(row + g)
-            for r in range(3):
-                P[(SHEAR + r) * LANES + g] = shear[bl, r]
-            P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
-        lane_springs(P, E, ia * ELEMENT_ROWS * LANES, ib * ELEMENT_ROWS * LANES, kn,
-                      ks, constants[c, BOND_TENSILE_FLOOR],
-                     constants[c, BOND_COMPRESSIVE_FLOOR],
-                     constants[c, BOND_COHESION_FLOOR], constants[c, BOND_TAN_PHI],
-                     dt, lane_count)
-        for g in range(LANES):
-            b = np.uint64(row + g)
-            if P[SCALAR * LANES + g] != 0.0:
-                i = np.uint64(bi[b])
-                j = np.uint64(bj[b])
-                fx, fy, fz, mx, my, mz, pw, broke = bond(
-                    b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind,
-                    constants, rate_table, shear, intact, break_mode, break_fn,
-                    break_fs, force, break_energy, e_star, g_star, alpha, mu,
-                    kt_model, kt_const, dt)
-                if broke:
-                    break_time[b] = time
-                    broken += 1
-                P[FORCE * LANES + g] = fx
-                P[(FORCE + 1) * LANES + g] = fy
-                P[(FORCE + 2) * LANES + g] = fz
-                P[TORQUE_I * LANES + g] = -radius[i] * mx
-                P[(TORQUE_I + 1) * LANES + g] = -radius[i] * my
-                P[(TORQUE_I + 2) * LANES + g] = -radius[i] * mz
-                P[TORQUE_J * LANES + g] = -radius[j] * mx
-                P[(TORQUE_J + 1) * LANES + g] = -radius[j] * my
-                P[(TORQUE_J + 2) * LANES + g] = -radius[j] * mz
-                e = 0.5 * pw * dt  # as _apply_pair (an intact undamped bond adds 0)
-                dissipated[i] += e
-                dissipated[j] += e
-            else:
-                for r in range(3):
-                    shear[b, r] = P[(NEW_SHEAR + r) * LANES + g]
-                    force[b, r] = P[(FORCE + r) * LANES + g]
-        # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
-        add_element_lanes(FT, ia * FORCE_ROWS * LANES, P, -1.0, TORQUE_I * LANES,
-                           lane_count)
-        add_element_lanes(FT, ib * FORCE_ROWS * LANES, P, 1.0, TORQUE_J * LANES,
-                           lane_count)
-    for g in range(LANES):
-        for a in range(n_el):
-            el = np.uint64(element_index[element_start[u0 + g]] + a)
-            ahead = (el + PREFETCH_ELEMENTS) * U3
-            prefetch_write(f, ahead)
-            prefetch_write(t, ahead)
-            for r in range(3):
-                f[el, r] = FT[np.uint64((a * FORCE_ROWS + r) * LANES + g)]
-                t[el, r] = FT[np.uint64((a * FORCE_ROWS + 3 + r) * LANES + g)]
-    return broken
-
-
-@njit(cache=True, _nrt=False)
-def scalar_units(elements, bonds, layout, contact, time, dt, u0, u1):
-    """Units u0 <= unit < u1 one bond at a time (:func:`.bond_record.bond`): their elements'
-    forces and torques zeroed, then each bond added in the unit's order.  Returns the number of
-    bonds broken now."""
-    x, v, w, f, t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
-    dissipated = elements[ELEMENTS_DISSIPATED]
-    (bi, bj, d0, kind, constants, rate_table, shear, _intact, _break_time, _break_mode,
-     _break_fn, _break_fs, force, _break_energy) = bonds
-    intact = bonds[BONDS_INTACT]
-    break_time = bonds[BONDS_BREAK_TIME]
-    break_mode = bonds[BONDS_BREAK_MODE]
-    break_fn = bonds[BONDS_BREAK_FN]
-    break_fs = bonds[BONDS_BREAK_FS]
-    break_energy = bonds[BONDS_BREAK_ENERGY]
-    (element_start, element_index, bond_start, _phase_start, _item_start, _item_order,
-     lane_count) = layout
-    e_star, g_star, alpha, mu, kt_model, kt_const = contact
-    broken = 0
-    for unit in range(u0, u1):
-        for q in range(element_start[unit], element_start[unit + 1]):
-            k = element_index[q]
-            for a in range(3):
-                f[k, a] = 0.0
-                t[k, a] = 0.0
-        # unsigned indices: numba then skips the negative-index wraparound test
-        for b in range(bond_start[unit], bond_start[unit + 1]):
-            i = np.uint64(bi[b])
-            j = np.uint64(bj[b])
-            fx, fy, fz, mx, my, mz, pw, broke = bond(
-                b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants,
-                rate_table, shear, intact, break_mode, break_fn, break_fs, force,
-                break_energy, e_star, g_star, alpha, mu, kt_model, kt_const, dt)
-            if broke:
-                break_time[b] = time
-                broken += 1
-            apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
+                for g in range(LANES):
+                    for a in range(n_el):
+                        el = np.uint64(element_index[element_start[u0 + g]] + a)
+                        ahead = (el + PREFETCH_ELEMENTS) * U3
+                        prefetch_read(x, ahead)
+                        prefetch_read(v, ahead)
+                        prefetch_read(w, ahead)
+                        prefetch_read(radius, el + PREFETCH_ELEMENTS)
+                        for r in range(3):
+                            E[np.uint64((a * ELEMENT_ROWS + r) * LANES + g)] = x[el, r]
+                            E[np.uint64((a * ELEMENT_ROWS + 3 + r) * LANES + g)] = v[el, r]
+                            E[np.uint64((a * ELEMENT_ROWS + 6 + r) * LANES + g)] = w[el, r]
+                        E[np.uint64((a * ELEMENT_ROWS + 9) * LANES + g)] = radius[el]
+                for k in range(bond_start[u0 + 1] - first):
+                    # template bond k of lane g is stored at first + k LANES + g
+                    # (clusters.lane_storage_order): its data for all lanes lie side by side
+                    row = first + k * LANES
+                    ahead = np.uint64(row) + PREFETCH_BONDS
+                    prefetch_read(d0, ahead)
+                    prefetch_read(intact, ahead)
+                    for line in range(3):  # LANES rows of 3 doubles: 3 lines of 8 doubles
+                        offset = ahead * U3 + np.uint64(8 * line)
+                        prefetch_write(shear, offset)
+                        prefetch_write(force, offset)
+                    ia = bi[row] - e_first
+                    ib = bj[row] - e_first
+                    move_lanes(P, D0 * LANES, d0, row)
+                    for g in range(LANES):
+                        bl = np.uint64(row + g)
+                        for r in range(3):
+                            P[(SHEAR + r) * LANES + g] = shear[bl, r]
+                        P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
+                    lane_springs(P, E, ia * ELEMENT_ROWS * LANES, ib * ELEMENT_ROWS * LANES, kn,
+                                  ks, constants[c, BOND_TENSILE_FLOOR],
+                                 constants[c, BOND_COMPRESSIVE_FLOOR],
+                                 constants[c, BOND_COHESION_FLOOR], constants[c, BOND_TAN_PHI],
+                                 dt, lane_count)
+                    for g in range(LANES):
+                        b = np.uint64(row + g)
+                        if P[SCALAR * LANES + g] != 0.0:
+                            i = np.uint64(bi[b])
+                            j = np.uint64(bj[b])
+                            fx, fy, fz, mx, my, mz, pw, broke = bond(
+                                b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind,
+                                constants, rate_table, shear, intact, break_mode, break_fn,
+                                break_fs, force, break_energy, e_star, g_star, alpha, mu,
+                                kt_model, kt_const, dt)
+                            if broke:
+                                break_time[b] = time
+                                broken += 1
+                            P[FORCE * LANES + g] = fx
+                            P[(FORCE + 1) * LANES + g] = fy
+                            P[(FORCE + 2) * LANES + g] = fz
+                            P[TORQUE_I * LANES + g] = -radius[i] * mx
+                            P[(TORQUE_I + 1) * LANES + g] = -radius[i] * my
+                            P[(TORQUE_I + 2) * LANES + g] = -radius[i] * mz
+                            P[TORQUE_J * LANES + g] = -radius[j] * mx
+                            P[(TORQUE_J + 1) * LANES + g] = -radius[j] * my
+                            P[(TORQUE_J + 2) * LANES + g] = -radius[j] * mz
+                            e = 0.5 * pw * dt  # as _apply_pair (an intact undamped bond adds 0)
+                            dissipated[i] += e
+                            dissipated[j] += e
+                        else:
+                            for r in range(3):
+                                shear[b, r] = P[(NEW_SHEAR + r) * LANES + g]
+                                force[b, r] = P[(FORCE + r) * LANES + g]
+                    # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
+                    add_element_lanes(FT, ia * FORCE_ROWS * LANES, P, -1.0, TORQUE_I * LANES,
+                                       lane_count)
+                    add_element_lanes(FT, ib * FORCE_ROWS * LANES, P, 1.0, TORQUE_J * LANES,
+                                       lane_count)
+                for g in range(LANES):
+                    for a in range(n_el):
+                        el = np.uint64(element_index[element_start[u0 + g]] + a)
+                        ahead = (el + PREFETCH_ELEMENTS) * U3
+                        prefetch_write(f, ahead)
+                        prefetch_write(t, ahead)
+                        for r in range(3):
+                            f[el, r] = FT[np.uint64((a * FORCE_ROWS + r) * LANES + g)]
+                            t[el, r] = FT[np.uint64((a * FORCE_ROWS + 3 + r) * LANES + g)]
+                u1 = u0  # done: no unit left for the scalar pass
+            for unit in range(u0, u1):
+                for q in range(element_start[unit], element_start[unit + 1]):
+                    k = element_index[q]
+                    for a in range(3):
+                        f[k, a] = 0.0
+                        t[k, a] = 0.0
+                # unsigned indices: numba then skips the negative-index wraparound test
+                for b in range(bond_start[unit], bond_start[unit + 1]):
+                    i = np.uint64(bi[b])
+                    j = np.uint64(bj[b])
+                    fx, fy, fz, mx, my, mz, pw, broke = bond(
+                        b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants,
+                        rate_table, shear, intact, break_mode, break_fn, break_fs, force,
+                        break_energy, e_star, g_star, alpha, mu, kt_model, kt_const, dt)
+                    if broke:
+                        break_time[b] = time
+                        broken += 1
+                    apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
     return broken

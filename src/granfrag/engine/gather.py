@@ -14,13 +14,6 @@ from .contact_pass import store_row
 from .state import ELEMENTS_DISSIPATED, WALLS_TOUCHING
 from .wall_pass import add_wall, wall_contact
 
-#: Chunks of elements in the gather's parallel loop, each one call of :func:`gather_range`:
-#: numba gives each of T threads 32/T of them in a row, so with 1, 2, 4, 8, 16 or 32 threads
-#: exactly the elements it gave each in a loop over them (with 3, 32 % 3 = 2 extra chunks:
-#: a thread's share off by at most 1/32 of the elements), and 32 calls a step cost nothing.
-#: (A count from ``numba.get_num_threads`` would keep the kernel out of the cache.)
-CHUNKS = 32
-
 
 @njit(cache=True, inline="always")
 def kick_drift_element(k, x, v, w, f, t, mass, inertia, h, dt, reference_x, vp, wp):
@@ -92,29 +85,7 @@ def gather(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h
     Simulation._pair_args), ``contact`` the contact law's (its tangential model and constant k_t
     are used); ``moved`` the bits of :func:`.wall_reach.moved_walls`.  The tuples are unpacked
     here, outside the loop, the 1-D arrays this kernel writes taken by index (numba 0.68.1 drops
-    writes, in a prange loop, to a 1-D array unpacked from a tuple: see engine/state.py).
-
-    The parallel loop runs over :data:`CHUNKS` chunks of elements, each a call of
-    :func:`gather_range`, a kernel of its own (not inlined), which holds the element's
-    operations: it is compiled and cached on its own, and numba's parfor passes, which take
-    longest over a large loop body, see only the call (docs/speed.md, "Compile time").  It runs
-    without numba's runtime (``_nrt=False``): no reference counting of the arrays it unpacks, a
-    call (see bond_pass.bond_forces)."""
-    n = elements[0].shape[0]
-    chunks = min(n, CHUNKS)
-    d2max = 0.0
-    for c in prange(chunks):
-        d2max = max(d2max, gather_range(elements, pairs, walls, moved, gravity, local_damping,
-                                        contact, dt, h, drift, reference_x, n * c // chunks,
-                                        n * (c + 1) // chunks))
-    return d2max
-
-
-@njit(cache=True, _nrt=False)
-def gather_range(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h, drift,
-                 reference_x, k0, k1):
-    """:func:`gather` for the elements k0 <= k < k1, one after the other; returns their
-    max_k |x_k - x_ref_k|^2 [m^2] after the drift (0 without it)."""
+    writes, in a prange loop, to a 1-D array unpacked from a tuple: see engine/state.py)."""
     x, v, w, f, t, radius, mass, inertia, material, _dissipated, vp, wp = elements
     dissipated = elements[ELEMENTS_DISSIPATED]
     _i, _j, _history, pforce, pnxf, pair_power, pinc_start, pinc_index, pinc_sign = pairs
@@ -124,7 +95,7 @@ def gather_range(elements, pairs, walls, moved, gravity, local_damping, contact,
     _e_star, _g_star, _alpha, _mu, kt_model, kt_const = contact
     n_walls = kind.shape[0]
     d2max = 0.0
-    for k in range(k0, k1):
+    for k in prange(x.shape[0]):
         r = radius[k]
         fx = f[k, 0] + mass[k] * gravity[0]
         fy = f[k, 1] + mass[k] * gravity[1]
