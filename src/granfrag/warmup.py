@@ -1,15 +1,14 @@
 """The first compile of the kernels: seen as its own phase, and shared between two processes.
 
 numba compiles granfrag's kernels the first time they run and keeps them in the kernel cache
-(:mod:`granfrag.kernel_cache`), once per installed version of the sources.  Nearly all of that
-time goes into two parallel kernels that do not call each other, the bond pass
-(``engine.bond_pass.bond_forces``) and the gather (``engine.gather.gather``), which the force
-evaluation of every step (``engine.integrator.evaluate_forces``, ``advance``) calls and links in
-(benchmarks/bench_compile.py measures it).  :func:`ensure_kernels` finds out whether the kernels are
-in the cache and, if not, compiles the bond pass in one worker process and the gather and the
-smaller kernels in another, at the same time, then, in the same two workers, the force evaluation
-and the step, each loading both passes from the cache; it shows this as the phase "compiling the
-kernels".
+(:mod:`granfrag.kernel_cache`), once per installed version of the sources.  Most of that time
+goes into the bond pass (``engine.bond_pass.bond_forces``) and the gather (``engine.gather``), which the
+force evaluation of every step (``engine.integrator.evaluate_forces``, ``advance``) calls and
+links in (benchmarks/bench_compile.py measures it).  numba loads a cached kernel's machine code
+when it compiles a caller, so the parts (:data:`_PARTS`) can be compiled in separate processes:
+:func:`ensure_kernels` finds out whether the kernels are in the cache and, if not, compiles the
+parts in two worker processes, each part as soon as those it loads are done; it shows this as
+the phase "compiling the kernels", with each part's CPU time as it finishes.
 
 A worker compiles a kernel by calling it once on a tiny system built for the purpose
 (:func:`warmup_system`), with the types the step passes it: numba caches one machine code per
@@ -22,8 +21,9 @@ import os
 from typing import Optional
 
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
-#: docs/speed.md "Compile time"): shown while it runs.
-USUAL_SECONDS = 50
+#: docs/speed.md "Compile time"): shown while it runs.  Its parts' CPU times scheduled on two
+#: idle cores: 43 s on a quiet machine (the bond pass's 36 CPU s the longest part).
+USUAL_SECONDS = 45
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
 
@@ -61,12 +61,10 @@ def _compile_bond_pass() -> None:
                 sim._contact_args(), sim._pair_args(), 0.0, sim.dt)
 
 
-def _compile_gather_and_small() -> None:
+def _compile_gather() -> None:
     import numpy as np
 
-    from .analysis.fragments import analyse_fragments
     from .engine.gather import gather
-    from .engine.rigid import grain_momenta, rigid_update
 
     sim = warmup_system()
     el, w = sim.elements, sim.walls
@@ -74,6 +72,22 @@ def _compile_gather_and_small() -> None:
     gather(el.kernel_args(), sim._pair_args(), w.kernel_args(), np.int64(0), sim.gravity,
            sim.local_damping, sim._contact_args(), sim.dt, 0.5 * sim.dt, no_drift,
            sim.pairs.reference_x)
+
+
+def _compile_small() -> None:
+    """The kernels that outputs and the rigid settling of a bed call, and the small kernels of
+    the step (``integrator.advance``'s and ``_evaluate_forces``'s, which call no pass): so that
+    the force evaluation and the step, which wait for the passes, have little left to compile."""
+    import numpy as np
+
+    from .analysis.fragments import analyse_fragments
+    from .engine.integrator import (_move_walls, _piston_half_kick, _wall_work, interpolate,
+                                    kick_drift, two_largest_displacements)
+    from .engine.rigid import grain_momenta, rigid_update
+    from .engine.wall_reach import moved_walls
+
+    sim = warmup_system()
+    el = sim.elements
     sim.largest_overlap()
     sim.energies()
     analyse_fragments(sim)
@@ -86,6 +100,17 @@ def _compile_gather_and_small() -> None:
     rigid_update(el.x, el.v, el.w, el.v_pred, el.w_pred, el.f, el.t, first, count, el.x.copy(),
                  zeros.copy(), zeros.copy(), zeros.copy(), eye, eye.copy(), np.ones(g), sim.dt,
                  0.1, sim.pairs.reference_x)
+    # the step's small kernels with the types advance passes them (h = dt = 0: nothing moves)
+    walls, piston, io = sim.walls.kernel_args(), sim.piston.kernel_args(), sim._piston_io
+    kick_drift(el.x, el.v, el.w, el.f, el.t, el.mass, el.inertia, 0.0, 0.0,
+               sim.pairs.reference_x, el.v_pred, el.w_pred)
+    two_largest_displacements(el.x, sim.pairs.reference_x)
+    _move_walls(walls, piston, io, 0.0, 0.0)
+    _piston_half_kick(walls, piston, io, 0.0)
+    moved_walls(walls[0], walls[1], walls[2], walls[3], walls[14], float(sim.skin))
+    _wall_work(el.x.shape[0], walls[0], walls[4], walls[10], walls[11], walls[12].copy(),
+               np.int64(-1), 0.0)
+    interpolate(piston[3], piston[4], 0.0)
 
 
 def _compile_force_evaluation() -> None:
@@ -97,10 +122,17 @@ def _compile_step() -> None:
     sim._step(2)  # integrator.advance, both passes from the cache
 
 
-#: What the workers compile, in two rounds: the passes, then the two kernels that link them in.
-_ROUNDS = (("bond pass", "gather"), ("force evaluation", "step"))
-_PARTS = {"bond pass": _compile_bond_pass, "gather": _compile_gather_and_small,
-          "force evaluation": _compile_force_evaluation, "step": _compile_step}
+#: What the workers compile: each part with the parts whose kernels it loads from the cache
+#: (they must be compiled first, or it would compile them again), longest first.  The force
+#: evaluation and the step both compile ``integrator._evaluate_forces`` (2 s), the one that
+#: finishes second saving it again: cheaper than a step waiting for the force evaluation.
+_PARTS = {
+    "bond pass": (_compile_bond_pass, ()),
+    "gather": (_compile_gather, ()),
+    "small kernels": (_compile_small, ()),
+    "force evaluation": (_compile_force_evaluation, ("bond pass", "gather")),
+    "step": (_compile_step, ("bond pass", "gather")),
+}
 
 
 def _compile_part(name: str) -> tuple[str, float]:
@@ -108,8 +140,36 @@ def _compile_part(name: str) -> tuple[str, float]:
     import time
 
     start = time.process_time()
-    _PARTS[name]()
+    _PARTS[name][0]()
     return name, time.process_time() - start
+
+
+def _schedule(pool, workers: int, report) -> None:
+    """Run every part of :data:`_PARTS` on ``pool``, at most ``workers`` at once, each as soon as
+    the parts it depends on are done, the first listed first; ``report(name, cpu_seconds)``
+    after each."""
+    import time
+
+    waiting = list(_PARTS)
+    running = {}
+    done = set()
+    while waiting or running:
+        for name in list(waiting):
+            if len(running) >= workers:
+                break
+            if all(d in done for d in _PARTS[name][1]):
+                waiting.remove(name)
+                running[name] = pool.apply_async(_compile_part, (name,))
+        if not running:
+            raise RuntimeError(f"warm-up parts wait on parts that never run: {waiting}")
+        finished = [n for n, r in running.items() if r.ready()]
+        if not finished:
+            time.sleep(0.05)
+            continue
+        for name in finished:
+            _, cpu = running.pop(name).get()  # re-raises a worker's error
+            done.add(name)
+            report(name, cpu)
 
 
 def kernels_cached() -> bool:
@@ -144,13 +204,16 @@ def ensure_kernels(progress=None, workers: int = 2) -> Optional[float]:
         phase.__enter__()
     try:
         context = multiprocessing.get_context("spawn")
-        with context.Pool(max(1, min(workers, 2))) as pool:
-            finished = []
-            for parts in _ROUNDS:
-                for done, cpu in pool.imap_unordered(_compile_part, parts):
-                    finished.append(f"{done} {cpu:.0f} s")
-                    if phase is not None:
-                        phase.update(fields={"compiled (CPU time)": ", ".join(finished)})
+        workers = max(1, min(workers, 2))
+        finished = []
+
+        def report(done: str, cpu: float) -> None:
+            finished.append(f"{done} {cpu:.0f} s")
+            if phase is not None:
+                phase.update(fields={"compiled (CPU time)": ", ".join(finished)})
+
+        with context.Pool(workers) as pool:
+            _schedule(pool, workers, report)
     finally:
         if phase is not None:
             phase.__exit__(None, None, None)
