@@ -137,8 +137,12 @@ def test_fits_in_csv_h5_and_figure(out):
     bed = fits[fits["scope"] == "bed"][0]
     assert bed["k_max"] == 56 and 1 <= bed["k_min"] <= 56
     assert bed["alpha_low"] < bed["alpha"] < bed["alpha_high"]
-    assert bed["preferred"] in ("power_law", "lognormal")
-    assert 0.0 <= bed["p_value"] <= 1.0
+    assert bed["preferred"] in ("power_law", "lognormal", "undecided")
+    if bed["preferred"] == "undecided":  # no log-normal fitted: its reason, NaN numbers
+        assert "log-normal" in bed["lognormal_note"] or "sizes" in bed["lognormal_note"]
+        assert np.isnan(bed["p_value"]) and np.isnan(bed["lognormal_mu"])
+    else:
+        assert 0.0 <= bed["p_value"] <= 1.0 and bed["lognormal_note"] in ("", "False")
     sizes = results_read.read_fragment_sizes(out / "results.h5")
     counts = sizes["count_bed"]
     assert counts.shape == (91, 57)
@@ -153,6 +157,7 @@ def test_fits_in_csv_h5_and_figure(out):
     assert list(h5_fits) == ["bed", "bottom", "middle", "top", "debris"]
     assert h5_fits["bed"]["alpha"] == pytest.approx(bed["alpha"], rel=1e-8)
     assert h5_fits["bed"]["preferred"] == bed["preferred"]
+    assert h5_fits["bed"]["lognormal_note"] == (bed["lognormal_note"] or "")
     assert h5_fits["bed"]["n"] == counts[-1, :56].sum()
     assert results_read.read_series(out / "results.h5")["surface_ratio"].shape == (91,)
     assert (out / "figures" / "fragment_distribution.png").stat().st_size > 10_000

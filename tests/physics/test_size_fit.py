@@ -4,7 +4,8 @@ The samples are drawn here, by inverse sampling of the exact pmf, not by the mod
 import numpy as np
 import pytest
 
-from granfrag.analysis.size_fit import alpha_interval, fit_sizes, lognormal_pmf, power_law_pmf
+from granfrag.analysis.size_fit import (alpha_interval, curved_logpmf, fit_lognormal, fit_sizes,
+                                        lognormal_pmf, power_law_pmf)
 
 
 def bounded_power_law(rng, alpha, k_max, n):
@@ -78,3 +79,48 @@ def test_cut_off_keeps_a_decade_below_the_largest_pieces():
     fit = fit_sizes(k, 158)
     assert fit.k_min <= 15 and fit.n_tail >= 10
     assert 1.0 < fit.alpha < 2.5
+
+
+def test_lognormal_refused_where_the_data_show_no_curvature():
+    """The demo's bed (examples/quick.toml, 79 pieces of 1..56 elements at 2.5 ms; the first fit
+    ran off to mu = -5328, sigma = 142 and its mode to 5e-324): no log-normal, stated, NaN
+    parameters and ratio, preferred "undecided"; the power law's fit is unchanged by it.  A pure
+    power law (2.0 on 1..56, 400 draws) is refused the same way: its sigma -> infinity limit is
+    the best log-normal."""
+    sizes = [1, 2, 3, 4, 5, 6, 8, 13, 16, 33, 44, 48, 52, 53, 54, 55, 56]
+    counts = [40, 8, 4, 2, 1, 1, 1, 2, 1, 1, 1, 1, 1, 1, 3, 5, 6]
+    fit = fit_sizes(np.repeat(sizes, counts), 56)
+    assert fit.preferred == "undecided" and not fit.decided
+    assert "sigma -> infinity" in fit.lognormal_note
+    assert all(np.isnan(v) for v in (fit.lognormal_mu, fit.lognormal_sigma, fit.ratio,
+                                      fit.p_value, fit.lognormal_mode))
+    assert 1.0 < fit.alpha < 1.6 and fit.n == 79
+    pure = fit_sizes(bounded_power_law(np.random.default_rng(5), 2.0, 56, 400), 56)
+    assert pure.preferred == "undecided" and np.isnan(pure.lognormal_mu)
+    assert abs(pure.alpha - 2.0) < 0.2
+
+
+def test_lognormal_of_few_sizes_refused_and_curved_samples_stay_finite():
+    """Two distinct sizes: refused with its reason.  A small curved sample (60 draws of
+    round(exp(N(1.5, 0.7)))) gives finite parameters within 0.5 of the truth and a mode above
+    one element, never a run-away."""
+    few = fit_lognormal(np.repeat([1.0, 2.0], [30, 10]), 56)
+    assert not few.fitted and "fewer than 3 distinct sizes (2)" in few.note
+    assert np.isnan(few.mu) and np.isnan(few.sigma)
+    rng = np.random.default_rng(4)
+    k = np.rint(np.exp(rng.normal(1.5, 0.7, 80)))
+    k = k[(k >= 1) & (k <= 56)][:60]
+    fit = fit_sizes(k, 56)
+    assert fit.lognormal_note == "" and fit.preferred in ("lognormal", "power_law")
+    assert abs(fit.lognormal_mu - 1.5) < 0.5 and abs(fit.lognormal_sigma - 0.7) < 0.5
+    assert fit.lognormal_mode > 1.0
+
+
+def test_lognormal_logpmf_finite_far_in_the_tail():
+    """At mu = -5328, sigma = 142 (the old run-away) the exact pmf, taken in logarithms, still
+    sums to 1 and matches its b-form (a = 1 - mu/sigma^2, b = 1/(2 sigma^2)) by quadrature."""
+    k = np.arange(1, 57)
+    p = lognormal_pmf(k, -5328.0, 142.0, 56)
+    assert p.sum() == pytest.approx(1.0, abs=1e-9)
+    a, b = 1 + 5328.0 / 142.0 ** 2, 1 / (2 * 142.0 ** 2)
+    assert np.allclose(np.log(p), curved_logpmf(k, a, b, 1, 56), atol=1e-6)

@@ -88,8 +88,10 @@ def size_resolution(rows: list[dict], axis_keys: list[str], fig_dir: Path) -> di
     lines = ["", "## Fragment sizes and new surface against resolution", "",
              "Per point: the power-law exponent of the pieces' sizes (mean over seeds [95 % CI]), "
              "S / S0, and how many seeds' likelihood-ratio test prefers each form "
-             "(p < 0.1: decided).", "",
-             "| point | exponent | S / S0 | power law | log-normal | decided |", "|---|---|---|---|---|---|"]
+             "(p < 0.1: decided; undecided: no log-normal could be fitted, fragment_fits.csv's "
+             "lognormal_note says why).", "",
+             "| point | exponent | S / S0 | power law | log-normal | undecided | decided |",
+             "|---|---|---|---|---|---|---|"]
     points = {}
     for r in finished(rows):
         points.setdefault(tuple(r[k] for k in axis_keys), []).append(r)
@@ -98,10 +100,11 @@ def size_resolution(rows: list[dict], axis_keys: list[str], fig_dir: Path) -> di
         mine = points.get(key, [])
         forms = [r.get("size_preferred") for r in mine]
         decided = sum(1 for r in mine if r.get("size_form_p") not in (None, "")
-                      and float(r["size_form_p"]) < 0.1)
+                      and float(r["size_form_p"]) < 0.1)  # NaN (undecided) < 0.1 is False
         where = ", ".join(f"{k.split('.')[-1]} = {e[k]}" for k in axis_keys)
         lines.append(f"| {where} | {_ci(e, 'size_exponent')} | {_ci(e, 'surface_ratio')} | "
-                     f"{forms.count('power_law')} | {forms.count('lognormal')} | {decided} |")
+                     f"{forms.count('power_law')} | {forms.count('lognormal')} | "
+                     f"{forms.count('undecided')} | {decided} |")
     return {"file": _resolution_figure(table, axis_keys, fig_dir / "size_resolution.png"),
             "lines": lines}
 

@@ -10,7 +10,8 @@ fragment's mass fraction of its grain, averaged over grains.  Breakage (issue 33
 energy W / M in J/kg and kWh/t (analysis.breakage), the surface S / S0 (analysis.surface), the
 breakage index t_n at the largest n <= 10 the grains resolve (``breakage_n``), and the fit of the
 pieces' sizes (analysis.size_fit): the power-law exponent with its 95 % interval and cut-off, the
-pieces fitted, the preferred form (``power_law`` or ``lognormal``) and its p-value; the same
+pieces fitted, the preferred form (``power_law``, ``lognormal``, or ``undecided`` where no log-normal
+could be fitted) and its p-value; the same
 for the debris (every fragment but each grain's largest).  Cost: the work, element-steps
 (elements x steps, the same on any machine), the wall time, and element-steps per second.
 """

@@ -19,12 +19,15 @@ def fit_label(fit: dict) -> str:
     """One line: the exponent with its interval, the preferred form and its p-value."""
     if not fit:
         return "too few fragments to fit"
+    head = (f"alpha = {fit['alpha']:.3g} [{fit['alpha_low']:.3g}, {fit['alpha_high']:.3g}] "
+            f"on k >= {fit['k_min']}; ")
+    if fit.get("lognormal_note"):
+        return head + f"{fit['lognormal_note']}: form undecided"
     verdict = "decided" if fit["decided"] else "undecided"
     better = fit["preferred"].replace("_", " ")
     if fit["preferred"] == "lognormal" and fit.get("lognormal_mode", 1.0) < 1.0:
         better += " (peak below one element: a power law steepening with size)"
-    return (f"alpha = {fit['alpha']:.3g} [{fit['alpha_low']:.3g}, {fit['alpha_high']:.3g}] "
-            f"on k >= {fit['k_min']}; better: {better} (p = {fit['p_value']:.2g}, {verdict})")
+    return head + f"better: {better} (p = {fit['p_value']:.2g}, {verdict})"
 
 
 def plot_size_distribution(counts: dict, fits: dict, k_max: int, path, title: str = "") -> None:
@@ -57,11 +60,12 @@ def plot_size_distribution(counts: dict, fits: dict, k_max: int, path, title: st
         pl = np.cumsum(pl[::-1])[::-1] * fit["n_tail"] / fit["n"]
         ax.loglog(ks, pl, "-", color="tab:red", **style,
                   label=f"{label}: power law, alpha = {fit['alpha']:.3g}")
-        ln = lognormal_pmf(k_all, fit["lognormal_mu"], fit["lognormal_sigma"], k_max)
-        ln = np.cumsum(ln[::-1])[::-1]
-        ax.loglog(k_all, ln, "--", color="tab:purple", **style,
-                  label=f"{label}: log-normal, mu = {fit['lognormal_mu']:.3g}, "
-                        f"sigma = {fit['lognormal_sigma']:.3g}")
+        if np.isfinite(fit["lognormal_mu"]):  # NaN: refused (the fit's lognormal_note)
+            ln = lognormal_pmf(k_all, fit["lognormal_mu"], fit["lognormal_sigma"], k_max)
+            ln = np.cumsum(ln[::-1])[::-1]
+            ax.loglog(k_all, ln, "--", color="tab:purple", **style,
+                      label=f"{label}: log-normal, mu = {fit['lognormal_mu']:.3g}, "
+                            f"sigma = {fit['lognormal_sigma']:.3g}")
         lines.append(f"{label}: {fit_label(fit)}")
     ax.set_xlabel("fragment size k [elements] (mass / element mass)")
     ax.set_ylabel("share of the fragments of size >= k")

@@ -27,9 +27,9 @@ SIZE_COLUMNS = ["time_s", "scope", "elements", "fragments", "mass_kg"]
 FIT_COLUMNS = ["scope", "time_s", "fragments", "whole_grains", "n", "k_max", "k_min", "n_tail",
                "alpha", "alpha_low", "alpha_high", "ks_distance", "alpha_whole", "lognormal_mu",
                "lognormal_sigma", "ratio", "p_value", "preferred", "decided", "tail_ratio",
-               "tail_p_value", "lognormal_mode"]
+               "tail_p_value", "lognormal_mode", "lognormal_note", "tail_note"]
 #: The text columns of the fits, with their HDF5 type (the others are numbers).
-FIT_TEXT = {"scope": "S8", "preferred": "S16"}
+FIT_TEXT = {"scope": "S8", "preferred": "S16", "lognormal_note": "S160", "tail_note": "S160"}
 
 
 def size_histogram(report, layers: np.ndarray, elements: int) -> tuple[np.ndarray, np.ndarray]:
