@@ -15,7 +15,7 @@ def breaking_bed(drive: str = "velocity", lanes: bool = True, grains: int = 8,
     ordered layers in a 13 mm steel cylinder, under a piston 2 mm above the highest grain centre:
     driven down at 5 m/s (``drive = "velocity"``) or by a load rising to 200 N over 0.1 ms
     (``"force"``).  ``max_overlap`` is 1 r: these beds check bookkeeping, not contact validity.
-    ``lanes``: see ``SystemBuilder.build`` (8 grains are one lane item, 19 two and 3 single
+    ``lanes``: see ``SystemBuilder.build`` (8 grains are one lane item, 19 two and one of 3
     grains).  ``element_radius`` [m]: 0.25 mm gives grains of 257 elements (R/r = 8), with the
     strengths scaled as r^2 (per area) so that the bonds fail at the same strain."""
     s = (element_radius / 0.4e-3) ** 2

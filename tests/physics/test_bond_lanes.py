@@ -2,8 +2,8 @@
 
 The breaking bed's nineteen grains are copies of one template, so the builder stores the bonds of
 the first sixteen interleaved (template bond by template bond) and the bond pass takes them as two
-work items of eight lanes, the last three as single grains (engine/clusters.py), here on two
-threads; built with ``lanes=False`` the bonds stay in cluster order and every grain is computed
+work items of eight lanes, the last three as one item of three lanes (engine/clusters.py; until
+issue 33 they were single grains), here on two threads; built with ``lanes=False`` the bonds stay in cluster order and every grain is computed
 bond by bond.  Through 10,000 steps, the last ones crushing (bonds fail, the failed ones
 turn into contacts, the lanes hand those bonds to the scalar path), both must agree to the last
 bit, bond for bond."""
@@ -21,7 +21,9 @@ def _crush(lanes):
 
 def test_lanes_give_the_bits_of_the_scalar_bond_pass():
     lanes, scalar = _crush(True), _crush(False)
-    assert lanes.clusters.lane_items == 2 and scalar.clusters.lane_items == 0
+    assert lanes.clusters.lane_items == 3 and lanes.clusters.lane_clusters == 19
+    assert list(np.diff(lanes.clusters.item_start)) == [8, 8, 3]
+    assert scalar.clusters.lane_items == 0
     assert not np.array_equal(lanes.bonds.i, scalar.bonds.i)  # stored in another order
     assert lanes.broken_bond_count > 20  # the lanes' scalar path for failing bonds was taken
     assert lanes.broken_bond_count == scalar.broken_bond_count
@@ -75,18 +77,19 @@ def test_the_bond_pass_refuses_a_lane_count_other_than_lanes():
 
 def test_fine_grains_in_lanes_give_the_bits_of_the_scalar_bond_pass():
     """Grains of R/r = 8 (257 elements, 1,206 bonds: above the old 256-element limit of a lane
-    template, clusters.LANE_ELEMENTS, now 1,024) are taken in lanes too (nine grains: one item of
-    eight and one single grain), and through 6,000 steps of crushing (bonds break) agree with the
+    template, clusters.LANE_ELEMENTS, now 1,024) are taken in lanes too (ten grains: one item of
+    eight and one of two lanes), and through 6,000 steps of crushing (bonds break) agree with the
     scalar pass to the last bit."""
     def crush(lanes):
-        sim = breaking_bed("velocity", lanes=lanes, grains=9, element_radius=0.25e-3)
+        sim = breaking_bed("velocity", lanes=lanes, grains=10, element_radius=0.25e-3)
         sim.serial_below = 0
         sim.run(steps=6000)
         return sim
 
     lanes, scalar = crush(True), crush(False)
-    assert lanes.elements.count == 9 * 257
-    assert lanes.clusters.lane_items == 1 and scalar.clusters.lane_items == 0
+    assert lanes.elements.count == 10 * 257
+    assert list(np.diff(lanes.clusters.item_start)) == [8, 2]
+    assert scalar.clusters.lane_items == 0
     assert lanes.broken_bond_count == scalar.broken_bond_count > 20
     for name in ("x", "v", "w", "f", "t"):
         np.testing.assert_array_equal(getattr(lanes.elements, name),

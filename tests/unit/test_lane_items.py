@@ -4,10 +4,12 @@ Clusters here are chains of elements: ``chains`` copies of a chain of ``length``
 bonds (0, 1), (1, 2), ... chain after chain.  Eight consecutive copies of one template (same
 element count, contiguous elements, the same local bonds in the same order, one undamped bond
 kind) form a lane item, provided their bonds are stored interleaved as lane_storage_order puts
-them; anything else stays one cluster per item."""
+them, and so do the 2 to 7 copies of a run that are left over; anything else stays one cluster
+per item."""
 import numpy as np
 import pytest
 
+from granfrag.engine import clusters
 from granfrag.engine.clusters import (LANES, bond_order, cluster_layout, lane_storage_order,
                                       spread_order)
 
@@ -25,16 +27,30 @@ def _layout(n, i, j, kind=None, lane_kind=(True,), interleave=True, **kw):
     return cluster_layout(n, i[order], j[order], bond_kind=kind[order], lane_kind=lane_kind, **kw)
 
 
-def test_eight_copies_make_one_lane_item_and_the_rest_single_items():
+def test_eight_copies_make_one_lane_item_and_the_rest_one_partial_item():
     c = _layout(*_chains(2 * LANES + 3))
-    assert c.lane_items == 2
-    assert list(c.item_start) == [0, 8, 16, 17, 18, 19]
+    assert c.lane_items == 3 and c.lane_clusters == 19
+    assert list(c.item_start) == [0, 8, 16, 19]
 
 
-def test_fewer_than_eight_copies_make_no_lane_item():
+def test_fewer_than_eight_copies_make_one_partial_item_and_one_copy_none():
     c = _layout(*_chains(LANES - 1))
-    assert c.lane_items == 0
-    assert list(c.item_start) == list(range(LANES))
+    assert c.lane_items == 1 and c.lane_clusters == LANES - 1
+    assert list(c.item_start) == [0, LANES - 1]
+    one = _layout(*_chains(1))
+    assert one.lane_items == 0 and list(one.item_start) == [0, 1]
+
+
+def test_bonds_stored_before_partial_items_keep_their_full_items():
+    """A checkpoint of 0012380 stored the 3 chains after two items of 8 in cluster order: its
+    layout keeps the two full items and takes the three as single items."""
+    n, i, j = _chains(2 * LANES + 3)
+    kind, lane_kind = np.zeros(len(i), dtype=np.int64), np.array([True])
+    layout = clusters._layout(n, i, j, None, kind, lane_kind, LANES, partial=False)
+    old = clusters._lane_storage(layout[3], layout[5], len(i))
+    assert list(layout[5]) == [0, 8, 16, 17, 18, 19]
+    c = cluster_layout(n, i[old], j[old], bond_kind=kind, lane_kind=lane_kind)
+    assert list(c.item_start) == [0, 8, 16, 17, 18, 19] and c.lane_items == 2
 
 
 def test_a_copy_with_other_bonds_breaks_the_run():
@@ -46,9 +62,9 @@ def test_a_copy_with_other_bonds_breaks_the_run():
     order = bond_order(n, i, j)
     c = _layout(n, i[order], j[order])
     assert c.count == LANES + 1  # still nine chains, the third with other bonds
-    # chains 0-1 alone, then chain 2 (different), then chains 3-8: six, not eight copies
-    assert c.lane_items == 0
-    assert list(c.item_start) == list(range(LANES + 2))
+    # chains 0-1, then chain 2 (different) alone, then chains 3-8: six copies
+    assert c.lane_items == 2
+    assert list(c.item_start) == [0, 2, 3, 9]
 
 
 def test_a_different_template_after_eight_copies():
@@ -63,8 +79,9 @@ def test_damped_or_mixed_kinds_stay_scalar():
     n, i, j = _chains(LANES)
     assert _layout(n, i, j, lane_kind=(False,)).lane_items == 0  # dashpots: no lanes
     kind = np.zeros(len(i), dtype=np.int64)
-    kind[5] = 1  # the third copy's second bond of another kind
-    assert _layout(n, i, j, kind=kind, lane_kind=(True, True)).lane_items == 0
+    kind[5] = 1  # the third copy's second bond of another kind: 2 copies, it, 5 copies
+    mixed = _layout(n, i, j, kind=kind, lane_kind=(True, True))
+    assert list(mixed.item_start) == [0, 2, 3, 8]
 
 
 def test_elements_not_contiguous_stay_scalar():
@@ -103,10 +120,11 @@ def test_bonds_stored_by_cluster_run_without_lanes_and_others_are_refused():
 
 
 def test_lane_items_spread_evenly_through_the_parallel_loop():
-    # 6 lane items and 5 single clusters (the 1/8 paper bed): a thread taking the first half of
-    # the loop must not get all six lane items
-    c = _layout(*_chains(6 * LANES + 5))
-    heavy = np.diff(c.item_start)[c.item_order] == LANES
+    # 6 lane items and 5 single clusters (free elements after them): a thread taking the first
+    # half of the loop must not get all six lane items
+    n, i, j = _chains(6 * LANES)
+    c = _layout(n + 5, i, j)
+    heavy = np.diff(c.item_start)[c.item_order] > 1
     assert list(heavy.astype(int)) == [1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1]
     assert sorted(c.item_order) == list(range(11))  # a permutation: every item once
     assert list(spread_order(np.array([True, True, False]))) == [0, 2, 1]

@@ -42,8 +42,8 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     sums its bonds in the cluster's (i, j) order (a lane item too, whose bonds are stored
     interleaved).  A cluster too large for one thread comes as slabs and the
     bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
-    of one template are one work item, computed in vector lanes (:func:`.bond_lanes.lane_springs`;
-    see :mod:`.clusters`; the layout's lane count must be :data:`LANES`, passed at run time for
+    of one template (or the 2 to LANES - 1 at the end of such a run) are one work item,
+    computed in vector lanes (:func:`.bond_lanes.lane_springs`; see :mod:`.clusters`; the layout's lane count must be :data:`LANES`, passed at run time for
     :func:`.bond_lanes.add_element_lanes` and :func:`.bond_lanes.lane_springs`).  Returns the
     number of bonds broken in this call.
     (Loop bodies are inlined: numba reference-counts every array handed to a non-inlined call,
@@ -85,8 +85,10 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                     listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material,
                                  e_star, g_star, alpha, mu, kt_model, kt_const, phistory, pforce,
                                  pnxf, ppower, dt)
-            if u1 - u0 == LANES and phase == 0:
-                # LANES copies of one template, bond k of all of them at once (lanes above)
+            m = u1 - u0  # copies in a lane item: LANES, or 2..LANES-1 (clusters._lane_items)
+            if m > 1 and phase == 0:
+                # m copies of one template, bond k of all of them at once (lanes above); in an
+                # item of m < LANES copies lanes m.. compute lane 0's copy again, never written
                 n_el = element_start[u0 + 1] - element_start[u0]
                 first = bond_start[u0]
                 e_first = element_index[element_start[u0]]
@@ -101,8 +103,9 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                 FT = np.zeros(FORCE_ROWS * n_el * LANES)
                 P = np.empty(ROWS * LANES)
                 for g in range(LANES):
+                    copy = u0 + g if g < m else u0
                     for a in range(n_el):
-                        el = np.uint64(element_index[element_start[u0 + g]] + a)
+                        el = np.uint64(element_index[element_start[copy]] + a)
                         ahead = (el + PREFETCH_ELEMENTS) * U3
                         prefetch_read(x, ahead)
                         prefetch_read(v, ahead)
@@ -114,9 +117,9 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                             E[np.uint64((a * ELEMENT_ROWS + 6 + r) * LANES + g)] = w[el, r]
                         E[np.uint64((a * ELEMENT_ROWS + 9) * LANES + g)] = radius[el]
                 for k in range(bond_start[u0 + 1] - first):
-                    # template bond k of lane g is stored at first + k LANES + g
+                    # template bond k of lane g is stored at first + k m + g
                     # (clusters.lane_storage_order): its data for all lanes lie side by side
-                    row = first + k * LANES
+                    row = first + k * m
                     ahead = np.uint64(row) + PREFETCH_BONDS
                     prefetch_read(d0, ahead)
                     prefetch_read(intact, ahead)
@@ -126,9 +129,12 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                         prefetch_write(force, offset)
                     ia = bi[row] - e_first
                     ib = bj[row] - e_first
-                    move_lanes(P, D0 * LANES, d0, row)
+                    if m == LANES:
+                        move_lanes(P, D0 * LANES, d0, row)
                     for g in range(LANES):
-                        bl = np.uint64(row + g)
+                        bl = np.uint64(row + g if g < m else row)
+                        if m != LANES:
+                            P[D0 * LANES + g] = d0[bl]
                         for r in range(3):
                             P[(SHEAR + r) * LANES + g] = shear[bl, r]
                         P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
@@ -137,7 +143,7 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                                  constants[c, BOND_COMPRESSIVE_FLOOR],
                                  constants[c, BOND_COHESION_FLOOR], constants[c, BOND_TAN_PHI],
                                  dt, lane_count)
-                    for g in range(LANES):
+                    for g in range(m):
                         b = np.uint64(row + g)
                         if P[SCALAR * LANES + g] != 0.0:
                             i = np.uint64(bi[b])
@@ -171,7 +177,7 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                                        lane_count)
                     add_element_lanes(FT, ib * FORCE_ROWS * LANES, P, 1.0, TORQUE_J * LANES,
                                        lane_count)
-                for g in range(LANES):
+                for g in range(m):
                     for a in range(n_el):
                         el = np.uint64(element_index[element_start[u0 + g]] + a)
                         ahead = (el + PREFETCH_ELEMENTS) * U3

@@ -28,7 +28,10 @@ takes them as one work item and computes bond k of all of them at once, one clus
 the CPU's vector registers (``bond_pass.bond_forces``); the builder stores their bonds template bond
 by template bond, the copies side by side (:func:`lane_storage_order`).  Each element still sums
 its bonds in its cluster's (i, j) order, so the items, like the units, change no bit of the
-forces or the motion.  Which clusters are lane items is decided when the simulation is built
+forces or the motion.  The 2 to LANES - 1 copies left at the end of a template's run (a bed of
+30 grains: 3 items of 8 and 6 grains over) are an item too, its spare lanes computing its first
+copy again and never written back: before issue 33 they took the scalar pass, at 2.5 times the
+cost a bond (docs/speed.md, "Fine grains").  Which clusters are lane items is decided when the simulation is built
 (undamped bond kinds only): dashpots set in ``Bonds.constants`` afterwards would be ignored
 there.
 """
@@ -177,7 +180,7 @@ class Clusters:
         split).
     item_start : int64
         The work items of phase 0: item q is units ``item_start[q]:item_start[q + 1]``, either one
-        unit or :data:`LANES` copies of one template (see the module docstring); None (as in a
+        unit or 2 to :data:`LANES` copies of one template (see the module docstring); None (as in a
         checkpoint written before lanes existed) makes every unit its own item.
     item_order : int64
         The order in which the bond pass's parallel loop takes the items: the lane items spread
@@ -210,8 +213,14 @@ class Clusters:
 
     @property
     def lane_items(self) -> int:
-        """Work items computed in lanes."""
-        return int(np.count_nonzero(np.diff(self.item_start) == LANES))
+        """Work items computed in lanes (of LANES copies, or fewer at the end of a run)."""
+        return int(np.count_nonzero(np.diff(self.item_start) > 1))
+
+    @property
+    def lane_clusters(self) -> int:
+        """Clusters computed in lanes."""
+        sizes = np.diff(self.item_start)
+        return int(sizes[sizes > 1].sum())
 
     def kernel_args(self):
         """The layout as :func:`.bond_pass.bond_forces` takes it, :data:`LANES` last (the kernel
@@ -261,27 +270,34 @@ def bond_order(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
 
 @njit(cache=True)
 def _lane_items(units, element_start, element_index, bond_start, bond_i, bond_j, bond_kind,
-                lane_kind, lanes, max_elements):
+                lane_kind, lanes, max_elements, partial):
     """Start unit of each phase-0 work item (and ``units`` at the end): runs of ``lanes`` units
-    that are copies of the first's template (see the module docstring), else single units."""
+    that are copies of the first's template (see the module docstring), with ``partial`` also
+    the runs of 2 to ``lanes`` - 1 copies left at the end of a template's run (the last grains
+    of a bed whose count is not a multiple of ``lanes``), else single units."""
     starts = np.empty(units + 1, dtype=np.int64)
     items = 0
     u = 0
     while u < units:
         n_el = element_start[u + 1] - element_start[u]
         n_b = bond_start[u + 1] - bond_start[u]
-        ok = u + lanes <= units and 1 < n_el <= max_elements and n_b > 0
+        ok = 1 < n_el <= max_elements and n_b > 0
         e00 = element_index[element_start[u]] if n_el > 0 else 0
         b00 = bond_start[u]
         if ok:
             ok = lane_kind[bond_kind[b00]]
-        g = 0
-        while ok and g < lanes:
-            v = u + g
+        for q in range(n_el if ok else 0):  # u's own elements contiguous, its bonds one kind
+            if element_index[element_start[u] + q] != e00 + q:
+                ok = False
+        for k in range(n_b if ok else 0):
+            if bond_kind[b00 + k] != bond_kind[b00]:
+                ok = False
+        copies = 1 if ok else 0  # u itself, then the copies of its template that follow it
+        while ok and copies < lanes and u + copies < units:
+            v = u + copies
             e0 = element_index[element_start[v]]
             if (element_start[v + 1] - element_start[v] != n_el
                     or bond_start[v + 1] - bond_start[v] != n_b):
-                ok = False
                 break
             for q in range(n_el):
                 if element_index[element_start[v] + q] != e0 + q:
@@ -292,10 +308,11 @@ def _lane_items(units, element_start, element_index, bond_start, bond_i, bond_j,
                         or bond_j[b] - e0 != bond_j[b00 + k] - e00
                         or bond_kind[b] != bond_kind[b00]):
                     ok = False
-            g += 1
+            if ok:
+                copies += 1
         starts[items] = u
         items += 1
-        u += lanes if ok else 1
+        u += copies if copies == lanes or (partial and copies > 1) else 1
     starts[items] = units
     return starts[:items + 1].copy()
 
@@ -316,10 +333,11 @@ def spread_order(heavy: np.ndarray) -> np.ndarray:
     return order
 
 
-def _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes):
+def _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes, partial=True):
     """(label, element_start, element_index, bond_start, phase_start, lane item candidates,
     unit order of the stored bonds): the layout of :func:`cluster_layout` on the bonds taken in
-    (work unit, i, j) order, whatever order they are stored in."""
+    (work unit, i, j) order, whatever order they are stored in; ``partial``: with the items of
+    fewer than LANES copies (:func:`_lane_items`)."""
     if lanes not in (1, LANES):
         raise ValueError(f"lanes = {lanes!r}: must be 1 (no lanes) or {LANES}")
     bond_i = np.asarray(bond_i, dtype=np.int64)
@@ -339,23 +357,25 @@ def _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes):
     if lanes == LANES and bond_kind is not None and lane_kind is not None and n0 and len(bond_i):
         item_start = _lane_items(n0, element_start, element_index, bond_start, bond_i[view],
                                  bond_j[view], np.asarray(bond_kind, dtype=np.int64)[view],
-                                 np.asarray(lane_kind, dtype=np.bool_), LANES, LANE_ELEMENTS)
+                                 np.asarray(lane_kind, dtype=np.bool_), LANES, LANE_ELEMENTS,
+                                 partial)
     else:
         item_start = np.arange(n0 + 1, dtype=np.int64)
     return label, element_start, element_index, bond_start, phase_start, item_start, view
 
 
 def _lane_storage(bond_start, item_start, count):
-    """Unit-order index of the bond stored at each position: the bonds of a lane item template
-    bond by template bond (bond k of lane g at first + k LANES + g), every other bond in unit
-    order."""
+    """Unit-order index of the bond stored at each position: the bonds of a lane item of m
+    copies template bond by template bond (bond k of lane g at first + k m + g), every other
+    bond in unit order."""
     order = np.arange(count, dtype=np.int64)
     for q in range(len(item_start) - 1):
         u0 = item_start[q]
-        if item_start[q + 1] - u0 == LANES:
+        m = int(item_start[q + 1] - u0)
+        if m > 1:
             first, per = bond_start[u0], bond_start[u0 + 1] - bond_start[u0]
-            k, g = np.divmod(np.arange(LANES * per), LANES)
-            order[first:first + LANES * per] = first + g * per + k
+            k, g = np.divmod(np.arange(m * per), m)
+            order[first:first + m * per] = first + g * per + k
     return order
 
 
@@ -386,10 +406,16 @@ def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
      view) = _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes)
     stored = np.arange(len(view))
     if not np.array_equal(view[_lane_storage(bond_start, item_start, len(view))], stored):
-        if not np.array_equal(view, stored):
+        # bonds stored before the items of fewer than LANES copies existed (a checkpoint of
+        # 0012380 or older): their full items only
+        full = _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes, partial=False)[5]
+        if np.array_equal(view[_lane_storage(bond_start, full, len(view))], stored):
+            item_start = full
+        elif np.array_equal(view, stored):
+            item_start = np.arange(int(item_start[-1]) + 1, dtype=np.int64)  # by unit: no lanes
+        else:
             raise ValueError("bonds must be stored by work unit or for the lane items (see "
                              "clusters.bond_order and clusters.lane_storage_order)")
-        item_start = np.arange(int(item_start[-1]) + 1, dtype=np.int64)  # by unit: no lanes
-    item_order = spread_order(np.diff(item_start) == LANES)
+    item_order = spread_order(np.diff(item_start) > 1)
     return Clusters(label, element_start, element_index, bond_start, phase_start, item_start,
                     item_order)

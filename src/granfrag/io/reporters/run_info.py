@@ -10,7 +10,6 @@ import numpy as np
 
 from ... import threads
 from ...atomic import write_json
-from ...engine.clusters import LANES
 from .base import Ending, Reporter, Run
 
 
@@ -60,7 +59,7 @@ class RunInfo(Reporter):
                 "bonds": sim.bonds.count, "grains": setup.grains.count,
                 # bonded clusters, and those whose bonds the bond pass computes eight at a time
                 "bond_pass": {"clusters": sim.clusters.count,
-                              "clusters_in_lanes": LANES * sim.clusters.lane_items},
+                              "clusters_in_lanes": sim.clusters.lane_clusters},
                 "packing": {"kind": setup.packing.kind, "fraction": setup.packing.fraction,
                             "height_m": setup.packing.height, "note": setup.packing.note},
                 "bed": None if getattr(setup, "bed", None) is None else setup.bed.statistics,
