@@ -9,7 +9,9 @@ number of grains is chosen so that every bed has about ``--elements`` elements, 
 compare the cost of an element, not of a bed size.  dt = "auto" (it scales with r).  Each
 configuration runs in its own process; compile (or cache load) is timed apart, as the first
 step, and the rate is over the steps after a warm-up, in ``SEGMENTS`` equal parts (the fastest
-part is the code's own speed on a shared machine, the whole what a user saw).
+part is the code's own speed on a shared machine, the whole what a user saw), and per second of
+the process's CPU time (with 1 thread, the time it held a core: on a busy machine the rate that
+the other processes change least).
 
     python benchmarks/bench_fine_grains.py                       # R/r = 5, 8, 10, 1 thread
     python benchmarks/bench_fine_grains.py --ratios 5 10 --elements 24000 --threads 2
@@ -87,13 +89,15 @@ def worker(ratio: float, elements: int, threads: int, steps: int, warmup: int,
     n = sim.elements.count
     builds0 = sim.pairs.builds
     parts = [steps // SEGMENTS + (s < steps % SEGMENTS) for s in range(SEGMENTS)]
-    segment_s = []
+    segment_s, segment_cpu_s = [], []
     for k in parts:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sim.step(k)
         segment_s.append(time.perf_counter() - t0)
+        segment_cpu_s.append(time.process_time() - c0)
     wall = sum(segment_s)
     rates = [n * k / t for k, t in zip(parts, segment_s) if k]
+    cpu_rates = [n * k / t for k, t in zip(parts, segment_cpu_s) if k and t > 0]
     clusters = sim.clusters
     return {"R_over_r": ratio, "elements_per_grain": per_grain, "grains": grains,
             "elements": n, "bonds": int(sim.bonds.count),
@@ -106,6 +110,10 @@ def worker(ratio: float, elements: int, threads: int, steps: int, warmup: int,
             "element_steps_per_second": n * steps / wall,
             "best_segment_element_steps_per_second": max(rates),
             "median_segment_element_steps_per_second": statistics.median(rates),
+            # per second of this process's CPU time (1 thread: the time it had a core), the
+            # rate that a busy machine's other processes change least
+            "cpu_element_steps_per_second": n * steps / sum(segment_cpu_s),
+            "best_segment_cpu_element_steps_per_second": max(cpu_rates),
             "bond_steps_per_second": sim.bonds.count * steps / wall,
             "wall_time_s": wall, "build_time_s": t_build, "first_step_s": t_first,
             "neighbour_builds_during_run": sim.pairs.builds - builds0,
@@ -146,6 +154,8 @@ def main(argv=None) -> None:
             mine = [r for r in runs if r["threads"] == t and r["lane_elements"] == lanes]
             best = {x: max(r["best_segment_element_steps_per_second"] for r in mine
                            if r["R_over_r"] == x) for x in a.ratios}
+            cpu = {x: max(r["cpu_element_steps_per_second"] for r in mine
+                          if r["R_over_r"] == x) for x in a.ratios}
             for x in a.ratios:
                 one = next(r for r in mine if r["R_over_r"] == x)
                 summary.append({"threads": t, "lane_elements": lanes, "R_over_r": x,
@@ -154,7 +164,9 @@ def main(argv=None) -> None:
                                 "lane_items": one["lane_items"], "grains": one["grains"],
                                 "best_element_steps_per_second": best[x],
                                 "best_bond_steps_per_second": best[x] * one["bonds_per_element"],
-                                "over_R_over_r_5": best[x] / best[5.0] if 5.0 in best else None})
+                                "over_R_over_r_5": best[x] / best[5.0] if 5.0 in best else None,
+                                "best_cpu_element_steps_per_second": cpu[x],
+                                "cpu_over_R_over_r_5": cpu[x] / cpu[5.0] if 5.0 in cpu else None})
     print(json.dumps({"benchmark": "fine_grains", "loadavg": os.getloadavg(),
                       "cpus": os.cpu_count(), "summary": summary, "runs": runs}, indent=1))
 

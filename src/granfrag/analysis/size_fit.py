@@ -210,7 +210,7 @@ def fit_lognormal(k, k_max: int, k_min: int = 1) -> LognormalFit:
     if not gain >= CURVATURE_GAIN:
         return LognormalFit(math.nan, math.nan,
                             f"no log-normal: its best fit is its sigma -> infinity limit (a "
-                            f"power law; ln L gain of the curvature {max(gain, 0.0):.2g} < "
+                            f"power law; ln L gain of the curvature {max(gain, 0.0):.2f} < "
                             f"{CURVATURE_GAIN})")
     a, b = (float(x) for x in best.x)
     start = [(1.0 - a) / (2.0 * b), -0.5 * math.log(2.0 * b)]
