@@ -158,10 +158,12 @@ def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool 
     # saw at that moment
     parts = [steps // SEGMENTS + (s < steps % SEGMENTS) for s in range(SEGMENTS)]
     segment_s = []
+    cpu0 = time.process_time()
     for k in parts:
         t0 = time.perf_counter()
         sim.step(k)
         segment_s.append(time.perf_counter() - t0)
+    cpu = time.process_time() - cpu0  # all threads' CPU time: 1 thread, the time it had a core
     wall = sum(segment_s)
     segment_rates = [n * k / t for k, t in zip(parts, segment_s) if k]
 
@@ -185,6 +187,7 @@ def worker(fraction: float, threads: int, steps: int, warmup: int, stages: bool 
         "contact_pairs_listed": sim.pairs.count, "threads": threads, "steps": steps,
         "element_steps_per_second": n * steps / wall, "wall_time_s": wall,
         "best_segment_element_steps_per_second": max(segment_rates),
+        "cpu_element_steps_per_second": n * steps / cpu,
         "median_segment_element_steps_per_second": statistics.median(segment_rates),
         "time_per_step_ms": 1e3 * wall / steps,
         "paper_run_estimate_s": 24168 * 30000 / (n * steps / wall),
@@ -252,6 +255,7 @@ def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crus
                         for name in codes}
 
             whole = by_round("element_steps_per_second")
+            cpu = by_round("cpu_element_steps_per_second")
             best_parts = by_round("best_segment_element_steps_per_second")
             rates = {name: list(r.values()) for name, r in whole.items()}
             rate = {name: statistics.median(r) for name, r in rates.items()}
@@ -266,7 +270,10 @@ def against(ref: str, sizes, threads, steps: int, warmup: int, rounds: int, crus
                             "round_speedups": ratios,
                             "best_speedup": max(rates["this"]) / max(rates[ref]),
                             "best_segment_speedup": statistics.median(part_ratios),
-                            "best_segment_round_speedups": part_ratios})
+                            "best_segment_round_speedups": part_ratios,
+                            # per second of CPU time (1 thread: least changed by other work)
+                            "cpu_round_speedups": [cpu["this"][r] / cpu[ref][r]
+                                                   for r in sorted(cpu["this"])]})
     return {"against": ref, "against_commit": commit, "rounds": rounds, "summary": summary,
             "runs": runs}
 
