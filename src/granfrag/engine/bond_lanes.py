@@ -48,46 +48,6 @@ PREFETCH_ELEMENTS = np.uint64(16)
 
 U1, U2, U3, U4, U5, U6, U7 = (np.uint64(k) for k in range(1, LANES))
 _R1, _R2, _R3, _R4, _R5, _R6, _R7, _R8, _R9 = (np.uint64(k * LANES) for k in range(1, 10))
-_SHEAR0, _SHEAR1, _SHEAR2 = (np.uint64((SHEAR + r) * LANES) for r in range(3))
-_NEW0, _NEW1, _NEW2 = (np.uint64((NEW_SHEAR + r) * LANES) for r in range(3))
-_FORCE0, _FORCE1, _FORCE2 = (np.uint64((FORCE + r) * LANES) for r in range(3))
-_SCALAR0 = np.uint64(SCALAR * LANES)
-
-
-@njit(cache=True, inline="always")
-def load_lane_records(P, shear, intact, row, lane_count):
-    """P's shear rows and SCALAR flags (1.0 where the bond is broken) from the records of bonds
-    ``row`` .. ``row`` + ``lane_count`` - 1, ``shear`` being the flat (3 n,) view of the (n, 3)
-    springs: one loop at fixed offsets from three bases, which LLVM vectorises as interleaved
-    loads (a loop of a lane and a row at a time stayed scalar, see :func:`store_lane_records`)."""
-    base = np.uint64(row)
-    for g in range(lane_count):
-        u = np.uint64(g)
-        o = (base + u) * U3
-        P[_SHEAR0 + u] = shear[o]
-        P[_SHEAR1 + u] = shear[o + U1]
-        P[_SHEAR2 + u] = shear[o + U2]
-        P[_SCALAR0 + u] = 0.0 if intact[base + u] != 0 else 1.0
-
-
-@njit(cache=True, inline="always")
-def store_lane_records(shear, force, row, P, lane_count):
-    """The springs and forces of bonds ``row`` .. ``row`` + ``lane_count`` - 1 from P's
-    NEW_SHEAR and FORCE rows, into the flat (3 n,) views of the (n, 3) records (a lane that took
-    the scalar path has its record copied into P first).  One loop at fixed offsets from three
-    bases, which LLVM vectorises as interleaved stores: the copy a lane and a row at a time,
-    branching on each lane's path, took a quarter of the bond pass (R/r = 10, in-process, issue
-    33; docs/speed.md, "Fine grains")."""
-    base = np.uint64(row) * U3
-    for g in range(lane_count):
-        u = np.uint64(g)
-        o = base + U3 * u
-        shear[o] = P[_NEW0 + u]
-        shear[o + U1] = P[_NEW1 + u]
-        shear[o + U2] = P[_NEW2 + u]
-        force[o] = P[_FORCE0 + u]
-        force[o + U1] = P[_FORCE1 + u]
-        force[o + U2] = P[_FORCE2 + u]
 @njit(cache=True, inline="always")
 def move_lanes(dst, d, src, s):
     """dst[d:d + LANES] = src[s:s + LANES], every load before every store (a tuple is evaluated

@@ -14,8 +14,7 @@ from numba import njit, prange
 
 from .bond_lanes import (D0, ELEMENT_ROWS, FORCE, FORCE_ROWS, NEW_SHEAR, PREFETCH_BONDS,
                          PREFETCH_ELEMENTS, ROWS, SCALAR, SHEAR, TORQUE_I, TORQUE_J, U3,
-                         add_element_lanes, lane_springs, load_lane_records, move_lanes,
-                         store_lane_records)
+                         add_element_lanes, lane_springs, move_lanes)
 from .bond_record import bond
 from .clusters import LANES
 from .contact_pass import apply_pair, listed_pair
@@ -68,8 +67,6 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     ppower = pairs[PAIRS_POWER]
     if lane_count != LANES:
         raise ValueError("bond_forces: lane_count must be clusters.LANES")
-    shear_flat = shear.reshape(shear.size)  # (3 n,) views for the lanes' record loops
-    force_flat = force.reshape(force.size)
     broken = 0
     n_pairs = pair_i.shape[0]
     n_items = item_start.shape[0] - 1
@@ -134,10 +131,10 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                     ib = bj[row] - e_first
                     if m == LANES:
                         move_lanes(P, D0 * LANES, d0, row)
-                        load_lane_records(P, shear_flat, intact, row, lane_count)
-                    for g in range(LANES if m != LANES else 0):
+                    for g in range(LANES):
                         bl = np.uint64(row + g if g < m else row)
-                        P[D0 * LANES + g] = d0[bl]
+                        if m != LANES:
+                            P[D0 * LANES + g] = d0[bl]
                         for r in range(3):
                             P[(SHEAR + r) * LANES + g] = shear[bl, r]
                         P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
@@ -171,9 +168,10 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                             e = 0.5 * pw * dt  # as _apply_pair (an intact undamped bond adds 0)
                             dissipated[i] += e
                             dissipated[j] += e
-                            for r in range(3):  # its spring as bond() left it, for the stores
-                                P[(NEW_SHEAR + r) * LANES + g] = shear[b, r]
-                    store_lane_records(shear_flat, force_flat, row, P, m)
+                        else:
+                            for r in range(3):
+                                shear[b, r] = P[(NEW_SHEAR + r) * LANES + g]
+                                force[b, r] = P[(FORCE + r) * LANES + g]
                     # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
                     add_element_lanes(FT, ia * FORCE_ROWS * LANES, P, -1.0, TORQUE_I * LANES,
                                        lane_count)
