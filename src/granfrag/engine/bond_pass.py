@@ -131,21 +131,28 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                     ib = bj[row] - e_first
                     if m == LANES:
                         move_lanes(P, D0 * LANES, d0, row)
-                    for g in range(LANES):
-                        bl = np.uint64(row + g if g < m else row)
-                        if m != LANES:
+                        for g in range(LANES):
+                            bl = np.uint64(row + g)
+                            for r in range(3):
+                                P[(SHEAR + r) * LANES + g] = shear[bl, r]
+                            P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
+                    else:  # a partial item: its spare lanes take its first copy's bond
+                        for g in range(LANES):
+                            bl = np.uint64(row + g if g < m else row)
                             P[D0 * LANES + g] = d0[bl]
-                        for r in range(3):
-                            P[(SHEAR + r) * LANES + g] = shear[bl, r]
-                        P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
+                            for r in range(3):
+                                P[(SHEAR + r) * LANES + g] = shear[bl, r]
+                            P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
                     lane_springs(P, E, ia * ELEMENT_ROWS * LANES, ib * ELEMENT_ROWS * LANES, kn,
                                   ks, constants[c, BOND_TENSILE_FLOOR],
                                  constants[c, BOND_COMPRESSIVE_FLOOR],
                                  constants[c, BOND_COHESION_FLOOR], constants[c, BOND_TAN_PHI],
                                  dt, lane_count)
-                    for g in range(m):
+                    for g in range(LANES):  # (LANES, not m: a loop of known count, unrolled)
                         b = np.uint64(row + g)
-                        if P[SCALAR * LANES + g] != 0.0:
+                        if g >= m:  # a spare lane of a partial item: nothing to write
+                            pass
+                        elif P[SCALAR * LANES + g] != 0.0:
                             i = np.uint64(bi[b])
                             j = np.uint64(bj[b])
                             fx, fy, fz, mx, my, mz, pw, broke = bond(
@@ -177,8 +184,8 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                                        lane_count)
                     add_element_lanes(FT, ib * FORCE_ROWS * LANES, P, 1.0, TORQUE_J * LANES,
                                        lane_count)
-                for g in range(m):
-                    for a in range(n_el):
+                for g in range(LANES):
+                    for a in range(n_el if g < m else 0):
                         el = np.uint64(element_index[element_start[u0 + g]] + a)
                         ahead = (el + PREFETCH_ELEMENTS) * U3
                         prefetch_write(f, ahead)
