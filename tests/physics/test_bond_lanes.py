@@ -3,7 +3,8 @@
 The breaking bed's nineteen grains are copies of one template, so the builder stores the bonds of
 the first sixteen interleaved (template bond by template bond) and the bond pass takes them as two
 work items of eight lanes, the last three as one item of three lanes (engine/clusters.py; until
-issue 33 they were single grains), here on two threads; built with ``lanes=False`` the bonds stay in cluster order and every grain is computed
+issue 33 they were single grains), here on two threads; built with ``lanes=False`` the bonds
+stay in cluster order and every grain is computed
 bond by bond.  Through 10,000 steps, the last ones crushing (bonds fail, the failed ones
 turn into contacts, the lanes hand those bonds to the scalar path), both must agree to the last
 bit, bond for bond."""

@@ -28,7 +28,8 @@ falls short: (1) the log-normal.  With ``xmax`` its discrete log-normal is not n
 maximum likelihood runs off to mu = -100, sigma = 12 where the excess is largest; the exact
 discretised law above is fitted here (:func:`fit_lognormal`: none where the data show no
 curvature on log-log axes, the preferred form then ``undecided``) and the ratio test is the
-package's ``loglikelihood_ratio`` on the two exact log-likelihoods.  (2) The interval of alpha.  The package's standard error (alpha - 1) / sqrt(n)
+package's ``loglikelihood_ratio`` on the two exact log-likelihoods.  (2) The interval of alpha.
+The package's standard error (alpha - 1) / sqrt(n)
 is the continuous, unbounded law's; the bounded discrete law is an exponential family in ln k, so
 its Fisher information is exactly n Var_alpha(ln k) and the 95 % interval is
 alpha +- 1.96 / sqrt(n Var_alpha(ln k)).

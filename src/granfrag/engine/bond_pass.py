@@ -43,7 +43,8 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     interleaved).  A cluster too large for one thread comes as slabs and the
     bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
     of one template (or the 2 to LANES - 1 at the end of such a run) are one work item,
-    computed in vector lanes (:func:`.bond_lanes.lane_springs`; see :mod:`.clusters`; the layout's lane count must be :data:`LANES`, passed at run time for
+    computed in vector lanes (:func:`.bond_lanes.lane_springs`; see :mod:`.clusters`; the
+    layout's lane count must be :data:`LANES`, passed at run time for
     :func:`.bond_lanes.add_element_lanes` and :func:`.bond_lanes.lane_springs`).  Returns the
     number of bonds broken in this call.
     (Loop bodies are inlined: numba reference-counts every array handed to a non-inlined call,

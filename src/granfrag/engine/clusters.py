@@ -30,8 +30,9 @@ by template bond, the copies side by side (:func:`lane_storage_order`).  Each el
 its bonds in its cluster's (i, j) order, so the items, like the units, change no bit of the
 forces or the motion.  The 2 to LANES - 1 copies left at the end of a template's run (a bed of
 30 grains: 3 items of 8 and 6 grains over) are an item too, its spare lanes computing its first
-copy again and never written back: before issue 33 they took the scalar pass, at 2.5 times the
-cost a bond (docs/speed.md, "Fine grains").  Which clusters are lane items is decided when the simulation is built
+copy again and never written back: before issue 33 they took the scalar pass, at 1.9-2.5 times the
+cost a bond (docs/speed.md, "Fine grains").  Which clusters are lane items is decided when the
+simulation is built
 (undamped bond kinds only): dashpots set in ``Bonds.constants`` afterwards would be ignored
 there.
 """
