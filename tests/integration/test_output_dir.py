@@ -126,7 +126,7 @@ def test_overwrite_clears_the_previous_run(first):
                                    "layers.csv", "run.json", "timeseries.csv"]
     run = json.loads((out / "run.json").read_text())
     assert run["title"] == "short"
-    assert run["bond_pass"] == {"clusters": 4, "clusters_in_lanes": 0}  # 4 grains: no run of 8
+    assert run["bond_pass"] == {"clusters": 4, "clusters_in_lanes": 4}  # 4 grains: one item of 4
 
 
 def test_foreign_files_are_never_cleared(first):
