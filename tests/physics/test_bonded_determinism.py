@@ -32,7 +32,7 @@ def _crush(threads, grains, lanes):
 def test_breaking_bed_same_bits_with_one_and_two_threads(grains, lanes):
     one = _crush(1, grains, lanes)
     two = _crush(2, grains, lanes)
-    assert one.clusters.lane_items == (2 if lanes else 0)
+    assert one.clusters.lane_items == (3 if lanes else 0)  # 19 grains: items of 8, 8 and 3
     assert one.broken_bond_count > 20          # the bed really breaks
     assert one.pairs.builds > 1                # and the neighbour list was rebuilt
     assert one.broken_bond_count == two.broken_bond_count
