@@ -99,7 +99,7 @@ def test_add_grains_masses_ids_and_bonds():
     """Two calls of add_grains: grain ids continue (0, 1 then 2); element mass = rho_g 4/3 pi R^3
     / 57 by default (grain mass conserved), rho 4/3 pi r^3 with element_density='material';
     57 elements and 228 bonds per grain, all of length 2 r; GrainSet bond ranges match the built
-    simulation's bond arrays."""
+    simulation's bond arrays (built without lanes: in lanes the three copies' bonds interleave)."""
     from granfrag.geometry import add_grains
     b, mat, law = _builder()
     g1 = add_grains(b, [[0, 0, 0], [0.02, 0, 0]], 5e-3, 1e-3, mat, law, seed=3,
@@ -111,7 +111,7 @@ def test_add_grains_masses_ids_and_bonds():
     m_grain = 2600.0 * 4 / 3 * math.pi * 5e-3**3
     assert np.allclose(g1.grain_mass, m_grain, rtol=1e-14)
     assert g2.grain_mass[0] == pytest.approx(57 * 2600.0 * 4 / 3 * math.pi * 1e-9, rel=1e-14)
-    sim = b.build(dt="auto")
+    sim = b.build(dt="auto", lanes=False)
     el = sim.elements
     assert el.count == 171 and sim.bonds.count == 3 * 228
     assert np.allclose(el.mass[:114], m_grain / 57) and np.allclose(el.mass[114:], 2600 * 4 / 3 * math.pi * 1e-9)
