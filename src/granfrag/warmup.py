@@ -23,7 +23,7 @@ from typing import Optional
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
 #: docs/speed.md "Compile time"): shown while it runs.  Its parts' CPU times scheduled on two
 #: idle cores: 57 s on a quiet machine on 2026-12-24 (the bond pass's 52 CPU s the longest part;
-#: 36 before its partial lane items, benchmarks/measurements/issue31_compile_after_partial_lanes_quiet.json).
+#: 0012380's took 54 s, its bond pass 45, in the same hour; benchmarks/measurements/).
 USUAL_SECONDS = 55
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
