@@ -125,12 +125,6 @@ def warn_space(folder, setup, err, resumed: bool = False) -> None:
         err.print(f"warning: {line}", markup=False)
 
 
-def _rms_speed(sim) -> str:
-    from ..protocols.pour import rms_speed
-
-    return f"{rms_speed(sim.elements.v):.3g} m/s"
-
-
 def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kwargs):
     """Pack (or pour), prepare or reuse the bed, and build the Setup, with progress; a problem exits
     with EXIT_SCENARIO and a one-line message."""
@@ -138,6 +132,7 @@ def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kw
     from ..geometry.bed import BedFileError
     from ..geometry.packing import PackingError
     from ..io.progress import SimulationProgress
+    from ..protocols.pour import pour_fields
     from ..scenario import ScenarioError, build_simulation, grain_centres
     from ..scenario.bed import BedPreparationError
 
@@ -151,8 +146,7 @@ def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kw
         p = scn.packing
         if p.kind == "poured":
             with progress.phase("pouring", total=p.settle_time, bound=True) as phase:
-                settling = SimulationProgress(phase, extra=lambda s: {
-                    "rms speed": f"{_rms_speed(s)} (settled below {p.settle_speed:g})"})
+                settling = SimulationProgress(phase, extra=pour_fields(p.settle_speed))
                 packing = grain_centres(scn, progress=settling)
         else:
             with progress.phase("packing"):

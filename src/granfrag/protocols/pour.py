@@ -80,7 +80,7 @@ def pour(centres: np.ndarray, radius: float, cylinder_radius: float, *, material
     heights: list[float] = []  # ... and the spheres' centre of mass then [m]
 
     def settled(sim) -> bool:
-        rms[0] = rms_speed(sim.elements.v)
+        rms[0] = translation_rms_speed(sim.elements.v)
         times.append(sim.time)
         heights.append(float(np.mean(sim.elements.x[:, 2])))
         back = bisect.bisect_right(times, sim.time - SINK_WINDOW) - 1  # a window ago
@@ -101,10 +101,21 @@ def pour(centres: np.ndarray, radius: float, cylinder_radius: float, *, material
                                    f"{vmax:.2g} m/s")
 
 
-def rms_speed(v: np.ndarray) -> float:
+def translation_rms_speed(v: np.ndarray) -> float:
     """Root-mean-square speed sqrt(sum |v_i|^2 / n) [m/s] of the velocities ``v`` (n, 3) [m/s]
-    (of equal spheres: sqrt(2 T / M))."""
+    (of equal spheres: sqrt(2 T / M) of their translation alone; the settle's
+    :func:`granfrag.geometry.statistics.rms_speed` weighs by mass and counts the spin too)."""
     return float(np.sqrt(np.einsum("ij,ij->", v, v) / max(len(v), 1)))
 
 
-__all__ = ["CHECK_TIME", "SINK_FRACTION", "SINK_WINDOW", "WallSpec", "pour", "rms_speed"]
+def pour_fields(settle_speed: float):
+    """The progress fields of a pour, ``fields(sim)``: its spheres' root-mean-square speed
+    (:func:`translation_rms_speed`) against the stop test's ``settle_speed`` [m/s]."""
+    def fields(sim) -> dict:
+        return {"rms speed": f"{translation_rms_speed(sim.elements.v):.3g} m/s (settled below "
+                             f"{settle_speed:g})"}
+    return fields
+
+
+__all__ = ["CHECK_TIME", "SINK_FRACTION", "SINK_WINDOW", "WallSpec", "pour", "pour_fields",
+           "translation_rms_speed"]

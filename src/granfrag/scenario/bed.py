@@ -35,7 +35,7 @@ from ..geometry.lattice import sphere_lattice
 from ..geometry.separate import cluster_extent, drop_clusters, separate_clusters
 from ..geometry.statistics import bed_statistics, rms_speed_of
 from ..protocols.compact import compact_softened
-from ..protocols.pour import rms_speed
+from ..protocols.pour import pour_fields
 from ..protocols.settle import settle_until_at_rest
 from . import records
 from .rigid_bed import bonded_state, settle_rigid
@@ -179,8 +179,7 @@ def prepare_bed(scn: Scenario, stage: Optional[Callable] = None) -> Bed:
     p = scn.packing
     poured = p.kind == "poured"
     with stage("pour" if poured else "pack", p.settle_time if poured else None,
-               lambda sim: {"rms speed": f"{rms_speed(sim.elements.v):.3g} m/s (settled below "
-                                         f"{p.settle_speed:g})"}) as report:
+               pour_fields(p.settle_speed)) as report:
         packing = grain_centres(_frictionless(scn), radius=bed_cfg.pack_ratio * extent,
                                 progress=report.loop)
     law = records.bond_law(scn)
