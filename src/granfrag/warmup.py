@@ -2,7 +2,8 @@
 
 numba compiles granfrag's kernels the first time they run and keeps them in the kernel cache
 (:mod:`granfrag.kernel_cache`), once per installed version of the sources.  Most of that time
-goes into the bond pass (``engine.bond_pass.bond_forces``) and the gather (``engine.gather``), which the
+goes into the bond pass (``engine.bond_pass``: the lane items, the scalar units and the contact
+pairs, three kernels that its parallel loop calls) and the gather (``engine.gather``), which the
 force evaluation of every step (``engine.integrator.evaluate_forces``, ``advance``) calls and
 links in (benchmarks/bench_compile.py measures it).  numba loads a cached kernel's machine code
 when it compiles a caller, so the parts (:data:`_PARTS`) can be compiled in separate processes:
@@ -12,7 +13,9 @@ the phase "compiling the kernels", with each part's CPU time as it finishes.
 
 A worker compiles a kernel by calling it once on a tiny system built for the purpose
 (:func:`warmup_system`), with the types the step passes it: numba caches one machine code per
-argument types, so the step finds it.
+argument types, so the step finds it.  The bond pass's kernels are compiled from their
+signatures instead, taken from zero-size stand-ins of the step's arguments
+(:func:`pass_arguments`): they then start at once, beside the kernels that build a system.
 """
 from __future__ import annotations
 
@@ -21,10 +24,10 @@ import os
 from typing import Optional
 
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
-#: docs/speed.md "Compile time"): shown while it runs.  Its parts' CPU times scheduled on two
-#: idle cores: 57 s on a quiet machine on 2026-12-24 (the bond pass's 52 CPU s the longest part;
-#: 0012380's took 54 s, its bond pass 45, in the same hour; benchmarks/measurements/).
-USUAL_SECONDS = 55
+#: docs/speed.md "Compile time"): shown while it runs.  29 s on two quiet cores on 2026-12-24,
+#: where 9ed1d80 (the bond pass and the gather one kernel each) took 66 s in the same quarter hour
+#: (benchmarks/measurements/issue31_compile_split_quiet.json).
+USUAL_SECONDS = 30
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
 
@@ -54,12 +57,68 @@ def warmup_system(first_forces: bool = False):
     return b.build(dt="auto", first_forces=first_forces)
 
 
+def pass_arguments():
+    """Zero-size arguments of the bond pass's kernels with the numba types the step passes them
+    (``Elements``, ``Bonds``, ``Clusters``, ``Simulation._contact_args`` and ``_pair_args``):
+    (elements, bonds, layout, contact, pairs).  Made from the state classes alone, so no kernel
+    runs and nothing compiles: the bond pass's parts need not wait for the builder's kernels
+    (``tests/integration/test_warmup_coverage.py`` checks the types against a built system)."""
+    import numpy as np
+
+    from .engine.clusters import LANES
+    from .engine.state import Bonds, Elements
+
+    def rows(width=0):
+        return np.zeros((0, width)) if width else np.zeros(0)
+
+    def index():
+        return np.zeros(0, dtype=np.int64)
+
+    elements = Elements(rows(3), rows(3), rows(3), rows(), rows(), rows(), index(), index())
+    layout = (index(), index(), index(), index(), index(), index(), LANES)
+    contact = (np.zeros((1, 1)), np.zeros((1, 1)), 0.0, 0.0, 0, 0.0)
+    # PairList's (i, j, history, force, nxf, power, incidence_start, incidence_pair, incidence_sign)
+    pairs = (index(), index(), rows(3), rows(3), rows(3), rows(), index(), index(), rows())
+    return elements.kernel_args(), Bonds.empty().kernel_args(), layout, contact, pairs
+
+
+def _compile_by_signature(kernel, *args) -> None:
+    from numba import typeof
+
+    kernel.compile(tuple(typeof(a) for a in args))
+
+
+def _compile_bond_lanes() -> None:
+    import numpy as np
+
+    from .engine.bond_pass import lane_item
+
+    elements, bonds, layout, contact, _pairs = pass_arguments()
+    block = np.empty(1)  # the item's blocks
+    _compile_by_signature(lane_item, elements, bonds, layout, contact, 0.0, 0.0, np.int64(0),
+                          np.int64(2), block, block, block)
+
+
+def _compile_bond_units() -> None:
+    import numpy as np
+
+    from .engine.bond_pass import pair_share, scalar_units
+
+    elements, bonds, layout, contact, pairs = pass_arguments()
+    unit = np.int64(0)
+    _compile_by_signature(scalar_units, elements, bonds, layout, contact, 0.0, 0.0, unit, unit)
+    _compile_by_signature(pair_share, elements, contact, pairs, 0.0, unit, unit)
+
+
 def _compile_bond_pass() -> None:
     from .engine.bond_pass import bond_forces
 
-    sim = warmup_system()
-    bond_forces(sim.elements.kernel_args(), sim.bonds.kernel_args(), sim.clusters.kernel_args(),
-                sim._contact_args(), sim._pair_args(), 0.0, sim.dt)
+    _compile_by_signature(bond_forces, *pass_arguments(), 0.0, 0.0)
+
+
+def _compile_builder() -> None:
+    """The kernels that build a system (neighbour lists, clusters, walls within reach)."""
+    warmup_system()
 
 
 def _compile_gather() -> None:
@@ -126,12 +185,17 @@ def _compile_step() -> None:
 #: What the workers compile: each part with the parts whose kernels it loads from the cache
 #: (they must be compiled first, or it would compile them again), longest first.  The force
 #: evaluation and the step both compile ``integrator._evaluate_forces`` (2 s), the one that
-#: finishes second saving it again: cheaper than a step waiting for the force evaluation.
+#: finishes second saving it again: cheaper than a step waiting for the force evaluation.  The bond pass
+#: is three kernels the parallel loop of ``bond_pass.bond_forces`` calls (engine/bond_pass.py),
+#: the gather one (engine/gather.py): compiled on their own, they spread over the two workers.
 _PARTS = {
-    "bond pass": (_compile_bond_pass, ()),
-    "gather": (_compile_gather, ()),
-    "small kernels": (_compile_small, ()),
+    "builder": (_compile_builder, ()),
+    "bond lanes": (_compile_bond_lanes, ()),
+    "gather": (_compile_gather, ("builder",)),
+    "bond units": (_compile_bond_units, ()),
+    "bond pass": (_compile_bond_pass, ("bond lanes", "bond units")),
     "force evaluation": (_compile_force_evaluation, ("bond pass", "gather")),
+    "small kernels": (_compile_small, ("builder",)),
     "step": (_compile_step, ("bond pass", "gather")),
 }
 
@@ -176,12 +240,13 @@ def _schedule(pool, workers: int, report) -> None:
 def kernels_cached() -> bool:
     """True when the step's kernels are in the kernel cache for these sources (their numba index
     files exist and match the source files)."""
-    from .engine.bond_pass import bond_forces
-    from .engine.gather import gather
+    from .engine.bond_pass import bond_forces, lane_item, pair_share, scalar_units
+    from .engine.gather import gather, gather_range
     from .engine.integrator import advance, evaluate_forces
 
     try:
-        for kernel in (bond_forces, gather, evaluate_forces, advance):
+        for kernel in (lane_item, scalar_units, pair_share, bond_forces, gather_range, gather,
+                       evaluate_forces, advance):
             if not kernel._cache._cache_file._load_index():  # {} when absent or stale
                 return False
     except Exception:  # a numba without this layout: say nothing, compile as the kernels run

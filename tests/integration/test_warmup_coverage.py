@@ -69,3 +69,19 @@ def test_a_step_after_the_warm_up_compiles_nothing(tmp_path):
     result = json.loads(after.stdout.strip().splitlines()[-1])
     assert result["cached"] is True
     assert result["compiled"] == []
+
+
+def test_the_bond_pass_stand_ins_have_the_step_s_types():
+    """The bond pass's parts are compiled from zero-size stand-ins (``warmup.pass_arguments``),
+    so that they need not wait for the builder's kernels: their numba types must be those of a
+    built system's arguments, tuple by tuple and array by array."""
+    from numba import typeof
+
+    from granfrag.warmup import pass_arguments, warmup_system
+
+    sim = warmup_system()
+    built = (sim.elements.kernel_args(), sim.bonds.kernel_args(), sim.clusters.kernel_args(),
+             sim._contact_args(), sim._pair_args())
+    for stand_in, real in zip(pass_arguments(), built, strict=True):
+        assert [str(typeof(a)) for a in stand_in] == [str(typeof(a)) for a in real]
+        assert all(getattr(a, "shape", (0,))[0] <= 1 for a in stand_in)  # a row at most

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .noalias import NoAliasCompiler
+
 from .bond_lanes import (D0, ELEMENT_ROWS, FORCE, FORCE_ROWS, NEW_SHEAR, PREFETCH_BONDS,
                          PREFETCH_ELEMENTS, ROWS, SCALAR, SHEAR, TORQUE_I, TORQUE_J, U3,
                          add_element_lanes, lane_springs, move_lanes)
@@ -47,29 +49,26 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     layout's lane count must be :data:`LANES`, passed at run time for
     :func:`.bond_lanes.add_element_lanes` and :func:`.bond_lanes.lane_springs`).  Returns the
     number of bonds broken in this call.
-    (Loop bodies are inlined: numba reference-counts every array handed to a non-inlined call,
-    which would cost more than the bond itself.  The tuples are unpacked here, outside the loop,
-    but the 1-D arrays this kernel writes are taken by index: numba 0.68.1 drops writes, inside a
-    prange loop, to a 1-D array unpacked from a tuple, see engine/state.py.)"""
-    x, v, w, f, t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
-    dissipated = elements[ELEMENTS_DISSIPATED]
-    (bi, bj, d0, kind, constants, rate_table, shear, _intact, _break_time, _break_mode,
-     _break_fn, _break_fs, force, _break_energy) = bonds
-    intact = bonds[BONDS_INTACT]
-    break_time = bonds[BONDS_BREAK_TIME]
-    break_mode = bonds[BONDS_BREAK_MODE]
-    break_fn = bonds[BONDS_BREAK_FN]
-    break_fs = bonds[BONDS_BREAK_FS]
-    break_energy = bonds[BONDS_BREAK_ENERGY]
-    (element_start, element_index, bond_start, phase_start, item_start, item_order,
+    The three parts a work item runs, :func:`lane_item`, :func:`scalar_units` and
+    :func:`pair_share`, are kernels of their own, called once per item and not inlined: each is
+    compiled (and cached) on its own, so the first compile makes them in separate processes at
+    once (granfrag/warmup.py), and this parallel loop, over which numba's parfor passes take
+    longest, holds only their calls (docs/speed.md, "Compile time").  They are compiled as numba
+    compiles a parallel loop's body: with ``error_model="numpy"`` (a float division by zero gives
+    inf or nan, as here, instead of a test and a branch on every division that keeps LLVM from
+    vectorising the lanes: with the default error model the bond pass ran 3.2 times slower), and
+    without numba's runtime (``_nrt=False``: no reference counting, some fifty atomic increments
+    and as many decrements a call, of the arrays they unpack).  They allocate nothing; the lane
+    item's blocks are allocated here.  Within each, the per-bond code is inlined (numba would
+    reference-count the arrays of a call per bond).  (numba 0.68.1 drops writes, inside a prange
+    loop, to a 1-D array unpacked from a tuple, see engine/state.py: the loop hands the tuples
+    on.)"""
+    (element_start, _element_index, _bond_start, phase_start, item_start, item_order,
      lane_count) = layout
-    e_star, g_star, alpha, mu, kt_model, kt_const = contact
-    pair_i, pair_j, phistory, pforce, pnxf, _ppower, _start, _index, _sign = pairs
-    ppower = pairs[PAIRS_POWER]
     if lane_count != LANES:
         raise ValueError("bond_forces: lane_count must be clusters.LANES")
     broken = 0
-    n_pairs = pair_i.shape[0]
+    n_pairs = pairs[0].shape[0]
     n_items = item_start.shape[0] - 1
     n_first = max(n_items, 1)
     for phase in range(phase_start.shape[0] - 1):
@@ -82,135 +81,200 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
                 q = item_order[item]
                 u0 = item_start[q]
                 u1 = item_start[q + 1]
-                for p in range(n_pairs * item // n_first, n_pairs * (item + 1) // n_first):
-                    listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material,
-                                 e_star, g_star, alpha, mu, kt_model, kt_const, phistory, pforce,
-                                 pnxf, ppower, dt)
-            m = u1 - u0  # copies in a lane item: LANES, or 2..LANES-1 (clusters._lane_items)
-            if m > 1 and phase == 0:
-                # m copies of one template, bond k of all of them at once (lanes above); in an
-                # item of m < LANES copies lanes m.. compute lane 0's copy again, never written
+                pair_share(elements, contact, pairs, dt, n_pairs * item // n_first,
+                           n_pairs * (item + 1) // n_first)
+            if u1 - u0 > 1 and phase == 0:
+                # the lane item's element block and its force sums (rows of bond_lanes), each
+                # element's eight lanes side by side, allocated here: the kernels it calls
+                # run without numba's reference counting (see lane_item)
                 n_el = element_start[u0 + 1] - element_start[u0]
-                first = bond_start[u0]
-                e_first = element_index[element_start[u0]]
-                c = kind[first]
-                kn = constants[c, BOND_KN]
-                ks = constants[c, BOND_KS]
-                # the lane item's element block and its force sums (rows above), each element's
-                # eight lanes side by side; filled and written back lane by lane, so that the
-                # reads and writes run through each cluster's rows in order (at a million
-                # elements, from memory: docs/speed.md, "Memory-bound sizes and prefetch")
                 E = np.empty(ELEMENT_ROWS * n_el * LANES)
                 FT = np.zeros(FORCE_ROWS * n_el * LANES)
                 P = np.empty(ROWS * LANES)
-                for g in range(LANES):
-                    copy = u0 + g if g < m else u0
-                    for a in range(n_el):
-                        el = np.uint64(element_index[element_start[copy]] + a)
-                        ahead = (el + PREFETCH_ELEMENTS) * U3
-                        prefetch_read(x, ahead)
-                        prefetch_read(v, ahead)
-                        prefetch_read(w, ahead)
-                        prefetch_read(radius, el + PREFETCH_ELEMENTS)
-                        for r in range(3):
-                            E[np.uint64((a * ELEMENT_ROWS + r) * LANES + g)] = x[el, r]
-                            E[np.uint64((a * ELEMENT_ROWS + 3 + r) * LANES + g)] = v[el, r]
-                            E[np.uint64((a * ELEMENT_ROWS + 6 + r) * LANES + g)] = w[el, r]
-                        E[np.uint64((a * ELEMENT_ROWS + 9) * LANES + g)] = radius[el]
-                for k in range(bond_start[u0 + 1] - first):
-                    # template bond k of lane g is stored at first + k m + g
-                    # (clusters.lane_storage_order): its data for all lanes lie side by side
-                    row = first + k * m
-                    ahead = np.uint64(row) + PREFETCH_BONDS
-                    prefetch_read(d0, ahead)
-                    prefetch_read(intact, ahead)
-                    for line in range(3):  # LANES rows of 3 doubles: 3 lines of 8 doubles
-                        offset = ahead * U3 + np.uint64(8 * line)
-                        prefetch_write(shear, offset)
-                        prefetch_write(force, offset)
-                    ia = bi[row] - e_first
-                    ib = bj[row] - e_first
-                    if m == LANES:
-                        move_lanes(P, D0 * LANES, d0, row)
-                        for g in range(LANES):
-                            bl = np.uint64(row + g)
-                            for r in range(3):
-                                P[(SHEAR + r) * LANES + g] = shear[bl, r]
-                            P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
-                    else:  # a partial item: its spare lanes take its first copy's bond
-                        for g in range(LANES):
-                            bl = np.uint64(row + g if g < m else row)
-                            P[D0 * LANES + g] = d0[bl]
-                            for r in range(3):
-                                P[(SHEAR + r) * LANES + g] = shear[bl, r]
-                            P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
-                    lane_springs(P, E, ia * ELEMENT_ROWS * LANES, ib * ELEMENT_ROWS * LANES, kn,
-                                  ks, constants[c, BOND_TENSILE_FLOOR],
-                                 constants[c, BOND_COMPRESSIVE_FLOOR],
-                                 constants[c, BOND_COHESION_FLOOR], constants[c, BOND_TAN_PHI],
-                                 dt, lane_count)
-                    for g in range(LANES):  # (LANES, not m: a loop of known count, unrolled)
-                        b = np.uint64(row + g)
-                        if g >= m:  # a spare lane of a partial item: nothing to write
-                            pass
-                        elif P[SCALAR * LANES + g] != 0.0:
-                            i = np.uint64(bi[b])
-                            j = np.uint64(bj[b])
-                            fx, fy, fz, mx, my, mz, pw, broke = bond(
-                                b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind,
-                                constants, rate_table, shear, intact, break_mode, break_fn,
-                                break_fs, force, break_energy, e_star, g_star, alpha, mu,
-                                kt_model, kt_const, dt)
-                            if broke:
-                                break_time[b] = time
-                                broken += 1
-                            P[FORCE * LANES + g] = fx
-                            P[(FORCE + 1) * LANES + g] = fy
-                            P[(FORCE + 2) * LANES + g] = fz
-                            P[TORQUE_I * LANES + g] = -radius[i] * mx
-                            P[(TORQUE_I + 1) * LANES + g] = -radius[i] * my
-                            P[(TORQUE_I + 2) * LANES + g] = -radius[i] * mz
-                            P[TORQUE_J * LANES + g] = -radius[j] * mx
-                            P[(TORQUE_J + 1) * LANES + g] = -radius[j] * my
-                            P[(TORQUE_J + 2) * LANES + g] = -radius[j] * mz
-                            e = 0.5 * pw * dt  # as _apply_pair (an intact undamped bond adds 0)
-                            dissipated[i] += e
-                            dissipated[j] += e
-                        else:
-                            for r in range(3):
-                                shear[b, r] = P[(NEW_SHEAR + r) * LANES + g]
-                                force[b, r] = P[(FORCE + r) * LANES + g]
-                    # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
-                    add_element_lanes(FT, ia * FORCE_ROWS * LANES, P, -1.0, TORQUE_I * LANES,
-                                       lane_count)
-                    add_element_lanes(FT, ib * FORCE_ROWS * LANES, P, 1.0, TORQUE_J * LANES,
-                                       lane_count)
-                for g in range(LANES):
-                    for a in range(n_el if g < m else 0):
-                        el = np.uint64(element_index[element_start[u0 + g]] + a)
-                        ahead = (el + PREFETCH_ELEMENTS) * U3
-                        prefetch_write(f, ahead)
-                        prefetch_write(t, ahead)
-                        for r in range(3):
-                            f[el, r] = FT[np.uint64((a * FORCE_ROWS + r) * LANES + g)]
-                            t[el, r] = FT[np.uint64((a * FORCE_ROWS + 3 + r) * LANES + g)]
-                u1 = u0  # done: no unit left for the scalar pass
-            for unit in range(u0, u1):
-                for q in range(element_start[unit], element_start[unit + 1]):
-                    k = element_index[q]
-                    for a in range(3):
-                        f[k, a] = 0.0
-                        t[k, a] = 0.0
-                # unsigned indices: numba then skips the negative-index wraparound test
-                for b in range(bond_start[unit], bond_start[unit + 1]):
-                    i = np.uint64(bi[b])
-                    j = np.uint64(bj[b])
-                    fx, fy, fz, mx, my, mz, pw, broke = bond(
-                        b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants,
-                        rate_table, shear, intact, break_mode, break_fn, break_fs, force,
-                        break_energy, e_star, g_star, alpha, mu, kt_model, kt_const, dt)
-                    if broke:
-                        break_time[b] = time
-                        broken += 1
-                    apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
+                broken += lane_item(elements, bonds, layout, contact, time, dt, u0, u1 - u0, E,
+                                    FT, P)
+            else:
+                broken += scalar_units(elements, bonds, layout, contact, time, dt, u0, u1)
+    return broken
+
+
+@njit(cache=True, _nrt=False, error_model="numpy", pipeline_class=NoAliasCompiler)
+def pair_share(elements, contact, pairs, dt, p0, p1):
+    """The contact forces of the listed (unbonded) pairs p0 <= p < p1
+    (:func:`.contact_pass.listed_pair`), each stored in its own rows."""
+    x, v, w, _f, _t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
+    e_star, g_star, alpha, mu, kt_model, kt_const = contact
+    pair_i, pair_j, phistory, pforce, pnxf, _ppower, _start, _index, _sign = pairs
+    ppower = pairs[PAIRS_POWER]
+    for p in range(p0, p1):
+        listed_pair(p, pair_i, pair_j, x, v, w, vp, wp, radius, mass, material,
+                    e_star, g_star, alpha, mu, kt_model, kt_const, phistory, pforce,
+                    pnxf, ppower, dt)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy", pipeline_class=NoAliasCompiler)
+def lane_item(elements, bonds, layout, contact, time, dt, u0, m, E, FT, P):
+    """The lane item of the ``m`` units from ``u0`` (copies of one template, 2 <= m <= LANES):
+    their elements' forces and torques set to the sum of their bonds, template bond k of all
+    copies at once (:func:`.bond_lanes.lane_springs`), each lane that is broken or may fail by
+    the scalar :func:`.bond_record.bond`.  ``E`` (ELEMENT_ROWS n LANES), ``FT`` (FORCE_ROWS n
+    LANES, zeros) and ``P`` (ROWS LANES) are the item's element block, force sums and bond
+    rows, n its clusters' elements each.  Returns the number of bonds broken now."""
+    x, v, w, f, t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
+    dissipated = elements[ELEMENTS_DISSIPATED]
+    (bi, bj, d0, kind, constants, rate_table, shear, _intact, _break_time, _break_mode,
+     _break_fn, _break_fs, force, _break_energy) = bonds
+    intact = bonds[BONDS_INTACT]
+    break_time = bonds[BONDS_BREAK_TIME]
+    break_mode = bonds[BONDS_BREAK_MODE]
+    break_fn = bonds[BONDS_BREAK_FN]
+    break_fs = bonds[BONDS_BREAK_FS]
+    break_energy = bonds[BONDS_BREAK_ENERGY]
+    (element_start, element_index, bond_start, _phase_start, _item_start, _item_order,
+     lane_count) = layout
+    e_star, g_star, alpha, mu, kt_model, kt_const = contact
+    broken = 0
+    # m copies of one template, bond k of all of them at once (lanes above); in an
+    # item of m < LANES copies lanes m.. compute lane 0's copy again, never written
+    n_el = element_start[u0 + 1] - element_start[u0]
+    first = bond_start[u0]
+    e_first = element_index[element_start[u0]]
+    c = kind[first]
+    kn = constants[c, BOND_KN]
+    ks = constants[c, BOND_KS]
+    # the lane item's element block and its force sums (rows above), each element's
+    # eight lanes side by side; filled and written back lane by lane, so that the
+    # reads and writes run through each cluster's rows in order (at a million
+    # elements, from memory: docs/speed.md, "Memory-bound sizes and prefetch")
+    for g in range(LANES):
+        copy = u0 + g if g < m else u0
+        for a in range(n_el):
+            el = np.uint64(element_index[element_start[copy]] + a)
+            ahead = (el + PREFETCH_ELEMENTS) * U3
+            prefetch_read(x, ahead)
+            prefetch_read(v, ahead)
+            prefetch_read(w, ahead)
+            prefetch_read(radius, el + PREFETCH_ELEMENTS)
+            for r in range(3):
+                E[np.uint64((a * ELEMENT_ROWS + r) * LANES + g)] = x[el, r]
+                E[np.uint64((a * ELEMENT_ROWS + 3 + r) * LANES + g)] = v[el, r]
+                E[np.uint64((a * ELEMENT_ROWS + 6 + r) * LANES + g)] = w[el, r]
+            E[np.uint64((a * ELEMENT_ROWS + 9) * LANES + g)] = radius[el]
+    for k in range(bond_start[u0 + 1] - first):
+        # template bond k of lane g is stored at first + k m + g
+        # (clusters.lane_storage_order): its data for all lanes lie side by side
+        row = first + k * m
+        ahead = np.uint64(row) + PREFETCH_BONDS
+        prefetch_read(d0, ahead)
+        prefetch_read(intact, ahead)
+        for line in range(3):  # LANES rows of 3 doubles: 3 lines of 8 doubles
+            offset = ahead * U3 + np.uint64(8 * line)
+            prefetch_write(shear, offset)
+            prefetch_write(force, offset)
+        ia = bi[row] - e_first
+        ib = bj[row] - e_first
+        if m == LANES:
+            move_lanes(P, D0 * LANES, d0, row)
+            for g in range(LANES):
+                bl = np.uint64(row + g)
+                for r in range(3):
+                    P[(SHEAR + r) * LANES + g] = shear[bl, r]
+                P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
+        else:  # a partial item: its spare lanes take its first copy's bond
+            for g in range(LANES):
+                bl = np.uint64(row + g if g < m else row)
+                P[D0 * LANES + g] = d0[bl]
+                for r in range(3):
+                    P[(SHEAR + r) * LANES + g] = shear[bl, r]
+                P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
+        lane_springs(P, E, ia * ELEMENT_ROWS * LANES, ib * ELEMENT_ROWS * LANES, kn,
+                      ks, constants[c, BOND_TENSILE_FLOOR],
+                     constants[c, BOND_COMPRESSIVE_FLOOR],
+                     constants[c, BOND_COHESION_FLOOR], constants[c, BOND_TAN_PHI],
+                     dt, lane_count)
+        for g in range(LANES):  # (LANES, not m: a loop of known count, unrolled)
+            b = np.uint64(row + g)
+            if g >= m:  # a spare lane of a partial item: nothing to write
+                pass
+            elif P[SCALAR * LANES + g] != 0.0:
+                i = np.uint64(bi[b])
+                j = np.uint64(bj[b])
+                fx, fy, fz, mx, my, mz, pw, broke = bond(
+                    b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind,
+                    constants, rate_table, shear, intact, break_mode, break_fn,
+                    break_fs, force, break_energy, e_star, g_star, alpha, mu,
+                    kt_model, kt_const, dt)
+                if broke:
+                    break_time[b] = time
+                    broken += 1
+                P[FORCE * LANES + g] = fx
+                P[(FORCE + 1) * LANES + g] = fy
+                P[(FORCE + 2) * LANES + g] = fz
+                P[TORQUE_I * LANES + g] = -radius[i] * mx
+                P[(TORQUE_I + 1) * LANES + g] = -radius[i] * my
+                P[(TORQUE_I + 2) * LANES + g] = -radius[i] * mz
+                P[TORQUE_J * LANES + g] = -radius[j] * mx
+                P[(TORQUE_J + 1) * LANES + g] = -radius[j] * my
+                P[(TORQUE_J + 2) * LANES + g] = -radius[j] * mz
+                e = 0.5 * pw * dt  # as _apply_pair (an intact undamped bond adds 0)
+                dissipated[i] += e
+                dissipated[j] += e
+            else:
+                for r in range(3):
+                    shear[b, r] = P[(NEW_SHEAR + r) * LANES + g]
+                    force[b, r] = P[(FORCE + r) * LANES + g]
+        # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
+        add_element_lanes(FT, ia * FORCE_ROWS * LANES, P, -1.0, TORQUE_I * LANES,
+                           lane_count)
+        add_element_lanes(FT, ib * FORCE_ROWS * LANES, P, 1.0, TORQUE_J * LANES,
+                           lane_count)
+    for g in range(LANES):
+        for a in range(n_el if g < m else 0):
+            el = np.uint64(element_index[element_start[u0 + g]] + a)
+            ahead = (el + PREFETCH_ELEMENTS) * U3
+            prefetch_write(f, ahead)
+            prefetch_write(t, ahead)
+            for r in range(3):
+                f[el, r] = FT[np.uint64((a * FORCE_ROWS + r) * LANES + g)]
+                t[el, r] = FT[np.uint64((a * FORCE_ROWS + 3 + r) * LANES + g)]
+    return broken
+
+
+@njit(cache=True, _nrt=False, error_model="numpy", pipeline_class=NoAliasCompiler)
+def scalar_units(elements, bonds, layout, contact, time, dt, u0, u1):
+    """Units u0 <= unit < u1 one bond at a time (:func:`.bond_record.bond`): their elements'
+    forces and torques zeroed, then each bond added in the unit's order.  Returns the number of
+    bonds broken now."""
+    x, v, w, f, t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
+    dissipated = elements[ELEMENTS_DISSIPATED]
+    (bi, bj, d0, kind, constants, rate_table, shear, _intact, _break_time, _break_mode,
+     _break_fn, _break_fs, force, _break_energy) = bonds
+    intact = bonds[BONDS_INTACT]
+    break_time = bonds[BONDS_BREAK_TIME]
+    break_mode = bonds[BONDS_BREAK_MODE]
+    break_fn = bonds[BONDS_BREAK_FN]
+    break_fs = bonds[BONDS_BREAK_FS]
+    break_energy = bonds[BONDS_BREAK_ENERGY]
+    (element_start, element_index, bond_start, _phase_start, _item_start, _item_order,
+     lane_count) = layout
+    e_star, g_star, alpha, mu, kt_model, kt_const = contact
+    broken = 0
+    for unit in range(u0, u1):
+        for q in range(element_start[unit], element_start[unit + 1]):
+            k = element_index[q]
+            for a in range(3):
+                f[k, a] = 0.0
+                t[k, a] = 0.0
+        # unsigned indices: numba then skips the negative-index wraparound test
+        for b in range(bond_start[unit], bond_start[unit + 1]):
+            i = np.uint64(bi[b])
+            j = np.uint64(bj[b])
+            fx, fy, fz, mx, my, mz, pw, broke = bond(
+                b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants,
+                rate_table, shear, intact, break_mode, break_fn, break_fs, force,
+                break_energy, e_star, g_star, alpha, mu, kt_model, kt_const, dt)
+            if broke:
+                break_time[b] = time
+                broken += 1
+            apply_pair(f, t, dissipated, radius, i, j, fx, fy, fz, mx, my, mz, pw, dt)
     return broken
