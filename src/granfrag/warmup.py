@@ -24,10 +24,10 @@ import os
 from typing import Optional
 
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
-#: docs/speed.md "Compile time"): shown while it runs.  29 s on two quiet cores on 2026-12-24,
-#: where 9ed1d80 (the bond pass and the gather one kernel each) took 66 s in the same quarter hour
+#: docs/speed.md "Compile time"): shown while it runs.  39 s on two quiet cores on 2026-12-24,
+#: where 9ed1d80 (the bond pass one kernel) took 66 s in the same hour
 #: (benchmarks/measurements/issue31_compile_split_quiet.json).
-USUAL_SECONDS = 30
+USUAL_SECONDS = 40
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
 
@@ -241,11 +241,11 @@ def kernels_cached() -> bool:
     """True when the step's kernels are in the kernel cache for these sources (their numba index
     files exist and match the source files)."""
     from .engine.bond_pass import bond_forces, lane_item, pair_share, scalar_units
-    from .engine.gather import gather, gather_range
+    from .engine.gather import gather
     from .engine.integrator import advance, evaluate_forces
 
     try:
-        for kernel in (lane_item, scalar_units, pair_share, bond_forces, gather_range, gather,
+        for kernel in (lane_item, scalar_units, pair_share, bond_forces, gather,
                        evaluate_forces, advance):
             if not kernel._cache._cache_file._load_index():  # {} when absent or stale
                 return False
