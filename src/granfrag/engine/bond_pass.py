@@ -22,9 +22,7 @@ from .clusters import LANES
 from .contact_pass import apply_pair, listed_pair
 from .prefetch import prefetch_read, prefetch_write
 from .state import (BOND_COHESION_FLOOR, BOND_COMPRESSIVE_FLOOR, BOND_KN, BOND_KS, BOND_TAN_PHI,
-                    BOND_TENSILE_FLOOR, BONDS_BREAK_ENERGY, BONDS_BREAK_FN, BONDS_BREAK_FS,
-                    BONDS_BREAK_MODE, BONDS_BREAK_TIME, BONDS_INTACT, ELEMENTS_DISSIPATED,
-                    PAIRS_POWER)
+                    BOND_TENSILE_FLOOR, PAIRS_POWER)
 
 
 @njit(cache=True, parallel=True)
@@ -122,18 +120,11 @@ def lane_item(elements, bonds, layout, contact, time, dt, u0, m, E, FT, P):
     the scalar :func:`.bond_record.bond`.  ``E`` (ELEMENT_ROWS n LANES), ``FT`` (FORCE_ROWS n
     LANES, zeros) and ``P`` (ROWS LANES) are the item's element block, force sums and bond
     rows, n its clusters' elements each.  Returns the number of bonds broken now."""
-    x, v, w, f, t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
-    dissipated = elements[ELEMENTS_DISSIPATED]
-    (bi, bj, d0, kind, constants, rate_table, shear, _intact, _break_time, _break_mode,
-     _break_fn, _break_fs, force, _break_energy) = bonds
-    intact = bonds[BONDS_INTACT]
-    break_time = bonds[BONDS_BREAK_TIME]
-    break_mode = bonds[BONDS_BREAK_MODE]
-    break_fn = bonds[BONDS_BREAK_FN]
-    break_fs = bonds[BONDS_BREAK_FS]
-    break_energy = bonds[BONDS_BREAK_ENERGY]
-    (element_start, element_index, bond_start, _phase_start, _item_start, _item_order,
-     lane_count) = layout
+    # (unpacked whole: the prange bug of engine/state.py is of parallel loops only)
+    x, v, w, f, t, radius, mass, _inertia, material, dissipated, vp, wp = elements
+    (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
+     break_fs, force, break_energy) = bonds
+    element_start, element_index, bond_start, _phases, _items, _order, lane_count = layout
     e_star, g_star, alpha, mu, kt_model, kt_const = contact
     broken = 0
     # m copies of one template, bond k of all of them at once (lanes above); in an
@@ -247,18 +238,10 @@ def scalar_units(elements, bonds, layout, contact, time, dt, u0, u1):
     """Units u0 <= unit < u1 one bond at a time (:func:`.bond_record.bond`): their elements'
     forces and torques zeroed, then each bond added in the unit's order.  Returns the number of
     bonds broken now."""
-    x, v, w, f, t, radius, mass, _inertia, material, _dissipated, vp, wp = elements
-    dissipated = elements[ELEMENTS_DISSIPATED]
-    (bi, bj, d0, kind, constants, rate_table, shear, _intact, _break_time, _break_mode,
-     _break_fn, _break_fs, force, _break_energy) = bonds
-    intact = bonds[BONDS_INTACT]
-    break_time = bonds[BONDS_BREAK_TIME]
-    break_mode = bonds[BONDS_BREAK_MODE]
-    break_fn = bonds[BONDS_BREAK_FN]
-    break_fs = bonds[BONDS_BREAK_FS]
-    break_energy = bonds[BONDS_BREAK_ENERGY]
-    (element_start, element_index, bond_start, _phase_start, _item_start, _item_order,
-     lane_count) = layout
+    x, v, w, f, t, radius, mass, _inertia, material, dissipated, vp, wp = elements
+    (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
+     break_fs, force, break_energy) = bonds
+    element_start, element_index, bond_start = layout[0], layout[1], layout[2]
     e_star, g_star, alpha, mu, kt_model, kt_const = contact
     broken = 0
     for unit in range(u0, u1):
