@@ -183,11 +183,12 @@ def _compile_step() -> None:
 
 
 #: What the workers compile: each part with the parts whose kernels it loads from the cache
-#: (they must be compiled first, or it would compile them again), longest first.  The force
+#: (they must be compiled first, or it would compile them again), in the order that finishes
+#: soonest on two workers for the parts' measured CPU times (docs/speed.md, "Compile time"):
+#: the builder's kernels and then the gather (26 s, the longest) on one, the bond pass's three
+#: kernels (from stand-in signatures, needing no system) and its loop on the other.  The force
 #: evaluation and the step both compile ``integrator._evaluate_forces`` (2 s), the one that
-#: finishes second saving it again: cheaper than a step waiting for the force evaluation.  The bond pass
-#: is three kernels the parallel loop of ``bond_pass.bond_forces`` calls (engine/bond_pass.py),
-#: the gather one (engine/gather.py): compiled on their own, they spread over the two workers.
+#: finishes second saving it again: cheaper than a step waiting for the force evaluation.
 _PARTS = {
     "builder": (_compile_builder, ()),
     "bond lanes": (_compile_bond_lanes, ()),

@@ -1,7 +1,7 @@
 """numba's compiler with the array arguments marked ``noalias``, as numba marks the body of a
 parallel loop that it finds free of aliases (numba/parfors/parfor_lowering.py).
 
-A kernel that a parallel loop calls, compiled on its own (engine/bond_pass.py, engine/gather.py),
+A kernel that a parallel loop calls, compiled on its own (engine/bond_pass.py),
 would otherwise be compiled as any function is: LLVM must then assume that a store into one of
 its arrays (the lane item's blocks) may change any other (the state's), reload them and keep
 them out of vector registers.  With ``noalias`` it may assume what holds for every caller here:
