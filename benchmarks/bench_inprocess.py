@@ -1,0 +1,147 @@
+"""This checkout's step against an older commit's, both in one process, interleaved.
+
+Separate processes on a shared VM differ by more than two codes do: on 2026-12-24 `bench_step.py
+--against` gave round ratios from 0.63 to 1.50 for one pair of codes on an idle machine (where
+each process's memory lands, and what the host does meanwhile).  Here the commit's package is
+copied under the name ``granfrag_ref`` (its modules import each other relatively, so the copy is
+a package of its own, with its own kernel cache), the same bed is built once with each code, and
+the two are stepped in turn, ``--chunk`` steps at a time, ``--reps`` times each, the order
+swapped every other time; reported per thread count are the best and median time of a step and
+the median over the interleaved pairs of the speed of this code over the commit's (above 1:
+this code is faster).  Whichever bed is built first may sit better in memory: ``--first``
+chooses it, and the two orders are worth running (a few per cent, measured).
+
+Beds (from ``bench_step.py``): ``paper`` (the paper's 424 grains under the load ramp, at rest
+and few contacts) and ``crush`` (``--grains`` grains, bonds 100 times weaker, the piston at 20
+m/s, stepped ``--warmup`` steps first so that the bed is breaking, with contact pairs).  The
+two states are hashed at the end: the same bits, or the codes differ in more than speed.
+
+    .venv/bin/python benchmarks/bench_inprocess.py --against 9ed1d80
+    .venv/bin/python benchmarks/bench_inprocess.py --against 9ed1d80 --bed crush --grains 106
+
+Prints JSON on stdout.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import importlib
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def build(package: str, bed: str, grains: int):
+    """bench_step.build_bed's bed, built with ``package`` (``granfrag`` or ``granfrag_ref``)."""
+    gf = importlib.import_module(package)
+    add_grains = importlib.import_module(package + ".geometry.grains").add_grains
+    lattice_packing = importlib.import_module(package + ".geometry.packing").lattice_packing
+    grain_radius, element_radius, cylinder_radius = 5.4e-3, 1.08e-3, 32e-3
+    packing = lattice_packing(grains, grain_radius, cylinder_radius, gap=0.0)
+    b = gf.SystemBuilder(gravity=(0.0, 0.0, -9.81),
+                         contact=gf.ContactLaw(restitution=0.5, friction=0.1))
+    material = b.add_material(gf.Material(1.0e9, 0.26, 3600.0))
+    weaken = 0.01 if bed == "crush" else 1.0
+    law = gf.BondLaw(stiffness="ratio", young_modulus=1.0e9, shear_ratio=0.1,
+                     tensile_strength=1.2e3 * weaken, compressive_strength=3.6e3 * weaken,
+                     cohesion=1.8e3 * weaken)
+    add_grains(b, packing.centres, grain_radius, element_radius, material, law, seed=0)
+    steel = gf.Material(200e9, 0.3, 7800.0)
+    b.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), steel, friction=0.0)
+    b.add_cylinder(cylinder_radius, steel, friction=0.0)
+    top = float(packing.centres[:, 2].max()) + grain_radius
+    piston = b.add_plane((0.0, 0.0, top), (0.0, 0.0, -1.0), steel, friction=0.0)
+    if bed == "crush":
+        b.set_piston(piston, mass=0.5, times=[0.0], values=[20.0], mode="velocity")
+    else:
+        b.set_piston(piston, mass=0.5, times=[0.0, 1e-3], values=[0.0, 2.0e4])
+    return b.build(dt=1e-7, max_overlap=2.0)
+
+
+def reference_package(ref: str, into: Path) -> str:
+    """Copy the sources of git ``ref`` to ``into/granfrag_ref``; returns the full commit."""
+    commit = subprocess.run(["git", "rev-parse", ref], cwd=ROOT, check=True, text=True,
+                            capture_output=True).stdout.strip()
+    tree = into / "tree"
+    subprocess.run(["git", "worktree", "add", "--detach", str(tree), commit], cwd=ROOT,
+                   check=True, capture_output=True)
+    try:
+        shutil.copytree(tree / "src" / "granfrag", into / "granfrag_ref")
+    finally:
+        subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT,
+                       capture_output=True)
+    return commit
+
+
+def interleave(sims: dict, chunk: int, reps: int) -> dict:
+    """Seconds a step, ``reps`` measurements of ``chunk`` steps per code, taken in turn."""
+    names = list(sims)
+    samples = {name: [] for name in names}
+    for rep in range(reps):
+        for name in (names if rep % 2 == 0 else names[::-1]):
+            t = time.perf_counter()
+            sims[name].step(chunk)
+            samples[name].append((time.perf_counter() - t) / chunk)
+    return samples
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against", required=True, metavar="REF")
+    ap.add_argument("--bed", choices=("paper", "crush"), default="paper")
+    ap.add_argument("--grains", type=int, default=None, help="default 424 (paper), 106 (crush)")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--chunk", type=int, default=20, help="steps a measurement")
+    ap.add_argument("--reps", type=int, default=24, help="measurements a code and thread count")
+    ap.add_argument("--warmup", type=int, default=None, help="default 30 (paper), 3000 (crush)")
+    ap.add_argument("--first", choices=("this", "ref"), default="ref",
+                    help="which code's bed is built (allocated) first")
+    args = ap.parse_args(argv)
+    grains = args.grains or (424 if args.bed == "paper" else 106)
+    warmup = args.warmup if args.warmup is not None else (30 if args.bed == "paper" else 3000)
+    with tempfile.TemporaryDirectory() as tmp:
+        commit = reference_package(args.against, Path(tmp))
+        sys.path.insert(0, tmp)
+        sys.path.insert(0, str(ROOT / "src"))
+        import numba
+
+        order = ("granfrag_ref", "granfrag") if args.first == "ref" else ("granfrag",
+                                                                           "granfrag_ref")
+        sims = {name: build(name, args.bed, grains) for name in order}
+        for sim in sims.values():
+            sim.step(warmup)  # compiles (or loads) each code's kernels, and, crushing, breaks
+        rows = []
+        for threads in args.threads:
+            numba.set_num_threads(threads)
+            samples = interleave(sims, args.chunk, args.reps)
+            this, ref = samples["granfrag"], samples["granfrag_ref"]
+            rows.append({"threads": threads,
+                         "this_best_ms": min(this) * 1e3, "ref_best_ms": min(ref) * 1e3,
+                         "this_median_ms": statistics.median(this) * 1e3,
+                         "ref_median_ms": statistics.median(ref) * 1e3,
+                         "speedup_median_of_pairs": statistics.median(
+                             r / t for r, t in zip(ref, this)),
+                         "speedup_best": min(ref) / min(this)})
+            print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
+        digests = {name: hashlib.sha256(sim.elements.x.tobytes()
+                                        + sim.bonds.intact.tobytes()).hexdigest()[:16]
+                   for name, sim in sims.items()}
+    print(json.dumps({"benchmark": "step of this checkout against a commit, in one process",
+                      "against": args.against, "against_commit": commit, "bed": args.bed,
+                      "grains": grains, "elements": int(sims["granfrag"].elements.count),
+                      "warmup_steps": warmup, "chunk": args.chunk, "reps": args.reps,
+                      "built_first": order[0], "cpu_count": os.cpu_count(),
+                      "load": os.getloadavg(), "same_bits": len(set(digests.values())) == 1,
+                      "digests": digests, "rows": rows}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
