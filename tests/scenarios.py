@@ -1,13 +1,22 @@
 """Scenario texts shared by the tests (importable as ``scenarios``, see conftest.py)."""
 
-#: 4 grains of 13 elements (R/r = 3) with weak bonds (tension strain 0.5 % at failure) in ordered
-#: layers in a 14 mm cylinder; a test adds its own title (first), [piston], [run] and [output].
-TINY_BED = """
-[material]
+#: The tests' material: E = 1 GPa, nu = 0.2, 2,500 kg/m^3.
+MATERIAL = """[material]
 young_modulus = 1e9
 poisson_ratio = 0.2
 density = 2500
-[bond]
+"""
+#: Elastic bonds that break easily (2, 6 and 3 N): MATERIAL's, as a [bond] table a test may extend.
+WEAK_BONDS = """[bond]
+stiffness = "elastic"
+tensile_strength = 2.0
+compressive_strength = 6.0
+cohesion = 3.0
+"""
+
+#: 4 grains of 13 elements (R/r = 3) with weak bonds (tension strain 0.5 % at failure) in ordered
+#: layers in a 14 mm cylinder; a test adds its own title (first), [piston], [run] and [output].
+TINY_BED = "\n" + MATERIAL + """[bond]
 stiffness = "elastic"
 tensile_strength = 12.0
 compressive_strength = 36.0
@@ -75,16 +84,7 @@ def breaking_bed(title: str, outputs: str = '["csv"]', damping_ratio: float = 0.
     frames = f"\nframe_interval = {frame_interval}" if frame_interval else ""
     return f"""
 title = "{title}"
-[material]
-young_modulus = 1e9
-poisson_ratio = 0.2
-density = 2500
-[bond]
-stiffness = "elastic"
-tensile_strength = 2.0
-compressive_strength = 6.0
-cohesion = 3.0
-damping_ratio = {damping_ratio!r}
+{MATERIAL}{WEAK_BONDS}damping_ratio = {damping_ratio!r}
 [contact]
 restitution = 0.5
 friction = 0.1

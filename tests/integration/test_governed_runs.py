@@ -37,19 +37,11 @@ import numba
 import numpy as np
 import pytest
 from outputs import h5_datasets
+from scenarios import MATERIAL, WEAK_BONDS
 
 CRUSH = """
 title = "governed crush"
-[material]
-young_modulus = 1e9
-poisson_ratio = 0.2
-density = 2500
-[bond]
-stiffness = "elastic"
-tensile_strength = 2.0
-compressive_strength = 6.0
-cohesion = 3.0
-[contact]
+""" + MATERIAL + WEAK_BONDS + """[contact]
 friction = 0.1
 [grains]
 count = 19
