@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import importlib
 import json
 import os
 import shutil
@@ -36,34 +35,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_step import build_bed
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def build(package: str, bed: str, grains: int):
-    """bench_step.build_bed's bed, built with ``package`` (``granfrag`` or ``granfrag_ref``)."""
-    gf = importlib.import_module(package)
-    add_grains = importlib.import_module(package + ".geometry.grains").add_grains
-    lattice_packing = importlib.import_module(package + ".geometry.packing").lattice_packing
-    grain_radius, element_radius, cylinder_radius = 5.4e-3, 1.08e-3, 32e-3
-    packing = lattice_packing(grains, grain_radius, cylinder_radius, gap=0.0)
-    b = gf.SystemBuilder(gravity=(0.0, 0.0, -9.81),
-                         contact=gf.ContactLaw(restitution=0.5, friction=0.1))
-    material = b.add_material(gf.Material(1.0e9, 0.26, 3600.0))
-    weaken = 0.01 if bed == "crush" else 1.0
-    law = gf.BondLaw(stiffness="ratio", young_modulus=1.0e9, shear_ratio=0.1,
-                     tensile_strength=1.2e3 * weaken, compressive_strength=3.6e3 * weaken,
-                     cohesion=1.8e3 * weaken)
-    add_grains(b, packing.centres, grain_radius, element_radius, material, law, seed=0)
-    steel = gf.Material(200e9, 0.3, 7800.0)
-    b.add_plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), steel, friction=0.0)
-    b.add_cylinder(cylinder_radius, steel, friction=0.0)
-    top = float(packing.centres[:, 2].max()) + grain_radius
-    piston = b.add_plane((0.0, 0.0, top), (0.0, 0.0, -1.0), steel, friction=0.0)
-    if bed == "crush":
-        b.set_piston(piston, mass=0.5, times=[0.0], values=[20.0], mode="velocity")
-    else:
-        b.set_piston(piston, mass=0.5, times=[0.0, 1e-3], values=[0.0, 2.0e4])
-    return b.build(dt=1e-7, max_overlap=2.0)
 
 
 def reference_package(ref: str, into: Path) -> str:
@@ -115,7 +89,8 @@ def main(argv=None) -> None:
 
         order = ("granfrag_ref", "granfrag") if args.first == "ref" else ("granfrag",
                                                                            "granfrag_ref")
-        sims = {name: build(name, args.bed, grains) for name in order}
+        sims = {name: build_bed(grains, crush=args.bed == "crush", package=name)
+                for name in order}
         for sim in sims.values():
             sim.step(warmup)  # compiles (or loads) each code's kernels, and, crushing, breaks
         rows = []

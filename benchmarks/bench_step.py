@@ -36,7 +36,7 @@ SEGMENTS = 10
 
 
 def build_bed(grains: int, seed: int = 0, crush: bool = False, lanes: bool = True,
-              load: bool = True):
+              load: bool = True, package: str = "granfrag"):
     """The paper's bed with ``grains`` grains (424 for full size); returns a Simulation
     (``lanes``: see ``SystemBuilder.build``).
 
@@ -44,10 +44,14 @@ def build_bed(grains: int, seed: int = 0, crush: bool = False, lanes: bool = Tru
     the bed under its weight, so that a bed stepped for long stays as it started (about 17
     neighbour rebuilds every 1000 steps at 1 ms under the load, none at rest).
     ``crush``: bonds 100 times weaker (12 / 36 / 18 N) and the piston driven down at 20 m/s, so
-    that after a warm-up the bed is breaking, with many element contacts and neighbour rebuilds."""
-    import granfrag as gf
-    from granfrag.geometry.grains import add_grains
-    from granfrag.geometry.packing import lattice_packing
+    that after a warm-up the bed is breaking, with many element contacts and neighbour rebuilds.
+    ``package``: the package that builds it (``bench_inprocess.py`` builds it with a copy of an
+    older commit's as well)."""
+    import importlib
+
+    gf = importlib.import_module(package)
+    add_grains = importlib.import_module(package + ".geometry.grains").add_grains
+    lattice_packing = importlib.import_module(package + ".geometry.packing").lattice_packing
 
     grain_radius, element_radius, cylinder_radius = 5.4e-3, 1.08e-3, 32e-3
     packing = lattice_packing(grains, grain_radius, cylinder_radius, gap=0.0)
