@@ -14,6 +14,22 @@ compressive_strength = 6.0
 cohesion = 3.0
 """
 
+
+
+def lattice_of_fine_grains(count: int) -> str:
+    """[grains], [packing] and [container]: ``count`` grains of 57 elements (R = 2 mm, r = 0.4 mm)
+    in ordered layers in a 13 mm cylinder."""
+    return f"""[grains]
+count = {count}
+radius = 2e-3
+element_radius = 0.4e-3
+[packing]
+kind = "lattice"
+[container]
+diameter = 13e-3
+"""
+
+
 #: 4 grains of 13 elements (R/r = 3) with weak bonds (tension strain 0.5 % at failure) in ordered
 #: layers in a 14 mm cylinder; a test adds its own title (first), [piston], [run] and [output].
 TINY_BED = "\n" + MATERIAL + """[bond]
@@ -88,15 +104,7 @@ title = "{title}"
 [contact]
 restitution = 0.5
 friction = 0.1
-[grains]
-count = 8
-radius = 2e-3
-element_radius = 0.4e-3
-[packing]
-kind = "lattice"
-[container]
-diameter = 13e-3
-[container.bottom]
+{lattice_of_fine_grains(8)}[container.bottom]
 young_modulus = 200e9
 [container.cylinder]
 young_modulus = 200e9

@@ -37,21 +37,13 @@ import numba
 import numpy as np
 import pytest
 from outputs import h5_datasets
-from scenarios import MATERIAL, WEAK_BONDS
+from scenarios import MATERIAL, WEAK_BONDS, lattice_of_fine_grains
 
 CRUSH = """
 title = "governed crush"
 """ + MATERIAL + WEAK_BONDS + """[contact]
 friction = 0.1
-[grains]
-count = 19
-radius = 2e-3
-element_radius = 0.4e-3
-[packing]
-kind = "lattice"
-[container]
-diameter = 13e-3
-[bed]
+""" + lattice_of_fine_grains(19) + """[bed]
 prepare = false    # the clusters as packed: this test is about threads, not beds
 [piston]
 mass = 0.01
