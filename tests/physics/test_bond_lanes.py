@@ -95,3 +95,27 @@ def test_fine_grains_in_lanes_give_the_bits_of_the_scalar_bond_pass():
     for name in ("x", "v", "w", "f", "t"):
         np.testing.assert_array_equal(getattr(lanes.elements, name),
                                       getattr(scalar.elements, name), err_msg=name)
+
+
+def test_merged_units_give_the_bits_of_one_unit_a_grain():
+    """Built without lanes, the nineteen grains' single items are merged four grains (228
+    elements) to a unit (clusters.merge_single_units); through 10,000 steps of crushing they give
+    the bits of the layout with one unit a grain."""
+    from granfrag.engine.clusters import cluster_layout
+
+    def crush(merge):
+        sim = breaking_bed("velocity", lanes=False, grains=19)
+        sim.clusters = cluster_layout(sim.elements.count, sim.bonds.i, sim.bonds.j, merge=merge)
+        sim.serial_below = 0
+        sim.run(steps=10000)
+        return sim
+
+    merged, single = crush(256), crush(1)
+    assert list(np.diff(merged.clusters.element_start)) == [4 * 57] * 4 + [3 * 57]
+    assert len(single.clusters.item_start) - 1 == 19
+    assert merged.broken_bond_count == single.broken_bond_count > 20
+    for name in ("x", "v", "w", "f", "t", "dissipated"):
+        np.testing.assert_array_equal(getattr(merged.elements, name),
+                                      getattr(single.elements, name), err_msg=name)
+    for name in ("shear", "force", "break_time"):
+        np.testing.assert_array_equal(getattr(merged.bonds, name), getattr(single.bonds, name))

@@ -43,14 +43,18 @@ def test_fewer_than_eight_copies_make_one_partial_item_and_one_copy_none():
 
 def test_bonds_stored_before_partial_items_keep_their_full_items():
     """A checkpoint of 0012380 stored the 3 chains after two items of 8 in cluster order: its
-    layout keeps the two full items and takes the three as single items."""
+    layout keeps the two full items and takes the three as single items, merged into one unit
+    (of 9 elements: 17 units in all)."""
     n, i, j = _chains(2 * LANES + 3)
     kind, lane_kind = np.zeros(len(i), dtype=np.int64), np.array([True])
     layout = clusters._layout(n, i, j, None, kind, lane_kind, LANES, partial=False)
     old = clusters._lane_storage(layout[3], layout[5], len(i))
     assert list(layout[5]) == [0, 8, 16, 17, 18, 19]
     c = cluster_layout(n, i[old], j[old], bond_kind=kind, lane_kind=lane_kind)
-    assert list(c.item_start) == [0, 8, 16, 17, 18, 19] and c.lane_items == 2
+    assert list(c.item_start) == [0, 8, 16, 17] and c.lane_items == 2
+    assert len(c.element_start) == 17 + 1 and c.element_start[-2] == 16 * 3
+    unmerged = cluster_layout(n, i[old], j[old], bond_kind=kind, lane_kind=lane_kind, merge=1)
+    assert list(unmerged.item_start) == [0, 8, 16, 17, 18, 19]
 
 
 def test_a_copy_with_other_bonds_breaks_the_run():
@@ -123,7 +127,7 @@ def test_lane_items_spread_evenly_through_the_parallel_loop():
     # 6 lane items and 5 single clusters (free elements after them): a thread taking the first
     # half of the loop must not get all six lane items
     n, i, j = _chains(6 * LANES)
-    c = _layout(n + 5, i, j)
+    c = _layout(n + 5, i, j, merge=1)  # the five free elements five items, not merged
     heavy = np.diff(c.item_start)[c.item_order] > 1
     assert list(heavy.astype(int)) == [1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1]
     assert sorted(c.item_order) == list(range(11))  # a permutation: every item once
@@ -133,9 +137,31 @@ def test_lane_items_spread_evenly_through_the_parallel_loop():
 
 def test_a_layout_from_before_lanes_takes_every_unit_as_an_item():
     # a checkpoint written before lanes existed holds Clusters without item fields
-    c = _layout(*_chains(LANES), interleave=False)
+    c = _layout(*_chains(LANES), interleave=False, merge=1)
     old = type(c)(c.label, c.element_start, c.element_index, c.bond_start, c.phase_start)
     assert list(old.item_start) == list(range(LANES + 1))
     assert list(old.item_order) == list(range(LANES))
     args = old.kernel_args()
     assert len(args) == 7 and args[-1] == LANES  # the kernel's run-time lane count last
+
+
+def test_single_units_merge_into_units_of_at_most_the_limit():
+    """Runs of one-unit items (here chains stored without lanes, and free elements) merge into
+    units of up to ``merge`` elements, one item each; a lane item splits the runs and keeps its
+    units; each merged unit owns exactly the elements, and the bonds, of the units it joins."""
+    n, i, j = _chains(LANES + 4)  # 8 chains in lanes, 4 after them in lanes too (partial item)
+    c = _layout(n + 7, i, j, merge=3 * 3 + 2)  # + 7 free elements after them
+    plain = _layout(n + 7, i, j, merge=1)
+    assert list(np.diff(plain.item_start)) == [8, 4] + [1] * 7
+    # the free elements: runs of 11 elements at most -> 7 of them as one unit
+    assert list(np.diff(c.item_start)) == [8, 4, 1]
+    assert np.diff(c.element_start)[-1] == 7
+    scalar = _layout(n, i, j, interleave=False, merge=7)  # 12 chains of 3 elements, no lanes
+    assert list(np.diff(scalar.element_start)) == [6] * 6  # two chains a unit
+    assert list(np.diff(scalar.bond_start)) == [4] * 6
+    assert list(scalar.item_start) == list(range(7))
+    for u in range(6):  # unit u: chains 2u and 2u + 1, their elements and their bonds in order
+        owned = scalar.element_index[scalar.element_start[u]:scalar.element_start[u + 1]]
+        assert list(owned) == list(range(6 * u, 6 * u + 6))
+    big = _layout(n, i, j, interleave=False, merge=2)  # a unit larger than the limit stays alone
+    assert len(big.element_start) - 1 == LANES + 4

@@ -34,7 +34,9 @@ copy again and never written back: before issue 33 they took the scalar pass, at
 cost a bond (docs/speed.md, "Fine grains").  Which clusters are lane items is decided when the
 simulation is built
 (undamped bond kinds only): dashpots set in ``Bonds.constants`` afterwards would be ignored
-there.
+there.  The other items of phase 0, free elements and clusters outside the lanes, are merged,
+run by run, into units of up to a few hundred elements (:mod:`.work_items`): the same sums,
+in fewer calls of the bond pass's kernels.
 """
 from __future__ import annotations
 
@@ -42,6 +44,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+from .work_items import MERGE_ELEMENTS, lane_items, merge_single_units, spread_order
 
 #: Clusters with more elements than this are cut into slabs of at least this many elements.
 BLOCK_ELEMENTS = 8192
@@ -269,76 +273,11 @@ def bond_order(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
     return np.lexsort((bond_j, bond_i, bond_unit))
 
 
-@njit(cache=True)
-def _lane_items(units, element_start, element_index, bond_start, bond_i, bond_j, bond_kind,
-                lane_kind, lanes, max_elements, partial):
-    """Start unit of each phase-0 work item (and ``units`` at the end): runs of ``lanes`` units
-    that are copies of the first's template (see the module docstring), with ``partial`` also
-    the runs of 2 to ``lanes`` - 1 copies left at the end of a template's run (the last grains
-    of a bed whose count is not a multiple of ``lanes``), else single units."""
-    starts = np.empty(units + 1, dtype=np.int64)
-    items = 0
-    u = 0
-    while u < units:
-        n_el = element_start[u + 1] - element_start[u]
-        n_b = bond_start[u + 1] - bond_start[u]
-        ok = 1 < n_el <= max_elements and n_b > 0
-        e00 = element_index[element_start[u]] if n_el > 0 else 0
-        b00 = bond_start[u]
-        if ok:
-            ok = lane_kind[bond_kind[b00]]
-        for q in range(n_el if ok else 0):  # u's own elements contiguous, its bonds one kind
-            if element_index[element_start[u] + q] != e00 + q:
-                ok = False
-        for k in range(n_b if ok else 0):
-            if bond_kind[b00 + k] != bond_kind[b00]:
-                ok = False
-        copies = 1 if ok else 0  # u itself, then the copies of its template that follow it
-        while ok and copies < lanes and u + copies < units:
-            v = u + copies
-            e0 = element_index[element_start[v]]
-            if (element_start[v + 1] - element_start[v] != n_el
-                    or bond_start[v + 1] - bond_start[v] != n_b):
-                break
-            for q in range(n_el):
-                if element_index[element_start[v] + q] != e0 + q:
-                    ok = False
-            for k in range(n_b):
-                b = bond_start[v] + k
-                if (bond_i[b] - e0 != bond_i[b00 + k] - e00
-                        or bond_j[b] - e0 != bond_j[b00 + k] - e00
-                        or bond_kind[b] != bond_kind[b00]):
-                    ok = False
-            if ok:
-                copies += 1
-        starts[items] = u
-        items += 1
-        u += copies if copies == lanes or (partial and copies > 1) else 1
-    starts[items] = units
-    return starts[:items + 1].copy()
-
-
-def spread_order(heavy: np.ndarray) -> np.ndarray:
-    """A permutation of items that puts the ``heavy`` ones evenly among the others, each in its
-    own order: heavy item k at position floor((k + 1/2) n / h) of n (h heavy items), so that
-    any run of consecutive positions holds its share of them to within one."""
-    heavy = np.asarray(heavy, dtype=bool)
-    n, h = len(heavy), int(np.count_nonzero(heavy))
-    if h in (0, n):
-        return np.arange(n, dtype=np.int64)
-    at = np.zeros(n, dtype=bool)
-    at[((np.arange(h) + 0.5) * n / h).astype(np.int64)] = True  # distinct: spacing n / h >= 1
-    order = np.empty(n, dtype=np.int64)
-    order[at] = np.flatnonzero(heavy)
-    order[~at] = np.flatnonzero(~heavy)
-    return order
-
-
 def _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes, partial=True):
     """(label, element_start, element_index, bond_start, phase_start, lane item candidates,
     unit order of the stored bonds): the layout of :func:`cluster_layout` on the bonds taken in
     (work unit, i, j) order, whatever order they are stored in; ``partial``: with the items of
-    fewer than LANES copies (:func:`_lane_items`)."""
+    fewer than LANES copies (:func:`.work_items.lane_items`)."""
     if lanes not in (1, LANES):
         raise ValueError(f"lanes = {lanes!r}: must be 1 (no lanes) or {LANES}")
     bond_i = np.asarray(bond_i, dtype=np.int64)
@@ -356,7 +295,7 @@ def _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes, partial=True)
     np.cumsum(per_phase, out=phase_start[1:])
     n0 = int(phase_start[1] - phase_start[0]) if units else 0
     if lanes == LANES and bond_kind is not None and lane_kind is not None and n0 and len(bond_i):
-        item_start = _lane_items(n0, element_start, element_index, bond_start, bond_i[view],
+        item_start = lane_items(n0, element_start, element_index, bond_start, bond_i[view],
                                  bond_j[view], np.asarray(bond_kind, dtype=np.int64)[view],
                                  np.asarray(lane_kind, dtype=np.bool_), LANES, LANE_ELEMENTS,
                                  partial)
@@ -394,7 +333,8 @@ def lane_storage_order(n: int, bond_i: np.ndarray, bond_j: np.ndarray, bond_kind
 
 def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
                    block: int | None = None, bond_kind: np.ndarray | None = None,
-                   lane_kind: np.ndarray | None = None, lanes: int = LANES) -> Clusters:
+                   lane_kind: np.ndarray | None = None, lanes: int = LANES,
+                   merge: int = MERGE_ELEMENTS) -> Clusters:
     """The :class:`Clusters` of ``n`` elements with their bonds as stored: by work unit (see
     :func:`bond_order`, with the same ``block``), or with the lane items' bonds interleaved
     (:func:`lane_storage_order`).
@@ -402,7 +342,9 @@ def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
     ``bond_kind`` (each bond's row of constants) and ``lane_kind`` (for each row, whether its
     bonds may be computed in lanes: undamped) allow lane items; they are used where the bonds
     are stored interleaved for them, so bonds stored by work unit (built with ``lanes=False``)
-    run without.  ``lanes = 1`` (or leaving the kinds out) makes every item one unit."""
+    run without.  ``lanes = 1`` (or leaving the kinds out) makes every item one unit; runs of
+    single-unit items are then merged into units of up to ``merge`` elements
+    (:func:`merge_single_units`; 1: none merged)."""
     (label, element_start, element_index, bond_start, phase_start, item_start,
      view) = _layout(n, bond_i, bond_j, block, bond_kind, lane_kind, lanes)
     stored = np.arange(len(view))
@@ -417,6 +359,12 @@ def cluster_layout(n: int, bond_i: np.ndarray, bond_j: np.ndarray,
         else:
             raise ValueError("bonds must be stored by work unit or for the lane items (see "
                              "clusters.bond_order and clusters.lane_storage_order)")
+    if merge > 1 and len(item_start) > 1:
+        # the slabs of a split cluster stay apart: they exist to share it among the threads
+        first = element_index[element_start[:int(item_start[-1])]]  # of each phase-0 unit
+        slab = np.bincount(label)[label[first]] > (BLOCK_ELEMENTS if block is None else block)
+        element_start, bond_start, phase_start, item_start = merge_single_units(
+            element_start, bond_start, phase_start, item_start, merge, keep=slab)
     item_order = spread_order(np.diff(item_start) > 1)
     return Clusters(label, element_start, element_index, bond_start, phase_start, item_start,
                     item_order)
