@@ -24,10 +24,11 @@ import os
 from typing import Optional
 
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
-#: docs/speed.md "Compile time"): shown while it runs.  39 s on two quiet cores on 2026-12-24,
-#: where 9ed1d80 (the bond pass one kernel) took 66 s in the same hour
-#: (benchmarks/measurements/issue31_compile_split_quiet.json).
-USUAL_SECONDS = 40
+#: docs/speed.md "Compile time"): shown while it runs.  With the bond pass and the gather split
+#: into separately compiled kernels, 29 s on two quiet cores at 11:58 UTC on 2026-12-24 and 34-39
+#: s from 14:10 (the machine's speed varies over the day), where the gather as one kernel took 42
+#: s in the same quarter hour (benchmarks/measurements/issue31_compile_gather_split_quiet.json).
+USUAL_SECONDS = 35
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
 
@@ -184,20 +185,22 @@ def _compile_step() -> None:
 
 #: What the workers compile: each part with the parts whose kernels it loads from the cache
 #: (they must be compiled first, or it would compile them again), in the order that finishes
-#: soonest on two workers for the parts' measured CPU times (docs/speed.md, "Compile time"):
-#: the builder's kernels and then the gather (26 s, the longest) on one, the bond pass's three
-#: kernels (from stand-in signatures, needing no system) and its loop on the other.  The force
-#: evaluation and the step both compile ``integrator._evaluate_forces`` (2 s), the one that
-#: finishes second saving it again: cheaper than a step waiting for the force evaluation.
+#: soonest on two workers for the parts' measured CPU times (docs/speed.md, "Compile time"; the
+#: three cold compiles of 2026-12-24 give 34, 34 and 28 s in this order against 38, 33 and 27
+#: in the one before): the bond lanes (9-14 CPU s) on one worker, the builder's kernels and the
+#: scalar units on the other, the bond pass's loop once both are done, then the gather, the
+#: small kernels (12-14 s), the step and the force evaluation.  The force evaluation and the step
+#: both compile ``integrator._evaluate_forces`` (2 s), the one that finishes second saving it
+#: again: cheaper than a step waiting for the force evaluation.
 _PARTS = {
-    "builder": (_compile_builder, ()),
     "bond lanes": (_compile_bond_lanes, ()),
-    "gather": (_compile_gather, ("builder",)),
+    "builder": (_compile_builder, ()),
     "bond units": (_compile_bond_units, ()),
     "bond pass": (_compile_bond_pass, ("bond lanes", "bond units")),
-    "force evaluation": (_compile_force_evaluation, ("bond pass", "gather")),
+    "gather": (_compile_gather, ("builder",)),
     "small kernels": (_compile_small, ("builder",)),
     "step": (_compile_step, ("bond pass", "gather")),
+    "force evaluation": (_compile_force_evaluation, ("bond pass", "gather")),
 }
 
 
@@ -242,11 +245,11 @@ def kernels_cached() -> bool:
     """True when the step's kernels are in the kernel cache for these sources (their numba index
     files exist and match the source files)."""
     from .engine.bond_pass import bond_forces, lane_item, pair_share, scalar_units
-    from .engine.gather import gather
+    from .engine.gather import gather, gather_range
     from .engine.integrator import advance, evaluate_forces
 
     try:
-        for kernel in (lane_item, scalar_units, pair_share, bond_forces, gather,
+        for kernel in (lane_item, scalar_units, pair_share, bond_forces, gather_range, gather,
                        evaluate_forces, advance):
             if not kernel._cache._cache_file._load_index():  # {} when absent or stale
                 return False

@@ -55,10 +55,8 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     compiles a parallel loop's body: with ``error_model="numpy"`` (a float division by zero gives
     inf or nan, as here, instead of a test and a branch on every division that keeps LLVM from
     vectorising the lanes: with the default error model the bond pass ran 3.2 times slower), and
-    with ``noalias`` array arguments (:class:`.noalias.NoAliasCompiler`: no two share memory,
-    as numba assumes of a loop body it finds free of aliases), and without numba's runtime
-    (``_nrt=False``: no reference counting, some fifty atomic increments and as many decrements
-    a call, of the arrays they unpack).  They allocate nothing; the lane
+    without numba's runtime (``_nrt=False``: no reference counting, some fifty atomic increments
+    and as many decrements a call, of the arrays they unpack).  They allocate nothing; the lane
     item's blocks are allocated here.  Within each, the per-bond code is inlined (numba would
     reference-count the arrays of a call per bond).  (numba 0.68.1 drops writes, inside a prange
     loop, to a 1-D array unpacked from a tuple, see engine/state.py: the loop hands the tuples

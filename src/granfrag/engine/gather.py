@@ -10,9 +10,18 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .noalias import NoAliasCompiler
+
 from .contact_pass import store_row
 from .state import ELEMENTS_DISSIPATED, WALLS_TOUCHING
 from .wall_pass import add_wall, wall_contact
+
+#: Chunks of elements in the gather's parallel loop, each one call of :func:`gather_range`:
+#: numba gives each of T threads 32/T of them in a row, so with 1, 2, 4, 8, 16 or 32 threads
+#: exactly the elements it gave each in a loop over them (with 3, 32 % 3 = 2 extra chunks:
+#: a thread's share off by at most 1/32 of the elements), and 32 calls a step cost nothing.
+#: (A count from ``numba.get_num_threads`` would keep the kernel out of the cache.)
+CHUNKS = 32
 
 
 @njit(cache=True, inline="always")
@@ -85,7 +94,30 @@ def gather(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h
     Simulation._pair_args), ``contact`` the contact law's (its tangential model and constant k_t
     are used); ``moved`` the bits of :func:`.wall_reach.moved_walls`.  The tuples are unpacked
     here, outside the loop, the 1-D arrays this kernel writes taken by index (numba 0.68.1 drops
-    writes, in a prange loop, to a 1-D array unpacked from a tuple: see engine/state.py)."""
+    writes, in a prange loop, to a 1-D array unpacked from a tuple: see engine/state.py).
+
+    The parallel loop runs over :data:`CHUNKS` chunks of elements, each a call of
+    :func:`gather_range`, a kernel of its own (not inlined), which holds the element's
+    operations: it is compiled and cached on its own, and numba's parfor passes, which take
+    longest over a large loop body, see only the call (docs/speed.md, "Compile time").  It is
+    compiled as numba compiles a loop body, with ``error_model="numpy"`` and without numba's
+    runtime (``_nrt=False``: no reference counting of the arrays it unpacks, a call; see
+    bond_pass.bond_forces)."""
+    n = elements[0].shape[0]
+    chunks = min(n, CHUNKS)
+    d2max = 0.0
+    for c in prange(chunks):
+        d2max = max(d2max, gather_range(elements, pairs, walls, moved, gravity, local_damping,
+                                        contact, dt, h, drift, reference_x, n * c // chunks,
+                                        n * (c + 1) // chunks))
+    return d2max
+
+
+@njit(cache=True, _nrt=False, error_model="numpy", pipeline_class=NoAliasCompiler)
+def gather_range(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h, drift,
+                 reference_x, k0, k1):
+    """:func:`gather` for the elements k0 <= k < k1, one after the other; returns their
+    max_k |x_k - x_ref_k|^2 [m^2] after the drift (0 without it)."""
     x, v, w, f, t, radius, mass, inertia, material, _dissipated, vp, wp = elements
     dissipated = elements[ELEMENTS_DISSIPATED]
     _i, _j, _history, pforce, pnxf, pair_power, pinc_start, pinc_index, pinc_sign = pairs
@@ -95,7 +127,8 @@ def gather(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h
     _e_star, _g_star, _alpha, _mu, kt_model, kt_const = contact
     n_walls = kind.shape[0]
     d2max = 0.0
-    for k in prange(x.shape[0]):
+    # unsigned indices, as numba gives a parallel loop's: no negative-index wraparound test
+    for k in range(np.uint64(k0), np.uint64(k1)):
         r = radius[k]
         fx = f[k, 0] + mass[k] * gravity[0]
         fy = f[k, 1] + mass[k] * gravity[1]
@@ -104,7 +137,7 @@ def gather(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h
         ty = t[k, 1]
         tz = t[k, 2]
         pw = 0.0
-        for q in range(pinc_start[k], pinc_start[k + 1]):
+        for q in range(pinc_start[k], pinc_start[k + np.uint64(1)]):
             p = pinc_index[q]
             s = pinc_sign[q]
             fx += s * pforce[p, 0]
