@@ -142,3 +142,17 @@ def test_no_cache_writes_nothing(tmp_path, cache):
     _run(tmp_path, text, "again")
     assert len(prepared) == 2  # prepared for each run
     assert not beds.exists()
+
+
+def test_the_rigid_step_is_a_key_of_the_bed_only_where_it_is_set():
+    """``[bed] rigid_step`` at its default 1 is left out of the bed's key (beds prepared before
+    it existed stay valid); any other value is a key, and a value outside (0, 1] is refused
+    naming the key."""
+    from granfrag.scenario.bed import bed_key
+
+    scn = parse_scenario(tomllib.loads(BASE))
+    assert "rigid_step" not in bed_key(scn)["bed"]
+    half = parse_scenario(tomllib.loads(BASE.replace("[bed]", "[bed]\nrigid_step = 0.5")))
+    assert bed_key(half)["bed"]["rigid_step"] == 0.5 and cache_path(half) != cache_path(scn)
+    with pytest.raises(Exception, match="rigid_step"):
+        parse_scenario(tomllib.loads(BASE.replace("[bed]", "[bed]\nrigid_step = 0")))

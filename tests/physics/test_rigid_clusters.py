@@ -133,3 +133,19 @@ def test_bonds_switched_on_at_rest_carry_no_load():
         assert (ratio > 0.1) if loaded else (ratio == 0.0), ratio
         if not loaded:
             assert np.max(np.abs(sim.elements.f)) == 0.0
+
+
+def test_the_rigid_step_is_the_asked_fraction_of_the_contact_time_scale():
+    """``step`` (``[bed] rigid_step``) scales the rigid clusters' time step and nothing else: at
+    0.5 the limit is half the time scale, to the bit; outside (0, 1] it is refused by name."""
+    b, grains = _grain_builder([[0.0, 0.0, 3.1e-3], [0.0, 0.0, 9.3e-3]])
+    full = RigidClusters(b.build(dt="auto"), grains.first_element, grains.element_count)
+    b, grains = _grain_builder([[0.0, 0.0, 3.1e-3], [0.0, 0.0, 9.3e-3]])
+    half = RigidClusters(b.build(dt="auto"), grains.first_element, grains.element_count,
+                         step=0.5)
+    assert half.dt == 0.5 * full.dt and half.limits.stable_limit == 0.5 * full.limits.stable_limit
+    for bad in (0.0, 1.5):
+        b, grains = _grain_builder([[0.0, 0.0, 3.1e-3]])
+        with pytest.raises(ValueError, match="step = "):
+            RigidClusters(b.build(dt="auto"), grains.first_element, grains.element_count,
+                          step=bad)

@@ -43,9 +43,11 @@ def cluster_pairs(first: np.ndarray, count: np.ndarray, x: np.ndarray, reach: fl
 
 class RigidClusters:
     """The grains of ``sim`` (elements ``first[q] : first[q] + count[q]``, no bonds) as rigid
-    bodies (module docstring); ``damping`` is Cundall's local damping of each grain."""
+    bodies (module docstring); ``damping`` is Cundall's local damping of each grain; their time
+    step is ``step`` times the contact time scale of rigid clusters
+    (:func:`~granfrag.engine.rigid.rigid_time_scale`)."""
 
-    def __init__(self, sim, first, count, damping: float = 0.0):
+    def __init__(self, sim, first, count, damping: float = 0.0, step: float = 1.0):
         self.sim = sim
         el = sim.elements
         self.first = np.asarray(first, dtype=np.int64)
@@ -60,9 +62,12 @@ class RigidClusters:
         sim.clusters = cluster_layout(el.count, sim.bonds.i, sim.bonds.j)
         sim.exclude_pairs(cluster_pairs(self.first, self.count, el.x,
                                         2.0 * float(el.radius.max()) + sim.skin))
+        if not 0.0 < step <= 1.0:
+            raise ValueError(f"step = {step!r}: the rigid time step is a fraction in (0, 1] of "
+                             "the contact time scale")
         self.limits = TimeStepLimits(
-            rigid_time_scale(sim.limits.rayleigh, el.mass, self.offsets, self.total,
-                             self.inverse_inertia, self.first, self.count), np.inf)
+            step * rigid_time_scale(sim.limits.rayleigh, el.mass, self.offsets, self.total,
+                                    self.inverse_inertia, self.first, self.count), np.inf)
         self.dt = self.limits.stable_limit
         self.local_damping = float(damping)
         self._governor: ThreadGovernor | None = None

@@ -67,6 +67,8 @@ def bed_key(scn: Scenario) -> dict:
     key = {name: getattr(scn, name).model_dump(mode="json") for name in BED_TABLES}
     key["bed"] = {k: v for k, v in scn.bed.model_dump(mode="json").items()
                   if k not in BED_STORAGE_KEYS}
+    if scn.bed.rigid_step == 1.0:  # a key of its own only where set: beds made before it stay valid
+        del key["bed"]["rigid_step"]
     key["bond"] = {k: v for k, v in key["bond"].items() if k not in BED_BOND_RUN_KEYS}
     key["run"] = {k: getattr(scn.run, k) for k in BED_RUN_KEYS}
     key["piston"] = {"mass": scn.piston.mass}  # the plate rests on the bed as it settles

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..engine.builder import SystemBuilder
+from ..engine.simulation import SimulationError
 from ..protocols.compact import CompactionResult, compact_softened
 from ..protocols.rigid import RigidClusters
 from ..protocols.settle import SettleResult, settle_until_at_rest
@@ -54,14 +55,22 @@ def settle_rigid(scn, grains, x: np.ndarray, add_walls, stage) -> RigidSettle:
                    grain=np.repeat(grains.grain_ids, k))
     plate = add_walls(b, float(np.max(x[:, 2])) + g.element_radius)
     rigid = RigidClusters(b.build(dt="auto"), grains.first_element, grains.element_count,
-                          damping=bed.settle_damping)
-    with stage("compact", bed.settle_time, _sinking_fields(rigid)) as report:
-        compaction = compact_softened(rigid, bed.softening, bed.compaction_gravity,
-                                      bed.settle_time, hold_bonds=False, progress=report.loop)
-    with stage("settle rigid", bed.settle_time, _speed_fields(rigid, bed.settle_speed)) as report:
-        settle = settle_until_at_rest(rigid, bed.settle_speed, bed.settle_time,
-                                      min_time=bed.min_time, quiet_time=bed.quiet_time,
-                                      kinetic_damping=True, progress=report.loop)
+                          damping=bed.settle_damping, step=bed.rigid_step)
+    try:
+        with stage("compact", bed.settle_time, _sinking_fields(rigid)) as report:
+            compaction = compact_softened(rigid, bed.softening, bed.compaction_gravity,
+                                          bed.settle_time, hold_bonds=False, progress=report.loop)
+        with stage("settle rigid", bed.settle_time,
+                   _speed_fields(rigid, bed.settle_speed)) as report:
+            settle = settle_until_at_rest(rigid, bed.settle_speed, bed.settle_time,
+                                          min_time=bed.min_time, quiet_time=bed.quiet_time,
+                                          kinetic_damping=True, progress=report.loop)
+    except SimulationError as error:
+        raise SimulationError(
+            f"{error}.  While the clusters settled as rigid bodies, at bed.rigid_step = "
+            f"{bed.rigid_step:g} of their contact time scale (a step of {rigid.dt:.3g} s): "
+            "fine grains need a smaller fraction (0.5 at R/r = 10, docs/physics.md section 5), "
+            "or set bed.method = \"bonded\"") from error
     sim = rigid.sim
     p = sim.pairs
     keep = np.any(p.history != 0.0, axis=1)

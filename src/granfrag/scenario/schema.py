@@ -166,6 +166,9 @@ class BedConfig(_Table):
                              "while the bed compacts (bonds as much as keeps dt stable)")
     compaction_gravity: float = Field(1.0, ge=1, le=10, description="gravity while the bed "
                                       "compacts, in multiples of [run] gravity")
+    rigid_step: float = Field(1.0, gt=0, le=1, description="time step of the rigid clusters "
+                              "as a fraction of their contact time scale (method 'rigid'; 0.5 at "
+                              "R/r = 10, docs/physics.md 5)")
     settle_damping: float = Field(0.3, ge=0, lt=1, description="Cundall local damping while settling")
     settle_speed: float = Field(2.0e-3, gt=0, description="at rest once the elements' root-mean-"
                                 "square speed stays below this [m/s] over quiet_time")
