@@ -156,3 +156,24 @@ def test_the_rigid_step_is_a_key_of_the_bed_only_where_it_is_set():
     assert bed_key(half)["bed"]["rigid_step"] == 0.5 and cache_path(half) != cache_path(scn)
     with pytest.raises(Exception, match="rigid_step"):
         parse_scenario(tomllib.loads(BASE.replace("[bed]", "[bed]\nrigid_step = 0")))
+
+
+def test_rigid_stages_stopped_by_an_overlap_name_the_rigid_step(tmp_path, cache, monkeypatch):
+    """Rigid stages that stop on an overlap (as the full step does at R/r = 10) refuse the bed
+    with one line naming ``bed.rigid_step``, its value and what to do, and write no bed."""
+    import granfrag.scenario.rigid_bed as rigid_bed
+    from granfrag.engine.simulation import SimulationError
+
+    def overlapping(*args, **kwargs):
+        raise SimulationError("overlap of 0.532 r between element 1 and element 2")
+
+    monkeypatch.setattr(rigid_bed, "compact_softened", overlapping)
+    path = tmp_path / "fine.toml"
+    path.write_text(BASE)
+    res = CliRunner().invoke(app, ["prepare", str(path), "-q"])
+    text = " ".join(res.output.split())
+    assert res.exit_code != 0 and "Traceback" not in text
+    assert "bed.rigid_step = 1.0: the clusters' rigid stages stopped (overlap of 0.532 r" in text
+    assert 'or set bed.method = "bonded"' in text
+    beds, _ = cache
+    assert not beds.exists() or not list(beds.iterdir())

@@ -66,11 +66,13 @@ def settle_rigid(scn, grains, x: np.ndarray, add_walls, stage) -> RigidSettle:
                                           min_time=bed.min_time, quiet_time=bed.quiet_time,
                                           kinetic_damping=True, progress=report.loop)
     except SimulationError as error:
-        raise SimulationError(
-            f"{error}.  While the clusters settled as rigid bodies, at bed.rigid_step = "
-            f"{bed.rigid_step:g} of their contact time scale (a step of {rigid.dt:.3g} s): "
-            "fine grains need a smaller fraction (0.5 at R/r = 10, docs/physics.md section 5), "
-            "or set bed.method = \"bonded\"") from error
+        from .bed import BedPreparationError  # (bed.py imports this module)
+
+        raise BedPreparationError(
+            "bed.rigid_step", bed.rigid_step,
+            f"the clusters' rigid stages stopped ({error}; their step {rigid.dt:.3g} s): fine "
+            "grains need a smaller fraction of the contact time scale (0.5 at R/r = 10, "
+            "docs/physics.md section 5), or set bed.method = \"bonded\"") from error
     sim = rigid.sim
     p = sim.pairs
     keep = np.any(p.history != 0.0, axis=1)
