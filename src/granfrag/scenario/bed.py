@@ -38,6 +38,7 @@ from ..protocols.compact import compact_softened
 from ..protocols.pour import pour_fields
 from ..protocols.settle import settle_until_at_rest
 from . import records
+from .errors import BedPreparationError
 from .rigid_bed import bonded_state, settle_rigid
 from .packing import grain_centres
 from .schema import Scenario
@@ -52,14 +53,6 @@ BED_STORAGE_KEYS = ("file", "cache")
 #: 1e12 x their strength, then settles with the mean strengths), so one bed serves a scenario with
 #: and without disorder, and the beds cached before these keys existed keep their key.
 BED_BOND_RUN_KEYS = ("disorder", "disorder_modulus")
-
-
-class BedPreparationError(ValueError):
-    """The bed could not be prepared as asked; ``key``, ``value``, ``rule`` say which setting to change."""
-
-    def __init__(self, key: str, value, rule: str):
-        self.key, self.value, self.rule = key, value, rule
-        super().__init__(f"{key} = {value!r}: {rule}")
 
 
 def bed_key(scn: Scenario) -> dict:

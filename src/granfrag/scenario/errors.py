@@ -1,4 +1,5 @@
-"""The one error a scenario can raise: :class:`ScenarioError`, a list of ``key = value: rule`` lines."""
+"""The errors of a scenario: :class:`ScenarioError`, a list of ``key = value: rule`` lines, raised
+before any work, and :class:`BedPreparationError`, a bed that could not be prepared as asked."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -40,3 +41,11 @@ class ScenarioError(ValueError):
             lines.append(f"  {key} = {show(value)}: {rule}" if value is not MISSING
                          else f"  {key}: {rule}")
         return "\n".join(lines)
+
+
+class BedPreparationError(ValueError):
+    """The bed could not be prepared as asked; ``key``, ``value``, ``rule`` say which setting to change."""
+
+    def __init__(self, key: str, value, rule: str):
+        self.key, self.value, self.rule = key, value, rule
+        super().__init__(f"{key} = {value!r}: {rule}")

@@ -20,6 +20,7 @@ from ..protocols.compact import CompactionResult, compact_softened
 from ..protocols.rigid import RigidClusters
 from ..protocols.settle import SettleResult, settle_until_at_rest
 from . import records
+from .errors import BedPreparationError
 
 
 @dataclass
@@ -66,8 +67,6 @@ def settle_rigid(scn, grains, x: np.ndarray, add_walls, stage) -> RigidSettle:
                                           min_time=bed.min_time, quiet_time=bed.quiet_time,
                                           kinetic_damping=True, progress=report.loop)
     except SimulationError as error:
-        from .bed import BedPreparationError  # (bed.py imports this module)
-
         raise BedPreparationError(
             "bed.rigid_step", bed.rigid_step,
             f"the clusters' rigid stages stopped ({error}; their step {rigid.dt:.3g} s): fine "
