@@ -177,3 +177,22 @@ def test_rigid_stages_stopped_by_an_overlap_name_the_rigid_step(tmp_path, cache,
     assert 'or set bed.method = "bonded"' in text
     beds, _ = cache
     assert not beds.exists() or not list(beds.iterdir())
+
+
+def test_a_bonded_preparation_that_goes_unstable_is_one_line_and_exit_3(tmp_path, cache,
+                                                                        monkeypatch):
+    """A SimulationError in a bonded preparation (an overlap beyond max_overlap) ends
+    ``granfrag prepare`` with one line and exit status 3 (EXIT_FAILED), not a traceback."""
+    from granfrag.cli.common import EXIT_FAILED
+    from granfrag.engine.simulation import SimulationError
+
+    def overlapping(*args, **kwargs):
+        raise SimulationError("overlap of 0.6 r between element 1 and element 2 at t = 0.01 s")
+
+    monkeypatch.setattr(bed_module, "compact_softened", overlapping)
+    path = tmp_path / "bonded.toml"
+    path.write_text(BASE.replace("[bed]", '[bed]\nmethod = "bonded"'))
+    res = CliRunner().invoke(app, ["prepare", str(path), "-q"])
+    text = " ".join(res.output.split())
+    assert res.exit_code == EXIT_FAILED == 3 and "Traceback" not in text
+    assert "the bed's preparation went unstable: overlap of 0.6 r between element 1" in text

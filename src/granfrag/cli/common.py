@@ -127,8 +127,10 @@ def warn_space(folder, setup, err, resumed: bool = False) -> None:
 
 def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kwargs):
     """Pack (or pour), prepare or reuse the bed, and build the Setup, with progress; a problem exits
-    with EXIT_SCENARIO and a one-line message."""
+    with EXIT_SCENARIO and a one-line message, a preparation that went unstable (a
+    SimulationError: an overlap beyond max_overlap, a NaN) with EXIT_FAILED and one line."""
     from ..diskspace import DiskFull
+    from ..engine.simulation import SimulationError
     from ..geometry.bed import BedFileError
     from ..geometry.packing import PackingError
     from ..io.progress import SimulationProgress
@@ -159,6 +161,10 @@ def _build(file: Path, scn, progress, err, bed_file: Optional[Path] = None, **kw
     except (ScenarioError, PackingError, BedPreparationError, BedFileError, ValueError) as exc:
         err.print(f"cannot build {file}: {exc}", markup=False, highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
+    except SimulationError as exc:
+        err.print(f"cannot build {file}: the bed's preparation went unstable: {exc}", markup=False,
+                  highlight=False)
+        raise typer.Exit(EXIT_FAILED)
 
 
 class _StageReport:
