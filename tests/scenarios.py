@@ -16,18 +16,23 @@ cohesion = 3.0
 
 
 
-def lattice_of_fine_grains(count: int) -> str:
-    """[grains], [packing] and [container]: ``count`` grains of 57 elements (R = 2 mm, r = 0.4 mm)
-    in ordered layers in a 13 mm cylinder."""
+def lattice_grains(count: int, radius: str, element_radius: str, diameter: str) -> str:
+    """[grains], [packing] and [container]: ``count`` grains of ``radius`` [m] filled with
+    elements of ``element_radius`` [m], in ordered layers in a cylinder of ``diameter`` [m]."""
     return f"""[grains]
 count = {count}
-radius = 2e-3
-element_radius = 0.4e-3
+radius = {radius}
+element_radius = {element_radius}
 [packing]
 kind = "lattice"
 [container]
-diameter = 13e-3
+diameter = {diameter}
 """
+
+
+def lattice_of_fine_grains(count: int) -> str:
+    """:func:`lattice_grains` of 57 elements (R = 2 mm, r = 0.4 mm) in a 13 mm cylinder."""
+    return lattice_grains(count, "2e-3", "0.4e-3", "13e-3")
 
 
 #: 4 grains of 13 elements (R/r = 3) with weak bonds (tension strain 0.5 % at failure) in ordered
@@ -37,15 +42,7 @@ stiffness = "elastic"
 tensile_strength = 12.0
 compressive_strength = 36.0
 cohesion = 18.0
-[grains]
-count = 4
-radius = 3e-3
-element_radius = 1e-3
-[packing]
-kind = "lattice"
-[container]
-diameter = 14e-3
-[bed]
+""" + lattice_grains(4, "3e-3", "1e-3", "14e-3") + """[bed]
 prepare = false    # the clusters as packed: these tests are about outputs, not beds
 """
 
