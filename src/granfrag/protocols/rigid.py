@@ -48,6 +48,9 @@ class RigidClusters:
     (:func:`~granfrag.engine.rigid.rigid_time_scale`)."""
 
     def __init__(self, sim, first, count, damping: float = 0.0, step: float = 1.0):
+        if not 0.0 < step <= 1.0:
+            raise ValueError(f"step = {step!r}: the rigid time step is a fraction in (0, 1] of "
+                             "the contact time scale")
         self.sim = sim
         el = sim.elements
         self.first = np.asarray(first, dtype=np.int64)
@@ -58,13 +61,11 @@ class RigidClusters:
         self.rotation = np.broadcast_to(np.eye(3), (g, 3, 3)).copy()
         self.velocity = np.zeros((g, 3))
         self.momentum = np.zeros((g, 3))
-        # every element its own work unit: without bonds the lane items would only cost
+        # the layout of free elements (no bonds: lane items would only cost), merged into
+        # units of a few hundred (engine/work_items.py)
         sim.clusters = cluster_layout(el.count, sim.bonds.i, sim.bonds.j)
         sim.exclude_pairs(cluster_pairs(self.first, self.count, el.x,
                                         2.0 * float(el.radius.max()) + sim.skin))
-        if not 0.0 < step <= 1.0:
-            raise ValueError(f"step = {step!r}: the rigid time step is a fraction in (0, 1] of "
-                             "the contact time scale")
         self.limits = TimeStepLimits(
             step * rigid_time_scale(sim.limits.rayleigh, el.mass, self.offsets, self.total,
                                     self.inverse_inertia, self.first, self.count), np.inf)
