@@ -106,6 +106,7 @@ def test_files_agree_and_the_crush_stops_where_asked(commands, stop):
         assert s["travel_m"]["10 % broken"] >= s["travel_m"]["first break"]
         assert s["peak_reaction_N"] == pytest.approx(reaction.max(), rel=1e-8)
         assert s["steps"] > len(travel) - 1  # several steps a sample
+        assert s["seat"] == {"load_N": 0.0, "speed_m_s": 0.0, "travel_m": 0.0, "steps": 0}
     for name, _ in LEVELS:
         loads = np.array([s["load_N"][name] for s in summary["curves"]])
         assert summary["speed_spread"][name] == pytest.approx(np.ptp(loads) / loads.mean())
@@ -113,3 +114,17 @@ def test_files_agree_and_the_crush_stops_where_asked(commands, stop):
         for load in loads:  # the printed table: each speed's load at the level
             assert f"{load:.4g}" in line
     assert where in " ".join(output.split())
+
+
+@pytest.mark.parametrize("args, named", [(["--seat-load", "-1"], "--seat-load = -1.0"),
+                                         (["--seat-load", "nan"], "--seat-load = nan"),
+                                         (["--seat-load", "5", "--seat-speed", "0"],
+                                          "--seat-speed = 0.0")])
+def test_a_bad_seating_is_refused_before_any_work(tmp_path, args, named):
+    """The seating options (docs/cli.md) are checked before the scenario is read or a bed built:
+    exit status 2 and one line naming the option, its value and the rule; nothing written."""
+    result = CliRunner().invoke(app, ["capacity", str(tmp_path / "absent.toml"), *args,
+                                      "-o", str(tmp_path / "out")])
+    assert result.exit_code == 2, result.output
+    assert named in result.output and "must be" in result.output
+    assert not (tmp_path / "out").exists()

@@ -40,6 +40,12 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
                                                help="piston speed (repeat for several)"),
              until: float = typer.Option(0.10, "--until", metavar="FRACTION",
                                          help="stop at this fraction of bonds broken"),
+             seat_load: float = typer.Option(0.0, "--seat-load", metavar="N",
+                                             help="seat the plate first: at --seat-speed until "
+                                                  "the bed's reaction reaches this load [N] "
+                                                  "(or a bond breaks); 0: no seating"),
+             seat_speed: float = typer.Option(0.1, "--seat-speed", metavar="M/S",
+                                              help="plate speed of the seating phase"),
              output: Optional[Path] = typer.Option(None, "-o", "--output", metavar="DIR",
                                                    help="folder for capacity.csv, .json, .png "
                                                         "(default: <file stem>_capacity)"),
@@ -60,6 +66,14 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     if not 0 < until < 1:
         err.print(f"--until = {until}: must be a fraction in (0, 1)", highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
+    if not (seat_load >= 0 and seat_load < 1e9):
+        err.print(f"--seat-load = {seat_load}: must be a load in N, >= 0 (0: no seating)",
+                  highlight=False)
+        raise typer.Exit(EXIT_SCENARIO)
+    if seat_load > 0 and not (seat_speed > 0 and seat_speed < 1e3):
+        err.print(f"--seat-speed = {seat_speed}: must be a number of m/s in (0, 1000)",
+                  highlight=False)
+        raise typer.Exit(EXIT_SCENARIO)
     scn = _load(file)
     if not scn.bed.prepare:
         err.print(f"{file}: bed.prepare = false: the capacity is measured on a prepared bed",
@@ -75,7 +89,8 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
             report = SimulationProgress(phase, extra=lambda s: {
                 "broken": f"{s.broken_bond_count / max(s.bonds.count, 1):.2%}"})
             curves.append(crush(scn, bed, v, until_broken=until,
-                                progress=lambda s, done, total: report(s, done, total)))
+                                progress=lambda s, done, total: report(s, done, total),
+                                seat_load=seat_load, seat_speed=seat_speed))
     spread = speed_dependence(curves)
     write_capacity(out, file, curves, spread, scn.title)
     table = Table(title=f"{file}: bed capacity", show_header=True)

@@ -7,6 +7,15 @@ it and the fraction of broken bonds every ``samples_per_mm`` per millimetre of t
 fraction of the bonds has broken or a travel limit.  It steps at the largest time step the engine
 accepts (0.25 of the critical one, through :func:`~granfrag.engine.overrides.engine_overrides`, so
 the simulation's own dt is back afterwards): a quasi-static crush has no impact wave to resolve.
+
+A seating phase may come first, as a laboratory press seats its platen before the test proper
+(ASTM C39 permits a higher loading rate over the first half of the anticipated load; ASTM D7012
+applies a seating load): the plate is driven at ``seat_speed`` until the bed's reaction, averaged over the last
+:data:`SEAT_WINDOW` of travel, reaches ``seat_load`` [N], until a bond breaks or the travel limit,
+and then at ``speed`` for the rest.  The average, because the reaction of a loose top is a train of
+spikes (6 N on the paper's bed 5 um after the plate meets its highest element, at 0.025 m/s).  It skips
+the millimetres over which the plate only pushes the bed's loose top into place (a few N on the
+paper's bed, docs/physics.md section 5); every sample of it is kept and marked.
 """
 from __future__ import annotations
 
@@ -19,11 +28,15 @@ import numpy as np
 from ..engine.loop import step_until
 from ..engine.overrides import engine_overrides
 
+#: Travel [m] over which the reaction is averaged for the end of a seating phase.
+SEAT_WINDOW = 1e-4
+
 
 @dataclass
 class CrushRecord:
     """The samples of one crush: piston travel [m], the bed's upward push on the plate [N], the
-    fraction of bonds broken, time [s]; the steps taken and the wall time of the loop [s]."""
+    fraction of bonds broken, time [s]; the steps taken and the wall time of the loop [s]; the
+    travel [m] and steps of the seating phase (0 when there was none), included in the above."""
 
     travel: np.ndarray
     reaction: np.ndarray
@@ -31,6 +44,8 @@ class CrushRecord:
     time: np.ndarray
     steps: int
     wall_time: float
+    seat_travel: float = 0.0
+    seat_steps: int = 0
 
 
 class _Samples:
@@ -50,30 +65,57 @@ class _Samples:
         self.time.append(sim.time)
 
 
+def _drive(sim, speed: float) -> None:
+    """Drive the velocity-driven piston of ``sim`` at ``speed`` [m/s] from now on."""
+    sim.piston.times = np.array([sim.time])
+    sim.piston.values = np.array([float(speed)])
+
+
 def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: float,
                    max_travel: float, samples_per_mm: float = 200.0,
-                   progress: Optional[Callable[[object, float, float], None]] = None
-                   ) -> CrushRecord:
+                   progress: Optional[Callable[[object, float, float], None]] = None,
+                   seat_load: float = 0.0, seat_speed: Optional[float] = None) -> CrushRecord:
     """Crush the bed of ``sim`` with its plate (wall ``plate``, starting at height ``start_z`` [m])
     moving down at ``speed`` [m/s] until ``until_broken`` of its bonds are broken or the plate has
     travelled ``max_travel`` [m], sampled ``samples_per_mm`` times per mm of travel (module
-    docstring).  ``progress(sim, done, total)``: simulated seconds done and the time to travel
-    ``max_travel`` at ``speed``, at every sample."""
+    docstring).  With ``seat_load`` > 0 [N] the plate first moves at ``seat_speed`` [m/s] until the
+    reaction averaged over :data:`SEAT_WINDOW` reaches ``seat_load``, a bond breaks or the travel
+    limit.  ``progress(sim, done,
+    total)``: the travel so far and ``max_travel`` as the seconds they take at ``speed``, at every
+    sample."""
     first_step = sim.step_count
+    seating = seat_load > 0 and seat_speed is not None and seat_speed != speed
     with engine_overrides(sim, dt=sim.limits.stable_limit):
-        every = max(1, int(round(1e-3 / samples_per_mm / speed / sim.dt)))
         samples = _Samples(sim, plate, start_z)
         clock = wallclock.perf_counter()
-        if samples.travel[-1] < max_travel and samples.broken[-1] < until_broken:
-            span = max_travel / speed
-            shown = None if progress is None else (lambda s, done, _: progress(s, done, span))
+        span = max_travel / speed
+        # done: the travel so far as the time it takes at ``speed`` (the seating phase is faster)
+        shown = None if progress is None else (
+            lambda s, done, _: progress(s, samples.travel[-1] / speed, span))
+
+        def going_on() -> bool:
+            return samples.travel[-1] < max_travel and samples.broken[-1] < until_broken
+
+        def crush_on(v: float, stop: Callable[[], bool]) -> None:
+            if not going_on() or stop():
+                return
+            _drive(sim, v)
+            every = max(1, int(round(1e-3 / samples_per_mm / v / sim.dt)))
             step_until(sim, every=every, observers=[samples], progress=shown,
-                       stop=lambda s: not (samples.travel[-1] < max_travel
-                                           and samples.broken[-1] < until_broken))
+                       stop=lambda s: not going_on() or stop())
+
+        seat_travel, seat_steps = 0.0, 0
+        if seating:
+            window = max(1, int(round(SEAT_WINDOW * 1e3 * samples_per_mm)))
+            crush_on(seat_speed, lambda: samples.broken[-1] > 0.0 or (
+                len(samples.reaction) > window
+                and sum(samples.reaction[-window:]) >= window * seat_load))
+            seat_travel, seat_steps = samples.travel[-1], sim.step_count - first_step
+        crush_on(speed, lambda: False)
         wall_time = wallclock.perf_counter() - clock
     return CrushRecord(np.array(samples.travel), np.array(samples.reaction),
                        np.array(samples.broken), np.array(samples.time), sim.step_count - first_step,
-                       wall_time)
+                       wall_time, seat_travel, seat_steps)
 
 
 __all__ = ["CrushRecord", "crush_at_speed"]

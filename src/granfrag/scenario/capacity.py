@@ -32,7 +32,9 @@ LEVELS = (("first break", 0.0), ("0.1 % broken", 0.001), ("1 % broken", 0.01),
 
 @dataclass
 class CapacityCurve:
-    """One quasi-static crush: piston travel [m], reaction [N], broken-bond fraction, time [s]."""
+    """One quasi-static crush: piston travel [m], reaction [N], broken-bond fraction, time [s]; its
+    seating phase (the plate at ``seat_speed`` [m/s] to ``seat_load`` [N], over ``seat_travel`` [m]
+    and ``seat_steps``; all 0 without one)."""
 
     speed: float
     travel: np.ndarray
@@ -44,10 +46,16 @@ class CapacityCurve:
     steps: int
     loads: dict = field(default_factory=dict)
     travels: dict = field(default_factory=dict)
+    seat_load: float = 0.0
+    seat_speed: float = 0.0
+    seat_travel: float = 0.0
+    seat_steps: int = 0
 
     def summary(self) -> dict:
         return {"speed_m_s": self.speed, "bonds": self.bonds, "steps": self.steps,
                 "wall_time_s": self.wall_time,
+                "seat": {"load_N": self.seat_load, "speed_m_s": self.seat_speed,
+                         "travel_m": self.seat_travel, "steps": self.seat_steps},
                 "load_N": dict(self.loads), "travel_m": dict(self.travels),
                 "peak_reaction_N": float(np.max(self.reaction)) if len(self.reaction) else 0.0}
 
@@ -73,20 +81,27 @@ def velocity_driven(scn: Scenario, speed: float) -> Scenario:
 
 def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
           max_travel: float | None = None, samples_per_mm: float = 200.0,
-          progress: Optional[Callable[[object, float, float], None]] = None) -> CapacityCurve:
+          progress: Optional[Callable[[object, float, float], None]] = None,
+          seat_load: float = 0.0, seat_speed: float | None = None) -> CapacityCurve:
     """Crush the prepared ``bed`` of ``scn`` at ``speed`` [m/s] until ``until_broken`` of its bonds
     are broken or the piston has travelled ``max_travel`` [m] (default: a fifth of the bed's
     height), with the quasi-static crush protocol (:func:`granfrag.protocols.crush.crush_at_speed`,
     at the largest stable time step, not at ``[run] dt``); ``progress(sim, done, total)`` is
-    called at every sample with the simulated seconds done and the time to travel ``max_travel``."""
+    called at every sample with the travel so far and ``max_travel`` as seconds at ``speed``.
+    ``seat_load`` [N] > 0: a seating phase at ``seat_speed`` [m/s] first (the protocol's docstring).
+    """
     setup = build_simulation(velocity_driven(scn, speed), bed=bed)
     sim = setup.simulation
     z0 = setup.piston_start
     max_travel = 0.2 * z0 if max_travel is None else float(max_travel)
     record = crush_at_speed(sim, setup.piston_wall, z0, speed, until_broken, max_travel,
-                            samples_per_mm, progress)
+                            samples_per_mm, progress, seat_load, seat_speed)
+    seated = record.seat_steps > 0
     curve = CapacityCurve(float(speed), record.travel, record.reaction, record.broken_fraction,
-                          record.time, sim.bonds.count, record.wall_time, record.steps)
+                          record.time, sim.bonds.count, record.wall_time, record.steps,
+                          seat_load=float(seat_load) if seated else 0.0,
+                          seat_speed=float(seat_speed) if seated else 0.0,
+                          seat_travel=record.seat_travel, seat_steps=record.seat_steps)
     _levels(curve)
     return curve
 

@@ -1,5 +1,6 @@
 """The capacity figure: the bed's reaction against piston travel in a quasi-static crush, one curve
-per piston speed, with the loads at the first broken bond and at 1 % and 10 % of the bonds broken."""
+per piston speed, with the loads at the first broken bond and at 1 % and 10 % of the bonds broken;
+a seating phase (the plate faster, up to a small load) is drawn dotted."""
 from __future__ import annotations
 
 import numpy as np
@@ -15,8 +16,14 @@ def plot_capacity(curves, path, title: str = "") -> None:
     """Reaction [N] and broken-bond fraction [%] against piston travel [mm]; written atomically."""
     fig, (a, b) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     for c in curves:
-        line, = a.plot(c.travel * 1e3, c.reaction, lw=1.2, label=f"piston at {c.speed:g} m/s")
+        seat = int(np.searchsorted(c.travel, getattr(c, "seat_travel", 0.0), side="right"))
+        seat = seat if getattr(c, "seat_steps", 0) > 0 else 0
+        line, = a.plot(c.travel[max(seat - 1, 0):] * 1e3, c.reaction[max(seat - 1, 0):], lw=1.2,
+                       label=f"piston at {c.speed:g} m/s")
         b.plot(c.travel * 1e3, c.broken_fraction * 100.0, lw=1.2, color=line.get_color())
+        if seat:
+            a.plot(c.travel[:seat] * 1e3, c.reaction[:seat], ":", lw=1.2, color=line.get_color(),
+                   label=f"seated at {c.seat_speed:g} m/s to {c.seat_load:g} N")
         for name, marker in MARKERS.items():
             if np.isfinite(c.loads.get(name, np.nan)):
                 a.plot(c.travels[name] * 1e3, c.loads[name], marker, color=line.get_color(),

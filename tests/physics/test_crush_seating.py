@@ -1,0 +1,70 @@
+"""The capacity crush's seating phase (protocols/crush.py): the plate first driven faster until the
+bed's reaction, averaged over the last 0.1 mm of travel, reaches a small seating load, then at the
+test speed.
+
+On the reduced bed of the capacity test (one grain of 13 elements on the floor under the plate,
+first bond broken at 136 N at 0.01 m/s), seated at 10 times the speed up to 20 N and 50 N (15 and
+37 % of the first break): the plate moves at the seating speed up to the sample where the average
+first reaches the load and at the test speed after it; no bond breaks while it seats; the steps
+are the seating travel at the seating speed plus the rest at the test speed; and the first break
+is where the unseated crush finds it, within 2 % (measured 0.4 % and 0.6 %), since a grain
+squeezed 10 times faster below its strength is still squeezed elastically.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_bed_preparation import REDUCED, scenario
+
+from granfrag.protocols.crush import SEAT_WINDOW
+from granfrag.scenario.bed import prepare_bed
+from granfrag.scenario.capacity import crush
+
+SPEED, SEAT_SPEED = 0.01, 0.1  # m/s
+SAMPLES_PER_MM = 200.0
+
+
+@pytest.fixture(scope="module")
+def grain():
+    scn = scenario(REDUCED.replace("count = 10", "count = 1").replace("diameter = 20e-3",
+                                                                          "diameter = 14e-3"))
+    bed = prepare_bed(scn)
+
+    def crushed(**seat):
+        return crush(scn, bed, SPEED, until_broken=0.005, max_travel=0.6 * bed.top,
+                     samples_per_mm=SAMPLES_PER_MM, **seat)
+    return crushed(), crushed
+
+
+@pytest.mark.parametrize("seat_load", [20.0, 50.0])
+def test_seating_saves_steps_and_keeps_the_first_break(grain, seat_load):
+    plain, crushed = grain
+    seated = crushed(seat_load=seat_load, seat_speed=SEAT_SPEED)
+    assert plain.seat_steps == 0 and plain.seat_travel == 0.0
+    assert seated.seat_load == seat_load and seated.seat_speed == SEAT_SPEED
+
+    # where it ends: the first sample whose last 20 samples (0.1 mm) average the seating load
+    window = int(round(SEAT_WINDOW * 1e3 * SAMPLES_PER_MM))
+    mean = np.convolve(seated.reaction, np.ones(window) / window, mode="valid")
+    end = window - 1 + int(np.flatnonzero(mean >= seat_load)[0])
+    assert end >= window  # the first sample (at rest) is not an average of 20
+    assert seated.travel[end] == seated.seat_travel
+    assert np.all(seated.broken_fraction[:end + 1] == 0.0)
+
+    # the plate's speed between samples: the seating speed, then the test speed
+    speed = np.diff(seated.travel) / np.diff(seated.time)
+    np.testing.assert_allclose(speed[:end], SEAT_SPEED, rtol=1e-9)
+    np.testing.assert_allclose(speed[end + 1:], SPEED, rtol=1e-9)
+
+    # the steps: the seating travel at its speed and the rest at the test speed
+    dt = plain.time[-1] / plain.steps  # the crush's step [s], the same for both
+    expected = (seated.seat_travel / SEAT_SPEED
+                + (seated.travel[-1] - seated.seat_travel) / SPEED) / dt
+    assert seated.steps == pytest.approx(expected, rel=0.01)
+    # 0.9 of the seating travel's steps saved, less the few the two crushes end apart
+    assert seated.steps < plain.steps * (1.0 - 0.8 * seated.seat_travel / plain.travel[-1])
+
+    first = seated.loads["first break"]
+    assert first == pytest.approx(plain.loads["first break"], rel=0.02)
+    assert seated.travels["first break"] == pytest.approx(plain.travels["first break"], rel=0.02)
+    assert first > seat_load  # the seating ended before the first bond broke
