@@ -4,8 +4,8 @@ numba compiles granfrag's kernels the first time they run and keeps them in the 
 (:mod:`granfrag.kernel_cache`), once per installed version of the sources.  Most of that time
 goes into the bond pass (``engine.bond_pass``: the lane items, the scalar units and the contact
 pairs, three kernels that its parallel loop calls) and the gather (``engine.gather``), which the
-force evaluation of every step (``engine.integrator.evaluate_forces``, ``advance``) calls and
-links in (benchmarks/bench_compile.py measures it).  numba loads a cached kernel's machine code
+step (``engine.integrator.advance``, which also makes a build's first force evaluation) calls
+and links in (benchmarks/bench_compile.py measures it).  numba loads a cached kernel's machine code
 when it compiles a caller, so the parts (:data:`_PARTS`) can be compiled in separate processes:
 :func:`ensure_kernels` finds out whether the kernels are in the cache and, if not, compiles the
 parts in two worker processes, each part as soon as those it loads are done; it shows this as
@@ -24,11 +24,12 @@ import os
 from typing import Optional
 
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
-#: docs/speed.md "Compile time"): shown while it runs.  With the bond pass and the gather split
-#: into separately compiled kernels, 29 s on two quiet cores at 11:58 UTC on 2026-12-24 and 34-39
-#: s from 14:10 (the machine's speed varies over the day), where the gather as one kernel took 42
-#: s in the same quarter hour (benchmarks/measurements/issue31_compile_gather_split_quiet.json).
-USUAL_SECONDS = 35
+#: docs/speed.md "Compile time"): shown while it runs.  With the build's first force evaluation a
+#: call of the step's kernel, 26 and 26 s on two quiet cores at 16:45 UTC on 2026-12-24 against
+#: 30 and 27 s for the kernel of its own, one after the other
+#: (benchmarks/measurements/issue31_compile_one_step_kernel_quiet.json); 34-40 s for the latter in
+#: this VM's slow hours (its speed varies over the day).
+USUAL_SECONDS = 30
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
 
@@ -138,7 +139,7 @@ def _compile_gather() -> None:
 def _compile_small() -> None:
     """The kernels that outputs and the rigid settling of a bed call, and the small kernels of
     the step (``integrator.advance``'s and ``_evaluate_forces``'s, which call no pass): so that
-    the force evaluation and the step, which wait for the passes, have little left to compile."""
+    the step, which waits for the passes, has little left to compile."""
     import numpy as np
 
     from .analysis.fragments import analyse_fragments
@@ -174,10 +175,6 @@ def _compile_small() -> None:
     interpolate(piston[3], piston[4], 0.0)
 
 
-def _compile_force_evaluation() -> None:
-    warmup_system(first_forces=True)  # integrator.evaluate_forces, both passes from the cache
-
-
 def _compile_step() -> None:
     sim = warmup_system()
     sim._step(2)  # integrator.advance, both passes from the cache
@@ -189,9 +186,8 @@ def _compile_step() -> None:
 #: three cold compiles of 2026-12-24 give 34, 34 and 28 s in this order against 38, 33 and 27
 #: in the one before): the bond lanes (9-14 CPU s) on one worker, the builder's kernels and the
 #: scalar units on the other, the bond pass's loop once both are done, then the gather, the
-#: small kernels (12-14 s), the step and the force evaluation.  The force evaluation and the step
-#: both compile ``integrator._evaluate_forces`` (2 s), the one that finishes second saving it
-#: again: cheaper than a step waiting for the force evaluation.
+#: small kernels (12-14 s) and the step.  A build's first force evaluation is a call of the
+#: step's kernel (``advance`` of no step), so the passes are linked into one kernel only.
 _PARTS = {
     "bond lanes": (_compile_bond_lanes, ()),
     "builder": (_compile_builder, ()),
@@ -200,7 +196,6 @@ _PARTS = {
     "gather": (_compile_gather, ("builder",)),
     "small kernels": (_compile_small, ("builder",)),
     "step": (_compile_step, ("bond pass", "gather")),
-    "force evaluation": (_compile_force_evaluation, ("bond pass", "gather")),
 }
 
 
@@ -246,11 +241,11 @@ def kernels_cached() -> bool:
     files exist and match the source files)."""
     from .engine.bond_pass import bond_forces, lane_item, pair_share, scalar_units
     from .engine.gather import gather, gather_range
-    from .engine.integrator import advance, evaluate_forces
+    from .engine.integrator import advance
 
     try:
         for kernel in (lane_item, scalar_units, pair_share, bond_forces, gather_range, gather,
-                       evaluate_forces, advance):
+                       advance):
             if not kernel._cache._cache_file._load_index():  # {} when absent or stale
                 return False
     except Exception:  # a numba without this layout: say nothing, compile as the kernels run

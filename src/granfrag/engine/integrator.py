@@ -111,30 +111,16 @@ def _wall_work(n, kind, velocity, wforce, touching, work, free_wall, dt):
 
 
 @njit(cache=True)
-def evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston, piston_io,
-                    gravity, local_damping, contact, skin):
-    """All forces and torques at the current positions, then the closing half-kick h (0: none);
-    ``skin`` [m] is the neighbour list's (see :func:`.wall_reach.moved_walls`).
-
-    Returns the number of bonds that broke.  ``piston_io`` receives [reaction along the piston
-    normal [N], net force on the piston [N]] (its third entry is the load's work, see _move_walls).
-    """
-    x = elements[0]
-    # False, typed as a run-time bool: a literal False would compile _evaluate_forces and its
-    # parallel kernels a second time, for the type Literal[bool](False) (docs/speed.md, "Compile
-    # time")
-    no_drift = x.shape[0] < 0
-    broken, _ = _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston,
-                                 piston_io, gravity, local_damping, contact, no_drift, x, skin)
-    return broken
-
-
-@njit(cache=True)
 def _evaluate_forces(time, dt, h, elements, bonds, clusters, pairs, walls, piston, piston_io,
                      gravity, local_damping, contact, drift, reference_x, skin):
-    """:func:`evaluate_forces`; with ``drift`` the gather also makes the next step's opening
-    kick and drift (see :func:`~.gather.gather`).  Returns (bonds broken, max_k |x_k - x_ref_k|^2
-    [m^2] after that drift, 0 without it)."""
+    """All forces and torques at the current positions, then the closing half-kick h (0: none);
+    ``skin`` [m] is the neighbour list's (see :func:`.wall_reach.moved_walls`).  With ``drift`` the
+    gather also makes the next step's opening kick and drift (see :func:`~.gather.gather`).
+
+    Returns (bonds broken, max_k |x_k - x_ref_k|^2 [m^2] after that drift, 0 without it).
+    ``piston_io`` receives [reaction along the piston normal [N], net force on the piston [N]]
+    (its third entry is the load's work, see _move_walls).
+    """
     x = elements[0]
     (w_kind, w_point, w_normal, w_radius, w_velocity, w_e_star, w_g_star, w_friction, w_alpha,
      w_history, w_force, w_touching, w_work, w_near, w_near_geometry) = walls
@@ -196,16 +182,18 @@ def _move_walls(walls, piston, piston_io, time, dt):
 
 
 @njit(cache=True)
-def advance(n_steps, resume, time, dt, skin, elements, bonds, clusters, pairs,
+def advance(n_steps, resume, time, dt, h, skin, elements, bonds, clusters, pairs,
             reference_x, walls, piston, piston_io, gravity, local_damping, contact, counters):
-    """Run up to ``n_steps`` velocity Verlet steps.
+    """Run up to ``n_steps`` velocity Verlet steps of ``dt`` [s], kicking by ``h`` = dt / 2.
 
     ``resume`` finishes a step left after its drift (forces and closing half-kick).  Returns
     (steps completed or started, time [s], True if the neighbour list must be rebuilt first).
-    ``counters[0]`` accumulates broken bonds.
+    ``counters[0]`` accumulates broken bonds.  ``advance(0, True, time, dt, 0.0, ...)`` is one
+    force evaluation at the current positions, the springs advanced over ``dt``, and no kick: the
+    step and the forces of a build share this one compiled kernel (numba links the passes into
+    every kernel that calls them, which costs seconds of compiling each, docs/speed.md).
     """
     x, v, w, f, t, radius, mass, inertia, material, dissipated, vp, wp = elements
-    h = 0.5 * dt
     # the opening kick and drift of a step is made by the gather of the step before
     # (gather.gather with drift) whenever both are in this call: one parallel region a step fewer
     drifted = False

@@ -18,7 +18,7 @@ from ..physics.contact import ContactLaw
 from ..physics.materials import Material, pair_tables
 from .energies import energies
 from .governor import ThreadGovernor
-from .integrator import advance, evaluate_forces
+from .integrator import advance
 from .loop import LoopResult, step_until
 from .checkpoint import load_checkpoint, save_checkpoint
 from .clusters import Clusters, cluster_layout
@@ -140,11 +140,13 @@ class Simulation:
         self.piston.reaction = float(self._piston_io[0])
 
     def _evaluate_forces(self, dt_spring: float) -> int:
-        return evaluate_forces(self.time, dt_spring, 0.0, self.elements.kernel_args(),
-                               self.bonds.kernel_args(), self.clusters.kernel_args(),
-                               self._pair_args(), self.walls.kernel_args(),
-                               self.piston.kernel_args(), self._piston_io, self.gravity,
-                               self.local_damping, self._contact_args(), self.skin)
+        """One force evaluation without a kick (``advance`` of no step); the bonds it broke."""
+        counters = np.zeros(1, dtype=np.int64)
+        advance(0, True, self.time, dt_spring, 0.0, self.skin, self.elements.kernel_args(),
+                self.bonds.kernel_args(), self.clusters.kernel_args(), self._pair_args(),
+                self.pairs.reference_x, self.walls.kernel_args(), self.piston.kernel_args(),
+                self._piston_io, self.gravity, self.local_damping, self._contact_args(), counters)
+        return int(counters[0])
 
     def evaluate(self, dt_spring: float) -> None:
         """Forces and torques at the current state into ``elements.f``, ``t`` (no kick), the
@@ -199,7 +201,7 @@ class Simulation:
         while remaining > 0 or self._pending:
             self._counters[0] = 0
             done, self.time, rebuild = advance(
-                remaining, self._pending, self.time, self.dt, self.skin,
+                remaining, self._pending, self.time, self.dt, 0.5 * self.dt, self.skin,
                 self.elements.kernel_args(), self.bonds.kernel_args(), self.clusters.kernel_args(),
                 self._pair_args(), self.pairs.reference_x, self.walls.kernel_args(),
                 self.piston.kernel_args(), self._piston_io, self.gravity, self.local_damping,
