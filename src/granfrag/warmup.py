@@ -137,9 +137,9 @@ def _compile_gather() -> None:
 
 
 def _compile_small() -> None:
-    """The kernels that outputs and the rigid settling of a bed call, and the small kernels of
-    the step (``integrator.advance``'s and ``_evaluate_forces``'s, which call no pass): so that
-    the step, which waits for the passes, has little left to compile."""
+    """The kernels that outputs, figures and the rigid settling of a bed call, and the small
+    kernels of the step (``integrator.advance``'s and ``_evaluate_forces``'s, which call no
+    pass): so that the step, which waits for the passes, has little left to compile."""
     import numpy as np
 
     from .analysis.fragments import analyse_fragments
@@ -147,6 +147,7 @@ def _compile_small() -> None:
                                     kick_drift, two_largest_displacements)
     from .engine.rigid import grain_momenta, rigid_update
     from .engine.wall_reach import moved_walls
+    from .viz.render import downsample, render_spheres, view_basis
 
     sim = warmup_system()
     el = sim.elements
@@ -173,6 +174,10 @@ def _compile_small() -> None:
     _wall_work(el.x.shape[0], walls[0], walls[4], walls[10], walls[11], walls[12].copy(),
                np.int64(-1), 0.0)
     interpolate(piston[3], piston[4], 0.0)
+    # the figures' raster (viz/render.py), as a snapshot calls it
+    image = render_spheres(el.x, el.radius, np.full((el.x.shape[0], 3), 0.5), view_basis(-60, 20),
+                           (-6e-3, 6e-3, -1e-3, 13e-3), 2e-4)
+    downsample(image, 2)
 
 
 def _compile_step() -> None:

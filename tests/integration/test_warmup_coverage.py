@@ -5,8 +5,9 @@ compiled a kernel for other types (``bond_pass.lane_item`` is compiled from a si
 system having no lane item to call it on) would leave the step to compile it again, after the
 phase "compiling the kernels" (granfrag/warmup.py).  Here, in an empty kernel cache,
 ``ensure_kernels`` runs its parts in its two worker processes; then a fresh process builds the
-warm-up system, evaluates its forces, steps it and runs the outputs' kernels (largest overlap,
-energies, fragments), and numba reports no granfrag kernel compiled (its ``numba:compile`` event
+warm-up system, evaluates its forces, steps it, runs the outputs' kernels (largest overlap,
+energies, fragments) and draws a snapshot (the figures' raster), and numba reports no granfrag
+kernel compiled (its ``numba:compile`` event
 fires on a compile, not on a load from the cache)."""
 from __future__ import annotations
 
@@ -20,6 +21,9 @@ SRC = str(Path(__file__).resolve().parents[2] / "src")
 
 AFTER = """
 import json
+import sys
+
+import numpy as np
 from numba.core import event
 
 compiled = []
@@ -38,6 +42,7 @@ class Listener(event.Listener):
 event.register("numba:compile", Listener())
 from granfrag import warmup
 from granfrag.analysis.fragments import analyse_fragments
+from granfrag.viz.snapshots import plot_snapshot
 
 cached = warmup.kernels_cached()
 sim = warmup.warmup_system(first_forces=True)
@@ -45,6 +50,9 @@ sim.step(3)
 sim.largest_overlap()
 sim.energies()
 analyse_fragments(sim)
+x = sim.elements.x
+plot_snapshot(x, sim.elements.radius, np.linspace(0.0, 1.0, len(x)), 0.0, 5e-3, 12.5e-3,
+              12.5e-3, sys.argv[1])
 print(json.dumps({"cached": cached, "compiled": compiled}))
 """
 
@@ -63,12 +71,14 @@ def test_a_step_after_the_warm_up_compiles_nothing(tmp_path):
                           timeout=900)
     assert warm.returncode == 0, warm.stderr[-3000:]
     assert float(warm.stdout.split()[-1]) > 0  # it compiled (the cache was empty)
-    after = subprocess.run([sys.executable, "-c", AFTER], env=env, capture_output=True, text=True,
-                           timeout=600)
+    snapshot = tmp_path / "snapshot.png"
+    after = subprocess.run([sys.executable, "-c", AFTER, str(snapshot)], env=env,
+                           capture_output=True, text=True, timeout=600)
     assert after.returncode == 0, after.stderr[-3000:]
     result = json.loads(after.stdout.strip().splitlines()[-1])
     assert result["cached"] is True
     assert result["compiled"] == []
+    assert snapshot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # the figures' raster ran
 
 
 def test_the_bond_pass_stand_ins_have_the_step_s_types():

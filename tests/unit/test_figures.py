@@ -88,6 +88,64 @@ def test_nearer_sphere_in_front():
         assert mid[3] == 1.0 and mid[0] > 0.3 and mid[2] < 0.01  # red, bar the white highlight
 
 
+def test_raster_agrees_with_every_sphere_tried_at_every_pixel():
+    """The compiled raster against the definition, pixel by pixel: 60 overlapping spheres of
+    three sizes; at each pixel centre, of the spheres whose disc holds it, the one whose surface
+    is nearest the viewer gives the shade (render.py's docstring), and pixels no disc holds stay
+    transparent.  Same pixels covered, shades within 1e-12."""
+    from granfrag.viz import render
+
+    rng = np.random.default_rng(7)
+    n, p = 60, 1e-4
+    x = rng.uniform(-2e-3, 2e-3, (n, 3))
+    r = rng.choice([2e-4, 3.5e-4, 6e-4], n)
+    rgb = rng.uniform(0.0, 1.0, (n, 3))
+    basis = view_basis(-60.0, 20.0)
+    ext = (-3e-3, 3e-3, -2.5e-3, 2.5e-3)
+    img = render_spheres(x, r, rgb, basis, ext, p)
+    q = x @ basis.T
+    hei, wid = img.shape[:2]
+    u = ext[0] + (np.arange(wid) + 0.5) * p  # pixel centres [m]
+    w = ext[3] - (np.arange(hei) + 0.5) * p
+    shape = (n, len(w), len(u))
+    a = np.broadcast_to((u[None, None, :] - q[:, 0, None, None]) / r[:, None, None], shape)
+    b = np.broadcast_to((w[None, :, None] - q[:, 1, None, None]) / r[:, None, None], shape)
+    inside = a * a + b * b < 1.0
+    c = np.sqrt(np.clip(1.0 - a * a - b * b, 0.0, None))
+    depth = np.where(inside, q[:, 2, None, None] + r[:, None, None] * c, -np.inf)
+    near = np.argmax(depth, axis=0)
+    covered = inside.any(axis=0)
+    assert np.array_equal(img[..., 3] > 0, covered)
+    rows, cols = np.nonzero(covered)
+    k = near[rows, cols]
+    na, nb, nc = a[k, rows, cols], b[k, rows, cols], c[k, rows, cols]
+    light = render.LIGHT / np.linalg.norm(render.LIGHT)
+    half = light + np.array([0.0, 0.0, 1.0])
+    half /= np.linalg.norm(half)
+    lam = np.clip(na * light[0] + nb * light[1] + nc * light[2], 0.0, None)
+    spec = render.SPECULAR * np.clip(na * half[0] + nb * half[1] + nc * half[2], 0.0,
+                                     None) ** render.SHININESS
+    shade = np.clip(rgb[k] * (render.AMBIENT + render.DIFFUSE * lam)[:, None] + spec[:, None],
+                    0.0, 1.0)
+    np.testing.assert_allclose(img[rows, cols, :3], shade, rtol=0, atol=1e-12)
+    assert covered.sum() > 0.3 * covered.size  # the spheres overlap on a good part of it
+
+
+def test_downsample_weights_colours_by_alpha():
+    """A 2 x 2 block with one opaque red and three transparent pixels gives red at alpha 1/4; an
+    empty block gives transparent white; a full block the mean colour."""
+    from granfrag.viz.render import downsample
+
+    img = np.zeros((2, 4, 4))
+    img[0, 0] = [1.0, 0.0, 0.0, 1.0]
+    img[:, 2:] = [[[0.2, 0.4, 0.6, 1.0], [0.4, 0.0, 0.2, 1.0]]] * 2
+    out = downsample(img, 2)
+    np.testing.assert_allclose(out[0, 0], [1.0, 0.0, 0.0, 0.25])
+    np.testing.assert_allclose(out[0, 1], [0.3, 0.2, 0.4, 1.0])
+    img[0, 0] = 0.0
+    np.testing.assert_allclose(downsample(img, 2)[0, 0], [1.0, 1.0, 1.0, 0.0])
+
+
 def test_representative_grains_prefers_fragmented_grains():
     """Per third: the fragmented grain nearest the axis, else the most damaged one."""
     c = np.array([[0.0, 0.0, 1.0], [3.0, 4.0, 1.0], [6.0, 0.0, 1.0],   # bottom

@@ -22,8 +22,8 @@ LAYERS = {
     "_version": 0, "atomic": 0, "diskspace": 0, "kernel_cache": 0, "threads": 0, "physics": 0,
     "engine": 1,
     "geometry": 2, "analysis": 2, "protocols": 2,
-    "scenario": 3, "warmup": 3,
-    "io": 4, "viz": 4, "studies": 4, "lab": 4,
+    "scenario": 3,
+    "io": 4, "viz": 4, "studies": 4, "lab": 4, "warmup": 4,
     "cli": 5,
     "__init__": 6, "__main__": 6,
 }

@@ -6,15 +6,16 @@ exactly (orthographic projection keeps sizes), and the pixel at distance rho fro
 sees the sphere's surface at depth c.v + sqrt(r^2 - rho^2), with surface normal
 n = (du / r, dw / r, sqrt(1 - rho^2 / r^2)).  The colour is the element's colour times
 ``ambient + diffuse * max(n.L, 0)`` (Lambert's cosine law) plus a small Blinn-Phong highlight, and
-the nearest surface wins at each pixel.  Everything is numpy over (elements x stencil pixels), in
-chunks, so 24,000 elements take a second or two.
+the nearest surface wins at each pixel.  The raster is a compiled loop over spheres and the
+pixels of each disc (:func:`_rasterise`): 24,000 elements in a few hundredths of a second,
+where the numpy version before it took 1.7 s of the 2.3 s a snapshot of the paper's bed takes.
 """
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 LIGHT = np.array([-0.45, 0.55, 0.70])  # screen coordinates: left, up, towards the viewer
-TILE = 8  # pixels per side of a culling tile
 AMBIENT, DIFFUSE, SPECULAR, SHININESS = 0.38, 0.62, 0.22, 24.0
 
 
@@ -33,7 +34,7 @@ def view_basis(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
 
 
 def render_spheres(x: np.ndarray, radius, rgb: np.ndarray, basis: np.ndarray, extent,
-                   pixel: float, chunk: int = 512) -> np.ndarray:
+                   pixel: float) -> np.ndarray:
     """RGBA image (H, W, 4) of spheres drawn to scale, transparent where there is none.
 
     Parameters
@@ -52,7 +53,7 @@ def render_spheres(x: np.ndarray, radius, rgb: np.ndarray, basis: np.ndarray, ex
     """
     x = np.asarray(x, float)
     n = len(x)
-    r = np.broadcast_to(np.asarray(radius, float), (n,))
+    r = np.ascontiguousarray(np.broadcast_to(np.asarray(radius, float), (n,)))
     u0, u1, w0, w1 = extent
     wid = int(np.ceil((u1 - u0) / pixel))
     hei = int(np.ceil((w1 - w0) / pixel))
@@ -60,89 +61,79 @@ def render_spheres(x: np.ndarray, radius, rgb: np.ndarray, basis: np.ndarray, ex
     if n == 0:
         return img.reshape(hei, wid, 4)
     p = x @ basis.T  # (u, w, depth)
-    cu = (p[:, 0] - u0) / pixel  # continuous pixel coordinates of the centres
-    cw = (w1 - p[:, 1]) / pixel
-    rp = r / pixel
-    half = int(np.ceil(rp.max())) + 1
-    off = np.arange(-half, half + 1)
-    du, dw = (a.ravel() for a in np.meshgrid(off, off))
-    zbuf = np.full(hei * wid, -np.inf)
     light = LIGHT / np.linalg.norm(LIGHT)
     halfway = light + np.array([0.0, 0.0, 1.0])
     halfway /= np.linalg.norm(halfway)
-    front = np.argsort(-(p[:, 2] + r))  # front to back: hidden spheres are culled early
-    p, cu, cw, rp, r = p[front], cu[front], cw[front], rp[front], r[front]
-    rgb = np.asarray(rgb)[front]
-    tile = TILE
-    th, tw = -(-hei // tile), -(-wid // tile)
-    for s in range(0, n, chunk):
-        if s:  # cull spheres hidden everywhere in their bounding box: per-tile nearest-miss depth
-            zt = np.full((th * tile, tw * tile), np.inf)
-            zt[:hei, :wid] = zbuf.reshape(hei, wid)
-            tmin = zt.reshape(th, tile, tw, tile).min(axis=(1, 3))
-            idx = np.arange(s, min(s + chunk, n))
-            t0u = np.clip(((cu[idx] - rp[idx]) // tile).astype(int), 0, tw - 1)
-            t1u = np.clip(((cu[idx] + rp[idx]) // tile).astype(int), 0, tw - 1)
-            t0w = np.clip(((cw[idx] - rp[idx]) // tile).astype(int), 0, th - 1)
-            t1w = np.clip(((cw[idx] + rp[idx]) // tile).astype(int), 0, th - 1)
-            span = int(max((t1u - t0u).max(), (t1w - t0w).max())) + 1
-            front_depth = p[idx, 2] + r[idx]
-            visible = np.zeros(len(idx), bool)
-            for a_ in range(span):
-                for b_ in range(span):
-                    tu = np.minimum(t0u + a_, t1u)
-                    tv = np.minimum(t0w + b_, t1w)
-                    visible |= tmin[tv, tu] < front_depth
-            idx = idx[visible]
-        else:
-            idx = np.arange(0, min(chunk, n))
-        if not len(idx):
-            continue
-        sl = idx
-        iu = np.floor(cu[sl])[:, None] + du[None, :]
-        iw = np.floor(cw[sl])[:, None] + dw[None, :]
-        a = (iu + 0.5 - cu[sl, None]) / rp[sl, None]  # offset / r, screen right
-        b = -(iw + 0.5 - cw[sl, None]) / rp[sl, None]  # offset / r, screen up
-        rho2 = a * a + b * b
-        inside = (rho2 < 1.0) & (iu >= 0) & (iu < wid) & (iw >= 0) & (iw < hei)
-        k, j = np.nonzero(inside)
-        pix = (iw[k, j] * wid + iu[k, j]).astype(np.int64)
-        seen = zbuf[pix] < p[sl, 2][k] + r[sl][k]  # not behind what is drawn already
-        k, j, pix = k[seen], j[seen], pix[seen]
-        if not len(k):
-            continue
-        a, b = a[k, j], b[k, j]
-        c = np.sqrt(1.0 - rho2[k, j])
-        depth = p[sl, 2][k] + r[sl][k] * c
-        # the nearest candidate per pixel: sort by (pixel, depth), keep the last of each pixel
-        order = np.lexsort((depth, pix))
-        pix_o = pix[order]
-        last = np.r_[pix_o[1:] != pix_o[:-1], True]
-        pick = order[last]
-        pix, depth = pix[pick], depth[pick]
-        nearer = depth > zbuf[pix]
-        pick, pix, depth = pick[nearer], pix[nearer], depth[nearer]
-        zbuf[pix] = depth
-        nx, ny, nz = a[pick], b[pick], c[pick]
-        lam = np.clip(nx * light[0] + ny * light[1] + nz * light[2], 0.0, None)
-        spec = SPECULAR * np.clip(nx * halfway[0] + ny * halfway[1] + nz * halfway[2], 0.0,
-                                  None) ** SHININESS
-        col = rgb[sl][k[pick]] * (AMBIENT + DIFFUSE * lam)[:, None] + spec[:, None]
-        img[pix, :3] = np.clip(col, 0.0, 1.0)
-        img[pix, 3] = 1.0
+    front = np.argsort(-(p[:, 2] + r), kind="stable")  # front to back: hidden pixels not shaded
+    _rasterise((p[front, 0] - u0) / pixel, (w1 - p[front, 1]) / pixel, r[front] / pixel,
+               np.ascontiguousarray(p[front, 2]), r[front],
+               np.ascontiguousarray(np.asarray(rgb, float)[front]), light, halfway,
+               np.full(hei * wid, -np.inf), img, wid, hei)
     return img.reshape(hei, wid, 4)
+
+
+@njit(cache=True)
+def _rasterise(cu, cw, rp, centre_depth, r, rgb, light, halfway, zbuf, img, wid, hei):
+    """Each sphere k (screen centre (cu, cw) and radius rp in pixels, depth of its centre and
+    radius [m]) into the depth buffer ``zbuf`` and the RGBA rows ``img`` (pixel iw wid + iu): a
+    pixel whose centre lies inside the disc sees the surface at centre_depth + r sqrt(1 - rho^2)
+    and takes its shade (module docstring) where that is nearer than what it holds.  In front-to-
+    back order the hidden pixels fail the depth test before they are shaded."""
+    for k in range(cu.shape[0]):
+        u_lo = max(int(np.floor(cu[k] - rp[k] - 0.5)), 0)
+        u_hi = min(int(np.floor(cu[k] + rp[k] - 0.5)) + 1, wid - 1)
+        w_lo = max(int(np.floor(cw[k] - rp[k] - 0.5)), 0)
+        w_hi = min(int(np.floor(cw[k] + rp[k] - 0.5)) + 1, hei - 1)
+        for iw in range(w_lo, w_hi + 1):
+            b = -(iw + 0.5 - cw[k]) / rp[k]  # offset / r, screen up
+            for iu in range(u_lo, u_hi + 1):
+                a = (iu + 0.5 - cu[k]) / rp[k]  # offset / r, screen right
+                rho2 = a * a + b * b
+                if rho2 >= 1.0:
+                    continue
+                c = np.sqrt(1.0 - rho2)
+                depth = centre_depth[k] + r[k] * c
+                pix = iw * wid + iu
+                if not depth > zbuf[pix]:
+                    continue
+                zbuf[pix] = depth
+                lam = max(a * light[0] + b * light[1] + c * light[2], 0.0)
+                spec = SPECULAR * max(a * halfway[0] + b * halfway[1] + c * halfway[2],
+                                      0.0) ** SHININESS
+                for ch in range(3):
+                    img[pix, ch] = min(max(rgb[k, ch] * (AMBIENT + DIFFUSE * lam) + spec, 0.0),
+                                       1.0)
+                img[pix, 3] = 1.0
 
 
 def downsample(img: np.ndarray, factor: int) -> np.ndarray:
     """Average ``factor`` x ``factor`` blocks of an RGBA image (anti-aliasing of a supersampled
-    render); colours are averaged with alpha weights so the edges do not darken."""
+    render); colours are averaged with alpha weights so the edges do not darken (a block with no
+    sphere in it is transparent white)."""
     if factor == 1:
         return img
-    h, w = (img.shape[0] // factor) * factor, (img.shape[1] // factor) * factor
-    blocks = img[:h, :w].reshape(h // factor, factor, w // factor, factor, 4)
-    alpha = blocks[..., 3].mean(axis=(1, 3))
-    rgb = (blocks[..., :3] * blocks[..., 3:]).sum(axis=(1, 3))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rgb = rgb / (blocks[..., 3].sum(axis=(1, 3))[..., None])
-    rgb = np.nan_to_num(rgb, nan=1.0)
-    return np.concatenate([rgb, alpha[..., None]], axis=2)
+    h, w = img.shape[0] // factor, img.shape[1] // factor
+    out = np.empty((h, w, 4))
+    _block_means(np.ascontiguousarray(img), factor, out)
+    return out
+
+
+@njit(cache=True)
+def _block_means(img, factor, out):
+    """out[i, j] = the alpha-weighted colour mean and the mean alpha of img's block (i, j)."""
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            weight = 0.0
+            red = green = blue = 0.0
+            for bi in range(i * factor, (i + 1) * factor):
+                for bj in range(j * factor, (j + 1) * factor):
+                    alpha = img[bi, bj, 3]
+                    weight += alpha
+                    red += img[bi, bj, 0] * alpha
+                    green += img[bi, bj, 1] * alpha
+                    blue += img[bi, bj, 2] * alpha
+            if weight > 0.0:
+                out[i, j, 0], out[i, j, 1], out[i, j, 2] = red / weight, green / weight, blue / weight
+            else:
+                out[i, j, 0] = out[i, j, 1] = out[i, j, 2] = 1.0
+            out[i, j, 3] = weight / (factor * factor)
