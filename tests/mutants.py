@@ -257,9 +257,9 @@ MUTANTS = [
            "alpha(e) solved for the unclipped Tsuji collision (the dashpot allowed to pull), "
            "while the engine clips the force at zero",
            (T_REST,)),
-    Mutant("verlet_half_kick", "src/granfrag/engine/integrator.py",
-           "    h = 0.5 * dt\n",
-           "    h = dt\n",
+    Mutant("verlet_half_kick", "src/granfrag/engine/simulation.py",
+           "self.dt, 0.5 * self.dt, self.skin",
+           "self.dt, self.dt, self.skin",
            "velocity Verlet's half kick h = dt/2 written h = dt",
            (T_HERTZ, T_CONS)),
     Mutant("inertia_two_thirds", "src/granfrag/engine/builder.py",
