@@ -242,15 +242,16 @@ def _schedule(pool, workers: int, report) -> None:
 
 
 def kernels_cached() -> bool:
-    """True when the step's kernels are in the kernel cache for these sources (their numba index
-    files exist and match the source files)."""
+    """True when the step's kernels and the figures' raster are in the kernel cache for these
+    sources (their numba index files exist and match the source files)."""
     from .engine.bond_pass import bond_forces, lane_item, pair_share, scalar_units
     from .engine.gather import gather, gather_range
     from .engine.integrator import advance
+    from .viz.render import _block_means, _rasterise
 
     try:
         for kernel in (lane_item, scalar_units, pair_share, bond_forces, gather_range, gather,
-                       advance):
+                       advance, _rasterise, _block_means):
             if not kernel._cache._cache_file._load_index():  # {} when absent or stale
                 return False
     except Exception:  # a numba without this layout: say nothing, compile as the kernels run

@@ -59,8 +59,11 @@ def commands(tmp_path_factory):
 
 def _curves(folder) -> dict:
     header, rows = read_csv(folder / "capacity.csv")
-    assert header == ["speed_m_s", "travel_m", "reaction_N", "broken_fraction", "time_s"]
+    assert header == ["speed_m_s", "travel_m", "reaction_N", "broken_fraction", "time_s",
+                      "seating"]
     table = np.array(rows, dtype=float)
+    assert np.all(table[:, 5] == 0.0)  # no seating asked for
+    table = table[:, :5]
     speeds = list(dict.fromkeys(table[:, 0]))  # in the order of the command's speeds
     return {v: table[table[:, 0] == v, 1:] for v in speeds}
 
@@ -119,7 +122,9 @@ def test_files_agree_and_the_crush_stops_where_asked(commands, stop):
 @pytest.mark.parametrize("args, named", [(["--seat-load", "-1"], "--seat-load = -1.0"),
                                          (["--seat-load", "nan"], "--seat-load = nan"),
                                          (["--seat-load", "5", "--seat-speed", "0"],
-                                          "--seat-speed = 0.0")])
+                                          "--seat-speed = 0.0"),
+                                         # the default seating speed is one of the default speeds
+                                         (["--seat-load", "5"], "faster than every --speed")])
 def test_a_bad_seating_is_refused_before_any_work(tmp_path, args, named):
     """The seating options (docs/cli.md) are checked before the scenario is read or a bed built:
     exit status 2 and one line naming the option, its value and the rule; nothing written."""

@@ -33,14 +33,14 @@ def grain():
     def crushed(**seat):
         return crush(scn, bed, SPEED, until_broken=0.005, max_travel=0.6 * bed.top,
                      samples_per_mm=SAMPLES_PER_MM, **seat)
-    return crushed(), crushed
+    return crushed(), crushed, scn, bed
 
 
 @pytest.mark.parametrize("seat_load", [20.0, 50.0])
 def test_seating_saves_steps_and_keeps_the_first_break(grain, seat_load):
-    plain, crushed = grain
+    plain, crushed, _, _ = grain
     seated = crushed(seat_load=seat_load, seat_speed=SEAT_SPEED)
-    assert plain.seat_steps == 0 and plain.seat_travel == 0.0
+    assert plain.seat_steps == 0 and plain.seat_travel == 0.0 and not plain.seating.any()
     assert seated.seat_load == seat_load and seated.seat_speed == SEAT_SPEED
 
     # where it ends: the first sample whose last 20 samples (0.1 mm) average the seating load
@@ -49,12 +49,13 @@ def test_seating_saves_steps_and_keeps_the_first_break(grain, seat_load):
     end = window - 1 + int(np.flatnonzero(mean >= seat_load)[0])
     assert end >= window  # the first sample (at rest) is not an average of 20
     assert seated.travel[end] == seated.seat_travel
+    assert seated.seating[:end + 1].all() and not seated.seating[end + 1:].any()
     assert np.all(seated.broken_fraction[:end + 1] == 0.0)
 
     # the plate's speed between samples: the seating speed, then the test speed
     speed = np.diff(seated.travel) / np.diff(seated.time)
     np.testing.assert_allclose(speed[:end], SEAT_SPEED, rtol=1e-9)
-    np.testing.assert_allclose(speed[end + 1:], SPEED, rtol=1e-9)
+    np.testing.assert_allclose(speed[end:], SPEED, rtol=1e-9)
 
     # the steps: the seating travel at its speed and the rest at the test speed
     dt = plain.time[-1] / plain.steps  # the crush's step [s], the same for both
@@ -68,3 +69,44 @@ def test_seating_saves_steps_and_keeps_the_first_break(grain, seat_load):
     assert first == pytest.approx(plain.loads["first break"], rel=0.02)
     assert seated.travels["first break"] == pytest.approx(plain.travels["first break"], rel=0.02)
     assert first > seat_load  # the seating ended before the first bond broke
+
+
+def test_the_files_mark_the_seating(grain, tmp_path):
+    """capacity.csv's column ``seating`` is 1 on the seating phase's samples and 0 after them,
+    capacity.json gives the phase under ``seat``, and the figure is drawn (its dotted part)."""
+    import json
+
+    from granfrag.io.capacity import write_capacity
+    from granfrag.io.csv import read_csv
+
+    plain, crushed, _, _ = grain
+    seated = crushed(seat_load=20.0, seat_speed=SEAT_SPEED)
+    write_capacity(tmp_path, "grain.toml", [seated, plain], {}, "one grain")
+    header, rows = read_csv(tmp_path / "capacity.csv")
+    table = np.array(rows, dtype=float)
+    marks = table[:, header.index("seating")]
+    assert marks.tolist() == [1.0] * int(seated.seating.sum()) + [0.0] * (
+        len(table) - int(seated.seating.sum()))
+    seat = json.loads((tmp_path / "capacity.json").read_text())["curves"][0]["seat"]
+    assert seat == {"load_N": 20.0, "speed_m_s": SEAT_SPEED, "travel_m": seated.seat_travel,
+                    "steps": seated.seat_steps} and seated.seat_steps > 0
+    assert (tmp_path / "capacity.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_seating_that_cannot_be_is_refused(grain):
+    """A seating speed not faster than the test's, or a load that is not a finite number of N,
+    is refused before a step; so is a crush of a piston driven by a load table."""
+    from granfrag.protocols.crush import crush_at_speed
+    from granfrag.scenario.build import build_simulation
+
+    _, crushed, scn, bed = grain
+    for seat in ({"seat_load": 20.0, "seat_speed": SPEED}, {"seat_load": 20.0},
+                 {"seat_load": float("nan"), "seat_speed": SEAT_SPEED},
+                 {"seat_load": -1.0, "seat_speed": SEAT_SPEED}):
+        with pytest.raises(ValueError, match="seat_"):
+            crushed(**seat)
+    setup = build_simulation(scn, bed=bed)  # the scenario's own, force-driven piston
+    with pytest.raises(ValueError, match="velocity-driven"):
+        crush_at_speed(setup.simulation, setup.piston_wall, setup.piston_start, SPEED, 0.005,
+                       1e-3)
+    assert setup.simulation.step_count == 0

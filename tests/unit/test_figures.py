@@ -89,15 +89,15 @@ def test_nearer_sphere_in_front():
 
 
 def test_raster_agrees_with_every_sphere_tried_at_every_pixel():
-    """The compiled raster against the definition, pixel by pixel: 60 overlapping spheres of
-    three sizes; at each pixel centre, of the spheres whose disc holds it, the one whose surface
+    """The compiled raster against the definition, pixel by pixel: 90 overlapping spheres of
+    three sizes, some cut by the image's edges; at each pixel centre, of the spheres whose disc holds it, the one whose surface
     is nearest the viewer gives the shade (render.py's docstring), and pixels no disc holds stay
     transparent.  Same pixels covered, shades within 1e-12."""
     from granfrag.viz import render
 
     rng = np.random.default_rng(7)
-    n, p = 60, 1e-4
-    x = rng.uniform(-2e-3, 2e-3, (n, 3))
+    n, p = 90, 1e-4
+    x = rng.uniform(-4e-3, 4e-3, (n, 3))  # some across the image's edges, some beyond them
     r = rng.choice([2e-4, 3.5e-4, 6e-4], n)
     rgb = rng.uniform(0.0, 1.0, (n, 3))
     basis = view_basis(-60.0, 20.0)
@@ -129,6 +129,10 @@ def test_raster_agrees_with_every_sphere_tried_at_every_pixel():
                     0.0, 1.0)
     np.testing.assert_allclose(img[rows, cols, :3], shade, rtol=0, atol=1e-12)
     assert covered.sum() > 0.3 * covered.size  # the spheres overlap on a good part of it
+    for edge in (covered[0], covered[-1], covered[:, 0], covered[:, -1]):
+        assert edge.any() and not edge.all()  # discs cut by every edge of the image
+    empty = render_spheres(np.zeros((0, 3)), 1e-3, np.zeros((0, 3)), basis, ext, p)
+    assert empty.shape == img.shape and not empty.any()
 
 
 def test_downsample_weights_colours_by_alpha():

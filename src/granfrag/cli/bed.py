@@ -1,6 +1,7 @@
 """``granfrag prepare`` (the bed, prepared and saved) and ``capacity`` (the bed's load capacity)."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Optional
 
@@ -45,7 +46,8 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
                                                   "the bed's reaction reaches this load [N] "
                                                   "(or a bond breaks); 0: no seating"),
              seat_speed: float = typer.Option(0.1, "--seat-speed", metavar="M/S",
-                                              help="plate speed of the seating phase"),
+                                              help="plate speed of the seating phase, "
+                                                   "faster than every --speed"),
              output: Optional[Path] = typer.Option(None, "-o", "--output", metavar="DIR",
                                                    help="folder for capacity.csv, .json, .png "
                                                         "(default: <file stem>_capacity)"),
@@ -66,13 +68,13 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     if not 0 < until < 1:
         err.print(f"--until = {until}: must be a fraction in (0, 1)", highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
-    if not (seat_load >= 0 and seat_load < 1e9):
-        err.print(f"--seat-load = {seat_load}: must be a load in N, >= 0 (0: no seating)",
+    if not (math.isfinite(seat_load) and seat_load >= 0):
+        err.print(f"--seat-load = {seat_load}: must be a finite load in N, >= 0 (0: no seating)",
                   highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
-    if seat_load > 0 and not (seat_speed > 0 and seat_speed < 1e3):
-        err.print(f"--seat-speed = {seat_speed}: must be a number of m/s in (0, 1000)",
-                  highlight=False)
+    if seat_load > 0 and not (max(speed) < seat_speed < 1e3):
+        err.print(f"--seat-speed = {seat_speed}: must be faster than every --speed "
+                  f"({max(speed):g} m/s) and below 1000 m/s", highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
     scn = _load(file)
     if not scn.bed.prepare:

@@ -4,8 +4,9 @@ While a bed settles, its intact clusters need not vibrate at the frequency of th
 as rigid bodies (one translation and one rotation per grain), they take a time step set by the
 Hertz contacts between grains and by the grain's mass and inertia, not by the stiffest bond
 (docs/physics.md section 5).  The forces are the engine's own: the contact and wall passes of
-:func:`~granfrag.engine.integrator.evaluate_forces` on a simulation without bonds, whose pair list
-leaves out the elements of one grain (:meth:`Simulation.exclude_pairs
+:meth:`Simulation.evaluate <granfrag.engine.simulation.Simulation.evaluate>` (the step's kernel,
+:func:`~granfrag.engine.integrator.advance`, of no step) on a simulation without bonds, whose pair
+list leaves out the elements of one grain (:meth:`Simulation.exclude_pairs
 <granfrag.engine.simulation.Simulation.exclude_pairs>`).
 
 Per grain q with elements k (mass m_k, own inertia I_k, offsets d_k = x_k - X_q from the centre of

@@ -1,6 +1,7 @@
 """The outputs of ``granfrag capacity``: capacity.csv (a row a recorded point of each curve: speed
-[m/s], piston travel [m], the bed's reaction [N], the share of bonds broken, time [s]),
-capacity.json (the levels of each curve and their spread over the speeds) and capacity.png."""
+[m/s], piston travel [m], the bed's reaction [N], the share of bonds broken, time [s], and 1 where
+the plate was seating, else 0), capacity.json (the levels of each curve, its seating phase and
+the levels' spread over the speeds) and capacity.png."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -8,15 +9,21 @@ from pathlib import Path
 from ..atomic import write_json
 from .csv import write_table
 
-COLUMNS = ["speed_m_s", "travel_m", "reaction_N", "broken_fraction", "time_s"]
+COLUMNS = ["speed_m_s", "travel_m", "reaction_N", "broken_fraction", "time_s", "seating"]
+
+
+def _seating(curve):
+    """The curve's seating marks, all False for a curve without them."""
+    return curve.seating if curve.seating is not None else [False] * len(curve.travel)
 
 
 def write_capacity(out: Path, scenario_file, curves, spread: dict, title: str) -> None:
     """Write the three files of the capacity ``curves`` into ``out``."""
     from ..viz.capacity import plot_capacity
 
-    rows = [[c.speed, a, b, f, t] for c in curves
-            for a, b, f, t in zip(c.travel, c.reaction, c.broken_fraction, c.time)]
+    rows = [[c.speed, a, b, f, t, int(s)] for c in curves
+            for a, b, f, t, s in zip(c.travel, c.reaction, c.broken_fraction, c.time,
+                                     _seating(c))]
     write_table(out / "capacity.csv", COLUMNS, rows)
     write_json(out / "capacity.json", {"scenario": str(scenario_file),
                                        "curves": [c.summary() for c in curves],

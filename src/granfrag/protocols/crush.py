@@ -10,15 +10,17 @@ the simulation's own dt is back afterwards): a quasi-static crush has no impact 
 
 A seating phase may come first, as a laboratory press seats its platen before the test proper
 (ASTM C39 permits a higher loading rate over the first half of the anticipated load; ASTM D7012
-applies a seating load): the plate is driven at ``seat_speed`` until the bed's reaction, averaged over the last
-:data:`SEAT_WINDOW` of travel, reaches ``seat_load`` [N], until a bond breaks or the travel limit,
-and then at ``speed`` for the rest.  The average, because the reaction of a loose top is a train of
-spikes (6 N on the paper's bed 5 um after the plate meets its highest element, at 0.025 m/s).  It skips
-the millimetres over which the plate only pushes the bed's loose top into place (a few N on the
-paper's bed, docs/physics.md section 5); every sample of it is kept and marked.
+applies a seating load): the plate is driven at ``seat_speed`` (faster than ``speed``) until the
+bed's reaction, averaged over the last :data:`SEAT_WINDOW` of travel, reaches ``seat_load`` [N],
+until a bond breaks or the travel limit, and then at ``speed`` for the rest.  The average,
+because the reaction of a loose top is a train of spikes (6 N on the paper's bed 5 um after the
+plate meets its highest element, at 0.025 m/s).  The plate crosses faster the millimetres over
+which it only pushes the bed's loose top into place (a few N on the paper's bed, docs/physics.md
+section 5); every sample of them is kept, marked as seating.
 """
 from __future__ import annotations
 
+import math
 import time as wallclock
 from dataclasses import dataclass
 from typing import Callable, Optional
@@ -27,6 +29,7 @@ import numpy as np
 
 from ..engine.loop import step_until
 from ..engine.overrides import engine_overrides
+from ..engine.state import PISTON_VELOCITY
 
 #: Travel [m] over which the reaction is averaged for the end of a seating phase.
 SEAT_WINDOW = 1e-4
@@ -36,7 +39,8 @@ SEAT_WINDOW = 1e-4
 class CrushRecord:
     """The samples of one crush: piston travel [m], the bed's upward push on the plate [N], the
     fraction of bonds broken, time [s]; the steps taken and the wall time of the loop [s]; the
-    travel [m] and steps of the seating phase (0 when there was none), included in the above."""
+    travel [m] and steps of the seating phase (0 when there was none), included in the above, and
+    which samples it took (``seating``, True up to and with its last)."""
 
     travel: np.ndarray
     reaction: np.ndarray
@@ -46,27 +50,47 @@ class CrushRecord:
     wall_time: float
     seat_travel: float = 0.0
     seat_steps: int = 0
+    seating: Optional[np.ndarray] = None
 
 
 class _Samples:
-    """Observer: one sample of travel, reaction, broken fraction and time per call."""
+    """Observer: one sample of travel, reaction, broken fraction and time per call, marked with
+    ``seating`` (set by the crush while the plate seats)."""
 
-    def __init__(self, sim, plate: int, start_z: float):
+    def __init__(self, sim, plate: int, start_z: float, seating: bool):
         self.plate, self.start_z = plate, start_z
+        self.seating = seating
+        self.marks = [seating]
         self.bonds = max(sim.bonds.count, 1)
         # the bed's upward push on the plate [N] (the engine's reaction is along the plate's
         # normal, which points down into the bed)
-        self.travel, self.reaction, self.broken, self.time = [0.0], [-sim.piston.reaction], [0.0], [0.0]
+        self.travel, self.reaction = [0.0], [-sim.piston.reaction]
+        self.broken, self.time = [0.0], [0.0]
 
     def __call__(self, sim) -> None:
         self.travel.append(self.start_z - float(sim.walls.point[self.plate, 2]))
         self.reaction.append(-sim.piston.reaction)
         self.broken.append(sim.broken_bond_count / self.bonds)
         self.time.append(sim.time)
+        self.marks.append(self.seating)
+
+    def going_on(self, max_travel: float, until_broken: float) -> bool:
+        """True while the plate is short of ``max_travel`` [m] and the broken share of
+        ``until_broken``."""
+        return self.travel[-1] < max_travel and self.broken[-1] < until_broken
+
+    def seated(self, seat_load: float, window: int) -> bool:
+        """True once a bond has broken, or the mean reaction of the last ``window`` samples
+        (the sample at rest not among them) reaches ``seat_load`` [N]."""
+        return self.broken[-1] > 0.0 or (len(self.reaction) > window
+                                          and sum(self.reaction[-window:]) >= window * seat_load)
 
 
 def _drive(sim, speed: float) -> None:
     """Drive the velocity-driven piston of ``sim`` at ``speed`` [m/s] from now on."""
+    if sim.piston.mode != PISTON_VELOCITY:
+        raise ValueError("crush: the piston must be velocity-driven "
+                         "(granfrag.scenario.capacity.velocity_driven)")
     sim.piston.times = np.array([sim.time])
     sim.piston.values = np.array([float(speed)])
 
@@ -78,44 +102,46 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
     """Crush the bed of ``sim`` with its plate (wall ``plate``, starting at height ``start_z`` [m])
     moving down at ``speed`` [m/s] until ``until_broken`` of its bonds are broken or the plate has
     travelled ``max_travel`` [m], sampled ``samples_per_mm`` times per mm of travel (module
-    docstring).  With ``seat_load`` > 0 [N] the plate first moves at ``seat_speed`` [m/s] until the
-    reaction averaged over :data:`SEAT_WINDOW` reaches ``seat_load``, a bond breaks or the travel
-    limit.  ``progress(sim, done,
-    total)``: the travel so far and ``max_travel`` as the seconds they take at ``speed``, at every
-    sample."""
+    docstring).  With ``seat_load`` > 0 [N] the plate first moves at ``seat_speed`` [m/s] (faster
+    than ``speed``) until the reaction averaged over :data:`SEAT_WINDOW` reaches ``seat_load``, a
+    bond breaks or the travel limit.  ``progress(sim, done, total)``: the travel so far and
+    ``max_travel`` as the seconds they take at ``speed``, at every sample."""
+    if not (math.isfinite(seat_load) and seat_load >= 0.0):
+        raise ValueError(f"seat_load = {seat_load!r}: must be a finite load >= 0 N (0: none)")
+    seating = seat_load > 0.0
+    if seating and not (seat_speed is not None and seat_speed > speed):
+        raise ValueError(f"seat_speed = {seat_speed!r}: a seating load needs a seating speed "
+                         f"faster than speed = {speed!r} m/s")
     first_step = sim.step_count
-    seating = seat_load > 0 and seat_speed is not None and seat_speed != speed
     with engine_overrides(sim, dt=sim.limits.stable_limit):
-        samples = _Samples(sim, plate, start_z)
+        samples = _Samples(sim, plate, start_z, seating)
         clock = wallclock.perf_counter()
         span = max_travel / speed
         # done: the travel so far as the time it takes at ``speed`` (the seating phase is faster)
         shown = None if progress is None else (
             lambda s, done, _: progress(s, samples.travel[-1] / speed, span))
 
-        def going_on() -> bool:
-            return samples.travel[-1] < max_travel and samples.broken[-1] < until_broken
-
-        def crush_on(v: float, stop: Callable[[], bool]) -> None:
-            if not going_on() or stop():
+        def crush_on(v: float, seated: Callable[[], bool]) -> None:
+            """Step at plate speed ``v`` [m/s] until the crush ends or ``seated()``."""
+            if not samples.going_on(max_travel, until_broken) or seated():
                 return
             _drive(sim, v)
             every = max(1, int(round(1e-3 / samples_per_mm / v / sim.dt)))
             step_until(sim, every=every, observers=[samples], progress=shown,
-                       stop=lambda s: not going_on() or stop())
+                       stop=lambda s: not samples.going_on(max_travel, until_broken) or seated())
 
         seat_travel, seat_steps = 0.0, 0
         if seating:
             window = max(1, int(round(SEAT_WINDOW * 1e3 * samples_per_mm)))
-            crush_on(seat_speed, lambda: samples.broken[-1] > 0.0 or (
-                len(samples.reaction) > window
-                and sum(samples.reaction[-window:]) >= window * seat_load))
+            crush_on(seat_speed, lambda: samples.seated(seat_load, window))
             seat_travel, seat_steps = samples.travel[-1], sim.step_count - first_step
+            samples.seating = False
         crush_on(speed, lambda: False)
         wall_time = wallclock.perf_counter() - clock
     return CrushRecord(np.array(samples.travel), np.array(samples.reaction),
-                       np.array(samples.broken), np.array(samples.time), sim.step_count - first_step,
-                       wall_time, seat_travel, seat_steps)
+                       np.array(samples.broken), np.array(samples.time),
+                       sim.step_count - first_step, wall_time, seat_travel, seat_steps,
+                       np.array(samples.marks, dtype=bool))
 
 
 __all__ = ["CrushRecord", "crush_at_speed"]

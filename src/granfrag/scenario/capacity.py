@@ -34,7 +34,7 @@ LEVELS = (("first break", 0.0), ("0.1 % broken", 0.001), ("1 % broken", 0.01),
 class CapacityCurve:
     """One quasi-static crush: piston travel [m], reaction [N], broken-bond fraction, time [s]; its
     seating phase (the plate at ``seat_speed`` [m/s] to ``seat_load`` [N], over ``seat_travel`` [m]
-    and ``seat_steps``; all 0 without one)."""
+    and ``seat_steps``; all 0 without one) and which samples it took (``seating``, bool)."""
 
     speed: float
     travel: np.ndarray
@@ -50,6 +50,7 @@ class CapacityCurve:
     seat_speed: float = 0.0
     seat_travel: float = 0.0
     seat_steps: int = 0
+    seating: Optional[np.ndarray] = None
 
     def summary(self) -> dict:
         return {"speed_m_s": self.speed, "bonds": self.bonds, "steps": self.steps,
@@ -101,7 +102,8 @@ def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
                           record.time, sim.bonds.count, record.wall_time, record.steps,
                           seat_load=float(seat_load) if seated else 0.0,
                           seat_speed=float(seat_speed) if seated else 0.0,
-                          seat_travel=record.seat_travel, seat_steps=record.seat_steps)
+                          seat_travel=record.seat_travel, seat_steps=record.seat_steps,
+                          seating=record.seating)
     _levels(curve)
     return curve
 

@@ -16,9 +16,10 @@ def plot_capacity(curves, path, title: str = "") -> None:
     """Reaction [N] and broken-bond fraction [%] against piston travel [mm]; written atomically."""
     fig, (a, b) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     for c in curves:
-        seat = int(np.searchsorted(c.travel, getattr(c, "seat_travel", 0.0), side="right"))
-        seat = seat if getattr(c, "seat_steps", 0) > 0 else 0
-        line, = a.plot(c.travel[max(seat - 1, 0):] * 1e3, c.reaction[max(seat - 1, 0):], lw=1.2,
+        # the seating samples dotted, the line of the test proper from the last of them on
+        seat = int(np.count_nonzero(c.seating)) if c.seating is not None and c.seat_steps else 0
+        start = max(seat - 1, 0)
+        line, = a.plot(c.travel[start:] * 1e3, c.reaction[start:], lw=1.2,
                        label=f"piston at {c.speed:g} m/s")
         b.plot(c.travel * 1e3, c.broken_fraction * 100.0, lw=1.2, color=line.get_color())
         if seat:

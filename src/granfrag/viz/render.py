@@ -7,8 +7,9 @@ sees the sphere's surface at depth c.v + sqrt(r^2 - rho^2), with surface normal
 n = (du / r, dw / r, sqrt(1 - rho^2 / r^2)).  The colour is the element's colour times
 ``ambient + diffuse * max(n.L, 0)`` (Lambert's cosine law) plus a small Blinn-Phong highlight, and
 the nearest surface wins at each pixel.  The raster is a compiled loop over spheres and the
-pixels of each disc (:func:`_rasterise`): 24,000 elements in a few hundredths of a second,
-where the numpy version before it took 1.7 s of the 2.3 s a snapshot of the paper's bed takes.
+pixels of each disc (:func:`_rasterise`): a snapshot of the paper's bed (two renders of 24,168
+elements) took 0.84 s, 0.31 s of it rendering, where the numpy version before it took 2.3 s, 1.7 s
+of it rendering (benchmarks/measurements/issue31_snapshot_raster.json).
 """
 from __future__ import annotations
 
@@ -133,7 +134,9 @@ def _block_means(img, factor, out):
                     green += img[bi, bj, 1] * alpha
                     blue += img[bi, bj, 2] * alpha
             if weight > 0.0:
-                out[i, j, 0], out[i, j, 1], out[i, j, 2] = red / weight, green / weight, blue / weight
+                out[i, j, 0] = red / weight
+                out[i, j, 1] = green / weight
+                out[i, j, 2] = blue / weight
             else:
                 out[i, j, 0] = out[i, j, 1] = out[i, j, 2] = 1.0
             out[i, j, 3] = weight / (factor * factor)
