@@ -3,7 +3,7 @@
 The bed: one grain of 13 elements settled on the floor under the plate (the reduced bed of
 tests/physics/test_bed_preparation.py's capacity test), prepared on the first command and reused
 from the user cache on the second (XDG_CACHE_HOME points at a folder of this test's own).  Two
-commands, each at the default speeds (0.05 and 0.1 m/s):
+commands, each at the default speeds (0.025 and 0.05 m/s):
 
 * ``capacity FILE -o DIR`` (the default --until 0.1): each crush stops at the first sample where
   more than 10 % of the 36 bonds (4) are broken, before the travel limit;
@@ -34,7 +34,7 @@ from granfrag.scenario.capacity import LEVELS
 from scenarios import prepared_bed
 
 BED = prepared_bed(count=1, title="one grain")
-SPEEDS = [0.05, 0.1]
+SPEEDS = [0.025, 0.05]
 
 
 @pytest.fixture(scope="module")
@@ -123,8 +123,9 @@ def test_files_agree_and_the_crush_stops_where_asked(commands, stop):
                                          (["--seat-load", "nan"], "--seat-load = nan"),
                                          (["--seat-load", "5", "--seat-speed", "0"],
                                           "--seat-speed = 0.0"),
-                                         # the default seating speed is one of the default speeds
-                                         (["--seat-load", "5"], "faster than every --speed")])
+                                         # the default seating speed, 0.1 m/s, is not faster
+                                         (["--seat-load", "5", "--speed", "0.1"],
+                                          "faster than every --speed")])
 def test_a_bad_seating_is_refused_before_any_work(tmp_path, args, named):
     """The seating options (docs/cli.md) are checked before the scenario is read or a bed built:
     exit status 2 and one line naming the option, its value and the rule; nothing written."""

@@ -37,7 +37,7 @@ def prepare(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML
 
 @app.command(cls=_Command)
 def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file"),
-             speed: list[float] = typer.Option([0.05, 0.1], "--speed", metavar="M/S",
+             speed: list[float] = typer.Option([0.025, 0.05], "--speed", metavar="M/S",
                                                help="piston speed (repeat for several)"),
              until: float = typer.Option(0.10, "--until", metavar="FRACTION",
                                          help="stop at this fraction of bonds broken"),
