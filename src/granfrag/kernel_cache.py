@@ -23,10 +23,11 @@ PACKAGE = Path(__file__).resolve().parent
 KERNEL_PACKAGES = ("engine", "physics", "analysis")
 
 
-def source_fingerprint(package: Path = PACKAGE) -> str:
-    """SHA-1 of the paths and contents of the kernel sources (16 hex digits)."""
+def source_fingerprint(package: Path = PACKAGE, parts=KERNEL_PACKAGES) -> str:
+    """SHA-1 of the paths and contents of the sources of ``parts``, sub-packages of ``package``
+    (the kernel sources by default; 16 hex digits)."""
     digest = hashlib.sha1()
-    files = sorted(p for sub in KERNEL_PACKAGES for p in (package / sub).rglob("*.py"))
+    files = sorted(p for sub in parts for p in (package / sub).rglob("*.py"))
     for path in files:
         digest.update(str(path.relative_to(package)).encode())
         digest.update(path.read_bytes())

@@ -11,6 +11,7 @@ user's own cache is never touched, and the cache is walked as a user meets it:
 * a change of a key the bed depends on (``packing.seed``, ``piston.mass``: the plate rests on the
   bed while it settles) misses and prepares a bed of its own, beside the first;
 * a change of a key it does not depend on (the load table, ``run.duration``, the outputs) hits;
+* the same keys prepared by other code (another fingerprint of the preparation's sources) miss;
 * a damaged cache entry is prepared anew and replaced; ``cache = false`` writes nothing.
 
 The bed: one grain of 13 elements settled on the floor under the plate (about a second to prepare).
@@ -122,6 +123,40 @@ def test_a_key_the_bed_depends_on_misses(tmp_path, cache, old, new):
     assert read_bed(cache_path(scn)).same_bits(prepared[0])  # the first bed is kept
     assert read_bed(cache_path(other)).key["piston" if "mass" in old else "packing"] != \
         read_bed(cache_path(scn)).key["piston" if "mass" in old else "packing"]
+
+
+def test_a_bed_cached_by_other_preparation_code_is_prepared_again(tmp_path, cache,
+                                                                   monkeypatch):
+    """The cache keeps a bed under its keys and a fingerprint of the code that prepares it
+    (``PREPARATION_PACKAGES``): with the same scenario and other code (the fingerprint changed),
+    the cached bed is not reused but a bed of this code is prepared beside it."""
+    from granfrag.kernel_cache import source_fingerprint
+
+    beds, prepared = cache
+    _, scn = _run(tmp_path, BASE, "first")
+    first = cache_path(scn)
+    calls = []
+
+    def other_code(package=None, parts=()):
+        calls.append(tuple(parts))
+        return "0123456789abcdef"
+
+    monkeypatch.setattr(bed_module, "source_fingerprint", other_code)
+    output, _ = _run(tmp_path, BASE, "other code")
+    assert len(prepared) == 2 and "bed prepared in" in output
+    assert calls and set(calls) == {bed_module.PREPARATION_PACKAGES}
+    assert cache_path(scn) != first
+    assert sorted(p.name for p in beds.iterdir()) == sorted([first.name, cache_path(scn).name])
+    # the fingerprint follows the sources: a file of a preparation package, not one elsewhere
+    root = tmp_path / "package"
+    for name in ("engine/step.py", "cli/run.py"):
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text("x = 1\n")
+    before = source_fingerprint(root, ("engine", "geometry"))
+    (root / "cli/run.py").write_text("x = 2\n")
+    assert source_fingerprint(root, ("engine", "geometry")) == before
+    (root / "engine/step.py").write_text("x = 2\n")
+    assert source_fingerprint(root, ("engine", "geometry")) != before
 
 
 def test_a_damaged_cache_entry_is_prepared_anew(tmp_path, cache):

@@ -28,6 +28,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..diskspace import DiskFull
+from ..kernel_cache import source_fingerprint
 from ..engine.builder import SystemBuilder
 from ..geometry.bed import BED_VERSION, Bed, BedFileError, key_differences, read_bed, write_bed
 from ..geometry.grains import add_grains
@@ -69,9 +70,20 @@ def bed_key(scn: Scenario) -> dict:
     return json.loads(json.dumps(key, sort_keys=True))
 
 
+#: The sub-packages whose code prepares a bed (the pour, the separation, the compaction and the
+#: settling, the engine that steps them, the laws): the user cache keeps a bed under its keys and
+#: a fingerprint of these sources, so that a bed made by other code is prepared again rather than
+#: reused (before, a quick bed cached at 07:24 on 2026-12-24 by the earlier pour gave the demo
+#: 1,662 broken bonds where the code of the day prepares one that gives 1,628).  A bed file named
+#: by ``[bed] file`` is checked by its keys only (:func:`obtain_bed`).
+PREPARATION_PACKAGES = ("engine", "physics", "geometry", "protocols", "scenario")
+
+
 def cache_path(scn: Scenario) -> Path:
-    """Where the user cache keeps the bed of ``scn``'s keys."""
-    digest = hashlib.sha1(json.dumps(bed_key(scn), sort_keys=True).encode()).hexdigest()[:16]
+    """Where the user cache keeps the bed of ``scn``'s keys, prepared by this code
+    (:data:`PREPARATION_PACKAGES`)."""
+    key = {"key": bed_key(scn), "code": source_fingerprint(parts=PREPARATION_PACKAGES)}
+    digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return base / "granfrag" / "beds" / f"bed-{digest}.h5"
 
