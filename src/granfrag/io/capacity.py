@@ -12,18 +12,13 @@ from .csv import write_table
 COLUMNS = ["speed_m_s", "travel_m", "reaction_N", "broken_fraction", "time_s", "seating"]
 
 
-def _seating(curve):
-    """The curve's seating marks, all False for a curve without them."""
-    return curve.seating if curve.seating is not None else [False] * len(curve.travel)
-
-
 def write_capacity(out: Path, scenario_file, curves, spread: dict, title: str) -> None:
     """Write the three files of the capacity ``curves`` into ``out``."""
     from ..viz.capacity import plot_capacity
 
     rows = [[c.speed, a, b, f, t, int(s)] for c in curves
             for a, b, f, t, s in zip(c.travel, c.reaction, c.broken_fraction, c.time,
-                                     _seating(c))]
+                                     c.seating)]
     write_table(out / "capacity.csv", COLUMNS, rows)
     write_json(out / "capacity.json", {"scenario": str(scenario_file),
                                        "curves": [c.summary() for c in curves],

@@ -39,8 +39,8 @@ SEAT_WINDOW = 1e-4
 class CrushRecord:
     """The samples of one crush: piston travel [m], the bed's upward push on the plate [N], the
     fraction of bonds broken, time [s]; the steps taken and the wall time of the loop [s]; the
-    travel [m] and steps of the seating phase (0 when there was none), included in the above, and
-    which samples it took (``seating``, True up to and with its last)."""
+    steps and samples of the seating phase (0 when there was none), included in the above: the
+    first ``seat_samples`` samples, the one at rest and those taken while the plate seated."""
 
     travel: np.ndarray
     reaction: np.ndarray
@@ -48,19 +48,25 @@ class CrushRecord:
     time: np.ndarray
     steps: int
     wall_time: float
-    seat_travel: float = 0.0
     seat_steps: int = 0
-    seating: Optional[np.ndarray] = None
+    seat_samples: int = 0
+
+    @property
+    def seating(self) -> np.ndarray:
+        """True for each sample of the seating phase."""
+        return np.arange(len(self.travel)) < self.seat_samples
+
+    @property
+    def seat_travel(self) -> float:
+        """The plate's travel when the seating ended [m] (0 without one)."""
+        return float(self.travel[self.seat_samples - 1]) if self.seat_samples else 0.0
 
 
 class _Samples:
-    """Observer: one sample of travel, reaction, broken fraction and time per call, marked with
-    ``seating`` (set by the crush while the plate seats)."""
+    """Observer: one sample of travel, reaction, broken fraction and time per call."""
 
-    def __init__(self, sim, plate: int, start_z: float, seating: bool):
+    def __init__(self, sim, plate: int, start_z: float):
         self.plate, self.start_z = plate, start_z
-        self.seating = seating
-        self.marks = [seating]
         self.bonds = max(sim.bonds.count, 1)
         # the bed's upward push on the plate [N] (the engine's reaction is along the plate's
         # normal, which points down into the bed)
@@ -72,7 +78,6 @@ class _Samples:
         self.reaction.append(-sim.piston.reaction)
         self.broken.append(sim.broken_bond_count / self.bonds)
         self.time.append(sim.time)
-        self.marks.append(self.seating)
 
     def going_on(self, max_travel: float, until_broken: float) -> bool:
         """True while the plate is short of ``max_travel`` [m] and the broken share of
@@ -114,7 +119,7 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
                          f"faster than speed = {speed!r} m/s")
     first_step = sim.step_count
     with engine_overrides(sim, dt=sim.limits.stable_limit):
-        samples = _Samples(sim, plate, start_z, seating)
+        samples = _Samples(sim, plate, start_z)
         clock = wallclock.perf_counter()
         span = max_travel / speed
         # done: the travel so far as the time it takes at ``speed`` (the seating phase is faster)
@@ -130,18 +135,17 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
             step_until(sim, every=every, observers=[samples], progress=shown,
                        stop=lambda s: not samples.going_on(max_travel, until_broken) or seated())
 
-        seat_travel, seat_steps = 0.0, 0
+        seat_steps, seat_samples = 0, 0
         if seating:
             window = max(1, int(round(SEAT_WINDOW * 1e3 * samples_per_mm)))
             crush_on(seat_speed, lambda: samples.seated(seat_load, window))
-            seat_travel, seat_steps = samples.travel[-1], sim.step_count - first_step
-            samples.seating = False
+            seat_steps = sim.step_count - first_step
+            seat_samples = len(samples.travel) if seat_steps else 0
         crush_on(speed, lambda: False)
         wall_time = wallclock.perf_counter() - clock
     return CrushRecord(np.array(samples.travel), np.array(samples.reaction),
                        np.array(samples.broken), np.array(samples.time),
-                       sim.step_count - first_step, wall_time, seat_travel, seat_steps,
-                       np.array(samples.marks, dtype=bool))
+                       sim.step_count - first_step, wall_time, seat_steps, seat_samples)
 
 
 __all__ = ["CrushRecord", "crush_at_speed"]

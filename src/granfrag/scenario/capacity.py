@@ -20,7 +20,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..geometry.bed import Bed
-from ..protocols.crush import crush_at_speed
+from ..protocols.crush import CrushRecord, crush_at_speed
 from .build import build_simulation
 from .schema import Scenario
 
@@ -33,8 +33,8 @@ LEVELS = (("first break", 0.0), ("0.1 % broken", 0.001), ("1 % broken", 0.01),
 @dataclass
 class CapacityCurve:
     """One quasi-static crush: piston travel [m], reaction [N], broken-bond fraction, time [s]; its
-    seating phase (the plate at ``seat_speed`` [m/s] to ``seat_load`` [N], over ``seat_travel`` [m]
-    and ``seat_steps``; all 0 without one) and which samples it took (``seating``, bool)."""
+    seating phase (the plate at ``seat_speed`` [m/s] to ``seat_load`` [N] over ``seat_steps`` and
+    its first ``seat_samples`` samples; all 0 without one)."""
 
     speed: float
     travel: np.ndarray
@@ -48,9 +48,12 @@ class CapacityCurve:
     travels: dict = field(default_factory=dict)
     seat_load: float = 0.0
     seat_speed: float = 0.0
-    seat_travel: float = 0.0
     seat_steps: int = 0
-    seating: Optional[np.ndarray] = None
+    seat_samples: int = 0
+
+    # which samples seated, and the travel there: derived from seat_samples as the record's are
+    seating = CrushRecord.seating
+    seat_travel = CrushRecord.seat_travel
 
     def summary(self) -> dict:
         return {"speed_m_s": self.speed, "bonds": self.bonds, "steps": self.steps,
@@ -102,8 +105,7 @@ def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
                           record.time, sim.bonds.count, record.wall_time, record.steps,
                           seat_load=float(seat_load) if seated else 0.0,
                           seat_speed=float(seat_speed) if seated else 0.0,
-                          seat_travel=record.seat_travel, seat_steps=record.seat_steps,
-                          seating=record.seating)
+                          seat_steps=record.seat_steps, seat_samples=record.seat_samples)
     _levels(curve)
     return curve
 

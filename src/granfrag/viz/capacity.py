@@ -17,7 +17,7 @@ def plot_capacity(curves, path, title: str = "") -> None:
     fig, (a, b) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
     for c in curves:
         # the seating samples dotted, the line of the test proper from the last of them on
-        seat = int(np.count_nonzero(c.seating)) if c.seating is not None and c.seat_steps else 0
+        seat = c.seat_samples
         start = max(seat - 1, 0)
         line, = a.plot(c.travel[start:] * 1e3, c.reaction[start:], lw=1.2,
                        label=f"piston at {c.speed:g} m/s")
