@@ -6,7 +6,8 @@ kernel that calls kernels of another file (``advance`` calls ``bond_pass.py``, w
 runs the old physics without a word.  granfrag therefore caches its kernels in a folder named after
 a fingerprint of all its own sources, ``~/.cache/granfrag/kernels-<fingerprint>`` (or under
 ``$XDG_CACHE_HOME``): any edit gives a new folder and a clean compile.  A ``NUMBA_CACHE_DIR`` set
-by the user is respected as it is.
+by the user is respected as it is.  The folders of other versions are removed once unused for 30
+days or beyond the :data:`KEEP_FOLDERS` most recently used (:mod:`granfrag.cache_files`).
 
 :func:`configure` must run before the first ``@njit(cache=True)`` of the package is decorated;
 ``granfrag/__init__.py`` calls it first.
@@ -17,10 +18,15 @@ import hashlib
 import os
 from pathlib import Path
 
+from .cache_files import mark_used, prune
+
 PACKAGE = Path(__file__).resolve().parent
 #: Sub-packages that hold compiled kernels, or constants frozen into them (editing the CLI, the
 #: output code or geometry/, which only calls kernels and is imported by none, keeps the cache).
 KERNEL_PACKAGES = ("engine", "physics", "analysis")
+#: Kernel folders kept, the most recently used (each an installed version of the sources, 4-8 MB;
+#: :mod:`granfrag.cache_files`): older ones are removed when the package is imported.
+KEEP_FOLDERS = 8
 
 
 def source_fingerprint(package: Path = PACKAGE, parts=KERNEL_PACKAGES) -> str:
@@ -49,6 +55,8 @@ def configure() -> None:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:
         return  # unwritable home: numba falls back to its own locations
+    mark_used(folder)
+    prune(folder.parent.glob("kernels-*"), folder, keep=KEEP_FOLDERS)
     os.environ["NUMBA_CACHE_DIR"] = str(folder)  # numba re-reads its config from the environment
     import numba
 

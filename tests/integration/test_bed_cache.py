@@ -231,3 +231,32 @@ def test_a_bonded_preparation_that_goes_unstable_is_one_line_and_exit_3(tmp_path
     text = " ".join(res.output.split())
     assert res.exit_code == EXIT_FAILED == 3 and "Traceback" not in text
     assert "the bed's preparation went unstable: overlap of 0.6 r between element 1" in text
+
+
+def test_cached_beds_unused_for_30_days_go_and_a_reused_one_is_marked_used(tmp_path, cache,
+                                                                           monkeypatch):
+    """(granfrag/cache_files.py) Every bed obtained through the cache removes the cache's beds
+    last used more than MAX_AGE_DAYS ago, and a bed reused from the cache counts as used now."""
+    import os
+    import time
+
+    from granfrag.cache_files import MAX_AGE_DAYS
+
+    beds, prepared = cache
+    _, scn = _run(tmp_path, BASE, "first")
+    path = cache_path(scn)
+    day = 86400.0
+    long_ago = time.time() - (MAX_AGE_DAYS + 5) * day
+    os.utime(path, (long_ago, long_ago))  # this bed last used 35 days ago ...
+    stale = beds / "bed-0000000000000000.h5"  # ... and another scenario's, as long ago
+    stale.write_bytes(b"an old bed")
+    os.utime(stale, (long_ago, long_ago))
+    lately = beds / "bed-1111111111111111.h5"  # a third, used 29 days ago: kept
+    lately.write_bytes(b"a recent bed")
+    recent = time.time() - (MAX_AGE_DAYS - 1) * day
+    os.utime(lately, (recent, recent))
+    _no_preparation(monkeypatch)
+    output, _ = _run(tmp_path, BASE, "again")
+    assert f"bed reused from {path};" in output  # the bed in use is never removed ...
+    assert abs(path.stat().st_mtime - time.time()) < 60  # ... and is used now
+    assert sorted(p.name for p in beds.iterdir()) == sorted([path.name, lately.name])
