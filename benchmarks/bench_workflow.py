@@ -6,8 +6,9 @@ cache (``XDG_CACHE_HOME`` in the folder: no kernels, no beds)
 1. ``make demo``: the virtual environment (``install``, pip from PyPI or its cache), then
    ``granfrag run examples/quick.toml``, whose first phase compiles the kernels (``compile``);
 2. ``granfrag prepare examples/paper_2014.toml`` (``prepare``);
-3. ``granfrag capacity examples/paper_2014.toml --speed 0.025 --speed 0.05 --until 0.01``
-   (``capacity``: the bed reused from the cache);
+3. ``granfrag capacity examples/paper_2014.toml --speed 0.025 --speed 0.05 --until 0.01
+   --seat-load 10``, the README's (``capacity``: the bed reused from the cache; the plate seated
+   at 0.1 m/s to 10 N first, docs/physics.md section 5);
 4. ``granfrag run examples/paper_2014.toml`` (``run``: ``step`` its phase "run", the steps with
    their sampled outputs, and ``outputs`` its phase "figures"; the bed reused).
 
@@ -104,7 +105,8 @@ def main(argv=None) -> None:
         "demo": demo,
         "prepare": granfrag + ["prepare", "examples/paper_2014.toml"],
         "capacity": granfrag + ["capacity", "examples/paper_2014.toml", "--speed", "0.025",
-                                "--speed", "0.05", "--until", "0.01", "-o", "capacity_output"],
+                                "--speed", "0.05", "--until", "0.01", "--seat-load", "10",
+                                "-o", "capacity_output"],
         "run": granfrag + ["run", "examples/paper_2014.toml", "-o", "paper_output", "--overwrite"],
     }
     for name, command in steps.items():
