@@ -9,7 +9,9 @@ folders and 99 MB of beds, 549 MB in all, on the project's machine (2026-12-24).
 
 An entry is marked as used (its modification time set to now, :func:`mark_used`) whenever granfrag
 uses it; :func:`prune` then removes the entries, other than the one in use, last used more than
-:data:`MAX_AGE_DAYS` ago, and beyond the ``keep`` most recently used.  A cache only saves time: a
+:data:`MAX_AGE_DAYS` ago, and those beyond the ``keep`` most recently used that were last used
+more than :data:`GRACE_DAYS` ago.  Temporary files left by a write that was killed go after
+:data:`GRACE_DAYS` too.  A cache only saves time: a
 removed entry is compiled or prepared again when it is next needed.  Entries are removed one by
 one and every error is ignored (another process may be removing the same entry, or using one this
 process counts as old), so pruning never stops a run.
@@ -24,6 +26,9 @@ from typing import Iterable, Optional
 
 #: Entries last used longer ago than this are removed [days].
 MAX_AGE_DAYS = 30.0
+#: An entry used more recently than this [days] is kept even beyond ``keep``: a long run marks its
+#: kernel folder only when it starts, and its numba may still write there.
+GRACE_DAYS = 1.0
 
 
 def mark_used(path: Path) -> None:
@@ -41,21 +46,26 @@ def _last_used(path: Path) -> Optional[float]:
         return None  # already gone
 
 
-def prune(entries: Iterable[Path], current: Path, keep: Optional[int] = None,
+def prune(entries: Iterable[Path], current: Optional[Path], keep: Optional[int] = None,
           max_age_days: float = MAX_AGE_DAYS, now: Optional[float] = None) -> list[Path]:
     """Remove the cache ``entries`` (files or folders) other than ``current`` that were last used
     more than ``max_age_days`` ago, or that are not among the ``keep`` most recently used
-    (``current`` counted among them; None: no limit).  Returns the entries removed."""
+    (``current`` counted among them; None: no limit) and were last used more than
+    :data:`GRACE_DAYS` ago.  ``now``: the time to count from [s since the epoch; default now].
+    Returns the entries removed."""
     now = time.time() if now is None else now
-    current = Path(current)
-    dated = [(used, path) for path in entries if Path(path) != current
-             for used in [_last_used(Path(path))] if used is not None]
+    dated = []  # (last use [s since the epoch], entry), the entry in use left out
+    for entry in map(Path, entries):
+        used = _last_used(entry)
+        if used is not None and (current is None or entry != Path(current)):
+            dated.append((used, entry))
     dated.sort(reverse=True)  # most recently used first
     others_kept = None if keep is None else max(int(keep) - 1, 0)
     removed = []
     for rank, (used, path) in enumerate(dated):
-        too_old = now - used > max_age_days * 86400.0
-        beyond = others_kept is not None and rank >= others_kept
+        age_days = (now - used) / 86400.0
+        too_old = age_days > max_age_days
+        beyond = others_kept is not None and rank >= others_kept and age_days > GRACE_DAYS
         if too_old or beyond:
             try:
                 if path.is_dir():
@@ -68,4 +78,4 @@ def prune(entries: Iterable[Path], current: Path, keep: Optional[int] = None,
     return removed
 
 
-__all__ = ["MAX_AGE_DAYS", "mark_used", "prune"]
+__all__ = ["GRACE_DAYS", "MAX_AGE_DAYS", "mark_used", "prune"]

@@ -18,13 +18,16 @@ The bed: one grain of 13 elements settled on the floor under the plate (about a 
 """
 from __future__ import annotations
 
+import os
 import re
+import time
 import tomllib
 
 import pytest
 from typer.testing import CliRunner
 
 import granfrag.scenario.bed as bed_module
+from granfrag.cache_files import GRACE_DAYS, MAX_AGE_DAYS
 from granfrag.cli import app
 from granfrag.geometry.bed import read_bed
 from granfrag.scenario import parse_scenario
@@ -233,30 +236,36 @@ def test_a_bonded_preparation_that_goes_unstable_is_one_line_and_exit_3(tmp_path
     assert "the bed's preparation went unstable: overlap of 0.6 r between element 1" in text
 
 
+def _aged(path, days, content=b"bed"):
+    path.write_bytes(content)
+    then = time.time() - days * 86400.0
+    os.utime(path, (then, then))
+    return path
+
+
 def test_cached_beds_unused_for_30_days_go_and_a_reused_one_is_marked_used(tmp_path, cache,
                                                                            monkeypatch):
-    """(granfrag/cache_files.py) Every bed obtained through the cache removes the cache's beds
-    last used more than MAX_AGE_DAYS ago, and a bed reused from the cache counts as used now."""
-    import os
-    import time
-
-    from granfrag.cache_files import MAX_AGE_DAYS
-
+    """(granfrag/cache_files.py) Every bed obtained through the cache, prepared or reused,
+    removes the cache's beds last used more than MAX_AGE_DAYS ago and the temporary files of
+    writes killed more than GRACE_DAYS ago; a bed reused from the cache counts as used now; other
+    files in the folder are not the cache's and stay."""
     beds, prepared = cache
-    _, scn = _run(tmp_path, BASE, "first")
+    beds.mkdir(parents=True)
+    stale = _aged(beds / "bed-0000000000000000.h5", MAX_AGE_DAYS + 5)
+    notes = _aged(beds / "notes.txt", MAX_AGE_DAYS + 5, b"mine")
+    killed = _aged(beds / ".bed-2222222222222222.h5.123.abcd0123.tmp", GRACE_DAYS + 0.5)
+    writing = _aged(beds / ".bed-3333333333333333.h5.456.abcd0123.tmp", 0.1)
+    _, scn = _run(tmp_path, BASE, "first")  # a miss: prepared, and the cache pruned
     path = cache_path(scn)
-    day = 86400.0
-    long_ago = time.time() - (MAX_AGE_DAYS + 5) * day
-    os.utime(path, (long_ago, long_ago))  # this bed last used 35 days ago ...
-    stale = beds / "bed-0000000000000000.h5"  # ... and another scenario's, as long ago
-    stale.write_bytes(b"an old bed")
-    os.utime(stale, (long_ago, long_ago))
-    lately = beds / "bed-1111111111111111.h5"  # a third, used 29 days ago: kept
-    lately.write_bytes(b"a recent bed")
-    recent = time.time() - (MAX_AGE_DAYS - 1) * day
-    os.utime(lately, (recent, recent))
+    assert len(prepared) == 1 and not stale.exists() and not killed.exists()
+    assert sorted(p.name for p in beds.iterdir()) == sorted([path.name, notes.name, writing.name])
+
+    _aged(path, MAX_AGE_DAYS + 5, path.read_bytes())  # this bed last used 35 days ago ...
+    stale = _aged(beds / "bed-0000000000000000.h5", MAX_AGE_DAYS + 5)  # ... another as long ago
+    lately = _aged(beds / "bed-1111111111111111.h5", MAX_AGE_DAYS - 1)  # 29 days ago: kept
     _no_preparation(monkeypatch)
     output, _ = _run(tmp_path, BASE, "again")
     assert f"bed reused from {path};" in output  # the bed in use is never removed ...
     assert abs(path.stat().st_mtime - time.time()) < 60  # ... and is used now
-    assert sorted(p.name for p in beds.iterdir()) == sorted([path.name, lately.name])
+    assert sorted(p.name for p in beds.iterdir()) == sorted([path.name, lately.name, notes.name,
+                                                              writing.name])

@@ -10,7 +10,7 @@ import sys
 import time
 
 from granfrag import kernel_cache
-from granfrag.cache_files import MAX_AGE_DAYS, mark_used, prune
+from granfrag.cache_files import GRACE_DAYS, MAX_AGE_DAYS, mark_used, prune
 
 DAY = 86400.0
 
@@ -39,14 +39,17 @@ def test_entries_unused_for_longer_than_the_age_go_and_the_current_one_stays(tmp
     assert recent.exists() and current.exists()
 
 
-def test_beyond_keep_the_least_recently_used_go(tmp_path):
+def test_beyond_keep_the_least_recently_used_go_after_a_day(tmp_path):
     now = time.time()
-    entries = [_entry(tmp_path, f"kernels-{k}", k, now, is_dir=True) for k in range(6)]
+    entries = [_entry(tmp_path, f"kernels-{k}", 2 + k, now, is_dir=True) for k in range(6)]
+    fresh = _entry(tmp_path, "kernels-fresh", 0.5, now, is_dir=True)  # beyond, but used today
     current = entries[5]  # the oldest by date, but the one in use
-    removed = prune(entries, current, keep=3, now=now)
-    # the current one and the two most recently used others stay
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["kernels-0", "kernels-1", "kernels-5"]
-    assert sorted(removed) == sorted(entries[2:5])
+    removed = prune(entries + [fresh], current, keep=3, now=now)
+    # the current one, the two most recently used others and the one used within GRACE_DAYS
+    assert GRACE_DAYS >= 1.0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kernels-0", "kernels-5",
+                                                           "kernels-fresh"]
+    assert sorted(removed) == sorted(entries[1:5])
 
 
 def test_mark_used_sets_the_last_use_to_now(tmp_path):
@@ -58,23 +61,53 @@ def test_mark_used_sets_the_last_use_to_now(tmp_path):
     mark_used(tmp_path / "missing")  # nothing to mark: no error
 
 
-def test_importing_granfrag_prunes_the_kernel_folders(tmp_path):
-    """A fresh interpreter with its own cache: of 12 other kernel folders, those unused for 30
-    days go, and of the rest the KEEP_FOLDERS - 1 most recently used stay beside its own."""
-    base = tmp_path / "granfrag"
-    base.mkdir()
-    now = time.time()
-    ages = [0.5, 1, 2, 3, 4, 5, 6, 7, 8, 9, 40, 41]  # days since last use
-    for k, age in enumerate(ages):
-        _entry(base, f"kernels-{k:016x}", age, now, is_dir=True)
-    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))
+def _import_granfrag(cache_home, numba_cache_dir=None) -> str:
+    """Import granfrag in a fresh interpreter with ``XDG_CACHE_HOME = cache_home``; returns the
+    name of its kernel folder."""
+    env = dict(os.environ, XDG_CACHE_HOME=str(cache_home))
     env.pop("NUMBA_CACHE_DIR", None)
+    if numba_cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = str(numba_cache_dir)
     out = subprocess.run([sys.executable, "-c", "from granfrag import kernel_cache; "
                           "print(kernel_cache.cache_dir().name)"],
                          env=env, capture_output=True, text=True, check=True)
-    own = out.stdout.strip()
-    left = sorted(p.name for p in base.iterdir())
+    return out.stdout.strip()
+
+
+def _kernel_folders(base, ages, now):
+    base.mkdir(parents=True, exist_ok=True)
+    for k, age in enumerate(ages):
+        _entry(base, f"kernels-{k:016x}", age, now, is_dir=True)
+
+
+def test_importing_granfrag_removes_kernel_folders_unused_for_30_days(tmp_path):
+    """Fewer folders than KEEP_FOLDERS: only the age rule applies, and the process's own folder,
+    last used 100 days ago, is kept and marked used now."""
+    base, now = tmp_path / "granfrag", time.time()
+    _kernel_folders(base, [2, 3, 29, MAX_AGE_DAYS + 1, 90], now)
+    own = base / kernel_cache.cache_dir().name  # the same sources: the same folder
+    own.mkdir()
+    os.utime(own, (now - 100 * DAY, now - 100 * DAY))
+    assert _import_granfrag(tmp_path) == own.name
+    assert sorted(p.name for p in base.iterdir()) == sorted(
+        [own.name] + [f"kernels-{k:016x}" for k in range(3)])
+    assert abs(own.stat().st_mtime - time.time()) < 60
+
+
+def test_importing_granfrag_keeps_the_most_recently_used_kernel_folders(tmp_path):
+    """Of 12 other folders (none used within GRACE_DAYS), those unused for 30 days go, and of
+    the rest the KEEP_FOLDERS - 1 most recently used stay beside the process's own."""
+    base, now = tmp_path / "granfrag", time.time()
+    _kernel_folders(base, [1.5, 2, 3, 4, 5, 6, 7, 8, 9, 10, 40, 41], now)
+    own = _import_granfrag(tmp_path)
     keep = kernel_cache.KEEP_FOLDERS
-    expected = sorted([own] + [f"kernels-{k:016x}" for k in range(keep - 1)])
-    assert left == expected
-    assert abs((base / own).stat().st_mtime - time.time()) < 60
+    assert sorted(p.name for p in base.iterdir()) == sorted(
+        [own] + [f"kernels-{k:016x}" for k in range(keep - 1)])
+
+
+def test_a_numba_cache_dir_of_the_user_is_left_alone(tmp_path):
+    """With NUMBA_CACHE_DIR set, granfrag uses it as it is and prunes nothing."""
+    base, now = tmp_path / "granfrag", time.time()
+    _kernel_folders(base, [1.5, 2, 3, 4, 5, 6, 7, 8, 9, 10, 40, 41], now)
+    _import_granfrag(tmp_path, numba_cache_dir=tmp_path / "numba")
+    assert len(list(base.iterdir())) == 12

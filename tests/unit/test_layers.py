@@ -19,7 +19,8 @@ PACKAGE = Path(granfrag.__file__).resolve().parent
 
 #: Layer of each top-level module or sub-package; a module may import only its own layer or lower.
 LAYERS = {
-    "_version": 0, "atomic": 0, "cache_files": 0, "diskspace": 0, "kernel_cache": 0, "threads": 0, "physics": 0,
+    "_version": 0, "atomic": 0, "cache_files": 0, "diskspace": 0, "kernel_cache": 0, "threads": 0,
+    "physics": 0,
     "engine": 1,
     "geometry": 2, "analysis": 2, "protocols": 2,
     "scenario": 3,

@@ -27,7 +27,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ..cache_files import mark_used, prune
+from ..cache_files import GRACE_DAYS, mark_used, prune
 from ..diskspace import DiskFull
 from ..kernel_cache import source_fingerprint
 from ..engine.builder import SystemBuilder
@@ -330,8 +330,9 @@ def obtain_bed(scn: Scenario, path: str | Path | None = None,
     prepared.  Without one, the user cache is used when ``[bed] cache`` is true."""
     path = Path(path) if path is not None else bed_file_of(scn)
     cached = cache_path(scn) if scn.bed.cache else None
-    if cached is not None:  # the cache's beds unused for 30 days go (granfrag.cache_files)
-        prune(cached.parent.glob("bed-*.h5"), cached)
+    if cached is not None:  # the cache's beds unused for 30 days go (granfrag.cache_files), and
+        prune(cached.parent.glob("bed-*.h5"), cached)  # the halves of killed writes after a day
+        prune(cached.parent.glob(".bed-*.tmp"), None, max_age_days=GRACE_DAYS)
     for candidate, named in ((path, True), (cached, False)):
         if candidate is not None and candidate.exists():
             try:
@@ -341,10 +342,6 @@ def obtain_bed(scn: Scenario, path: str | Path | None = None,
                 if named:
                     raise
                 continue  # a stale or foreign cache entry: prepare anew
-            except FileNotFoundError:
-                if named:
-                    raise
-                continue  # removed by another process meanwhile
             if not named:
                 mark_used(candidate)
             return bed, f"bed reused from {candidate}"
