@@ -26,7 +26,8 @@ def prepare(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML
     console, err = _console(), _console(stderr=True)
     scn = _load(file)
     if not scn.bed.prepare:
-        err.print(f"{file}: bed.prepare = false: this scenario uses no prepared bed", highlight=False)
+        err.print(f"{file}: bed.prepare = false: this scenario uses no prepared bed",
+                  highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
     progress = ProgressDisplay(console, quiet=quiet, interval=log_interval)
     setup = _build(file, scn, progress, err, output)
