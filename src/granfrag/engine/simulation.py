@@ -32,10 +32,14 @@ from .timestep import TimeStepLimits, resolve_time_step, time_step_limits
 #: Systems with fewer elements run their steps on one thread (:attr:`Simulation.serial_below`);
 #: larger ones on one thread or all, whichever the :class:`~.governor.ThreadGovernor` measures
 #: faster.  Each stage of a step is a parallel region whose fork-join costs microseconds on an
-#: idle machine and up to a scheduler time slice on a busy one; below this size 2 threads did not
-#: beat 1 on the shared test machine (benchmarks/bench_busy.py;
-#: docs/speed.md, "Threads on a busy machine").
-SERIAL_BELOW = 1000
+#: idle machine and up to a scheduler time slice on a busy one.  1000 until 2026-12-24 (on the
+#: loaded machine of 2026-12-14 two threads did not beat one below it); with today's spin wait two
+#: threads win idle down to 30 elements, and the paper's pour of 424 spheres took 9.7-10.9 s under
+#: the governor against 13.8-14.0 s on one thread, 14.5-15.9 against 13.8-14.2 s busy
+#: (benchmarks/measurements/issue31_small_systems_threads.json; docs/speed.md, "Threads on a busy
+#: machine").  Smaller systems stay on one thread: the lab's grains of 57 elements run samples of a
+#: few thousand steps, as long as the governor's first slices, and were not measured under it.
+SERIAL_BELOW = 256
 
 
 @contextmanager
