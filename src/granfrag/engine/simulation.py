@@ -144,13 +144,15 @@ class Simulation:
         self.piston.reaction = float(self._piston_io[0])
 
     def _evaluate_forces(self, dt_spring: float) -> int:
-        """One force evaluation without a kick (``advance`` of no step); the bonds it broke."""
-        counters = np.zeros(1, dtype=np.int64)
+        """One force evaluation without a kick (``advance`` of no step); the bonds it broke
+        (counted in the step's own counter, as :meth:`_step` counts them)."""
+        self._counters[0] = 0
         advance(0, True, self.time, dt_spring, 0.0, self.skin, self.elements.kernel_args(),
                 self.bonds.kernel_args(), self.clusters.kernel_args(), self._pair_args(),
                 self.pairs.reference_x, self.walls.kernel_args(), self.piston.kernel_args(),
-                self._piston_io, self.gravity, self.local_damping, self._contact_args(), counters)
-        return int(counters[0])
+                self._piston_io, self.gravity, self.local_damping, self._contact_args(),
+                self._counters)
+        return int(self._counters[0])
 
     def evaluate(self, dt_spring: float) -> None:
         """Forces and torques at the current state into ``elements.f``, ``t`` (no kick), the
