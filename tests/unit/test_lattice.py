@@ -29,6 +29,32 @@ def test_counts_at_R_over_r_5(kind, count, bonds, coordination):
     assert np.allclose(d, 2e-3, rtol=1e-9)
 
 
+@pytest.mark.parametrize("kind", ["hcp", "fcc", "cubic"])
+def test_touching_pairs_are_the_engine_cell_search(kind):
+    """touching_pairs (scipy's k-d tree, then the cell search's own test) gives exactly the pairs,
+    in the same order, of the engine's cell search with a skin of 2 r tolerance: on lattices of
+    R/r = 3 to 10, turned and shifted, on random points, and on a row at exactly d = 2 r."""
+    from granfrag.engine.neighbours import pairs_within
+
+    def cell_search(x, r, tol=1e-6):
+        cutoff = 2.0 * r * (1.0 + tol)
+        pi, pj, _ = pairs_within(np.ascontiguousarray(x), np.full(len(x), r), cutoff - 2.0 * r)
+        return np.column_stack([pi, pj])
+
+    rng = np.random.default_rng(4)
+    inputs = []
+    for ratio in (3, 5, 6.5, 10):
+        r = 5.4e-3 / ratio
+        c = sphere_lattice(5.4e-3, r, kind)
+        inputs += [(c, r), (c @ random_rotation(rng).T + rng.normal(size=3) * 0.01, r)]
+    inputs += [(rng.uniform(0.0, 1.0, (2000, 3)), 0.03),
+               (np.cumsum(np.full((40, 3), [2e-3, 0.0, 0.0]), axis=0), 1e-3)]
+    for x, r in inputs:
+        expected = cell_search(x, r)
+        assert len(expected) > 0
+        np.testing.assert_array_equal(touching_pairs(x, r), expected)
+
+
 def test_paper_bed_bond_count():
     """424 hcp grains x 228 bonds = 96,672 bonds (the issue's 'about 97,000')."""
     assert 424 * len(touching_pairs(sphere_lattice(5.0, 1.0), 1.0)) == 96672

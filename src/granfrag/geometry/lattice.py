@@ -20,8 +20,6 @@ import math
 
 import numpy as np
 
-from ..engine.neighbours import pairs_within
-
 LATTICES = ("hcp", "fcc", "cubic")
 
 #: Relative tolerance on |c| + r <= R that lets the outer shell touch the boundary.
@@ -147,8 +145,12 @@ def touching_pairs(offsets, element_radius: float, tolerance: float = TOUCH_TOLE
     """All pairs of equal elements that touch: d < 2 r (1 + tolerance) (the tolerance lets
     elements at d = 2 r up to round-off count as touching).
 
-    The engine's cell search (:func:`granfrag.engine.neighbours.pairs_within` with a skin of
-    2 r tolerance): O(k) for k elements.
+    The candidates come from scipy's k-d tree (``cKDTree.query_pairs``, a slightly larger
+    radius); each is then kept by the engine's own test, in the same floating-point operations
+    (:func:`granfrag.engine.neighbours.pairs_within` with a skin of 2 r tolerance:
+    ``dx dx + dy dy + dz dz < ((r + skin) + r)^2``), so that the pairs are exactly those of the
+    engine's cell search.  Plain numpy and scipy: building a grain, and checking a scenario,
+    compile no kernel (a cold start validates its scenario at once).
 
     Parameters
     ----------
@@ -167,9 +169,19 @@ def touching_pairs(offsets, element_radius: float, tolerance: float = TOUCH_TOLE
     x = np.ascontiguousarray(np.asarray(offsets, dtype=float).reshape(-1, 3))
     if len(x) < 2:
         return np.zeros((0, 2), dtype=np.int64)
-    cutoff = 2.0 * float(element_radius) * (1.0 + tolerance)
+    r = float(element_radius)
+    cutoff = 2.0 * r * (1.0 + tolerance)
     if not cutoff > 0:
         raise ValueError(f"element_radius = {element_radius!r}: must be > 0 m")
-    radius = np.full(len(x), float(element_radius))
-    pair_i, pair_j, _ = pairs_within(x, radius, cutoff - 2.0 * float(element_radius))
-    return np.column_stack([pair_i, pair_j])
+    from scipy.spatial import cKDTree
+
+    skin = cutoff - 2.0 * r
+    cut = (r + skin) + r  # as the cell search forms it: (r_i + skin) + r_j
+    candidates = cKDTree(x).query_pairs(cut * (1.0 + 1e-9), output_type="ndarray")
+    candidates = candidates.astype(np.int64, copy=False).reshape(-1, 2)
+    i, j = candidates[:, 0], candidates[:, 1]
+    d = x[j] - x[i]
+    keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2] < cut * cut
+    i, j = i[keep], j[keep]
+    order = np.lexsort((j, i))
+    return np.column_stack([i[order], j[order]])
