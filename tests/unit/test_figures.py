@@ -179,3 +179,36 @@ def test_mark_stop():
                                      (2.5e-4, "snapshot_0.25ms.png")])
 def test_snapshot_name_uses_the_requested_time(t, name):
     assert snapshot_name(t) == name
+
+
+def test_capacity_legend_names_only_the_levels_reached(tmp_path, monkeypatch):
+    """A crush stopped at 1 % of the bonds broken (the README's --until 0.01) has no 10 % point:
+    the capacity figure's legend names the first break, 0.1 % and 1 %, not 10 %; a level that
+    one curve of two reached is named."""
+    from types import SimpleNamespace
+
+    from granfrag.viz import capacity
+
+    nan = float("nan")
+
+    def curve(loads, speed):
+        n = 5
+        return SimpleNamespace(
+            speed=speed, seat_samples=0, seat_speed=0.1, seat_load=0.0,
+            travel=np.linspace(0.0, 1e-3, n), reaction=np.linspace(0.0, 400.0, n),
+            broken_fraction=np.linspace(0.0, 0.011, n), loads=loads,
+            travels={name: 5e-4 for name in loads})
+
+    slow = curve({"first break": 61.0, "0.1 % broken": 221.0, "1 % broken": nan,
+                  "10 % broken": nan}, 0.025)
+    fast = curve({"first break": 93.0, "0.1 % broken": 250.0, "1 % broken": 445.0,
+                  "10 % broken": nan}, 0.05)
+    assert capacity.reached_levels([slow]) == ["first break", "0.1 % broken"]
+    assert capacity.reached_levels([slow, fast]) == ["first break", "0.1 % broken",
+                                                     "1 % broken"]
+    labels = []
+    monkeypatch.setattr(capacity, "save_figure", lambda fig, path, dpi=None: labels.extend(
+        t.get_text() for t in fig.axes[0].get_legend().get_texts()))
+    capacity.plot_capacity([slow, fast], tmp_path / "capacity.png")
+    assert labels == ["piston at 0.025 m/s", "piston at 0.05 m/s", "first break",
+                      "0.1 % broken", "1 % broken"]

@@ -1,6 +1,7 @@
 """The capacity figure: the bed's reaction against piston travel in a quasi-static crush, one curve
-per piston speed, with the loads at the first broken bond and at 1 % and 10 % of the bonds broken;
-a seating phase (the plate faster, up to a small load) is drawn dotted."""
+per piston speed, with the loads at the first broken bond and at 0.1 %, 1 % and 10 % of the bonds
+broken (the legend names the levels that some curve reached); a seating phase (the plate faster, up
+to a small load) is drawn dotted."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,6 +11,13 @@ from .save import save_figure
 import matplotlib.pyplot as plt  # noqa: E402  (the Agg backend is chosen in .save)
 
 MARKERS = {"first break": "o", "0.1 % broken": "D", "1 % broken": "s", "10 % broken": "^"}
+
+
+def reached_levels(curves) -> list[str]:
+    """The names of :data:`MARKERS`, in order, whose load some curve reached (finite in its
+    ``loads``): a crush stopped at 1 % of the bonds broken has no 10 % point to name."""
+    return [name for name in MARKERS
+            if any(np.isfinite(c.loads.get(name, np.nan)) for c in curves)]
 
 
 def plot_capacity(curves, path, title: str = "") -> None:
@@ -29,8 +37,8 @@ def plot_capacity(curves, path, title: str = "") -> None:
             if np.isfinite(c.loads.get(name, np.nan)):
                 a.plot(c.travels[name] * 1e3, c.loads[name], marker, color=line.get_color(),
                        mfc="white", ms=7)
-    for name, marker in MARKERS.items():
-        a.plot([], [], marker, color="0.3", mfc="white", label=name)
+    for name in reached_levels(curves):
+        a.plot([], [], MARKERS[name], color="0.3", mfc="white", label=name)
     a.set_ylabel("bed reaction on the piston [N]")
     a.set_title(("bed capacity" + (f": {title}" if title else "")), fontsize="medium")
     a.legend(fontsize="small")
