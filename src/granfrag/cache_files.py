@@ -1,6 +1,6 @@
 """Old entries of granfrag's user caches removed, so that the caches do not grow without end.
 
-Two caches live under ``~/.cache/granfrag`` (or ``$XDG_CACHE_HOME/granfrag``): a folder of compiled
+Two caches live under :func:`cache_root` (``~/.cache/granfrag``, or ``$XDG_CACHE_HOME/granfrag``): a folder of compiled
 kernels per version of the kernel sources (:mod:`granfrag.kernel_cache`, 4-8 MB each) and a
 prepared bed per scenario and version of the preparation code (``beds/``,
 :func:`granfrag.scenario.bed.cache_path`, up to hundreds of MB for a large bed).  Every new
@@ -29,6 +29,16 @@ MAX_AGE_DAYS = 30.0
 #: An entry used more recently than this [days] is kept even beyond ``keep``: a long run marks its
 #: kernel folder only when it starts, and its numba may still write there.
 GRACE_DAYS = 1.0
+
+
+def cache_root() -> Path:
+    """granfrag's user cache folder: ``$XDG_CACHE_HOME/granfrag`` where that variable is an
+    absolute path, else ``~/.cache/granfrag``.  A relative or empty ``XDG_CACHE_HOME`` is ignored,
+    as the XDG Base Directory Specification asks (it would name a different folder from every
+    working directory)."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    root = Path(base) if base and os.path.isabs(base) else Path.home() / ".cache"
+    return root / "granfrag"
 
 
 def mark_used(path: Path) -> None:

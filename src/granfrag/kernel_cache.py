@@ -18,7 +18,7 @@ import hashlib
 import os
 from pathlib import Path
 
-from .cache_files import mark_used, prune
+from .cache_files import cache_root, mark_used, prune
 
 PACKAGE = Path(__file__).resolve().parent
 #: Sub-packages that hold compiled kernels, or constants frozen into them (editing the CLI, the
@@ -42,8 +42,7 @@ def source_fingerprint(package: Path = PACKAGE, parts=KERNEL_PACKAGES) -> str:
 
 def cache_dir() -> Path:
     """The folder for this exact version of the sources."""
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "granfrag" / f"kernels-{source_fingerprint()}"
+    return cache_root() / f"kernels-{source_fingerprint()}"
 
 
 def configure() -> None:

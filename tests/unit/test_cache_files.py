@@ -10,7 +10,7 @@ import sys
 import time
 
 from granfrag import kernel_cache
-from granfrag.cache_files import GRACE_DAYS, MAX_AGE_DAYS, mark_used, prune
+from granfrag.cache_files import GRACE_DAYS, MAX_AGE_DAYS, cache_root, mark_used, prune
 
 DAY = 86400.0
 
@@ -111,3 +111,28 @@ def test_a_numba_cache_dir_of_the_user_is_left_alone(tmp_path):
     _kernel_folders(base, [1.5, 2, 3, 4, 5, 6, 7, 8, 9, 10, 40, 41], now)
     _import_granfrag(tmp_path, numba_cache_dir=tmp_path / "numba")
     assert len(list(base.iterdir())) == 12
+
+
+def test_cache_root_takes_an_absolute_xdg_cache_home_only(tmp_path, monkeypatch):
+    """$XDG_CACHE_HOME/granfrag when the variable is an absolute path; a relative or empty one is
+    ignored (XDG Base Directory Specification), so the caches do not move with the working
+    directory: both the kernel folder and the bed cache then lie under ~/.cache/granfrag."""
+    import tomllib
+
+    from granfrag.scenario import parse_scenario
+    from granfrag.scenario.bed import cache_path
+    from scenarios import prepared_bed
+
+    scn = parse_scenario(tomllib.loads(prepared_bed(count=1)))
+    home = tmp_path / "home"
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_root() == tmp_path / "xdg" / "granfrag"
+    assert cache_path(scn).parent == tmp_path / "xdg" / "granfrag" / "beds"
+    for value in ("relative/cache", ""):
+        monkeypatch.setenv("XDG_CACHE_HOME", value)
+        assert cache_root() == home / ".cache" / "granfrag"
+        assert kernel_cache.cache_dir().parent == home / ".cache" / "granfrag"
+        assert cache_path(scn).parent == home / ".cache" / "granfrag" / "beds"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert cache_root() == home / ".cache" / "granfrag"

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time as wallclock
 from contextlib import contextmanager
 from pathlib import Path
@@ -27,7 +26,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ..cache_files import GRACE_DAYS, mark_used, prune
+from ..cache_files import GRACE_DAYS, cache_root, mark_used, prune
 from ..diskspace import DiskFull
 from ..kernel_cache import source_fingerprint
 from ..engine.builder import SystemBuilder
@@ -85,8 +84,7 @@ def cache_path(scn: Scenario) -> Path:
     (:data:`PREPARATION_PACKAGES`)."""
     key = {"key": bed_key(scn), "code": source_fingerprint(parts=PREPARATION_PACKAGES)}
     digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "granfrag" / "beds" / f"bed-{digest}.h5"
+    return cache_root() / "beds" / f"bed-{digest}.h5"
 
 
 def bed_file_of(scn: Scenario) -> Optional[Path]:
