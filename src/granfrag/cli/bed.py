@@ -1,7 +1,6 @@
 """``granfrag prepare`` (the bed, prepared and saved) and ``capacity`` (the bed's load capacity)."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Optional
 
@@ -9,6 +8,7 @@ import typer
 from rich.table import Table
 
 from .common import EXIT_SCENARIO, _bed_line, _build, _Command, _console, _load, app
+
 
 @app.command(cls=_Command)
 def prepare(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML file"),
@@ -59,6 +59,7 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     the load at the first broken bond and at 0.1 %, 1 % and 10 % of the bonds broken."""
     from ..io.capacity import write_capacity
     from ..io.progress import ProgressDisplay, SimulationProgress
+    from ..protocols.crush import seating_problem
     from ..scenario.capacity import LEVELS, crush, speed_dependence
 
     console, err = _console(), _console(stderr=True)
@@ -69,13 +70,10 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     if not 0 < until < 1:
         err.print(f"--until = {until}: must be a fraction in (0, 1)", highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
-    if not (math.isfinite(seat_load) and seat_load >= 0):
-        err.print(f"--seat-load = {seat_load}: must be a finite load in N, >= 0 (0: no seating)",
-                  highlight=False)
-        raise typer.Exit(EXIT_SCENARIO)
-    if seat_load > 0 and not (max(speed) < seat_speed < 1e3):
-        err.print(f"--seat-speed = {seat_speed}: must be faster than every --speed "
-                  f"({max(speed):g} m/s) and below 1000 m/s", highlight=False)
+    problem = seating_problem(seat_load, seat_speed, speed, speed_name="--speed")
+    if problem is not None:
+        key, value, rule = problem
+        err.print(f"--{key.replace('_', '-')} = {value}: {rule}", highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
     scn = _load(file)
     if not scn.bed.prepare:

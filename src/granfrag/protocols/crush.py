@@ -100,6 +100,26 @@ def _drive(sim, speed: float) -> None:
     sim.piston.values = np.array([float(speed)])
 
 
+#: Upper bound of a seating speed [m/s] (as of the test speeds, granfrag capacity's --speed).
+MAX_SEAT_SPEED = 1e3
+
+
+def seating_problem(seat_load: float, seat_speed: Optional[float], speeds,
+                    speed_name: str = "speed") -> Optional[tuple[str, object, str]]:
+    """The first problem of a seating phase to ``seat_load`` [N] at ``seat_speed`` [m/s] before
+    crushes at ``speeds`` [m/s], as (key, value, rule), or None: the load finite and >= 0 (0: no
+    seating), and with a load a seating speed faster than every test speed and below
+    :data:`MAX_SEAT_SPEED`.  ``speed_name`` names the test speeds in the rule (the CLI's
+    ``--speed``)."""
+    if not (math.isfinite(seat_load) and seat_load >= 0.0):
+        return "seat_load", seat_load, "must be a finite load in N, >= 0 (0: no seating)"
+    fastest = max(speeds)
+    if seat_load > 0.0 and not (seat_speed is not None and fastest < seat_speed < MAX_SEAT_SPEED):
+        return ("seat_speed", seat_speed, f"must be faster than every {speed_name} "
+                f"({fastest:g} m/s) and below {MAX_SEAT_SPEED:g} m/s")
+    return None
+
+
 def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: float,
                    max_travel: float, samples_per_mm: float = 200.0,
                    progress: Optional[Callable[[object, float, float], None]] = None,
@@ -111,12 +131,11 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
     than ``speed``) until the reaction averaged over :data:`SEAT_WINDOW` reaches ``seat_load``, a
     bond breaks or the travel limit.  ``progress(sim, done, total)``: the travel so far and
     ``max_travel`` as the seconds they take at ``speed``, at every sample."""
-    if not (math.isfinite(seat_load) and seat_load >= 0.0):
-        raise ValueError(f"seat_load = {seat_load!r}: must be a finite load >= 0 N (0: none)")
+    problem = seating_problem(seat_load, seat_speed, [speed])
+    if problem is not None:
+        key, value, rule = problem
+        raise ValueError(f"{key} = {value!r}: {rule}")
     seating = seat_load > 0.0
-    if seating and not (seat_speed is not None and seat_speed > speed):
-        raise ValueError(f"seat_speed = {seat_speed!r}: a seating load needs a seating speed "
-                         f"faster than speed = {speed!r} m/s")
     first_step = sim.step_count
     with engine_overrides(sim, dt=sim.limits.stable_limit):
         samples = _Samples(sim, plate, start_z)
