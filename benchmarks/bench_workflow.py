@@ -74,7 +74,8 @@ def main(argv=None) -> None:
     ap.add_argument("--reuse-env", type=Path, metavar="PYTHON",
                     help="an interpreter with granfrag's dependencies: no install")
     args = ap.parse_args(argv)
-    base = args.keep or Path(tempfile.mkdtemp(prefix="granfrag-workflow-"))
+    # absolute: granfrag ignores a relative XDG_CACHE_HOME (cache_files.cache_root)
+    base = (args.keep or Path(tempfile.mkdtemp(prefix="granfrag-workflow-"))).resolve()
     clone = base / "granfrag"
     if clone.exists():
         shutil.rmtree(clone)

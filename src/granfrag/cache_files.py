@@ -1,11 +1,12 @@
 """Old entries of granfrag's user caches removed, so that the caches do not grow without end.
 
-Two caches live under :func:`cache_root` (``~/.cache/granfrag``, or ``$XDG_CACHE_HOME/granfrag``): a folder of compiled
-kernels per version of the kernel sources (:mod:`granfrag.kernel_cache`, 4-8 MB each) and a
-prepared bed per scenario and version of the preparation code (``beds/``,
-:func:`granfrag.scenario.bed.cache_path`, up to hundreds of MB for a large bed).  Every new
-version or scenario adds an entry and none was ever removed: a day of development left 60 kernel
-folders and 99 MB of beds, 549 MB in all, on the project's machine (2026-12-24).
+Two caches live under :func:`cache_root` (``~/.cache/granfrag``, or ``$XDG_CACHE_HOME/granfrag``
+where that is an absolute path): a folder of compiled kernels per version of the kernel sources
+(:mod:`granfrag.kernel_cache`, 4-8 MB each) and a prepared bed per scenario and version of the
+preparation code (``beds/``, :func:`granfrag.scenario.bed.cache_path`, up to hundreds of MB for a
+large bed).  Every new version or scenario adds an entry and none was ever removed: a day of
+development left 60 kernel folders and 99 MB of beds, 549 MB in all, on the project's machine
+(2026-12-24).
 
 An entry is marked as used (its modification time set to now, :func:`mark_used`) whenever granfrag
 uses it; :func:`prune` then removes the entries, other than the one in use, last used more than

@@ -4,10 +4,11 @@ numba's on-disk cache (``cache=True``) checks only the source file of the functi
 kernel that calls kernels of another file (``advance`` calls ``bond_pass.py``, which calls the laws of
 ``physics/``) keeps its stale machine code when only the other file changes, and then
 runs the old physics without a word.  granfrag therefore caches its kernels in a folder named after
-a fingerprint of all its own sources, ``~/.cache/granfrag/kernels-<fingerprint>`` (or under
-``$XDG_CACHE_HOME``): any edit gives a new folder and a clean compile.  A ``NUMBA_CACHE_DIR`` set
-by the user is respected as it is.  The folders of other versions are removed once unused for 30
-days or beyond the :data:`KEEP_FOLDERS` most recently used (:mod:`granfrag.cache_files`).
+a fingerprint of all its own sources, ``~/.cache/granfrag/kernels-<fingerprint>`` (or under an
+absolute ``$XDG_CACHE_HOME``, :func:`granfrag.cache_files.cache_root`): any edit gives a new
+folder and a clean compile.  A ``NUMBA_CACHE_DIR`` set by the user is respected as it is.  The
+folders of other versions are removed once unused for 30 days or beyond the :data:`KEEP_FOLDERS`
+most recently used (:mod:`granfrag.cache_files`).
 
 :func:`configure` must run before the first ``@njit(cache=True)`` of the package is decorated;
 ``granfrag/__init__.py`` calls it first.

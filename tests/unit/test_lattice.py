@@ -1,5 +1,6 @@
 """Grain lattices: element counts from shell geometry, touching pairs, rotations."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -53,6 +54,18 @@ def test_touching_pairs_are_the_engine_cell_search(kind):
         expected = cell_search(x, r)
         assert len(expected) > 0
         np.testing.assert_array_equal(touching_pairs(x, r), expected)
+
+
+@pytest.mark.parametrize("offsets, radius, named", [
+    ([[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]], 1.0, "offsets[1]"),
+    ([[0.0, 0.0, 0.0], [2.0, np.inf, 0.0]], 1.0, "offsets[1]"),
+    ([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]], np.inf, "element_radius"),
+    ([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]], 0.0, "element_radius")])
+def test_touching_pairs_refuses_what_it_cannot_measure(offsets, radius, named):
+    """A non-finite centre or radius is refused with the offending value named (the cell search
+    dropped a NaN element silently and never ended on an infinite one)."""
+    with pytest.raises(ValueError, match=re.escape(named)):
+        touching_pairs(np.array(offsets), radius)
 
 
 def test_paper_bed_bond_count():

@@ -59,18 +59,18 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     the load at the first broken bond and at 0.1 %, 1 % and 10 % of the bonds broken."""
     from ..io.capacity import write_capacity
     from ..io.progress import ProgressDisplay, SimulationProgress
-    from ..protocols.crush import seating_problem
+    from ..protocols.crush import MAX_SPEED, seating_problem
     from ..scenario.capacity import LEVELS, crush, speed_dependence
 
     console, err = _console(), _console(stderr=True)
-    if not speed or any(not (v > 0 and v < 1e3) for v in speed):
-        err.print(f"--speed = {speed}: each speed must be a number of m/s in (0, 1000)",
+    if not speed or any(not (v > 0 and v < MAX_SPEED) for v in speed):
+        err.print(f"--speed = {speed}: each speed must be a number of m/s in (0, {MAX_SPEED:g})",
                   highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
     if not 0 < until < 1:
         err.print(f"--until = {until}: must be a fraction in (0, 1)", highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
-    problem = seating_problem(seat_load, seat_speed, speed, speed_name="--speed")
+    problem = seating_problem(seat_load, seat_speed, speed, speed_name="every --speed")
     if problem is not None:
         key, value, rule = problem
         err.print(f"--{key.replace('_', '-')} = {value}: {rule}", highlight=False)

@@ -171,8 +171,11 @@ def touching_pairs(offsets, element_radius: float, tolerance: float = TOUCH_TOLE
         return np.zeros((0, 2), dtype=np.int64)
     r = float(element_radius)
     cutoff = 2.0 * r * (1.0 + tolerance)
-    if not cutoff > 0:
-        raise ValueError(f"element_radius = {element_radius!r}: must be > 0 m")
+    if not (cutoff > 0 and math.isfinite(cutoff)):
+        raise ValueError(f"element_radius = {element_radius!r}: must be a finite length > 0 m")
+    if not np.isfinite(x).all():
+        bad = int(np.flatnonzero(~np.isfinite(x).all(axis=1))[0])
+        raise ValueError(f"offsets[{bad}] = {x[bad].tolist()}: element centres must be finite")
     from scipy.spatial import cKDTree
 
     skin = cutoff - 2.0 * r

@@ -10,13 +10,13 @@ the simulation's own dt is back afterwards): a quasi-static crush has no impact 
 
 A seating phase may come first, as a laboratory press seats its platen before the test proper
 (ASTM C39 permits a higher loading rate over the first half of the anticipated load; ASTM D7012
-applies a seating load): the plate is driven at ``seat_speed`` (faster than ``speed``) until the
-bed's reaction, averaged over the last :data:`SEAT_WINDOW` of travel, reaches ``seat_load`` [N],
-until a bond breaks or the travel limit, and then at ``speed`` for the rest.  The average,
-because the reaction of a loose top is a train of spikes (6 N on the paper's bed 5 um after the
-plate meets its highest element, at 0.025 m/s).  The plate crosses faster the millimetres over
-which it only pushes the bed's loose top into place (a few N on the paper's bed, docs/physics.md
-section 5); every sample of them is kept, marked as seating.
+applies a seating load): the plate is driven at ``seat_speed`` (faster than ``speed``, below
+:data:`MAX_SPEED`) until the bed's reaction, averaged over the last :data:`SEAT_WINDOW` of travel,
+reaches ``seat_load`` [N], until a bond breaks or the travel limit, and then at ``speed`` for the
+rest.  The average, because the reaction of a loose top is a train of spikes (6 N on the paper's
+bed 5 um after the plate meets its highest element, at 0.025 m/s).  The plate crosses faster the
+millimetres over which it only pushes the bed's loose top into place (a few N on the paper's bed,
+docs/physics.md section 5); every sample of them is kept, marked as seating.
 """
 from __future__ import annotations
 
@@ -100,8 +100,9 @@ def _drive(sim, speed: float) -> None:
     sim.piston.values = np.array([float(speed)])
 
 
-#: Upper bound of a seating speed [m/s] (as of the test speeds, granfrag capacity's --speed).
-MAX_SEAT_SPEED = 1e3
+#: Upper bound of a plate speed [m/s], of the test and of the seating (granfrag capacity's
+#: --speed and --seat-speed).
+MAX_SPEED = 1e3
 
 
 def seating_problem(seat_load: float, seat_speed: Optional[float], speeds,
@@ -109,14 +110,16 @@ def seating_problem(seat_load: float, seat_speed: Optional[float], speeds,
     """The first problem of a seating phase to ``seat_load`` [N] at ``seat_speed`` [m/s] before
     crushes at ``speeds`` [m/s], as (key, value, rule), or None: the load finite and >= 0 (0: no
     seating), and with a load a seating speed faster than every test speed and below
-    :data:`MAX_SEAT_SPEED`.  ``speed_name`` names the test speeds in the rule (the CLI's
-    ``--speed``)."""
+    :data:`MAX_SPEED`.  ``speed_name`` names the test speeds in the rule ("speed", or the CLI's
+    "every --speed")."""
     if not (math.isfinite(seat_load) and seat_load >= 0.0):
         return "seat_load", seat_load, "must be a finite load in N, >= 0 (0: no seating)"
+    if seat_load == 0.0:
+        return None
     fastest = max(speeds)
-    if seat_load > 0.0 and not (seat_speed is not None and fastest < seat_speed < MAX_SEAT_SPEED):
-        return ("seat_speed", seat_speed, f"must be faster than every {speed_name} "
-                f"({fastest:g} m/s) and below {MAX_SEAT_SPEED:g} m/s")
+    if not (seat_speed is not None and fastest < seat_speed < MAX_SPEED):
+        return ("seat_speed", seat_speed, f"must be faster than {speed_name} "
+                f"({fastest:g} m/s) and below {MAX_SPEED:g} m/s")
     return None
 
 
@@ -128,9 +131,10 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
     moving down at ``speed`` [m/s] until ``until_broken`` of its bonds are broken or the plate has
     travelled ``max_travel`` [m], sampled ``samples_per_mm`` times per mm of travel (module
     docstring).  With ``seat_load`` > 0 [N] the plate first moves at ``seat_speed`` [m/s] (faster
-    than ``speed``) until the reaction averaged over :data:`SEAT_WINDOW` reaches ``seat_load``, a
-    bond breaks or the travel limit.  ``progress(sim, done, total)``: the travel so far and
-    ``max_travel`` as the seconds they take at ``speed``, at every sample."""
+    than ``speed``, below :data:`MAX_SPEED`; :func:`seating_problem`) until the reaction averaged
+    over :data:`SEAT_WINDOW` reaches ``seat_load``, a bond breaks or the travel limit.
+    ``progress(sim, done, total)``: the travel so far and ``max_travel`` as the seconds they take at
+    ``speed``, at every sample."""
     problem = seating_problem(seat_load, seat_speed, [speed])
     if problem is not None:
         key, value, rule = problem
@@ -167,4 +171,4 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
                        sim.step_count - first_step, wall_time, seat_steps, seat_samples)
 
 
-__all__ = ["CrushRecord", "crush_at_speed"]
+__all__ = ["CrushRecord", "MAX_SPEED", "crush_at_speed", "seating_problem"]

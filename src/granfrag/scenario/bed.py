@@ -9,8 +9,9 @@ settled with the model itself until at rest; with ``[bed] method = "rigid"`` (th
 compaction and a first settle move the clusters as rigid bodies (:mod:`.rigid_bed`), and the bonds
 are switched on, unloaded, for the last settle.  :func:`obtain_bed` returns the
 bed for a scenario: read from ``[bed] file`` (or ``--bed``) or from the user cache
-(``~/.cache/granfrag/beds/<key hash>.h5``) when one made from the same keys exists, else prepared
-and written there.  A bed file made from other keys is refused, naming each key that differs.
+(``~/.cache/granfrag/beds/<key hash>.h5``, :func:`granfrag.cache_files.cache_root`) when one
+made from the same keys exists, else prepared and written there.  A bed file made from other keys
+is refused, naming each key that differs.
 
 >>> import granfrag as gf                                    # doctest: +SKIP
 >>> bed, note = obtain_bed(gf.load_scenario("examples/quick.toml"))   # doctest: +SKIP
