@@ -99,7 +99,9 @@ def main(argv=None) -> None:
             return
     else:
         env["PYTHONPATH"] = str(clone / "src")
-        granfrag = [str(args.reuse_env), "-m", "granfrag"]
+        # absolute, not resolved: the commands run in the clone, and a resolved venv python
+        # would be the base interpreter without the venv's packages
+        granfrag = [str(args.reuse_env.absolute()), "-m", "granfrag"]
         demo = granfrag + ["run", "examples/quick.toml", "-o", "demo_output", "--overwrite"]
         out["install_s"] = None
     steps = {
