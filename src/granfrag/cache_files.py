@@ -12,10 +12,10 @@ An entry is marked as used (its modification time set to now, :func:`mark_used`)
 uses it; :func:`prune` then removes the entries, other than the one in use, last used more than
 :data:`MAX_AGE_DAYS` ago, and those beyond the ``keep`` most recently used that were last used
 more than :data:`GRACE_DAYS` ago.  Temporary files left by a write that was killed go after
-:data:`GRACE_DAYS` too.  A cache only saves time: a
-removed entry is compiled or prepared again when it is next needed.  Entries are removed one by
-one and every error is ignored (another process may be removing the same entry, or using one this
-process counts as old), so pruning never stops a run.
+:data:`GRACE_DAYS` too.  A cache only saves time: a removed entry is compiled or prepared again when
+it is next needed.  Entries are removed one by one and every error is ignored (another process may
+be removing the same entry, or using one this process counts as old), so pruning never stops a
+run.
 """
 from __future__ import annotations
 
@@ -89,4 +89,4 @@ def prune(entries: Iterable[Path], current: Optional[Path], keep: Optional[int] 
     return removed
 
 
-__all__ = ["GRACE_DAYS", "MAX_AGE_DAYS", "mark_used", "prune"]
+__all__ = ["GRACE_DAYS", "MAX_AGE_DAYS", "cache_root", "mark_used", "prune"]
