@@ -50,10 +50,14 @@ def commands(tmp_path_factory):
         assert len(list((d / "cache" / "granfrag" / "beds").iterdir())) == 1
         by_travel = runner.invoke(app, ["capacity", "grain.toml", "--until", "0.9", "-q"])
         assert by_travel.exit_code == 0, by_travel.output
+        seated = runner.invoke(app, ["capacity", "grain.toml", "--seat-load", "20", "-o",
+                                     str(d / "seated")])
+        assert seated.exit_code == 0, seated.output
         bed, note = obtain_bed(parse_scenario(tomllib.loads(BED)))
     assert note.startswith("bed reused from")
     return {"fraction": (d / "out", by_fraction.output, 0.1, f"outputs in {d / 'out'}/"),
-            "travel": (d / "grain_capacity", by_travel.output, 0.9, "outputs in grain_capacity/")
+            "travel": (d / "grain_capacity", by_travel.output, 0.9, "outputs in grain_capacity/"),
+            "seated": (d / "seated", seated.output, 0.1, f"outputs in {d / 'seated'}/")
             }, float(bed.piston_z[0])
 
 
@@ -134,3 +138,36 @@ def test_a_bad_seating_is_refused_before_any_work(tmp_path, args, named):
     assert result.exit_code == 2, result.output
     assert named in result.output and "must be" in result.output
     assert not (tmp_path / "out").exists()
+
+
+def test_one_seating_for_both_speeds(commands):
+    """``--seat-load 20``: the plate is seated once, in a phase of its own before the crushes
+    ("seating the plate at 0.1 m/s to 20 N"), and both speeds go on from it, so their curves
+    start with the same seating rows (capacity.csv, to the bit) and capacity.json gives the same
+    seating under each; after it each plate moves at its own speed."""
+    runs, _ = commands
+    folder, output, _, where = runs["seated"]
+    lines = [" ".join(line.split()) for line in output.splitlines()]
+    seating = "seating the plate at 0.1 m/s to 20 N"
+    assert f"{seating}: started" in lines and any(s.startswith(f"{seating}: done in ")
+                                                  for s in lines)
+    order = [next(k for k, s in enumerate(lines) if s == f"{name}: started")
+             for name in (seating, "crushing at 0.025 m/s", "crushing at 0.05 m/s")]
+    assert order == sorted(order)
+    assert where in " ".join(output.split())
+    header, rows = read_csv(folder / "capacity.csv")
+    table = np.array(rows, dtype=float)
+    first, second = (table[table[:, 0] == v] for v in SPEEDS)
+    marks = first[:, header.index("seating")]
+    n = int(marks.sum())
+    assert n > 1 and np.all(marks[:n] == 1.0) and not marks[n:].any()
+    assert np.array_equal(first[:n, 1:], second[:n, 1:])  # travel, reaction, broken, time, mark
+    assert not second[n:, header.index("seating")].any()
+    summary = json.loads((folder / "capacity.json").read_text())["curves"]
+    assert summary[0]["seat"] == summary[1]["seat"]
+    assert summary[0]["seat"]["load_N"] == 20.0 and summary[0]["seat"]["steps"] > 0
+    seat_end = first[n - 1, header.index("travel_m")]
+    assert summary[0]["seat"]["travel_m"] == pytest.approx(seat_end, rel=1e-11)  # csv: 12 digits
+    for curve, speed in ((first, SPEEDS[0]), (second, SPEEDS[1])):
+        travel, time = curve[n - 1:, 1], curve[n - 1:, 4]
+        np.testing.assert_allclose(np.diff(travel) / np.diff(time), speed, rtol=1e-6)

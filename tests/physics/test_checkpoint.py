@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 import granfrag as gf
-from granfrag.engine.checkpoint import CheckpointError, checkpoint_info, load_checkpoint
+from granfrag.engine.checkpoint import (CheckpointError, checkpoint_info, copy_simulation,
+                                       load_checkpoint)
 from granfrag.scenario import parse_scenario
 from scenarios import crushed_tiny_bed
 
@@ -81,6 +82,27 @@ def test_resume_is_bit_for_bit(start, tmp_path, threads):
     assert straight.pairs.builds == resumed.pairs.builds > 1
     for k, v in straight.broken_bonds().items():
         assert np.array_equal(v, resumed.broken_bonds()[k]), k
+
+
+def test_a_copy_in_memory_steps_on_to_the_same_bits(start):
+    """copy_simulation (the capacity's crushes from one seated plate) at step 350: the copy and
+    the original, each 350 steps on, equal to the straight run's last 350 steps, every field
+    identical; and no array shared: stepping the copy leaves the original where it was."""
+    straight = gf.Simulation.load(start)
+    s_straight = _series(straight, STEPS)
+    first = gf.Simulation.load(start)
+    _series(first, STEPS // 2)
+    copied = copy_simulation(first)
+    x_before = first.elements.x.copy()
+    s_copy = _series(copied, STEPS // 2)
+    assert np.array_equal(first.elements.x, x_before) and first.step_count == STEPS // 2
+    s_first = _series(first, STEPS // 2)
+    assert straight.broken_bond_count > 0
+    assert np.array_equal(s_copy, s_straight[STEPS // EVERY // 2:])
+    assert np.array_equal(s_first, s_copy)
+    for name in ("elements", "bonds", "walls", "piston", "pairs", "clusters"):
+        _same(getattr(straight, name), getattr(copied, name), name)
+        _same(getattr(first, name), getattr(copied, name), name)
 
 
 #: The checkpoint's schema (engine/checkpoint.py), pinned: a change here is a change of the file

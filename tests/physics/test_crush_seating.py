@@ -18,7 +18,7 @@ from test_bed_preparation import REDUCED, scenario
 
 from granfrag.protocols.crush import SEAT_WINDOW
 from granfrag.scenario.bed import prepare_bed
-from granfrag.scenario.capacity import crush
+from granfrag.scenario.capacity import crush, seat
 
 SPEED, SEAT_SPEED = 0.01, 0.1  # m/s
 SAMPLES_PER_MM = 200.0
@@ -69,6 +69,43 @@ def test_seating_saves_steps_and_keeps_the_first_break(grain, seat_load):
     assert first == pytest.approx(plain.loads["first break"], rel=0.02)
     assert seated.travels["first break"] == pytest.approx(plain.travels["first break"], rel=0.02)
     assert first > seat_load  # the seating ended before the first bond broke
+
+
+def test_one_seating_serves_every_speed(grain):
+    """seat() once, then crush(seated=...) at two speeds: each curve (every sample, the steps,
+    the seating's steps and samples) equal to the bit to the crush that seats on its own; the
+    seated simulation is not stepped by the crushes (each steps a copy).  A crush from it that
+    would end otherwise than the seating was told, or at a speed not below the seating's, is
+    refused before a step."""
+    _, crushed, scn, bed = grain
+    seated = seat(scn, bed, 20.0, SEAT_SPEED, [SPEED, 2 * SPEED], until_broken=0.005,
+                  max_travel=0.6 * bed.top, samples_per_mm=SAMPLES_PER_MM)
+    at_seat = seated.simulation.step_count
+    assert at_seat == seated.seating.steps > 0
+    for speed in (SPEED, 2 * SPEED):
+        own = crush(scn, bed, speed, until_broken=0.005, max_travel=0.6 * bed.top,
+                    samples_per_mm=SAMPLES_PER_MM, seat_load=20.0, seat_speed=SEAT_SPEED)
+        shared = crush(scn, bed, speed, until_broken=0.005, max_travel=0.6 * bed.top,
+                       samples_per_mm=SAMPLES_PER_MM, seated=seated)
+        assert own.seat_steps == shared.seat_steps == at_seat
+        assert (own.steps, own.seat_samples, own.seat_load, own.seat_speed) == (
+            shared.steps, shared.seat_samples, shared.seat_load, shared.seat_speed)
+        for name in ("travel", "reaction", "broken_fraction", "time"):
+            assert np.array_equal(getattr(own, name), getattr(shared, name)), name
+        assert own.loads == shared.loads and own.loads["first break"] > 20.0
+    assert seated.simulation.step_count == at_seat
+    for wrong, key in (({"until_broken": 0.01}, "until_broken"),
+                       ({"samples_per_mm": 100.0}, "samples_per_mm"),
+                       ({"seat_load": 20.0, "seat_speed": SEAT_SPEED}, "seat_load")):
+        args = {"until_broken": 0.005, "samples_per_mm": SAMPLES_PER_MM, **wrong}
+        with pytest.raises(ValueError, match=key):
+            crush(scn, bed, SPEED, max_travel=0.6 * bed.top, seated=seated, **args)
+    with pytest.raises(ValueError, match="slower than the seating"):
+        crush(scn, bed, SEAT_SPEED, until_broken=0.005, max_travel=0.6 * bed.top,
+              samples_per_mm=SAMPLES_PER_MM, seated=seated)
+    with pytest.raises(ValueError, match="seat_load"):
+        seat(scn, bed, 0.0, SEAT_SPEED, [SPEED])
+    assert seated.simulation.step_count == at_seat
 
 
 def test_the_files_mark_the_seating(grain, tmp_path):

@@ -43,9 +43,10 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
              until: float = typer.Option(0.10, "--until", metavar="FRACTION",
                                          help="stop at this fraction of bonds broken"),
              seat_load: float = typer.Option(0.0, "--seat-load", metavar="N",
-                                             help="seat the plate first: at --seat-speed until "
-                                                  "the bed's reaction reaches this load [N] "
-                                                  "(or a bond breaks); 0: no seating"),
+                                             help="seat the plate first, once for every "
+                                                  "speed: at --seat-speed until the bed's "
+                                                  "reaction reaches this load [N] (or a bond "
+                                                  "breaks); 0: no seating"),
              seat_speed: float = typer.Option(0.1, "--seat-speed", metavar="M/S",
                                               help="plate speed of the seating phase, "
                                                    "faster than every --speed"),
@@ -60,7 +61,7 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     from ..io.capacity import write_capacity
     from ..io.progress import ProgressDisplay, SimulationProgress
     from ..protocols.crush import MAX_SPEED, seating_problem
-    from ..scenario.capacity import LEVELS, crush, speed_dependence
+    from ..scenario.capacity import LEVELS, crush, seat, speed_dependence
 
     console, err = _console(), _console(stderr=True)
     if not speed or any(not (v > 0 and v < MAX_SPEED) for v in speed):
@@ -84,14 +85,22 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     out.mkdir(parents=True, exist_ok=True)
     progress = ProgressDisplay(console, quiet=quiet, interval=log_interval)
     bed = _build(file, scn, progress, err).bed
+    def broken(s):
+        return {"broken": f"{s.broken_bond_count / max(s.bonds.count, 1):.2%}"}
+
+    seated = None
+    if seat_load > 0.0:  # one seating for every speed (scenario/capacity.seat)
+        name = f"seating the plate at {seat_speed:g} m/s to {seat_load:g} N"
+        with progress.phase(name, total=1.0, bound=True) as phase:
+            seated = seat(scn, bed, seat_load, seat_speed, speed, until_broken=until,
+                          progress=SimulationProgress(phase, extra=broken))
     curves = []
     for v in speed:
         with progress.phase(f"crushing at {v:g} m/s", total=1.0, bound=True) as phase:
-            report = SimulationProgress(phase, extra=lambda s: {
-                "broken": f"{s.broken_bond_count / max(s.bonds.count, 1):.2%}"})
-            curves.append(crush(scn, bed, v, until_broken=until,
-                                progress=lambda s, done, total: report(s, done, total),
-                                seat_load=seat_load, seat_speed=seat_speed))
+            start = 0 if seated is None else seated.simulation.step_count
+            curves.append(crush(scn, bed, v, until_broken=until, seated=seated,
+                                progress=SimulationProgress(phase, extra=broken,
+                                                            start_step=start)))
     spread = speed_dependence(curves)
     write_capacity(out, file, curves, spread, scn.title)
     table = Table(title=f"{file}: bed capacity", show_header=True)

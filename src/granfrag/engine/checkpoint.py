@@ -33,6 +33,7 @@ with :class:`DamagedCheckpoint` naming the file and what is damaged, never loade
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 from contextlib import contextmanager
@@ -189,6 +190,22 @@ def _read_simulation(group: h5py.Group, cls):
         state[k] = None
     vars(sim).update(state)
     return sim
+
+
+def copy_simulation(sim):
+    """A copy of ``sim`` in memory that steps on to the same bits as ``sim`` (and as a checkpoint
+    of it, loaded): every attribute the checkpoint stores, deep-copied (no array shared), the
+    transient ones (:data:`TRANSIENT`) rebuilt on demand.  An attribute the schema does not know
+    stops it, as it stops :func:`save_checkpoint`.  For a protocol that goes on from one state in
+    several ways (the capacity's crushes from one seated plate)."""
+    unknown = sorted(set(vars(sim)) - STORED - set(TRANSIENT))
+    if unknown:
+        raise CheckpointError(f"cannot copy the simulation: no place in the schema for "
+                              f"{unknown} (engine/checkpoint.py)")
+    other = type(sim).__new__(type(sim))
+    state = copy.deepcopy({k: v for k, v in vars(sim).items() if k not in TRANSIENT})
+    vars(other).update(state, **{k: None for k in TRANSIENT})
+    return other
 
 
 # --- plain data (/extra) --------------------------------------------------------------------------

@@ -16,7 +16,10 @@ reaches ``seat_load`` [N], until a bond breaks or the travel limit, and then at 
 rest.  The average, because the reaction of a loose top is a train of spikes (6 N on the paper's
 bed 5 um after the plate meets its highest element, at 0.025 m/s).  The plate crosses faster the
 millimetres over which it only pushes the bed's loose top into place (a few N on the paper's bed,
-docs/physics.md section 5); every sample of them is kept, marked as seating.
+docs/physics.md section 5); every sample of them is kept, marked as seating.  The seating does
+not depend on the test speed, so crushes at several speeds seat once: :func:`seat_plate`, then
+each speed from a copy of the seated simulation (``crush_at_speed(seated=...)``, the same bits as
+a crush that seats on its own).
 """
 from __future__ import annotations
 
@@ -63,11 +66,16 @@ class CrushRecord:
 
 
 class _Samples:
-    """Observer: one sample of travel, reaction, broken fraction and time per call."""
+    """Observer: one sample of travel, reaction, broken fraction and time per call; ``seated``
+    (a :class:`Seating`): the seating's samples first."""
 
-    def __init__(self, sim, plate: int, start_z: float):
+    def __init__(self, sim, plate: int, start_z: float, seated: Optional["Seating"] = None):
         self.plate, self.start_z = plate, start_z
         self.bonds = max(sim.bonds.count, 1)
+        if seated is not None:
+            self.travel, self.reaction = list(seated.travel), list(seated.reaction)
+            self.broken, self.time = list(seated.broken_fraction), list(seated.time)
+            return
         # the bed's upward push on the plate [N] (the engine's reaction is along the plate's
         # normal, which points down into the bed)
         self.travel, self.reaction = [0.0], [-sim.piston.reaction]
@@ -89,6 +97,28 @@ class _Samples:
         (the sample at rest not among them) reaches ``seat_load`` [N]."""
         return self.broken[-1] > 0.0 or (len(self.reaction) > window
                                           and sum(self.reaction[-window:]) >= window * seat_load)
+
+
+@dataclass(frozen=True)
+class Seating:
+    """A plate seated on its bed by :func:`seat_plate`: the samples taken up to the end of the
+    seating (the one at rest first; travel [m], reaction [N], broken fraction, time [s]), the
+    steps it took and their wall time [s], and the crush's ends it was seated for (``until_broken``,
+    ``max_travel`` [m], ``samples_per_mm``).  The simulation it seated, or a copy of it
+    (:func:`granfrag.engine.checkpoint.copy_simulation`), crushes on at a test speed with
+    :func:`crush_at_speed` (``seated``), to the same bits as a crush that seats on its own."""
+
+    travel: tuple
+    reaction: tuple
+    broken_fraction: tuple
+    time: tuple
+    steps: int
+    wall_time: float
+    seat_load: float
+    seat_speed: float
+    until_broken: float
+    max_travel: float
+    samples_per_mm: float
 
 
 def _drive(sim, speed: float) -> None:
@@ -123,52 +153,106 @@ def seating_problem(seat_load: float, seat_speed: Optional[float], speeds,
     return None
 
 
+def _crush_on(sim, samples: _Samples, v: float, max_travel: float, until_broken: float,
+              samples_per_mm: float, progress, seated: Callable[[], bool]) -> None:
+    """Step ``sim`` at plate speed ``v`` [m/s], a sample every ``1 / samples_per_mm`` mm of
+    travel, until the crush ends (``max_travel`` [m], ``until_broken``) or ``seated()``."""
+    if not samples.going_on(max_travel, until_broken) or seated():
+        return
+    _drive(sim, v)
+    every = max(1, int(round(1e-3 / samples_per_mm / v / sim.dt)))
+    step_until(sim, every=every, observers=[samples], progress=progress,
+               stop=lambda s: not samples.going_on(max_travel, until_broken) or seated())
+
+
+def seat_plate(sim, plate: int, start_z: float, seat_load: float, seat_speed: float, speeds,
+               until_broken: float, max_travel: float, samples_per_mm: float = 200.0,
+               progress: Optional[Callable[[object, float, float], None]] = None) -> Seating:
+    """The seating phase of :func:`crush_at_speed` alone, for crushes at the test ``speeds``
+    [m/s] to come: the plate of ``sim`` (wall ``plate``, starting at ``start_z`` [m]) driven at
+    ``seat_speed`` [m/s] until the reaction averaged over :data:`SEAT_WINDOW` reaches
+    ``seat_load`` [N] (> 0), a bond breaks, ``until_broken`` of the bonds are broken or it has
+    travelled ``max_travel`` [m].  The seating does not depend on the test speed, so one seating
+    serves every speed (:class:`Seating`).  ``progress(sim, done, total)``: the mean reaction
+    of the last window and ``seat_load``, at every sample."""
+    problem = seating_problem(seat_load, seat_speed, speeds)
+    if problem is None and seat_load == 0.0:
+        problem = ("seat_load", seat_load, "must be > 0 N for a seating phase")
+    if problem is not None:
+        key, value, rule = problem
+        raise ValueError(f"{key} = {value!r}: {rule}")
+    first_step = sim.step_count
+    window = max(1, int(round(SEAT_WINDOW * 1e3 * samples_per_mm)))
+    with engine_overrides(sim, dt=sim.limits.stable_limit):
+        samples = _Samples(sim, plate, start_z)
+        clock = wallclock.perf_counter()
+        shown = None if progress is None else (lambda s, done, _: progress(
+            s, min(max(sum(samples.reaction[-window:]) / window, 0.0), seat_load), seat_load))
+        _crush_on(sim, samples, seat_speed, max_travel, until_broken, samples_per_mm, shown,
+                  lambda: samples.seated(seat_load, window))
+        wall_time = wallclock.perf_counter() - clock
+    return Seating(tuple(samples.travel), tuple(samples.reaction), tuple(samples.broken),
+                   tuple(samples.time), sim.step_count - first_step, wall_time,
+                   float(seat_load), float(seat_speed), float(until_broken), float(max_travel),
+                   float(samples_per_mm))
+
+
 def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: float,
                    max_travel: float, samples_per_mm: float = 200.0,
                    progress: Optional[Callable[[object, float, float], None]] = None,
-                   seat_load: float = 0.0, seat_speed: Optional[float] = None) -> CrushRecord:
+                   seat_load: float = 0.0, seat_speed: Optional[float] = None,
+                   seated: Optional[Seating] = None) -> CrushRecord:
     """Crush the bed of ``sim`` with its plate (wall ``plate``, starting at height ``start_z`` [m])
     moving down at ``speed`` [m/s] until ``until_broken`` of its bonds are broken or the plate has
     travelled ``max_travel`` [m], sampled ``samples_per_mm`` times per mm of travel (module
     docstring).  With ``seat_load`` > 0 [N] the plate first moves at ``seat_speed`` [m/s] (faster
     than ``speed``, below :data:`MAX_SPEED`; :func:`seating_problem`) until the reaction averaged
-    over :data:`SEAT_WINDOW` reaches ``seat_load``, a bond breaks or the travel limit.
+    over :data:`SEAT_WINDOW` reaches ``seat_load``, a bond breaks or the travel limit
+    (:func:`seat_plate`).  ``seated``: ``sim`` was seated already (by :func:`seat_plate`, or is a
+    copy of one it seated, for these ``until_broken``, ``max_travel`` and ``samples_per_mm``, and
+    for a seating speed faster than ``speed``): the crush goes on from its end, and its record
+    starts with the seating's samples, steps and wall time, as if it had seated itself.
     ``progress(sim, done, total)``: the travel so far and ``max_travel`` as the seconds they take at
     ``speed``, at every sample."""
-    problem = seating_problem(seat_load, seat_speed, [speed])
-    if problem is not None:
-        key, value, rule = problem
-        raise ValueError(f"{key} = {value!r}: {rule}")
-    seating = seat_load > 0.0
-    first_step = sim.step_count
+    if seated is not None:
+        if seat_load != 0.0:
+            raise ValueError(f"seat_load = {seat_load!r}: a crush from a seated plate "
+                             "(seated) seats no more; leave seat_load at 0")
+        for key, value in (("until_broken", until_broken), ("max_travel", max_travel),
+                           ("samples_per_mm", samples_per_mm)):
+            if value != getattr(seated, key):
+                raise ValueError(f"{key} = {value!r}: the plate was seated for "
+                                 f"{getattr(seated, key)!r}; a crush from it must end alike")
+        if not seated.seat_speed > speed:
+            raise ValueError(f"speed = {speed!r}: must be slower than the seating's "
+                             f"{seated.seat_speed:g} m/s")
+    elif seat_load > 0.0 or seat_load != seat_load:
+        seated = seat_plate(sim, plate, start_z, seat_load, seat_speed, [speed], until_broken,
+                            max_travel, samples_per_mm)
+    else:
+        problem = seating_problem(seat_load, seat_speed, [speed])
+        if problem is not None:
+            key, value, rule = problem
+            raise ValueError(f"{key} = {value!r}: {rule}")
+    seat_steps = seated.steps if seated is not None else 0
+    first_step = sim.step_count - seat_steps
     with engine_overrides(sim, dt=sim.limits.stable_limit):
-        samples = _Samples(sim, plate, start_z)
+        samples = _Samples(sim, plate, start_z, seated)
         clock = wallclock.perf_counter()
         span = max_travel / speed
         # done: the travel so far as the time it takes at ``speed`` (the seating phase is faster)
         shown = None if progress is None else (
             lambda s, done, _: progress(s, samples.travel[-1] / speed, span))
-
-        def crush_on(v: float, seated: Callable[[], bool]) -> None:
-            """Step at plate speed ``v`` [m/s] until the crush ends or ``seated()``."""
-            if not samples.going_on(max_travel, until_broken) or seated():
-                return
-            _drive(sim, v)
-            every = max(1, int(round(1e-3 / samples_per_mm / v / sim.dt)))
-            step_until(sim, every=every, observers=[samples], progress=shown,
-                       stop=lambda s: not samples.going_on(max_travel, until_broken) or seated())
-
-        seat_steps, seat_samples = 0, 0
-        if seating:
-            window = max(1, int(round(SEAT_WINDOW * 1e3 * samples_per_mm)))
-            crush_on(seat_speed, lambda: samples.seated(seat_load, window))
-            seat_steps = sim.step_count - first_step
-            seat_samples = len(samples.travel) if seat_steps else 0
-        crush_on(speed, lambda: False)
+        _crush_on(sim, samples, speed, max_travel, until_broken, samples_per_mm, shown,
+                  lambda: False)
         wall_time = wallclock.perf_counter() - clock
+    seat_samples = len(seated.travel) if seat_steps else 0
+    if seated is not None:
+        wall_time += seated.wall_time
     return CrushRecord(np.array(samples.travel), np.array(samples.reaction),
                        np.array(samples.broken), np.array(samples.time),
                        sim.step_count - first_step, wall_time, seat_steps, seat_samples)
 
 
-__all__ = ["CrushRecord", "MAX_SPEED", "crush_at_speed", "seating_problem"]
+__all__ = ["CrushRecord", "MAX_SPEED", "Seating", "crush_at_speed", "seat_plate",
+           "seating_problem"]

@@ -20,7 +20,8 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..geometry.bed import Bed
-from ..protocols.crush import CrushRecord, crush_at_speed
+from ..engine.checkpoint import copy_simulation
+from ..protocols.crush import CrushRecord, Seating, crush_at_speed, seat_plate
 from .build import build_simulation
 from .schema import Scenario
 
@@ -83,28 +84,72 @@ def velocity_driven(scn: Scenario, speed: float) -> Scenario:
     return out
 
 
+@dataclass
+class SeatedBed:
+    """A prepared bed with the plate seated on it (:func:`seat`): the simulation at the end of the
+    seating phase, its plate (wall ``piston_wall``, starting at ``piston_start`` [m]) and the
+    phase (:class:`~granfrag.protocols.crush.Seating`).  Each :func:`crush` from it steps a copy,
+    so one seating serves every test speed."""
+
+    simulation: object
+    piston_wall: int
+    piston_start: float
+    seating: Seating
+
+
+def _max_travel(max_travel: float | None, start: float) -> float:
+    """The crush's travel limit [m]: ``max_travel``, by default a fifth of the plate's height."""
+    return 0.2 * start if max_travel is None else float(max_travel)
+
+
+def seat(scn: Scenario, bed: Bed, seat_load: float, seat_speed: float, speeds,
+         until_broken: float = 0.10, max_travel: float | None = None,
+         samples_per_mm: float = 200.0,
+         progress: Optional[Callable[[object, float, float], None]] = None) -> SeatedBed:
+    """The seating phase of the crushes of the prepared ``bed`` of ``scn`` at ``speeds`` [m/s],
+    done once (:func:`granfrag.protocols.crush.seat_plate`): the plate driven at ``seat_speed``
+    [m/s] until the bed's reaction reaches ``seat_load`` [N].  The seating does not depend on the
+    test speed; each :func:`crush` with ``seated`` goes on from a copy of its end, to the same
+    bits as a crush that seats on its own, without crossing the seating again (on the paper's
+    bed about 9,000 steps a speed).  ``progress(sim, done, total)``: the reaction so far (its
+    mean over the seating window) and ``seat_load``."""
+    setup = build_simulation(velocity_driven(scn, seat_speed), bed=bed)
+    z0 = setup.piston_start
+    seating = seat_plate(setup.simulation, setup.piston_wall, z0, seat_load, seat_speed, speeds,
+                         until_broken, _max_travel(max_travel, z0), samples_per_mm, progress)
+    return SeatedBed(setup.simulation, setup.piston_wall, z0, seating)
+
+
 def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
           max_travel: float | None = None, samples_per_mm: float = 200.0,
           progress: Optional[Callable[[object, float, float], None]] = None,
-          seat_load: float = 0.0, seat_speed: float | None = None) -> CapacityCurve:
+          seat_load: float = 0.0, seat_speed: float | None = None,
+          seated: SeatedBed | None = None) -> CapacityCurve:
     """Crush the prepared ``bed`` of ``scn`` at ``speed`` [m/s] until ``until_broken`` of its bonds
     are broken or the piston has travelled ``max_travel`` [m] (default: a fifth of the bed's
     height), with the quasi-static crush protocol (:func:`granfrag.protocols.crush.crush_at_speed`,
     at the largest stable time step, not at ``[run] dt``); ``progress(sim, done, total)`` is
     called at every sample with the travel so far and ``max_travel`` as seconds at ``speed``.
     ``seat_load`` [N] > 0: a seating phase at ``seat_speed`` [m/s] first (the protocol's docstring).
+    ``seated`` (from :func:`seat` on this bed, for the same ``until_broken``, ``max_travel`` and
+    ``samples_per_mm``): a copy of its simulation crushes on from the seating's end instead; the
+    curve is the same, to the bit, as with its ``seat_load`` and ``seat_speed`` given here.
     """
-    setup = build_simulation(velocity_driven(scn, speed), bed=bed)
-    sim = setup.simulation
-    z0 = setup.piston_start
-    max_travel = 0.2 * z0 if max_travel is None else float(max_travel)
-    record = crush_at_speed(sim, setup.piston_wall, z0, speed, until_broken, max_travel,
-                            samples_per_mm, progress, seat_load, seat_speed)
-    seated = record.seat_steps > 0
+    if seated is None:
+        setup = build_simulation(velocity_driven(scn, speed), bed=bed)
+        sim, plate, z0, seating = setup.simulation, setup.piston_wall, setup.piston_start, None
+    else:
+        sim, plate, z0 = copy_simulation(seated.simulation), seated.piston_wall, seated.piston_start
+        seating = seated.seating
+    record = crush_at_speed(sim, plate, z0, speed, until_broken, _max_travel(max_travel, z0),
+                            samples_per_mm, progress, seat_load, seat_speed, seating)
+    if seating is not None:
+        seat_load, seat_speed = seating.seat_load, seating.seat_speed
+    seated_now = record.seat_steps > 0
     curve = CapacityCurve(float(speed), record.travel, record.reaction, record.broken_fraction,
                           record.time, sim.bonds.count, record.wall_time, record.steps,
-                          seat_load=float(seat_load) if seated else 0.0,
-                          seat_speed=float(seat_speed) if seated else 0.0,
+                          seat_load=float(seat_load) if seated_now else 0.0,
+                          seat_speed=float(seat_speed) if seated_now else 0.0,
                           seat_steps=record.seat_steps, seat_samples=record.seat_samples)
     _levels(curve)
     return curve
