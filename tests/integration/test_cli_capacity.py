@@ -149,8 +149,8 @@ def test_one_seating_for_both_speeds(commands):
     folder, output, _, where = runs["seated"]
     lines = [" ".join(line.split()) for line in output.splitlines()]
     seating = "seating the plate at 0.1 m/s to 20 N"
-    assert f"{seating}: started" in lines and any(s.startswith(f"{seating}: done in ")
-                                                  for s in lines)
+    assert lines.count(f"{seating}: started") == 1  # once, not once a speed
+    assert any(s.startswith(f"{seating}: done in ") for s in lines)
     order = [next(k for k, s in enumerate(lines) if s == f"{name}: started")
              for name in (seating, "crushing at 0.025 m/s", "crushing at 0.05 m/s")]
     assert order == sorted(order)

@@ -12,6 +12,8 @@ squeezed 10 times faster below its strength is still squeezed elastically.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 from test_bed_preparation import REDUCED, scenario
@@ -71,13 +73,41 @@ def test_seating_saves_steps_and_keeps_the_first_break(grain, seat_load):
     assert first > seat_load  # the seating ended before the first bond broke
 
 
+def _one_context_crush(scn, bed, speed, seat_load):
+    """The seated crush as granfrag 4dc003c ran it, before one seating served every speed: the
+    seating and the test phase in one engine_overrides context, with one sampler.  Returns the
+    samples (travel, reaction, broken fraction, time) and the steps."""
+    from granfrag.engine.loop import step_until
+    from granfrag.engine.overrides import engine_overrides
+    from granfrag.protocols.crush import _drive, _Samples
+    from granfrag.scenario.build import build_simulation
+    from granfrag.scenario.capacity import velocity_driven
+
+    setup = build_simulation(velocity_driven(scn, speed), bed=bed)
+    sim, max_travel, until = setup.simulation, 0.6 * bed.top, 0.005
+    window = int(round(SEAT_WINDOW * 1e3 * SAMPLES_PER_MM))
+    with engine_overrides(sim, dt=sim.limits.stable_limit):
+        samples = _Samples(sim, setup.piston_wall, setup.piston_start)
+
+        def crush_on(v, seated):
+            if not samples.going_on(max_travel, until) or seated():
+                return
+            _drive(sim, v)
+            every = max(1, int(round(1e-3 / SAMPLES_PER_MM / v / sim.dt)))
+            step_until(sim, every=every, observers=[samples],
+                       stop=lambda s: not samples.going_on(max_travel, until) or seated())
+        crush_on(SEAT_SPEED, lambda: samples.seated(seat_load, window))
+        crush_on(speed, lambda: False)
+    return (np.array(samples.travel), np.array(samples.reaction), np.array(samples.broken),
+            np.array(samples.time)), sim.step_count
+
+
 def test_one_seating_serves_every_speed(grain):
     """seat() once, then crush(seated=...) at two speeds: each curve (every sample, the steps,
-    the seating's steps and samples) equal to the bit to the crush that seats on its own; the
-    seated simulation is not stepped by the crushes (each steps a copy).  A crush from it that
-    would end otherwise than the seating was told, or at a speed not below the seating's, is
-    refused before a step."""
-    _, crushed, scn, bed = grain
+    the seating's steps and samples) equal to the bit to the crush that seats on its own, and
+    to the crush as it ran before, seating and test in one override context; the seated
+    simulation is not stepped by the crushes (each steps a copy)."""
+    _, _, scn, bed = grain
     seated = seat(scn, bed, 20.0, SEAT_SPEED, [SPEED, 2 * SPEED], until_broken=0.005,
                   max_travel=0.6 * bed.top, samples_per_mm=SAMPLES_PER_MM)
     at_seat = seated.simulation.step_count
@@ -87,25 +117,56 @@ def test_one_seating_serves_every_speed(grain):
                     samples_per_mm=SAMPLES_PER_MM, seat_load=20.0, seat_speed=SEAT_SPEED)
         shared = crush(scn, bed, speed, until_broken=0.005, max_travel=0.6 * bed.top,
                        samples_per_mm=SAMPLES_PER_MM, seated=seated)
+        before, steps_before = _one_context_crush(scn, bed, speed, 20.0)
         assert own.seat_steps == shared.seat_steps == at_seat
         assert (own.steps, own.seat_samples, own.seat_load, own.seat_speed) == (
             shared.steps, shared.seat_samples, shared.seat_load, shared.seat_speed)
-        for name in ("travel", "reaction", "broken_fraction", "time"):
+        assert shared.steps == steps_before
+        for k, name in enumerate(("travel", "reaction", "broken_fraction", "time")):
             assert np.array_equal(getattr(own, name), getattr(shared, name)), name
+            assert np.array_equal(before[k], getattr(shared, name)), name
         assert own.loads == shared.loads and own.loads["first break"] > 20.0
     assert seated.simulation.step_count == at_seat
+
+
+def test_a_crush_from_a_seating_that_does_not_fit_is_refused(grain):
+    """A crush from a seated plate that would end otherwise than the seating was told, asks for
+    a seating of its own, runs at a speed not below the seating's (or not > 0), on another bed,
+    or on a simulation that is not where the seating ended, is refused before a step, naming
+    the key; so is a seating of no load or for no test speed."""
+    from granfrag.protocols.crush import crush_at_speed
+    from granfrag.scenario.build import build_simulation
+
+    _, _, scn, bed = grain
+    seated = seat(scn, bed, 20.0, SEAT_SPEED, [SPEED], until_broken=0.005,
+                  max_travel=0.6 * bed.top, samples_per_mm=SAMPLES_PER_MM)
+    at_seat = seated.simulation.step_count
+    ends = {"until_broken": 0.005, "max_travel": 0.6 * bed.top, "samples_per_mm": SAMPLES_PER_MM}
     for wrong, key in (({"until_broken": 0.01}, "until_broken"),
+                       ({"max_travel": 0.5 * bed.top}, "max_travel"),
                        ({"samples_per_mm": 100.0}, "samples_per_mm"),
-                       ({"seat_load": 20.0, "seat_speed": SEAT_SPEED}, "seat_load")):
-        args = {"until_broken": 0.005, "samples_per_mm": SAMPLES_PER_MM, **wrong}
+                       ({"seat_load": 20.0}, "seat_load"),
+                       ({"seat_speed": SEAT_SPEED}, "seat_speed")):
         with pytest.raises(ValueError, match=key):
-            crush(scn, bed, SPEED, max_travel=0.6 * bed.top, seated=seated, **args)
-    with pytest.raises(ValueError, match="slower than the seating"):
-        crush(scn, bed, SEAT_SPEED, until_broken=0.005, max_travel=0.6 * bed.top,
-              samples_per_mm=SAMPLES_PER_MM, seated=seated)
+            crush(scn, bed, SPEED, seated=seated, **{**ends, **wrong})
+    for speed, rule in ((SEAT_SPEED, "slower than the seating"), (0.0, r"in \(0, "),
+                        (-SPEED, r"in \(0, ")):
+        with pytest.raises(ValueError, match=rule):
+            crush(scn, bed, speed, seated=seated, **ends)
+    with pytest.raises(ValueError, match="another bed"):
+        crush(scn, copy.copy(bed), SPEED, seated=seated, **ends)
+    fresh = build_simulation(scn, bed=bed)  # a simulation the seating never stepped
+    with pytest.raises(ValueError, match="not where the seating ended"):
+        crush_at_speed(fresh.simulation, seated.piston_wall, seated.piston_start, SPEED,
+                       seated=seated.seating, **ends)
+    with pytest.raises(ValueError, match="not the one seated"):
+        crush_at_speed(seated.simulation, seated.piston_wall, seated.piston_start + 1e-3, SPEED,
+                       seated=seated.seating, **ends)
+    assert fresh.simulation.step_count == 0 and seated.simulation.step_count == at_seat
     with pytest.raises(ValueError, match="seat_load"):
         seat(scn, bed, 0.0, SEAT_SPEED, [SPEED])
-    assert seated.simulation.step_count == at_seat
+    with pytest.raises(ValueError, match="speeds"):
+        seat(scn, bed, 20.0, SEAT_SPEED, [])
 
 
 def test_the_files_mark_the_seating(grain, tmp_path):

@@ -85,6 +85,7 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     out.mkdir(parents=True, exist_ok=True)
     progress = ProgressDisplay(console, quiet=quiet, interval=log_interval)
     bed = _build(file, scn, progress, err).bed
+
     def broken(s):
         return {"broken": f"{s.broken_bond_count / max(s.bonds.count, 1):.2%}"}
 

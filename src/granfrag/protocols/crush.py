@@ -103,10 +103,12 @@ class _Samples:
 class Seating:
     """A plate seated on its bed by :func:`seat_plate`: the samples taken up to the end of the
     seating (the one at rest first; travel [m], reaction [N], broken fraction, time [s]), the
-    steps it took and their wall time [s], and the crush's ends it was seated for (``until_broken``,
-    ``max_travel`` [m], ``samples_per_mm``).  The simulation it seated, or a copy of it
-    (:func:`granfrag.engine.checkpoint.copy_simulation`), crushes on at a test speed with
-    :func:`crush_at_speed` (``seated``), to the same bits as a crush that seats on its own."""
+    steps it took and their wall time [s], the crush's ends it was seated for (``until_broken``,
+    ``max_travel`` [m], ``samples_per_mm``), and where it ended: the plate (wall ``plate``, from
+    ``start_z`` [m]), the simulation's step count and time [s].  The simulation it seated, or a
+    copy of it (:func:`granfrag.engine.checkpoint.copy_simulation`), crushes on at a test speed
+    with :func:`crush_at_speed` (``seated``), to the same bits as a crush that seats on its own;
+    a simulation elsewhere is refused."""
 
     travel: tuple
     reaction: tuple
@@ -119,6 +121,29 @@ class Seating:
     until_broken: float
     max_travel: float
     samples_per_mm: float
+    plate: int
+    start_z: float
+    end_step: int
+    end_time: float
+
+    def problem_with(self, sim, plate: int, start_z: float) -> Optional[str]:
+        """Why ``sim`` (its plate wall ``plate`` from ``start_z`` [m]) is not at the end of this
+        seating, or None."""
+        if (plate, start_z) != (self.plate, self.start_z):
+            return (f"the plate (wall {plate} from z = {start_z!r} m) is not the one seated "
+                    f"(wall {self.plate} from z = {self.start_z!r} m)")
+        if (sim.step_count, sim.time) != (self.end_step, self.end_time):
+            return (f"the simulation is at step {sim.step_count} (t = {sim.time!r} s), not where "
+                    f"the seating ended (step {self.end_step}, t = {self.end_time!r} s): crush a "
+                    "copy of the seated one (granfrag.engine.checkpoint.copy_simulation)")
+        return None
+
+
+def _speed_problem(speed: float) -> Optional[tuple[str, object, str]]:
+    """(key, value, rule) when ``speed`` [m/s] is not a plate speed in (0, MAX_SPEED), or None."""
+    if not 0.0 < speed < MAX_SPEED:
+        return "speed", speed, f"must be a plate speed in (0, {MAX_SPEED:g}) m/s"
+    return None
 
 
 def _drive(sim, speed: float) -> None:
@@ -146,6 +171,8 @@ def seating_problem(seat_load: float, seat_speed: Optional[float], speeds,
         return "seat_load", seat_load, "must be a finite load in N, >= 0 (0: no seating)"
     if seat_load == 0.0:
         return None
+    if len(speeds) == 0:
+        return "speeds", list(speeds), "must name at least one test speed to seat the plate for"
     fastest = max(speeds)
     if not (seat_speed is not None and fastest < seat_speed < MAX_SPEED):
         return ("seat_speed", seat_speed, f"must be faster than {speed_name} "
@@ -175,7 +202,8 @@ def seat_plate(sim, plate: int, start_z: float, seat_load: float, seat_speed: fl
     travelled ``max_travel`` [m].  The seating does not depend on the test speed, so one seating
     serves every speed (:class:`Seating`).  ``progress(sim, done, total)``: the mean reaction
     of the last window and ``seat_load``, at every sample."""
-    problem = seating_problem(seat_load, seat_speed, speeds)
+    problem = next(filter(None, map(_speed_problem, speeds)), None) or seating_problem(
+        seat_load, seat_speed, speeds)
     if problem is None and seat_load == 0.0:
         problem = ("seat_load", seat_load, "must be > 0 N for a seating phase")
     if problem is not None:
@@ -194,7 +222,7 @@ def seat_plate(sim, plate: int, start_z: float, seat_load: float, seat_speed: fl
     return Seating(tuple(samples.travel), tuple(samples.reaction), tuple(samples.broken),
                    tuple(samples.time), sim.step_count - first_step, wall_time,
                    float(seat_load), float(seat_speed), float(until_broken), float(max_travel),
-                   float(samples_per_mm))
+                   float(samples_per_mm), int(plate), float(start_z), sim.step_count, sim.time)
 
 
 def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: float,
@@ -213,11 +241,19 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
     for a seating speed faster than ``speed``): the crush goes on from its end, and its record
     starts with the seating's samples, steps and wall time, as if it had seated itself.
     ``progress(sim, done, total)``: the travel so far and ``max_travel`` as the seconds they take at
-    ``speed``, at every sample."""
+    ``speed``, at every sample.  Every bad argument is refused before a step."""
+    problem = _speed_problem(speed)
+    if problem is not None:
+        key, value, rule = problem
+        raise ValueError(f"{key} = {value!r}: {rule}")
     if seated is not None:
-        if seat_load != 0.0:
-            raise ValueError(f"seat_load = {seat_load!r}: a crush from a seated plate "
-                             "(seated) seats no more; leave seat_load at 0")
+        for key, value in (("seat_load", seat_load), ("seat_speed", seat_speed)):
+            if value not in (0.0, None):
+                raise ValueError(f"{key} = {value!r}: a crush from a seated plate (seated) "
+                                 "seats no more; leave it out")
+        where = seated.problem_with(sim, plate, start_z)
+        if where is not None:
+            raise ValueError(f"seated: {where}")
         for key, value in (("until_broken", until_broken), ("max_travel", max_travel),
                            ("samples_per_mm", samples_per_mm)):
             if value != getattr(seated, key):

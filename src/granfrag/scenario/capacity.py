@@ -86,11 +86,12 @@ def velocity_driven(scn: Scenario, speed: float) -> Scenario:
 
 @dataclass
 class SeatedBed:
-    """A prepared bed with the plate seated on it (:func:`seat`): the simulation at the end of the
-    seating phase, its plate (wall ``piston_wall``, starting at ``piston_start`` [m]) and the
-    phase (:class:`~granfrag.protocols.crush.Seating`).  Each :func:`crush` from it steps a copy,
-    so one seating serves every test speed."""
+    """A prepared bed with the plate seated on it (:func:`seat`): the bed, the simulation at the
+    end of the seating phase, its plate (wall ``piston_wall``, starting at ``piston_start`` [m])
+    and the phase (:class:`~granfrag.protocols.crush.Seating`).  Each :func:`crush` from it
+    steps a copy, so one seating serves every test speed."""
 
+    bed: Bed
     simulation: object
     piston_wall: int
     piston_start: float
@@ -111,13 +112,13 @@ def seat(scn: Scenario, bed: Bed, seat_load: float, seat_speed: float, speeds,
     [m/s] until the bed's reaction reaches ``seat_load`` [N].  The seating does not depend on the
     test speed; each :func:`crush` with ``seated`` goes on from a copy of its end, to the same
     bits as a crush that seats on its own, without crossing the seating again (on the paper's
-    bed about 9,000 steps a speed).  ``progress(sim, done, total)``: the reaction so far (its
+    bed 11,556 steps a speed).  ``progress(sim, done, total)``: the reaction so far (its
     mean over the seating window) and ``seat_load``."""
     setup = build_simulation(velocity_driven(scn, seat_speed), bed=bed)
     z0 = setup.piston_start
     seating = seat_plate(setup.simulation, setup.piston_wall, z0, seat_load, seat_speed, speeds,
                          until_broken, _max_travel(max_travel, z0), samples_per_mm, progress)
-    return SeatedBed(setup.simulation, setup.piston_wall, z0, seating)
+    return SeatedBed(bed, setup.simulation, setup.piston_wall, z0, seating)
 
 
 def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
@@ -138,6 +139,8 @@ def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
     if seated is None:
         setup = build_simulation(velocity_driven(scn, speed), bed=bed)
         sim, plate, z0, seating = setup.simulation, setup.piston_wall, setup.piston_start, None
+    elif seated.bed is not bed:
+        raise ValueError("seated: the plate was seated on another bed (seat() on this one)")
     else:
         sim, plate, z0 = copy_simulation(seated.simulation), seated.piston_wall, seated.piston_start
         seating = seated.seating
