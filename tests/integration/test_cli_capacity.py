@@ -171,3 +171,52 @@ def test_one_seating_for_both_speeds(commands):
     for curve, speed in ((first, SPEEDS[0]), (second, SPEEDS[1])):
         travel, time = curve[n - 1:, 1], curve[n - 1:, 4]
         np.testing.assert_allclose(np.diff(travel) / np.diff(time), speed, rtol=1e-6)
+
+
+@pytest.mark.parametrize("stop_at", ["seating", "second crush"])
+def test_ctrl_c_keeps_the_crushes_ended(commands, monkeypatch, stop_at):
+    """Ctrl-C (KeyboardInterrupt) during the crush at the second speed: exit status 130, one line
+    naming what was interrupted and what the folder holds, and capacity.csv holding the first
+    speed's crush as the uninterrupted command wrote it (each crush is written as it ends);
+    during the seating: nothing written, and it says so."""
+    import granfrag.scenario.capacity as capacity
+
+    runs, _ = commands
+    full, _, _, _ = runs["fraction"]
+    d = full.parent
+    real_crush, real_seat = capacity.crush, capacity.seat
+    calls = []
+
+    def crush(*args, **kwargs):
+        calls.append(args[2])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real_crush(*args, **kwargs)
+
+    def seat(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(capacity, "crush", crush)
+    if stop_at == "seating":
+        monkeypatch.setattr(capacity, "seat", seat)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(d / "cache"))
+    monkeypatch.chdir(d)
+    out = d / f"stopped_{stop_at.replace(' ', '_')}"
+    args = ["capacity", "grain.toml", "-o", str(out), "-q"]
+    result = CliRunner().invoke(app, args + (["--seat-load", "20"] if stop_at == "seating"
+                                             else []))
+    assert result.exit_code == 130, result.output
+    line = " ".join(result.output.split())
+    if stop_at == "seating":
+        assert "interrupted during the seating: nothing was written" in line
+        assert calls == [] and not (out / "capacity.csv").exists()
+        return
+    assert (f"interrupted during the crush at 0.05 m/s: {out}/ holds the crushes at 0.025 m/s"
+            in line)
+    assert calls == SPEEDS
+    header, rows = read_csv(out / "capacity.csv")
+    _, full_rows = read_csv(full / "capacity.csv")
+    assert rows == [r for r in full_rows if float(r[0]) == SPEEDS[0]] and rows
+    summary = json.loads((out / "capacity.json").read_text())
+    assert [c["speed_m_s"] for c in summary["curves"]] == [SPEEDS[0]]
+    assert (out / "capacity.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -7,7 +7,8 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from .common import EXIT_SCENARIO, _bed_line, _build, _Command, _console, _load, app
+from .common import (EXIT_INTERRUPTED, EXIT_SCENARIO, _bed_line, _build, _Command, _console,
+                     _load, app)
 
 
 @app.command(cls=_Command)
@@ -57,7 +58,8 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
              log_interval: float = typer.Option(10.0, "--log-interval", metavar="SECONDS",
                                                 help="seconds between progress lines")) -> None:
     """Crush the prepared bed quasi-statically at constant piston speeds: load against travel, and
-    the load at the first broken bond and at 0.1 %, 1 % and 10 % of the bonds broken."""
+    the load at the first broken bond and at 0.1 %, 1 % and 10 % of the bonds broken.  Each
+    crush is written as soon as it ends; Ctrl-C keeps those (exit status 130)."""
     from ..io.capacity import write_capacity
     from ..io.progress import ProgressDisplay, SimulationProgress
     from ..protocols.crush import MAX_SPEED, seating_problem
@@ -89,21 +91,29 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     def broken(s):
         return {"broken": f"{s.broken_bond_count / max(s.bonds.count, 1):.2%}"}
 
-    seated = None
-    if seat_load > 0.0:  # one seating for every speed (scenario/capacity.seat)
-        name = f"seating the plate at {seat_speed:g} m/s to {seat_load:g} N"
-        with progress.phase(name, total=1.0, bound=True) as phase:
-            seated = seat(scn, bed, seat_load, seat_speed, speed, until_broken=until,
-                          progress=SimulationProgress(phase, extra=broken))
-    curves = []
-    for v in speed:
-        with progress.phase(f"crushing at {v:g} m/s", total=1.0, bound=True) as phase:
-            start = 0 if seated is None else seated.simulation.step_count
-            curves.append(crush(scn, bed, v, until_broken=until, seated=seated,
-                                progress=SimulationProgress(phase, extra=broken,
-                                                            start_step=start)))
+    seated, curves = None, []
+    doing = "the seating"
+    try:
+        if seat_load > 0.0:  # one seating for every speed (scenario/capacity.seat)
+            name = f"seating the plate at {seat_speed:g} m/s to {seat_load:g} N"
+            with progress.phase(name, total=1.0, bound=True) as phase:
+                seated = seat(scn, bed, seat_load, seat_speed, speed, until_broken=until,
+                              progress=SimulationProgress(phase, extra=broken))
+        for v in speed:
+            doing = f"the crush at {v:g} m/s"
+            with progress.phase(f"crushing at {v:g} m/s", total=1.0, bound=True) as phase:
+                start = 0 if seated is None else seated.simulation.step_count
+                curves.append(crush(scn, bed, v, until_broken=until, seated=seated,
+                                    progress=SimulationProgress(phase, extra=broken,
+                                                                start_step=start)))
+            # each crush on disk as soon as it ends (the files replaced atomically)
+            write_capacity(out, file, curves, speed_dependence(curves), scn.title)
+    except KeyboardInterrupt:
+        done = ", ".join(f"{c.speed:g}" for c in curves)
+        kept = f"{out}/ holds the crushes at {done} m/s" if curves else "nothing was written"
+        err.print(f"interrupted during {doing}: {kept}", highlight=False)
+        raise typer.Exit(EXIT_INTERRUPTED)
     spread = speed_dependence(curves)
-    write_capacity(out, file, curves, spread, scn.title)
     table = Table(title=f"{file}: bed capacity", show_header=True)
     table.add_column("level")
     for c in curves:
