@@ -16,6 +16,15 @@ and few contacts) and ``crush`` (``--grains`` grains, bonds 100 times weaker, th
 m/s, stepped ``--warmup`` steps first so that the bed is breaking, with contact pairs).  The
 two states are hashed at the end: the same bits, or the codes differ in more than speed.
 
+Each package compiles into its own kernel folder (granfrag/kernel_cache.py: a folder named after
+its sources).  The two share one process and so one ``NUMBA_CACHE_DIR``, which numba reads when a
+kernel is decorated, and granfrag's ``configure`` respects one already set: imported one after
+the other as they were until 2026-12-24, the second package used the first one's folder, where
+numba, which checks only a kernel's own source file, loaded this checkout's stale callers
+(``advance``, with the commit's bond pass linked in) whenever only a callee's file had changed,
+and the two "codes" were one.  So each package is imported whole (:func:`import_whole`) with the
+variable cleared first, and every kernel of it is decorated with its own folder.
+
     .venv/bin/python benchmarks/bench_inprocess.py --against 9ed1d80
     .venv/bin/python benchmarks/bench_inprocess.py --against 9ed1d80 --bed crush --grains 106
 
@@ -25,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib
 import json
 import os
 import shutil
@@ -53,6 +63,21 @@ def reference_package(ref: str, into: Path) -> str:
         subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT,
                        capture_output=True)
     return commit
+
+
+def import_whole(package: str) -> str:
+    """Import ``package`` and every module of it, with ``NUMBA_CACHE_DIR`` cleared first, so that
+    its ``kernel_cache.configure`` picks the folder of its own sources and all its kernels are
+    decorated with it (module docstring); returns that folder."""
+    import importlib
+    import pkgutil
+
+    os.environ.pop("NUMBA_CACHE_DIR", None)
+    root = importlib.import_module(package)
+    for info in pkgutil.walk_packages(root.__path__, package + "."):
+        if not info.name.endswith("__main__"):  # (which would run the command line)
+            importlib.import_module(info.name)
+    return os.environ.get("NUMBA_CACHE_DIR", "")
 
 
 def interleave(sims: dict, chunk: int, reps: int) -> dict:
@@ -89,6 +114,14 @@ def main(argv=None) -> None:
 
         order = ("granfrag_ref", "granfrag") if args.first == "ref" else ("granfrag",
                                                                            "granfrag_ref")
+        user_cache = os.environ.get("NUMBA_CACHE_DIR")
+        folders = {name: import_whole(name) for name in order}
+        if user_cache is not None:
+            os.environ["NUMBA_CACHE_DIR"] = user_cache
+        for name, folder in folders.items():  # (the same folder only for the same sources)
+            advance = importlib.import_module(name + ".engine.integrator").advance
+            if not str(advance._cache._cache_path).startswith(folder):
+                raise SystemExit(f"{name}'s kernels are not cached in its own folder {folder}")
         sims = {name: build_bed(grains, crush=args.bed == "crush", package=name)
                 for name in order}
         for sim in sims.values():
@@ -113,7 +146,8 @@ def main(argv=None) -> None:
                       "against": args.against, "against_commit": commit, "bed": args.bed,
                       "grains": grains, "elements": int(sims["granfrag"].elements.count),
                       "warmup_steps": warmup, "chunk": args.chunk, "reps": args.reps,
-                      "built_first": order[0], "cpu_count": os.cpu_count(),
+                      "built_first": order[0], "kernel_folders": folders,
+                      "cpu_count": os.cpu_count(),
                       "load": os.getloadavg(), "same_bits": len(set(digests.values())) == 1,
                       "digests": digests, "rows": rows}, indent=1))
 

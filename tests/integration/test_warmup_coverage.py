@@ -94,4 +94,5 @@ def test_the_bond_pass_stand_ins_have_the_step_s_types():
              sim._contact_args(), sim._pair_args())
     for stand_in, real in zip(pass_arguments(), built, strict=True):
         assert [str(typeof(a)) for a in stand_in] == [str(typeof(a)) for a in real]
-        assert all(getattr(a, "shape", (0,))[0] <= 1 for a in stand_in)  # a row at most
+        # a row at most (or no column: the bonds' (3, b) transposed records)
+        assert all(min(getattr(a, "shape", ()) or (0,)) <= 1 for a in stand_in)

@@ -120,8 +120,11 @@ def lane_item(elements, bonds, layout, contact, time, dt, u0, m, E, FT, P):
     rows, n its clusters' elements each.  Returns the number of bonds broken now."""
     # (unpacked whole: the prange bug of engine/state.py is of parallel loops only)
     x, v, w, f, t, radius, mass, _inertia, material, dissipated, vp, wp = elements
-    (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
-     break_fs, force, break_energy) = bonds
+    (bi, bj, d0, kind, constants, rate_table, shear_t, intact, break_time, break_mode, break_fn,
+     break_fs, force_t, break_energy) = bonds
+    shear = shear_t.T  # (b, 3) views of the (3, b) records (state.Bonds.kernel_args)
+    force = force_t.T
+    n_bonds = np.uint64(shear_t.shape[1])
     element_start, element_index, bond_start, _phases, _items, _order, lane_count = layout
     e_star, g_star, alpha, mu, kt_model, kt_const = contact
     broken = 0
@@ -158,18 +161,18 @@ def lane_item(elements, bonds, layout, contact, time, dt, u0, m, E, FT, P):
         ahead = np.uint64(row) + PREFETCH_BONDS
         prefetch_read(d0, ahead)
         prefetch_read(intact, ahead)
-        for line in range(3):  # LANES rows of 3 doubles: 3 lines of 8 doubles
-            offset = ahead * U3 + np.uint64(8 * line)
-            prefetch_write(shear, offset)
-            prefetch_write(force, offset)
+        for r in range(3):  # LANES values of each component: a line of 8 doubles
+            offset = np.uint64(r) * n_bonds + ahead
+            prefetch_write(shear_t, offset)
+            prefetch_write(force_t, offset)
         ia = bi[row] - e_first
         ib = bj[row] - e_first
         if m == LANES:
             move_lanes(P, D0 * LANES, d0, row)
+            for r in range(3):  # each component of the eight springs side by side
+                move_lanes(P, (SHEAR + r) * LANES, shear_t[r], row)
             for g in range(LANES):
                 bl = np.uint64(row + g)
-                for r in range(3):
-                    P[(SHEAR + r) * LANES + g] = shear[bl, r]
                 P[SCALAR * LANES + g] = 0.0 if intact[bl] != 0 else 1.0
         else:  # a partial item: its spare lanes take its first copy's bond
             for g in range(LANES):
@@ -183,37 +186,45 @@ def lane_item(elements, bonds, layout, contact, time, dt, u0, m, E, FT, P):
                      constants[c, BOND_COMPRESSIVE_FLOOR],
                      constants[c, BOND_COHESION_FLOOR], constants[c, BOND_TAN_PHI],
                      dt, lane_count)
-        for g in range(LANES):  # (LANES, not m: a loop of known count, unrolled)
-            b = np.uint64(row + g)
-            if g >= m:  # a spare lane of a partial item: nothing to write
-                pass
-            elif P[SCALAR * LANES + g] != 0.0:
-                i = np.uint64(bi[b])
-                j = np.uint64(bj[b])
-                fx, fy, fz, mx, my, mz, pw, broke = bond(
-                    b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind,
-                    constants, rate_table, shear, intact, break_mode, break_fn,
-                    break_fs, force, break_energy, e_star, g_star, alpha, mu,
-                    kt_model, kt_const, dt)
-                if broke:
-                    break_time[b] = time
-                    broken += 1
-                P[FORCE * LANES + g] = fx
-                P[(FORCE + 1) * LANES + g] = fy
-                P[(FORCE + 2) * LANES + g] = fz
-                P[TORQUE_I * LANES + g] = -radius[i] * mx
-                P[(TORQUE_I + 1) * LANES + g] = -radius[i] * my
-                P[(TORQUE_I + 2) * LANES + g] = -radius[i] * mz
-                P[TORQUE_J * LANES + g] = -radius[j] * mx
-                P[(TORQUE_J + 1) * LANES + g] = -radius[j] * my
-                P[(TORQUE_J + 2) * LANES + g] = -radius[j] * mz
-                e = 0.5 * pw * dt  # as _apply_pair (an intact undamped bond adds 0)
-                dissipated[i] += e
-                dissipated[j] += e
-            else:
-                for r in range(3):
-                    shear[b, r] = P[(NEW_SHEAR + r) * LANES + g]
-                    force[b, r] = P[(FORCE + r) * LANES + g]
+        vector = m == LANES
+        for g in range(LANES):
+            vector &= P[SCALAR * LANES + g] == 0.0
+        if vector:  # the common case: the eight springs and forces stored as runs
+            for r in range(3):
+                move_lanes(shear_t[r], row, P, (NEW_SHEAR + r) * LANES)
+                move_lanes(force_t[r], row, P, (FORCE + r) * LANES)
+        else:
+            for g in range(LANES):  # (LANES, not m: a loop of known count, unrolled)
+                b = np.uint64(row + g)
+                if g >= m:  # a spare lane of a partial item: nothing to write
+                    pass
+                elif P[SCALAR * LANES + g] != 0.0:
+                    i = np.uint64(bi[b])
+                    j = np.uint64(bj[b])
+                    fx, fy, fz, mx, my, mz, pw, broke = bond(
+                        b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind,
+                        constants, rate_table, shear, intact, break_mode, break_fn,
+                        break_fs, force, break_energy, e_star, g_star, alpha, mu,
+                        kt_model, kt_const, dt)
+                    if broke:
+                        break_time[b] = time
+                        broken += 1
+                    P[FORCE * LANES + g] = fx
+                    P[(FORCE + 1) * LANES + g] = fy
+                    P[(FORCE + 2) * LANES + g] = fz
+                    P[TORQUE_I * LANES + g] = -radius[i] * mx
+                    P[(TORQUE_I + 1) * LANES + g] = -radius[i] * my
+                    P[(TORQUE_I + 2) * LANES + g] = -radius[i] * mz
+                    P[TORQUE_J * LANES + g] = -radius[j] * mx
+                    P[(TORQUE_J + 1) * LANES + g] = -radius[j] * my
+                    P[(TORQUE_J + 2) * LANES + g] = -radius[j] * mz
+                    e = 0.5 * pw * dt  # as _apply_pair (an intact undamped bond adds 0)
+                    dissipated[i] += e
+                    dissipated[j] += e
+                else:
+                    for r in range(3):
+                        shear[b, r] = P[(NEW_SHEAR + r) * LANES + g]
+                        force[b, r] = P[(FORCE + r) * LANES + g]
         # as _apply_pair: f_i -= F, t_i -= r_i M, then f_j += F, t_j -= r_j M
         add_element_lanes(FT, ia * FORCE_ROWS * LANES, P, -1.0, TORQUE_I * LANES,
                            lane_count)
@@ -237,8 +248,10 @@ def scalar_units(elements, bonds, layout, contact, time, dt, u0, u1):
     forces and torques zeroed, then each bond added in the unit's order.  Returns the number of
     bonds broken now."""
     x, v, w, f, t, radius, mass, _inertia, material, dissipated, vp, wp = elements
-    (bi, bj, d0, kind, constants, rate_table, shear, intact, break_time, break_mode, break_fn,
-     break_fs, force, break_energy) = bonds
+    (bi, bj, d0, kind, constants, rate_table, shear_t, intact, break_time, break_mode, break_fn,
+     break_fs, force_t, break_energy) = bonds
+    shear = shear_t.T  # (b, 3) views of the (3, b) records (state.Bonds.kernel_args)
+    force = force_t.T
     element_start, element_index, bond_start = layout[0], layout[1], layout[2]
     e_star, g_star, alpha, mu, kt_model, kt_const = contact
     broken = 0

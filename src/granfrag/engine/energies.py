@@ -115,11 +115,13 @@ def energies(sim) -> dict[str, float]:
                              np.zeros(pl.count, dtype=np.uint8), pl.history, e_star, g_star,
                              kt_model, kt_const)
     # broken bonds are contacts on their bond record, the tangential spring in ``shear``
-    contacts += _pair_elastic(el.x, el.radius, el.material, bo.i, bo.j, bo.intact, bo.shear,
+    # (row-major copies of the column-major records, so the kernels see one array type)
+    shear = np.ascontiguousarray(bo.shear)
+    contacts += _pair_elastic(el.x, el.radius, el.material, bo.i, bo.j, bo.intact, shear,
                               e_star, g_star, kt_model, kt_const)
     contacts += _wall_elastic(el.x, el.radius, el.material, wa.kind, wa.point, wa.normal, wa.radius,
                               wa.e_star, wa.g_star, wa.history, kt_model, kt_const)
-    bonds = _bond_elastic(el.x, bo.i, bo.j, bo.rest_length, bo.kn, bo.ks, bo.shear, bo.intact)
+    bonds = _bond_elastic(el.x, bo.i, bo.j, bo.rest_length, bo.kn, bo.ks, shear, bo.intact)
 
     gravitational = -float(np.sum(el.mass * (el.x @ sim.gravity)))
     piston = 0.0

@@ -121,7 +121,7 @@ class Bonds:
         and the floors F_t, F_c, F_coh [N] below which no strain rate can bring the strengths].
     rate_table : (l, 10) float64
         [rate_dependent, rate_unit, ct0, ct1, ct2, cc0, cc1, cc2, x_min_t, x_min_c] per rate law.
-    shear : (b, 3) float64
+    shear : (b, 3) float64, column-major
         Intact: shear spring force F_s [N], the force j feels, normal to n.  Broken: the tangential
         spring displacement [m] of the contact that the pair has become.
     intact : (b,) uint8
@@ -130,7 +130,7 @@ class Bonds:
         Time [s], normal force [N, tension > 0] and shear force magnitude [N] at failure (nan if intact).
     break_mode : (b,) int8
         bonds.MODE_* code of the failure.
-    force : (b, 3) float64
+    force : (b, 3) float64, column-major
         Force on j [N] (bond, or contact once broken) at the last evaluation.
     break_energy : (b,) float64
         Elastic energy released at failure [J]: the springs' 1/2 k_n (d - d0)^2 + 1/2 |F_s|^2 / k_s
@@ -161,6 +161,16 @@ class Bonds:
                 ("force", (b, 3), np.float64, 0.0), ("break_energy", (b,), np.float64, 0.0)):
             if getattr(self, name) is None:
                 setattr(self, name, np.full(shape, fill, dtype=dtype))
+        self._column_major()
+
+    def _column_major(self) -> None:
+        """``shear`` and ``force`` in column-major (Fortran) order: each component of all bonds
+        side by side, so that the bond pass's lanes load and store the eight bonds of a template
+        bond as one run (:meth:`kernel_args`).  Numpy reads them as (b, 3) arrays as ever."""
+        for name in ("shear", "force"):
+            a = getattr(self, name)
+            if not a.flags.f_contiguous:
+                setattr(self, name, np.asfortranarray(a))
 
     @classmethod
     def empty(cls) -> "Bonds":
@@ -184,11 +194,15 @@ class Bonds:
     tan_phi = property(lambda self: self._column(BOND_TAN_PHI), doc="(b,) tan(phi_b)")
 
     def kernel_args(self):
-        """(i, j, rest_length, kind, constants, rate_table, shear, intact, break_time, break_mode,
-        break_fn, break_fs, force, break_energy)."""
+        """(i, j, rest_length, kind, constants, rate_table, shear.T, intact, break_time,
+        break_mode, break_fn, break_fs, force.T, break_energy): ``shear`` and ``force`` as their
+        (3, b) transposes, C-contiguous (:meth:`_column_major`; numba types a column-major
+        (b, 3) array of one or no bond as row-major, a transpose always alike), which the
+        kernels index as ``[component, bond]`` or view as (b, 3) again (``.T``)."""
+        self._column_major()  # should an assignment have replaced one
         return (self.i, self.j, self.rest_length, self.kind, self.constants, self.rate_table,
-                self.shear, self.intact, self.break_time, self.break_mode, self.break_fn,
-                self.break_fs, self.force, self.break_energy)
+                self.shear.T, self.intact, self.break_time, self.break_mode, self.break_fn,
+                self.break_fs, self.force.T, self.break_energy)
 
 
 @dataclass
