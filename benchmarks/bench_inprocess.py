@@ -21,9 +21,10 @@ its sources).  The two share one process and so one ``NUMBA_CACHE_DIR``, which n
 kernel is decorated, and granfrag's ``configure`` respects one already set: imported one after
 the other as they were until 2026-12-24, the second package used the first one's folder, where
 numba, which checks only a kernel's own source file, loaded this checkout's stale callers
-(``advance``, with the commit's bond pass linked in) whenever only a callee's file had changed,
-and the two "codes" were one.  So each package is imported whole (:func:`import_whole`) with the
-variable cleared first, and every kernel of it is decorated with its own folder.
+(``advance``, with whatever bond pass this checkout had when it was cached) whenever only a
+callee's file had changed, and the two "codes" were one.  So each package is imported whole (:func:`import_whole`) with the
+variable cleared first, and every kernel of it is decorated with its own folder (checked for every cached kernel).  The
+states are hashed whole (:func:`state_digest`).
 
     .venv/bin/python benchmarks/bench_inprocess.py --against 9ed1d80
     .venv/bin/python benchmarks/bench_inprocess.py --against 9ed1d80 --bed crush --grains 106
@@ -69,15 +70,49 @@ def import_whole(package: str) -> str:
     """Import ``package`` and every module of it, with ``NUMBA_CACHE_DIR`` cleared first, so that
     its ``kernel_cache.configure`` picks the folder of its own sources and all its kernels are
     decorated with it (module docstring); returns that folder."""
-    import importlib
     import pkgutil
 
+    from numba.core import config
+
+    if package in sys.modules:
+        raise SystemExit(f"{package} was imported before its kernel folder could be chosen")
     os.environ.pop("NUMBA_CACHE_DIR", None)
+    config.CACHE_DIR = ""  # (numba's own copy of the variable, read at each decoration)
     root = importlib.import_module(package)
     for info in pkgutil.walk_packages(root.__path__, package + "."):
         if not info.name.endswith("__main__"):  # (which would run the command line)
             importlib.import_module(info.name)
-    return os.environ.get("NUMBA_CACHE_DIR", "")
+    folder = os.environ.get("NUMBA_CACHE_DIR", "")
+    if not folder:
+        raise SystemExit(f"{package}: no kernel folder of its own (an unwritable home?)")
+    return folder
+
+
+def cached_kernels(package: str) -> list:
+    """(name, cache folder) of every cached numba kernel in the modules of ``package``."""
+    out = []
+    for name, module in list(sys.modules.items()):
+        if name != package and not name.startswith(package + "."):
+            continue
+        for attr, value in vars(module).items():
+            cache = getattr(value, "_cache", None)
+            if getattr(value, "py_func", None) is not None and hasattr(cache, "_cache_path"):
+                if getattr(value.py_func, "__module__", None) == name:
+                    out.append((f"{name}.{attr}", str(cache._cache_path)))
+    return out
+
+
+def state_digest(sim) -> str:
+    """SHA-256 (16 hex digits) of the state that a step changes: the elements' positions,
+    velocities, spins, forces and torques, every bond's springs, force and failure records, in C
+    order whatever the arrays' layout."""
+    el, b = sim.elements, sim.bonds
+    arrays = (el.x, el.v, el.w, el.f, el.t, b.shear, b.force, b.intact, b.break_time,
+              b.break_mode, b.break_fn, b.break_fs, b.break_energy)
+    digest = hashlib.sha256()
+    for a in arrays:
+        digest.update(a.tobytes(order="C"))
+    return digest.hexdigest()[:16]
 
 
 def interleave(sims: dict, chunk: int, reps: int) -> dict:
@@ -119,9 +154,11 @@ def main(argv=None) -> None:
         if user_cache is not None:
             os.environ["NUMBA_CACHE_DIR"] = user_cache
         for name, folder in folders.items():  # (the same folder only for the same sources)
-            advance = importlib.import_module(name + ".engine.integrator").advance
-            if not str(advance._cache._cache_path).startswith(folder):
-                raise SystemExit(f"{name}'s kernels are not cached in its own folder {folder}")
+            kernels = cached_kernels(name)
+            stray = [k for k, path in kernels if not path.startswith(folder + os.sep)]
+            if not kernels or stray:
+                raise SystemExit(f"{name}'s kernels are not all cached in its own folder "
+                                 f"{folder}: {stray[:5] or 'none found'}")
         sims = {name: build_bed(grains, crush=args.bed == "crush", package=name)
                 for name in order}
         for sim in sims.values():
@@ -139,9 +176,7 @@ def main(argv=None) -> None:
                              r / t for r, t in zip(ref, this)),
                          "speedup_best": min(ref) / min(this)})
             print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
-        digests = {name: hashlib.sha256(sim.elements.x.tobytes()
-                                        + sim.bonds.intact.tobytes()).hexdigest()[:16]
-                   for name, sim in sims.items()}
+        digests = {name: state_digest(sim) for name, sim in sims.items()}
     print(json.dumps({"benchmark": "step of this checkout against a commit, in one process",
                       "against": args.against, "against_commit": commit, "bed": args.bed,
                       "grains": grains, "elements": int(sims["granfrag"].elements.count),

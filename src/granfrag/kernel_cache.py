@@ -6,7 +6,10 @@ kernel that calls kernels of another file (``advance`` calls ``bond_pass.py``, w
 runs the old physics without a word.  granfrag therefore caches its kernels in a folder named after
 a fingerprint of all its own sources, ``~/.cache/granfrag/kernels-<fingerprint>`` (or under an
 absolute ``$XDG_CACHE_HOME``, :func:`granfrag.cache_files.cache_root`): any edit gives a new
-folder and a clean compile.  A ``NUMBA_CACHE_DIR`` set by the user is respected as it is.  The
+folder and a clean compile.  A ``NUMBA_CACHE_DIR`` set by the user is respected as it is, with
+numba's hazard: after an update it must be emptied, or an old caller may run (and, where the
+state's layout changed, as with the column-major bond records of issue 33, read it out of
+bounds).  The
 folders of other versions are removed once unused for 30 days or beyond the :data:`KEEP_FOLDERS`
 most recently used (:mod:`granfrag.cache_files`).
 

@@ -94,5 +94,9 @@ def test_the_bond_pass_stand_ins_have_the_step_s_types():
              sim._contact_args(), sim._pair_args())
     for stand_in, real in zip(pass_arguments(), built, strict=True):
         assert [str(typeof(a)) for a in stand_in] == [str(typeof(a)) for a in real]
-        # a row at most (or no column: the bonds' (3, b) transposed records)
-        assert all(min(getattr(a, "shape", ()) or (0,)) <= 1 for a in stand_in)
+        # a row at most, and the bonds' (3, b) transposed records (state.Bonds.kernel_args)
+        # with no column
+        shapes = [getattr(a, "shape", (0,)) for a in stand_in]
+        assert all(s == (3, 0) or s[0] <= 1 for s in shapes)
+    bond_records = [pass_arguments()[1][k].shape for k in (6, 12)]  # shear.T, force.T
+    assert bond_records == [(3, 0), (3, 0)]
