@@ -62,6 +62,7 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     crush is written as soon as it ends; Ctrl-C keeps those (exit status 130)."""
     from ..io.capacity import write_capacity
     from ..io.progress import ProgressDisplay, SimulationProgress
+    from ..io.signals import interrupt_on_sigint
     from ..protocols.crush import MAX_SPEED, seating_problem
     from ..scenario.capacity import LEVELS, crush, seat, speed_dependence
 
@@ -94,20 +95,21 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     seated, curves = None, []
     doing = "the seating"
     try:
-        if seat_load > 0.0:  # one seating for every speed (scenario/capacity.seat)
-            name = f"seating the plate at {seat_speed:g} m/s to {seat_load:g} N"
-            with progress.phase(name, total=1.0, bound=True) as phase:
-                seated = seat(scn, bed, seat_load, seat_speed, speed, until_broken=until,
-                              progress=SimulationProgress(phase, extra=broken))
-        for v in speed:
-            doing = f"the crush at {v:g} m/s"
-            with progress.phase(f"crushing at {v:g} m/s", total=1.0, bound=True) as phase:
-                start = 0 if seated is None else seated.simulation.step_count
-                curves.append(crush(scn, bed, v, until_broken=until, seated=seated,
-                                    progress=SimulationProgress(phase, extra=broken,
-                                                                start_step=start)))
-            # each crush on disk as soon as it ends (the files replaced atomically)
-            write_capacity(out, file, curves, speed_dependence(curves), scn.title)
+        with interrupt_on_sigint():  # Ctrl-C stops it even started with & from a script
+            if seat_load > 0.0:  # one seating for every speed (scenario/capacity.seat)
+                name = f"seating the plate at {seat_speed:g} m/s to {seat_load:g} N"
+                with progress.phase(name, total=1.0, bound=True) as phase:
+                    seated = seat(scn, bed, seat_load, seat_speed, speed, until_broken=until,
+                                  progress=SimulationProgress(phase, extra=broken))
+            for v in speed:
+                doing = f"the crush at {v:g} m/s"
+                with progress.phase(f"crushing at {v:g} m/s", total=1.0, bound=True) as phase:
+                    start = 0 if seated is None else seated.simulation.step_count
+                    curves.append(crush(scn, bed, v, until_broken=until, seated=seated,
+                                        progress=SimulationProgress(phase, extra=broken,
+                                                                    start_step=start)))
+                # each crush on disk as soon as it ends (the files replaced atomically)
+                write_capacity(out, file, curves, speed_dependence(curves), scn.title)
     except KeyboardInterrupt:
         done = ", ".join(f"{c.speed:g}" for c in curves)
         kept = f"{out}/ holds the crushes at {done} m/s" if curves else "nothing was written"

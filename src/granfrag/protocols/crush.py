@@ -262,14 +262,9 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
         if not seated.seat_speed > speed:
             raise ValueError(f"speed = {speed!r}: must be slower than the seating's "
                              f"{seated.seat_speed:g} m/s")
-    elif seat_load > 0.0 or seat_load != seat_load:
+    elif seat_load != 0.0:  # (seat_plate refuses a load that is not a finite one > 0)
         seated = seat_plate(sim, plate, start_z, seat_load, seat_speed, [speed], until_broken,
                             max_travel, samples_per_mm)
-    else:
-        problem = seating_problem(seat_load, seat_speed, [speed])
-        if problem is not None:
-            key, value, rule = problem
-            raise ValueError(f"{key} = {value!r}: {rule}")
     seat_steps = seated.steps if seated is not None else 0
     first_step = sim.step_count - seat_steps
     with engine_overrides(sim, dt=sim.limits.stable_limit):
