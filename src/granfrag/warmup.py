@@ -24,11 +24,9 @@ import os
 from typing import Optional
 
 #: Seconds the first compile usually takes on 2 cores (benchmarks/bench_compile.py, see
-#: docs/speed.md "Compile time"): shown while it runs.  With the build's first force evaluation a
-#: call of the step's kernel, 26 and 26 s on two quiet cores at 16:45 UTC on 2026-12-24 against
-#: 30 and 27 s for the kernel of its own, one after the other
-#: (benchmarks/measurements/issue31_compile_one_step_kernel_quiet.json); 34-40 s for the latter in
-#: this VM's slow hours (its speed varies over the day).
+#: docs/speed.md "Compile time"): shown while it runs.  28 and 29 s at 02:00 UTC on 2026-12-25,
+#: when the code before the laws were compiled once took 35-37 s
+#: (benchmarks/measurements/issue31_compile_laws_once.json); this VM's speed varies over the day.
 USUAL_SECONDS = 30
 #: Environment variable that turns the warm-up off (``0``): kernels then compile as they run.
 ENV = "GRANFRAG_WARMUP"
@@ -136,22 +134,42 @@ def _compile_gather() -> None:
            sim.pairs.reference_x)
 
 
-def _compile_small() -> None:
-    """The kernels that outputs, figures and the rigid settling of a bed call, and the small
-    kernels of the step (``integrator.advance``'s and ``_evaluate_forces``'s, which call no
-    pass): so that the step, which waits for the passes, has little left to compile."""
+def _compile_step_kernels() -> None:
+    """The step's small kernels (``integrator.advance``'s and ``_evaluate_forces``'s, which call
+    no pass, with the types ``advance`` passes them; h = dt = 0: nothing moves) and its sanity
+    check's: the step's part waits for them, or it would compile them again itself."""
+    import numpy as np
+
+    from .engine.integrator import (_move_walls, _piston_half_kick, _wall_work, interpolate,
+                                    kick_drift, two_largest_displacements)
+    from .engine.wall_reach import moved_walls
+
+    sim = warmup_system()
+    el = sim.elements
+    sim.largest_overlap()  # the step's sanity check
+    walls, piston, io = sim.walls.kernel_args(), sim.piston.kernel_args(), sim._piston_io
+    kick_drift(el.x, el.v, el.w, el.f, el.t, el.mass, el.inertia, 0.0, 0.0,
+               sim.pairs.reference_x, el.v_pred, el.w_pred)
+    two_largest_displacements(el.x, sim.pairs.reference_x)
+    _move_walls(walls, piston, io, 0.0, 0.0)
+    _piston_half_kick(walls, piston, io, 0.0)
+    moved_walls(walls[0], walls[1], walls[2], walls[3], walls[14], float(sim.skin))
+    _wall_work(el.x.shape[0], walls[0], walls[4], walls[10], walls[11], walls[12].copy(),
+               np.int64(-1), 0.0)
+    interpolate(piston[3], piston[4], 0.0)
+
+
+def _compile_output_kernels() -> None:
+    """The kernels that outputs, figures and the rigid settling of a bed call (nothing the step
+    calls): compiled last, beside the step."""
     import numpy as np
 
     from .analysis.fragments import analyse_fragments
-    from .engine.integrator import (_move_walls, _piston_half_kick, _wall_work, interpolate,
-                                    kick_drift, two_largest_displacements)
     from .engine.rigid import grain_momenta, rigid_update
-    from .engine.wall_reach import moved_walls
     from .viz.render import downsample, render_spheres, view_basis
 
     sim = warmup_system()
     el = sim.elements
-    sim.largest_overlap()
     sim.energies()
     analyse_fragments(sim)
     g = 2
@@ -163,17 +181,6 @@ def _compile_small() -> None:
     rigid_update(el.x, el.v, el.w, el.v_pred, el.w_pred, el.f, el.t, first, count, el.x.copy(),
                  zeros.copy(), zeros.copy(), zeros.copy(), eye, eye.copy(), np.ones(g), sim.dt,
                  0.1, sim.pairs.reference_x)
-    # the step's small kernels with the types advance passes them (h = dt = 0: nothing moves)
-    walls, piston, io = sim.walls.kernel_args(), sim.piston.kernel_args(), sim._piston_io
-    kick_drift(el.x, el.v, el.w, el.f, el.t, el.mass, el.inertia, 0.0, 0.0,
-               sim.pairs.reference_x, el.v_pred, el.w_pred)
-    two_largest_displacements(el.x, sim.pairs.reference_x)
-    _move_walls(walls, piston, io, 0.0, 0.0)
-    _piston_half_kick(walls, piston, io, 0.0)
-    moved_walls(walls[0], walls[1], walls[2], walls[3], walls[14], float(sim.skin))
-    _wall_work(el.x.shape[0], walls[0], walls[4], walls[10], walls[11], walls[12].copy(),
-               np.int64(-1), 0.0)
-    interpolate(piston[3], piston[4], 0.0)
     # the figures' raster (viz/render.py), as a snapshot calls it
     image = render_spheres(el.x, el.radius, np.full((el.x.shape[0], 3), 0.5), view_basis(-60, 20),
                            (-6e-3, 6e-3, -1e-3, 13e-3), 2e-4)
@@ -187,20 +194,21 @@ def _compile_step() -> None:
 
 #: What the workers compile: each part with the parts whose kernels it loads from the cache
 #: (they must be compiled first, or it would compile them again), in the order that finishes
-#: soonest on two workers for the parts' measured CPU times (docs/speed.md, "Compile time"; the
-#: three cold compiles of 2026-12-24 give 34, 34 and 28 s in this order against 38, 33 and 27
-#: in the one before): the bond lanes (9-14 CPU s) on one worker, the builder's kernels and the
-#: scalar units on the other, the bond pass's loop once both are done, then the gather, the
-#: small kernels (12-14 s) and the step.  A build's first force evaluation is a call of the
-#: step's kernel (``advance`` of no step), so the passes are linked into one kernel only.
+#: soonest on two workers for the parts' measured CPU times (docs/speed.md, "Compile time"): the
+#: bond lanes (7-9 CPU s) then the scalar units (4-5 s) on one worker, the builder's kernels
+#: (11-12 s) on the other, then the bond pass's loop (5-6 s), the step's small kernels (3-4 s),
+#: the gather (4-5 s), and last the output kernels (8-11 s) beside the step (5-7 s), which waits
+#: for the passes and the small kernels it links.  A build's first force evaluation is a call
+#: of the step's kernel (``advance`` of no step), so the passes are linked into one kernel only.
 _PARTS = {
     "bond lanes": (_compile_bond_lanes, ()),
     "builder": (_compile_builder, ()),
     "bond units": (_compile_bond_units, ()),
     "bond pass": (_compile_bond_pass, ("bond lanes", "bond units")),
+    "step kernels": (_compile_step_kernels, ("builder",)),
     "gather": (_compile_gather, ("builder",)),
-    "small kernels": (_compile_small, ("builder",)),
-    "step": (_compile_step, ("bond pass", "gather")),
+    "output kernels": (_compile_output_kernels, ("step kernels",)),
+    "step": (_compile_step, ("bond pass", "gather", "step kernels")),
 }
 
 

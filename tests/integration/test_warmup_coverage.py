@@ -3,27 +3,31 @@
 numba finds a kernel in its on-disk cache by the exact argument types only: a warm-up part that
 compiled a kernel for other types (``bond_pass.lane_item`` is compiled from a signature, the tiny
 system having no lane item to call it on) would leave the step to compile it again, after the
-phase "compiling the kernels" (granfrag/warmup.py).  Here, in an empty kernel cache,
-``ensure_kernels`` runs its parts in its two worker processes; then a fresh process builds the
-warm-up system, evaluates its forces, steps it, runs the outputs' kernels (largest overlap,
-energies, fragments) and draws a snapshot (the figures' raster), and numba reports no granfrag
-kernel compiled (its ``numba:compile`` event
-fires on a compile, not on a load from the cache)."""
+phase "compiling the kernels" (granfrag/warmup.py).  And a part that calls a kernel of a part
+it does not wait for compiles that kernel again whenever it starts first (the step's part, not
+waiting for the small kernels, compiled them a second time: about 6 s of a cold compile).
+
+Here each part runs in a process of its own, one after the other, with a kernel cache that holds
+the kernels of the parts it waits for and nothing else, as it may find the cache at the worst;
+no kernel may be compiled by two parts.  Then, with every part's kernels in one cache, a fresh
+process builds the warm-up system, evaluates its forces, steps it, runs the outputs' kernels
+(largest overlap, energies, fragments) and draws a snapshot (the figures' raster), and numba
+reports no granfrag kernel compiled (its ``numba:compile`` event fires on a compile, not on a
+load from the cache)."""
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 
-AFTER = """
+LISTENER = """
 import json
-import sys
 
-import numpy as np
 from numba.core import event
 
 compiled = []
@@ -40,6 +44,22 @@ class Listener(event.Listener):
 
 
 event.register("numba:compile", Listener())
+"""
+
+PART = LISTENER + """
+import sys
+
+from granfrag import warmup
+
+warmup._compile_part(sys.argv[1])
+print(json.dumps({"compiled": compiled}))
+"""
+
+AFTER = LISTENER + """
+import sys
+
+import numpy as np
+
 from granfrag import warmup
 from granfrag.analysis.fragments import analyse_fragments
 from granfrag.viz.snapshots import plot_snapshot
@@ -64,13 +84,59 @@ def _env(tmp_path: Path) -> dict:
     return env
 
 
-def test_a_step_after_the_warm_up_compiles_nothing(tmp_path):
-    env = _env(tmp_path)
-    warm = subprocess.run([sys.executable, "-c", "from granfrag.warmup import ensure_kernels; "
-                           "print(ensure_kernels())"], env=env, capture_output=True, text=True,
-                          timeout=900)
-    assert warm.returncode == 0, warm.stderr[-3000:]
-    assert float(warm.stdout.split()[-1]) > 0  # it compiled (the cache was empty)
+def _kernel_folder(cache_home: Path) -> Path:
+    folders = list((cache_home / "granfrag").glob("kernels-*"))
+    assert len(folders) == 1, folders
+    return folders[0]
+
+
+def _waits_for(name: str, parts: dict) -> set:
+    """The parts that part ``name`` waits for, directly or through others."""
+    found, todo = set(), list(parts[name][1])
+    while todo:
+        dep = todo.pop()
+        if dep not in found:
+            found.add(dep)
+            todo.extend(parts[dep][1])
+    return found
+
+
+def test_each_kernel_is_compiled_by_one_part_and_a_step_after_them_compiles_nothing(tmp_path):
+    from granfrag.warmup import _PARTS
+
+    compiled_by = {}
+    folder = {}
+    for name in _PARTS:  # listed after the parts they wait for
+        home = tmp_path / name.replace(" ", "_")
+        env = _env(home)
+        waits = _waits_for(name, _PARTS)
+        if waits:  # a cache holding the kernels of those parts only
+            probe = subprocess.run([sys.executable, "-c", "from granfrag import kernel_cache; "
+                                    "print(kernel_cache.cache_dir())"], env=env,
+                                   capture_output=True, text=True, timeout=120)
+            assert probe.returncode == 0, probe.stderr[-3000:]
+            target = Path(probe.stdout.split()[-1])
+            for dep in waits:
+                shutil.copytree(folder[dep], target, dirs_exist_ok=True)
+        run = subprocess.run([sys.executable, "-c", PART, name], env=env, capture_output=True,
+                             text=True, timeout=900)
+        assert run.returncode == 0, run.stderr[-3000:]
+        compiled_by[name] = json.loads(run.stdout.strip().splitlines()[-1])["compiled"]
+        assert compiled_by[name], f"part {name!r} compiled nothing"
+        folder[name] = _kernel_folder(home)
+    owners = {}
+    for name, kernels in compiled_by.items():
+        for kernel in kernels:
+            owners.setdefault(kernel, []).append(name)
+    # the laws of physics/ (functions of scalars, a fraction of a second each) are compiled in
+    # every process that links them: cheaper than a wait
+    twice = {k: v for k, v in owners.items()
+             if len(v) > 1 and not k.startswith("granfrag.physics.")}
+    assert twice == {}, "\n".join(f"{k}: {v}" for k, v in sorted(twice.items()))
+    env = _env(tmp_path / "all")
+    for name in _PARTS:
+        target = tmp_path / "all" / "granfrag" / folder[name].name
+        shutil.copytree(folder[name], target, dirs_exist_ok=True)
     snapshot = tmp_path / "snapshot.png"
     after = subprocess.run([sys.executable, "-c", AFTER, str(snapshot)], env=env,
                            capture_output=True, text=True, timeout=600)

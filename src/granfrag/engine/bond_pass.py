@@ -57,8 +57,10 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     vectorising the lanes: with the default error model the bond pass ran 3.2 times slower), and
     without numba's runtime (``_nrt=False``: no reference counting, some fifty atomic increments
     and as many decrements a call, of the arrays they unpack).  They allocate nothing; the lane
-    item's blocks are allocated here.  Within each, the per-bond code is inlined (numba would
-    reference-count the arrays of a call per bond).  (numba 0.68.1 drops writes, inside a prange
+    item's blocks are allocated here.  Within each, the per-bond code that takes arrays is inlined
+    (numba would reference-count the arrays of a call per bond); the laws of ``physics/``,
+    functions of scalars, are kernels of their own that LLVM inlines when it links them (all
+    but the Hertz-Mindlin step, which stays a call; docs/speed.md, "Compile time").  (numba 0.68.1 drops writes, inside a prange
     loop, to a 1-D array unpacked from a tuple, see engine/state.py: the loop hands the tuples
     on.)"""
     (element_start, _element_index, _bond_start, phase_start, item_start, item_order,

@@ -175,7 +175,7 @@ def polynomial_minimum(c: tuple[float, float, float]) -> float:
     return -c[1] / (2.0 * c[2]) if c[2] > 0 else -math.inf
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def rate_factor(x, c0, c1, c2, x_min):
     """phi(x) = c0 + c1 x + c2 x^2 with x held at x_min below it (strength never grows as rate falls)."""
     if x < x_min:
@@ -183,7 +183,7 @@ def rate_factor(x, c0, c1, c2, x_min):
     return c0 + c1 * x + c2 * x * x
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def rate_factors(rate, rate_unit, ct0, ct1, ct2, x_min_t, cc0, cc1, cc2, x_min_c):
     """(phi_t, phi_c) of Jiang 2014 eq. 8 at the bond strain rate ``rate`` = |d(d)/dt| / d0 [1/s]
     (docs/physics.md section 3, "Strain-rate dependence"): x = log10(rate / rate_unit), each
@@ -193,14 +193,14 @@ def rate_factors(rate, rate_unit, ct0, ct1, ct2, x_min_t, cc0, cc1, cc2, x_min_c
     return (rate_factor(xr, ct0, ct1, ct2, x_min_t), rate_factor(xr, cc0, cc1, cc2, x_min_c))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def bond_strengths(phi_t, phi_c, f_t0, f_c0, f_coh0):
     """(F_t, F_c, F_coh) [N] = (phi_t F_t0, phi_c F_c0, sqrt(phi_t phi_c) F_coh0), the strengths
     at the rate factors phi_t, phi_c (docs/physics.md section 3; 1 and 1 give the static ones)."""
     return phi_t * f_t0, phi_c * f_c0, math.sqrt(phi_t * phi_c) * f_coh0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def shear_limit(fn, f_coh, tan_phi):
     """The Mohr-Coulomb shear strength [N] at the normal force ``fn`` [N, tension > 0]:
     F_coh + tan(phi_b) max(-F_n, 0), compression adding friction, tension none
@@ -208,7 +208,7 @@ def shear_limit(fn, f_coh, tan_phi):
     return f_coh + tan_phi * max(-fn, 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def failure_mode(fn, fs, f_t, f_c, f_coh, tan_phi):
     """Mohr-Coulomb failure with tension cut-off and compression cap (docs/physics.md section 3):
     tension F_n >= F_t, compression -F_n >= F_c, shear F_s >= :func:`shear_limit`, the first
@@ -222,7 +222,7 @@ def failure_mode(fn, fs, f_t, f_c, f_coh, tan_phi):
     return MODE_INTACT
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
     """False when a bond with normal force fn [N] and squared shear force fs2 [N^2] is surely
     inside the envelope of :func:`failure_mode` with these strengths [N] (the same test without
@@ -232,7 +232,7 @@ def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
     return (fn >= f_t) | (-fn >= f_c) | (fs2 >= limit * limit * (1.0 - 1e-12))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def bond_springs(kn, ks, d, d0, sx, sy, sz, tx, ty, tz, dt):
     """The springs of an intact bond (Jiang 2014 eq. 3; docs/physics.md section 2): the normal
     force F_n = k_n (d - d0) [N, tension > 0] and the shear spring F_s <- F_s - k_s v_t dt [N],
@@ -247,21 +247,21 @@ def bond_springs(kn, ks, d, d0, sx, sy, sz, tx, ty, tz, dt):
     return fn, sx, sy, sz, sx * sx + sy * sy + sz * sz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def bond_force(fn, nx, ny, nz, sx, sy, sz):
     """Force [N] of a bond's springs on j: -F_n n + F_s (the normal spring pulls j back towards i
     in tension, n from i to j; docs/physics.md section 2)."""
     return -fn * nx + sx, -fn * ny + sy, -fn * nz + sz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def bond_twist(wix, wiy, wiz, wjx, wjy, wjz, nx, ny, nz, dt):
     """The angle [rad] by which a bond's shear spring turns about n in a step dt [s], the pair's
     mean spin about n: theta = (w_i + w_j)/2 . n dt (docs/physics.md section 2, amended)."""
     return 0.5 * ((wix + wjx) * nx + (wiy + wjy) * ny + (wiz + wjz) * nz) * dt
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def lever_moment(lever, nx, ny, nz, fx, fy, fz):
     """s n x F [N m / m]: the moment of a pair force F on j about the contact point per unit
     radius, with s = d / (r_i + r_j) (each element's torque is -r_k times it; docs/physics.md

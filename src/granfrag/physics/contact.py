@@ -93,7 +93,7 @@ class ContactLaw:
         return TANGENTIAL_MINDLIN if self.tangential == "mindlin" else TANGENTIAL_CONSTANT
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, vpx, vpy, vpz, f_old_n, e_star, g_star,
                        r_star, m_star, alpha, mu, kt_model, kt_const, xi_x, xi_y, xi_z, dt):
     """Force on body j of one Hertz-Mindlin contact, and the updated tangential spring.
@@ -225,7 +225,7 @@ def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
     return fx, fy, fz, fn, power
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def hertz_elastic_energy(delta, e_star, r_star):
     """Elastic energy [J] of a Hertz contact of overlap ``delta`` [m] > 0, E* [Pa] and R* [m]:
     U = 2/5 K delta^2.5, K = 4/3 E* sqrt(R*) (the integral of the force K delta^1.5; docs/physics.md

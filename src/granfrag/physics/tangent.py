@@ -11,7 +11,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def plane_series_scale(q):
     """1 / sqrt(1 - q) by its series 1 + q/2 + 3 q^2/8, exact to round-off for q < 1e-5: the
     factor that restores the length of a spring whose n component is removed (q = (s.n)^2 / |s|^2,
@@ -19,7 +19,7 @@ def plane_series_scale(q):
     return 1.0 + q * (0.5 + 0.375 * q)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def twist_series(theta, t2):
     """(cos theta, sin theta) by their series to t^4 and t^5 (t2 = theta^2 [rad^2]), exact to
     round-off for t2 < 1e-4 (next terms below 3e-18): see :func:`turn_about_normal`."""
@@ -27,7 +27,7 @@ def twist_series(theta, t2):
             theta * (1.0 - t2 * (1.0 / 6.0 - t2 / 120.0)))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def turn_by(sx, sy, sz, nx, ny, nz, c, s):
     """Rodrigues' turn of the in-plane vector s about the unit normal n by the angle whose cosine
     and sine are c and s: s' = s c + (n x s) s_theta (s . n = 0 assumed)."""
@@ -37,7 +37,7 @@ def turn_by(sx, sy, sz, nx, ny, nz, c, s):
     return sx * c + cx * s, sy * c + cy * s, sz * c + cz * s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def rotate_into_plane(sx, sy, sz, nx, ny, nz):
     """Turn the vector s into the plane normal to the unit vector n, keeping its length.
 
@@ -58,7 +58,7 @@ def rotate_into_plane(sx, sy, sz, nx, ny, nz):
     return (sx - proj * nx) * scale, (sy - proj * ny) * scale, (sz - proj * nz) * scale
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def turn_about_normal(sx, sy, sz, nx, ny, nz, theta):
     """Turn the in-plane vector s by the angle theta [rad] about the unit normal n (Rodrigues):
     s' = s cos(theta) + (n x s) sin(theta), s . n = 0 assumed (as after :func:`rotate_into_plane`).

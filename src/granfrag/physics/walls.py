@@ -11,7 +11,8 @@ element centre x:
 An element of radius r touches a wall where its overlap delta = r - g is positive; the contact normal
 (from the wall to the element) is n for a plane and -q / rho for a cylinder (towards the axis).
 
-Pure functions of scalars, inlined into the kernels that loop over elements and walls: the wall
+Pure functions of scalars, kernels of their own that LLVM inlines into the kernels that loop over
+elements and walls (like every law of ``physics/``, docs/speed.md "Compile time"): the wall
 forces (engine/wall_pass.py), the reach marks (engine/wall_reach.py), the safety check
 (engine/safety.py) and the energies (engine/energies.py).
 """
@@ -25,14 +26,14 @@ WALL_PLANE = 0
 WALL_CYLINDER = 1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def plane_distance(x0, x1, x2, p0, p1, p2, n0, n1, n2):
     """Signed distance [m] of the point x from the plane through p with unit normal n,
     g = (x - p) . n, positive on the side n points to."""
     return (x0 - p0) * n0 + (x1 - p1) * n1 + (x2 - p2) * n2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def axis_offset(x0, x1, x2, p0, p1, p2, a0, a1, a2):
     """(q_x, q_y, q_z, |q|^2): the offset q [m] of the point x from the axis through p along the unit
     vector a, q = (x - p) - ((x - p) . a) a, and its square [m^2] (rho^2, no square root taken)."""
@@ -46,7 +47,7 @@ def axis_offset(x0, x1, x2, p0, p1, p2, a0, a1, a2):
     return qx, qy, qz, qx * qx + qy * qy + qz * qz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def wall_distance(kind, x0, x1, x2, p0, p1, p2, n0, n1, n2, wall_radius):
     """Distance [m] from the point x to a wall, positive on the domain side: g = (x - p) . n for a
     plane (``kind`` WALL_PLANE), R - rho for the inner surface of a cylinder (negative once
@@ -57,7 +58,7 @@ def wall_distance(kind, x0, x1, x2, p0, p1, p2, n0, n1, n2, wall_radius):
     return wall_radius - math.sqrt(rho2)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def wall_overlap(kind, x0, x1, x2, r, p0, p1, p2, n0, n1, n2, wall_radius):
     """Contact geometry of a sphere (centre x, radius r [m]) and a wall: (touching, delta [m],
     nx, ny, nz), the overlap delta = r - g and the unit normal from the wall to the sphere (n for a
