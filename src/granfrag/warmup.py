@@ -161,7 +161,7 @@ def _compile_step_kernels() -> None:
 
 def _compile_output_kernels() -> None:
     """The kernels that outputs, figures and the rigid settling of a bed call (nothing the step
-    calls): compiled last, beside the step."""
+    calls): compiled beside the gather and the step."""
     import numpy as np
 
     from .analysis.fragments import analyse_fragments
@@ -194,11 +194,12 @@ def _compile_step() -> None:
 
 #: What the workers compile: each part with the parts whose kernels it loads from the cache
 #: (they must be compiled first, or it would compile them again), in the order that finishes
-#: soonest on two workers for the parts' measured CPU times (docs/speed.md, "Compile time"): the
-#: bond lanes (7-9 CPU s) then the scalar units (4-5 s) on one worker, the builder's kernels
-#: (11-12 s) on the other, then the bond pass's loop (5-6 s), the step's small kernels (3-4 s),
-#: the gather (4-5 s), and last the output kernels (8-11 s) beside the step (5-7 s), which waits
-#: for the passes and the small kernels it links.  A build's first force evaluation is a call
+#: soonest on two workers for the parts' measured CPU times (docs/speed.md, "Compile time";
+#: benchmarks/measurements/issue31_compile_laws_once.json): the bond lanes (6-7 CPU s) then the
+#: scalar units (3-4 s) on one worker, the builder's kernels (11-12 s) on the other, then the
+#: bond pass's loop (4-5 s), the step's small kernels (5-6 s), the gather (4-5 s), and the
+#: output kernels (7-9 s) beside the step (5 s), which waits for the passes and the small
+#: kernels it links.  A build's first force evaluation is a call
 #: of the step's kernel (``advance`` of no step), so the passes are linked into one kernel only.
 _PARTS = {
     "bond lanes": (_compile_bond_lanes, ()),

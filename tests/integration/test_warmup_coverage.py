@@ -7,13 +7,16 @@ phase "compiling the kernels" (granfrag/warmup.py).  And a part that calls a ker
 it does not wait for compiles that kernel again whenever it starts first (the step's part, not
 waiting for the small kernels, compiled them a second time: about 6 s of a cold compile).
 
-Here each part runs in a process of its own, one after the other, with a kernel cache that holds
-the kernels of the parts it waits for and nothing else, as it may find the cache at the worst;
-no kernel may be compiled by two parts.  Then, with every part's kernels in one cache, a fresh
-process builds the warm-up system, evaluates its forces, steps it, runs the outputs' kernels
-(largest overlap, energies, fragments) and draws a snapshot (the figures' raster), and numba
-reports no granfrag kernel compiled (its ``numba:compile`` event fires on a compile, not on a
-load from the cache)."""
+So each part runs in a process of its own, scheduled by the warm-up's own scheduler two at a
+time, with a kernel cache that holds the kernels of the parts it waits for and nothing else, as
+it may find the cache at the worst: no kernel may be compiled by two parts, but for the laws of
+``physics/`` (functions of scalars, a fraction of a second each, which every process that links
+them compiles for itself), and those with the same argument types in every part (two workers
+then write the same cache entry).  Then, after a cold ``ensure_kernels`` in an empty cache, a
+fresh process builds the warm-up system, evaluates its forces, steps it, runs the outputs'
+kernels (largest overlap, energies, fragments) and draws a snapshot (the figures' raster), and
+numba reports no granfrag kernel compiled (its ``numba:compile`` event fires on a compile, not
+on a load from the cache)."""
 from __future__ import annotations
 
 import json
@@ -21,6 +24,7 @@ import os
 import shutil
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -28,9 +32,10 @@ SRC = str(Path(__file__).resolve().parents[2] / "src")
 LISTENER = """
 import json
 
-from numba.core import event
+from numba.core import event, types
 
 compiled = []
+laws = []
 
 
 class Listener(event.Listener):
@@ -40,7 +45,12 @@ class Listener(event.Listener):
     def on_end(self, ev):
         func = ev.data["dispatcher"].py_func
         if func.__module__.startswith("granfrag"):
-            compiled.append(f"{func.__module__}.{func.__qualname__}")
+            name = f"{func.__module__}.{func.__qualname__}"
+            args = ev.data["args"]
+            compiled.append(name)
+            if name.startswith("granfrag.physics.") and all(
+                    isinstance(a, (types.Number, types.Boolean)) for a in args):
+                laws.append([name, str(args)])
 
 
 event.register("numba:compile", Listener())
@@ -52,7 +62,7 @@ import sys
 from granfrag import warmup
 
 warmup._compile_part(sys.argv[1])
-print(json.dumps({"compiled": compiled}))
+print(json.dumps({"compiled": compiled, "laws": laws}))
 """
 
 AFTER = LISTENER + """
@@ -101,42 +111,64 @@ def _waits_for(name: str, parts: dict) -> set:
     return found
 
 
-def test_each_kernel_is_compiled_by_one_part_and_a_step_after_them_compiles_nothing(tmp_path):
-    from granfrag.warmup import _PARTS
+class _IsolatedParts:
+    """A stand-in for the warm-up's process pool (``warmup._schedule``): each part in a process
+    of its own, in a kernel cache of its own that holds the kernels of the parts it waits for."""
 
-    compiled_by = {}
-    folder = {}
-    for name in _PARTS:  # listed after the parts they wait for
-        home = tmp_path / name.replace(" ", "_")
-        env = _env(home)
-        waits = _waits_for(name, _PARTS)
-        if waits:  # a cache holding the kernels of those parts only
+    def __init__(self, root: Path, parts: dict, executor: ThreadPoolExecutor):
+        self.root, self.parts, self.executor = root, parts, executor
+        self.folder, self.result = {}, {}
+
+    def _run(self, name: str) -> tuple[str, float]:
+        env = _env(self.root / name.replace(" ", "_"))
+        waits = _waits_for(name, self.parts)
+        if waits:  # (the scheduler starts a part once those it waits for are done)
             probe = subprocess.run([sys.executable, "-c", "from granfrag import kernel_cache; "
                                     "print(kernel_cache.cache_dir())"], env=env,
                                    capture_output=True, text=True, timeout=120)
             assert probe.returncode == 0, probe.stderr[-3000:]
-            target = Path(probe.stdout.split()[-1])
             for dep in waits:
-                shutil.copytree(folder[dep], target, dirs_exist_ok=True)
+                shutil.copytree(self.folder[dep], probe.stdout.split()[-1], dirs_exist_ok=True)
         run = subprocess.run([sys.executable, "-c", PART, name], env=env, capture_output=True,
                              text=True, timeout=900)
         assert run.returncode == 0, run.stderr[-3000:]
-        compiled_by[name] = json.loads(run.stdout.strip().splitlines()[-1])["compiled"]
-        assert compiled_by[name], f"part {name!r} compiled nothing"
-        folder[name] = _kernel_folder(home)
-    owners = {}
-    for name, kernels in compiled_by.items():
-        for kernel in kernels:
+        self.result[name] = json.loads(run.stdout.strip().splitlines()[-1])
+        self.folder[name] = _kernel_folder(self.root / name.replace(" ", "_"))
+        return name, 0.0
+
+    def apply_async(self, func, args):
+        future = self.executor.submit(self._run, args[0])
+        return type("Result", (), {"ready": lambda _: future.done(),
+                                   "get": lambda _: future.result()})()
+
+
+def test_each_kernel_is_compiled_by_one_part_and_a_step_after_a_cold_warm_up_compiles_nothing(
+        tmp_path):
+    from granfrag.warmup import _PARTS, _schedule
+
+    with ThreadPoolExecutor(2) as executor:
+        isolated = _IsolatedParts(tmp_path / "parts", _PARTS, executor)
+        _schedule(isolated, 2, lambda name, cpu: None)
+    assert set(isolated.result) == set(_PARTS)
+    owners, law_types = {}, {}
+    for name, result in isolated.result.items():
+        assert result["compiled"], f"part {name!r} compiled nothing"
+        for kernel in result["compiled"]:
             owners.setdefault(kernel, []).append(name)
-    # the laws of physics/ (functions of scalars, a fraction of a second each) are compiled in
-    # every process that links them: cheaper than a wait
-    twice = {k: v for k, v in owners.items()
-             if len(v) > 1 and not k.startswith("granfrag.physics.")}
+        for kernel, args in result["laws"]:
+            law_types.setdefault(kernel, set()).add(args)
+    twice = {k: v for k, v in owners.items() if len(v) > 1 and k not in law_types}
     assert twice == {}, "\n".join(f"{k}: {v}" for k, v in sorted(twice.items()))
-    env = _env(tmp_path / "all")
-    for name in _PARTS:
-        target = tmp_path / "all" / "granfrag" / folder[name].name
-        shutil.copytree(folder[name], target, dirs_exist_ok=True)
+    retyped = {k: sorted(v) for k, v in law_types.items() if len(v) > 1}
+    assert retyped == {}, retyped
+    assert law_types, "no law of physics/ compiled on its own"
+
+    env = _env(tmp_path / "cold")
+    warm = subprocess.run([sys.executable, "-c", "from granfrag.warmup import ensure_kernels; "
+                           "print(ensure_kernels())"], env=env, capture_output=True, text=True,
+                          timeout=900)
+    assert warm.returncode == 0, warm.stderr[-3000:]
+    assert float(warm.stdout.split()[-1]) > 0  # it compiled (the cache was empty)
     snapshot = tmp_path / "snapshot.png"
     after = subprocess.run([sys.executable, "-c", AFTER, str(snapshot)], env=env,
                            capture_output=True, text=True, timeout=600)

@@ -60,9 +60,9 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     item's blocks are allocated here.  Within each, the per-bond code that takes arrays is inlined
     (numba would reference-count the arrays of a call per bond); the laws of ``physics/``,
     functions of scalars, are kernels of their own that LLVM inlines when it links them (all
-    but the Hertz-Mindlin step, which stays a call; docs/speed.md, "Compile time").  (numba 0.68.1 drops writes, inside a prange
-    loop, to a 1-D array unpacked from a tuple, see engine/state.py: the loop hands the tuples
-    on.)"""
+    but the Hertz-Mindlin step, which stays a call; docs/speed.md, "Compile time").  (numba
+    0.68.1 drops writes, inside a prange loop, to a 1-D array unpacked from a tuple, see
+    engine/state.py: the loop hands the tuples on.)"""
     (element_start, _element_index, _bond_start, phase_start, item_start, item_order,
      lane_count) = layout
     if lane_count != LANES:

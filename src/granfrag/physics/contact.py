@@ -211,7 +211,7 @@ def hertz_mindlin_step(nx, ny, nz, delta, vx, vy, vz, vpx, vpy, vpz, f_old_n, e_
     return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, fn, power, xi_x, xi_y, xi_z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hertz_mindlin(nx, ny, nz, delta, vx, vy, vz, e_star, g_star, r_star, m_star,
                   alpha, mu, kt_model, kt_const, xi, dt):
     """:func:`hertz_mindlin_step` with the tangential spring ``xi`` (float64[3]) updated in place
