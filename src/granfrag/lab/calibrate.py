@@ -20,10 +20,10 @@ used first (docs/physics.md section 9):
    100) and f_coh / f_t (0.1 to 10), on the logarithms of the measured over the target
    strengths; targets the bounds keep out are reported as not met.
 4. A target Weibull modulus of sigma_c sets ``bond.disorder = "bond"`` and its modulus m_b: the
-   grain's modulus is scanned over m_b = 0.5 to 500 (it need not rise monotonically: disorder
-   also smooths the scatter of the orientations) and Brent's method finds m_b in the first
-   interval that crosses the target; a target outside what the scan reaches is refused.  The
-   strengths are set again after it.
+   grain's modulus is scanned up the grid m_b = 0.5 to 500 (it need not rise monotonically:
+   disorder also smooths the scatter of the orientations) until the first interval that crosses
+   the target, in which Brent's method finds m_b; a target outside what the whole scan reaches
+   is refused.  The strengths are set again after it.
 
 Every evaluation is the mean of its samples, always the same samples (the same orientations and
 disorder seeds: common random numbers), so the function the solvers see is deterministic.
@@ -238,10 +238,16 @@ def _weibull_step(ev: _Evaluator) -> None:
         return fit_weibull(ev.samples("crush", raw)).modulus - c.weibull_modulus
 
     # the grain's modulus need not rise monotonically with m_b (disorder also smooths the
-    # orientations' own scatter): scan, then Brent's method in the first bracket with a crossing
+    # orientations' own scatter): scan up the grid until the first bracket with a crossing
+    # (the points above it are not needed), then Brent's method in it
     grid = [math.log(m) for m in DISORDER_GRID]
-    gaps = [gap(x) for x in grid]
-    crossing = next((k for k in range(len(grid) - 1) if gaps[k] * gaps[k + 1] <= 0), None)
+    gaps = [gap(grid[0])]
+    crossing = None
+    for k in range(len(grid) - 1):
+        gaps.append(gap(grid[k + 1]))
+        if gaps[k] * gaps[k + 1] <= 0:
+            crossing = k
+            break
     if crossing is None:
         reach = [g + c.weibull_modulus for g in gaps]
         raise TargetsError(
