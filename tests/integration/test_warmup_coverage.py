@@ -120,26 +120,35 @@ class _IsolatedParts:
         self.folder, self.result = {}, {}
 
     def _run(self, name: str) -> tuple[str, float]:
-        env = _env(self.root / name.replace(" ", "_"))
-        waits = _waits_for(name, self.parts)
-        if waits:  # (the scheduler starts a part once those it waits for are done)
-            probe = subprocess.run([sys.executable, "-c", "from granfrag import kernel_cache; "
-                                    "print(kernel_cache.cache_dir())"], env=env,
-                                   capture_output=True, text=True, timeout=120)
-            assert probe.returncode == 0, probe.stderr[-3000:]
-            for dep in waits:
-                shutil.copytree(self.folder[dep], probe.stdout.split()[-1], dirs_exist_ok=True)
-        run = subprocess.run([sys.executable, "-c", PART, name], env=env, capture_output=True,
-                             text=True, timeout=900)
+        from granfrag.kernel_cache import cache_dir
+
+        home = self.root / name.replace(" ", "_")
+        # (the scheduler starts a part once those it waits for are done)
+        for dep in _waits_for(name, self.parts):  # into the folder the part's process will use
+            shutil.copytree(self.folder[dep], home / "granfrag" / cache_dir().name,
+                            dirs_exist_ok=True)
+        run = subprocess.run([sys.executable, "-c", PART, name], env=_env(home),
+                             capture_output=True, text=True, timeout=900)
         assert run.returncode == 0, run.stderr[-3000:]
         self.result[name] = json.loads(run.stdout.strip().splitlines()[-1])
-        self.folder[name] = _kernel_folder(self.root / name.replace(" ", "_"))
+        self.folder[name] = _kernel_folder(home)
         return name, 0.0
 
     def apply_async(self, func, args):
-        future = self.executor.submit(self._run, args[0])
-        return type("Result", (), {"ready": lambda _: future.done(),
-                                   "get": lambda _: future.result()})()
+        return _Pending(self.executor.submit(self._run, args[0]))
+
+
+class _Pending:
+    """A submitted part, as ``warmup._schedule`` polls a pool's result: ``ready()``, ``get()``."""
+
+    def __init__(self, future):
+        self.future = future
+
+    def ready(self) -> bool:
+        return self.future.done()
+
+    def get(self):
+        return self.future.result()
 
 
 def test_each_kernel_is_compiled_by_one_part_and_a_step_after_a_cold_warm_up_compiles_nothing(

@@ -146,6 +146,13 @@ def _speed_problem(speed: float) -> Optional[tuple[str, object, str]]:
     return None
 
 
+def _refuse(problem: Optional[tuple[str, object, str]]) -> None:
+    """Raise a ValueError naming the key, the value and the rule of ``problem``, if any."""
+    if problem is not None:
+        key, value, rule = problem
+        raise ValueError(f"{key} = {value!r}: {rule}")
+
+
 def _drive(sim, speed: float) -> None:
     """Drive the velocity-driven piston of ``sim`` at ``speed`` [m/s] from now on."""
     if sim.piston.mode != PISTON_VELOCITY:
@@ -206,9 +213,7 @@ def seat_plate(sim, plate: int, start_z: float, seat_load: float, seat_speed: fl
         seat_load, seat_speed, speeds)
     if problem is None and seat_load == 0.0:
         problem = ("seat_load", seat_load, "must be > 0 N for a seating phase")
-    if problem is not None:
-        key, value, rule = problem
-        raise ValueError(f"{key} = {value!r}: {rule}")
+    _refuse(problem)
     first_step = sim.step_count
     window = max(1, int(round(SEAT_WINDOW * 1e3 * samples_per_mm)))
     with engine_overrides(sim, dt=sim.limits.stable_limit):
@@ -242,10 +247,7 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
     starts with the seating's samples, steps and wall time, as if it had seated itself.
     ``progress(sim, done, total)``: the travel so far and ``max_travel`` as the seconds they take at
     ``speed``, at every sample.  Every bad argument is refused before a step."""
-    problem = _speed_problem(speed)
-    if problem is not None:
-        key, value, rule = problem
-        raise ValueError(f"{key} = {value!r}: {rule}")
+    _refuse(_speed_problem(speed))
     if seated is not None:
         for key, value in (("seat_load", seat_load), ("seat_speed", seat_speed)):
             if value not in (0.0, None):
