@@ -13,8 +13,10 @@ chooses it, and the two orders are worth running (a few per cent, measured).
 
 Beds (from ``bench_step.py``): ``paper`` (the paper's 424 grains under the load ramp, at rest
 and few contacts) and ``crush`` (``--grains`` grains, bonds 100 times weaker, the piston at 20
-m/s, stepped ``--warmup`` steps first so that the bed is breaking, with contact pairs).  The
-two states are hashed at the end: the same bits, or the codes differ in more than speed.
+m/s, stepped ``--warmup`` steps first so that the bed is breaking, with contact pairs); or
+``--state`` a checkpoint of ``Simulation.save`` (the paper's run saved at 2 ms: a fragmented
+bed), loaded by each code.  The two states are hashed at the end: the same bits, or the codes
+differ in more than speed.
 
 Each package compiles into its own kernel folder (granfrag/kernel_cache.py: a folder named after
 its sources).  The two share one process and so one ``NUMBA_CACHE_DIR``, which numba reads when a
@@ -136,6 +138,9 @@ def main(argv=None) -> None:
     ap.add_argument("--chunk", type=int, default=20, help="steps a measurement")
     ap.add_argument("--reps", type=int, default=24, help="measurements a code and thread count")
     ap.add_argument("--warmup", type=int, default=None, help="default 30 (paper), 3000 (crush)")
+    ap.add_argument("--state", type=Path, default=None, metavar="FILE",
+                    help="step this checkpoint (Simulation.save) instead of building --bed, "
+                         "e.g. the paper's bed fragmented by its run")
     ap.add_argument("--first", choices=("this", "ref"), default="ref",
                     help="which code's bed is built (allocated) first")
     args = ap.parse_args(argv)
@@ -159,8 +164,13 @@ def main(argv=None) -> None:
             if not kernels or stray:
                 raise SystemExit(f"{name}'s kernels are not all cached in its own folder "
                                  f"{folder}: {stray[:5] or 'none found'}")
-        sims = {name: build_bed(grains, crush=args.bed == "crush", package=name)
-                for name in order}
+        if args.state is not None:
+            sims = {name: importlib.import_module(f"{name}.engine.simulation").Simulation.load(
+                args.state) for name in order}
+            warmup = args.warmup or 0
+        else:
+            sims = {name: build_bed(grains, crush=args.bed == "crush", package=name)
+                    for name in order}
         for sim in sims.values():
             sim.step(warmup)  # compiles (or loads) each code's kernels, and, crushing, breaks
         rows = []
@@ -178,7 +188,8 @@ def main(argv=None) -> None:
             print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
         digests = {name: state_digest(sim) for name, sim in sims.items()}
     print(json.dumps({"benchmark": "step of this checkout against a commit, in one process",
-                      "against": args.against, "against_commit": commit, "bed": args.bed,
+                      "against": args.against, "against_commit": commit,
+                      "bed": str(args.state) if args.state is not None else args.bed,
                       "grains": grains, "elements": int(sims["granfrag"].elements.count),
                       "warmup_steps": warmup, "chunk": args.chunk, "reps": args.reps,
                       "built_first": order[0], "kernel_folders": folders,

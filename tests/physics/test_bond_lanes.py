@@ -6,8 +6,8 @@ work items of eight lanes, the last three as one item of three lanes (engine/clu
 issue 33 they were single grains), here on two threads; built with ``lanes=False`` the bonds
 stay in cluster order and every grain is computed
 bond by bond.  Through 10,000 steps, the last ones crushing (bonds fail, the failed ones
-turn into contacts, the lanes hand those bonds to the scalar path), both must agree to the last
-bit, bond for bond."""
+turn into contacts, the lanes hand those in contact to the scalar path and give those apart the
+contact law's zero themselves), both must agree to the last bit, bond for bond."""
 import numpy as np
 
 from beds import breaking_bed
@@ -28,6 +28,13 @@ def test_lanes_give_the_bits_of_the_scalar_bond_pass():
     assert not np.array_equal(lanes.bonds.i, scalar.bonds.i)  # stored in another order
     assert lanes.broken_bond_count > 20  # the lanes' scalar path for failing bonds was taken
     assert lanes.broken_bond_count == scalar.broken_bond_count
+    # both kinds of broken bond: apart with no contact spring (the lanes give the contact law's
+    # zero themselves) and in contact (handed to the scalar path)
+    x, r, bonds = lanes.elements.x, lanes.elements.radius, lanes.bonds
+    gap = np.linalg.norm(x[bonds.j] - x[bonds.i], axis=1) - r[bonds.i] - r[bonds.j]
+    broken = bonds.intact == 0
+    assert (broken & (gap >= 0.0) & ~bonds.shear.any(axis=1)).sum() > 10
+    assert (broken & (gap < 0.0)).sum() > 10
     for name in ("x", "v", "w", "f", "t", "dissipated"):
         np.testing.assert_array_equal(getattr(lanes.elements, name),
                                       getattr(scalar.elements, name), err_msg=name)

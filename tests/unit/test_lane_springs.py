@@ -90,3 +90,61 @@ def test_ordinary_lanes_match_the_scalar_bond_and_the_others_are_flagged():
         assert [P[(fm.TORQUE_J + r) * lanes + g] for r in range(3)] == [-R * mx, -R * my, -R * mz]
         assert [P[(fm.NEW_SHEAR + r) * lanes + g] for r in range(3)] == list(sh[g])
         assert math.isfinite(fx) and fx < 0  # stretched: j pulled back towards i
+
+
+def _bits(values):
+    """The bit patterns of floats (so that 0.0 and -0.0 differ)."""
+    return list(np.array(values, dtype=np.float64).view(np.int64))
+
+
+def test_broken_lanes_apart_give_the_scalar_contacts_zero_and_the_others_are_flagged():
+    lanes = fm.LANES
+    dt = 1e-7
+    x = np.zeros((2 * lanes, 3))
+    x[1::2, 0] = 2 * R * (1 + 1e-6)  # apart by default
+    x[5, 0] = 2 * R * (1 - 1e-4)  # lane 2: overlapping, a contact
+    x[9, 0] = 2 * R  # lane 4: exactly touching, d^2 = (r_i + r_j)^2: apart by the contact's test
+    v = np.zeros_like(x)
+    v[1::2, 1] = 1e-3
+    w = np.zeros_like(x)
+    shear = np.zeros((lanes, 3))
+    shear[1] = (-0.0, -0.0, 0.0)  # a zero spring with negative zeros: stored as it was
+    shear[3] = (0.0, 1e-9, 0.0)  # lane 3: apart with a spring the contact must reset: flagged
+    intact = np.zeros(lanes, dtype=np.int8)
+    intact[5:] = 1  # lanes 5-7 intact and ordinary
+    radius = np.full(2 * lanes, R)
+    d0 = np.full(lanes, 2 * R)
+    kind = np.zeros(lanes, dtype=np.int64)
+    constants = np.zeros((1, 12))
+    constants[0, :2] = KN, KS
+    constants[0, 4:8] = 1e3, 3e3, 1.5e3, 0.5
+    constants[0, 9:12] = 10.0, 30.0, 15.0
+    rate_table = np.zeros((1, 10))
+    P = np.zeros(fm.ROWS * lanes)
+    E = np.zeros(2 * fm.ELEMENT_ROWS * lanes)
+    for g in range(lanes):
+        P[fm.D0 * lanes + g] = d0[g]
+        for r in range(3):
+            P[(fm.SHEAR + r) * lanes + g] = shear[g, r]
+        P[fm.SCALAR * lanes + g] = 0.0 if intact[g] else 1.0
+        for a, k in enumerate((2 * g, 2 * g + 1)):
+            for r, value in enumerate([*x[k], *v[k], *w[k], R]):
+                E[(a * fm.ELEMENT_ROWS + r) * lanes + g] = value
+    _lanes(P, E, KN, KS, dt)
+    flagged = [P[fm.SCALAR * lanes + g] != 0.0 for g in range(lanes)]
+    assert flagged == [False, False, True, True, False, False, False, False]
+    for g in (0, 1, 4, 5):  # apart (0, 1, 4) and intact (5): the scalar bond's bits
+        force = np.full((lanes, 3), 7.0)  # overwritten by the scalar bond
+        sh = shear.copy()
+        fx, fy, fz, mx, my, mz, pw, broke = _scalar(g, x, v, w, radius, d0, kind, constants,
+                                                    rate_table, sh, intact.copy(), force, dt)
+        assert broke == 0 and pw == 0.0
+        lane = [P[(row + r) * lanes + g] for row in (fm.FORCE, fm.TORQUE_I, fm.TORQUE_J,
+                                                     fm.NEW_SHEAR) for r in range(3)]
+        assert _bits(lane) == _bits([fx, fy, fz, -R * mx, -R * my, -R * mz,
+                                     -R * mx, -R * my, -R * mz, *sh[g]]), g
+        assert _bits(force[g]) == _bits(lane[:3]), g  # the record the vector path stores
+        if g != 5:
+            assert [fx, fy, fz] == [0.0, 0.0, 0.0]
+    assert _bits(P[fm.NEW_SHEAR * lanes + 1:(fm.NEW_SHEAR + 2) * lanes + 1:lanes]) == _bits(
+        [-0.0, -0.0])

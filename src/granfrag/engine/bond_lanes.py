@@ -1,12 +1,13 @@
 """The bond pass in vector lanes: one template bond of LANES copies of a grain at once.
 
 Where :data:`.clusters.LANES` consecutive clusters are copies of one template (every bed of
-``add_grains``), the bond pass takes them as one work item (:func:`.bond_pass.bond_forces`): it copies the
-elements' rows into a block, lane by lane, computes bond k of all copies at once
+``add_grains``), the bond pass takes them as one work item (:func:`.bond_pass.bond_forces`): it
+copies the elements' rows into a block, lane by lane, computes bond k of all copies at once
 (:func:`lane_springs`, one copy per lane of the CPU's vector registers, the springs of
 physics/bonds.py operation for operation as the scalar :func:`.bond_record.bond` computes them, so
-with the same bits), hands every lane that is broken or may fail to that scalar bond, and writes
-the sums back.  Each element still sums its bonds in its cluster's (i, j) order, so the lanes
+with the same bits, and a broken bond whose elements are apart as the contact law's zero), hands
+every other lane that is broken or may fail to that scalar bond, and writes the sums back.  Each
+element still sums its bonds in its cluster's (i, j) order, so the lanes
 change no bit of the forces or the motion (docs/speed.md, "The lanes").
 """
 from __future__ import annotations
@@ -97,13 +98,16 @@ def lane_springs(P, E, oi, oj, kn, ks, f_t, f_c, f_coh, tan_phi, dt, lane_count)
     above), between the elements whose rows start at ``oi`` and ``oj`` in the element block E,
     operation for operation as :func:`.bond_record.bond` computes them on its ordinary path (the
     same law functions of physics/bonds.py and physics/tangent.py, on their series paths), so
-    with the same bits.  A lane that may leave that path (a bond broken or possibly failing, a spring
-    turned too far for the rotations' series forms, coincident elements) is flagged in row
-    ``SCALAR``, and its outputs are then not used.  The loop over the lanes reads each array at
-    fixed offsets from one base (E at two), so LLVM vectorises it; it runs to ``lane_count``
-    (LANES, known only at run time), because a loop of a known eight iterations may not check
-    at run time that E and P do not overlap, and would stay scalar (docs/speed.md, "The
-    lanes")."""
+    with the same bits.  A lane that may leave that path (a bond broken or possibly failing, a
+    spring turned too far for the rotations' series forms, coincident elements) is flagged in
+    row ``SCALAR``, and its outputs are then not used; except a broken bond (row ``SCALAR`` 1 on
+    entry) whose elements are apart (d^2 >= (r_i + r_j)^2, the test of
+    :func:`.contact_pass.element_contact`) with a zero contact spring: its outputs are that
+    function's for it (no force, -r 0 as torques, the spring as stored), unflagged.  The loop
+    over the lanes reads each array at fixed offsets from one base (E at two), so LLVM
+    vectorises it; it runs to ``lane_count`` (LANES, known only at run time), because a loop of
+    a known eight iterations may not check at run time that E and P do not overlap, and would
+    stay scalar (docs/speed.md, "The lanes")."""
     i0 = np.uint64(oi)
     j0 = np.uint64(oj)
     for g in range(lane_count):
@@ -113,7 +117,8 @@ def lane_springs(P, E, oi, oj, kn, ks, f_t, f_c, f_coh, tan_phi, dt, lane_count)
         rx = E[j0 + u] - E[i0 + u]
         ry = E[j0 + _R1 + u] - E[i0 + _R1 + u]
         rz = E[j0 + _R2 + u] - E[i0 + _R2 + u]
-        d = math.sqrt(rx * rx + ry * ry + rz * rz)
+        d2 = rx * rx + ry * ry + rz * rz
+        d = math.sqrt(d2)
         inv_d = 1.0 / d
         nx = rx * inv_d
         ny = ry * inv_d
@@ -137,9 +142,9 @@ def lane_springs(P, E, oi, oj, kn, ks, f_t, f_c, f_coh, tan_phi, dt, lane_count)
         tz = vz - vn * nz
         # physics.tangent.rotate_into_plane on its series path (q < 1e-5), which leaves a zero
         # spring (s2 = 0) or one already in the plane (proj = 0) as it is
-        sx = P[SHEAR * LANES + g]
-        sy = P[(SHEAR + 1) * LANES + g]
-        sz = P[(SHEAR + 2) * LANES + g]
+        sx = s0x = P[SHEAR * LANES + g]
+        sy = s0y = P[(SHEAR + 1) * LANES + g]
+        sz = s0z = P[(SHEAR + 2) * LANES + g]
         s2 = sx * sx + sy * sy + sz * sz
         proj = sx * nx + sy * ny + sz * nz
         q = proj * proj / s2 if s2 != 0.0 else 0.0
@@ -156,11 +161,20 @@ def lane_springs(P, E, oi, oj, kn, ks, f_t, f_c, f_coh, tan_phi, dt, lane_count)
                                            dt)
         # (written so that a NaN takes the scalar path too; s2 = 0 with proj != 0 is a spring
         # whose square underflowed, which rotate_into_plane leaves as it is)
-        scalar = ((P[SCALAR * LANES + g] != 0.0) | may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi)
-                  | (not q < 1e-5) | (not t2 < 1e-4)
-                  | ((s2 == 0.0) & (proj != 0.0)) | (not inv_d < math.inf))
+        broken = P[SCALAR * LANES + g] != 0.0
+        # a broken bond whose elements are apart and whose contact spring is zero is what
+        # contact_pass.element_contact makes of it: no force, the spring left as it is (most of
+        # a fragmented bed's broken bonds); the lane gives those values, with the same bits
+        apart = (broken & (d2 >= (ri + rj) * (ri + rj))
+                 & (s0x == 0.0) & (s0y == 0.0) & (s0z == 0.0))
+        scalar = ((broken | may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi)
+                   | (not q < 1e-5) | (not t2 < 1e-4)
+                   | ((s2 == 0.0) & (proj != 0.0)) | (not inv_d < math.inf)) & (not apart))
         fx, fy, fz = bond_force(fn, nx, ny, nz, sx, sy, sz)
         mx, my, mz = lever_moment(lever, nx, ny, nz, fx, fy, fz)
+        if apart:
+            sx, sy, sz = s0x, s0y, s0z
+            fx = fy = fz = mx = my = mz = 0.0
         P[SCALAR * LANES + g] = 1.0 if scalar else 0.0
         P[NEW_SHEAR * LANES + g] = sx
         P[(NEW_SHEAR + 1) * LANES + g] = sy
