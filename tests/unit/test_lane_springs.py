@@ -5,14 +5,16 @@ spring and spins, go through ``lane_springs`` at once and, one by one, through `
 scalar path).  A lane on the ordinary path must give the scalar bond's force, torques and new
 spring to the bit; a lane that leaves it (the spring turned far from the new tangent plane, a
 fast spin, a broken bond, a spring whose square underflows, a force beyond the strength floor)
-must be flagged for the scalar path instead."""
+must be flagged for the scalar path instead, and one that may fail (beyond the strength floors)
+for the strength check, which keeps its outputs when it holds."""
 import math
 
 import numpy as np
 from numba import njit
 
 from granfrag.engine import bond_lanes as fm
-from granfrag.engine.bond_record import bond
+from granfrag.engine.bond_record import bond, strength_mode
+from granfrag.physics.bonds import MODE_INTACT
 
 R = 1e-3
 KN, KS = 1e6, 1e5
@@ -23,6 +25,13 @@ def _lanes(P, E, kn, ks, dt):
     """The lanes for bonds from template element 0 to template element 1 of the block E."""
     fm.lane_springs(P, E, 0, fm.ELEMENT_ROWS * fm.LANES, kn, ks, 10.0, 30.0, 15.0, 0.5, dt,
                      fm.LANES)
+
+
+@njit
+def _check_mode(P, E, g, kn, constants, rate_table):
+    """The strength check of lane g as the lane item makes it (engine/bond_pass.py)."""
+    fn, fs2, vn = fm.lane_check_values(P, E, 0, fm.ELEMENT_ROWS * fm.LANES, g, kn)
+    return strength_mode(0, fn, fs2, vn, P[fm.D0 * fm.LANES + g], constants, rate_table)
 
 
 @njit
@@ -76,9 +85,13 @@ def test_ordinary_lanes_match_the_scalar_bond_and_the_others_are_flagged():
             for r, value in enumerate(rows):
                 E[(a * fm.ELEMENT_ROWS + r) * lanes + g] = value
     _lanes(P, E, KN, KS, dt)
-    flagged = [P[fm.SCALAR * lanes + g] != 0.0 for g in range(lanes)]
-    assert flagged == [False, True, False, True, True, True, True, False]
-    for g in (0, 2, 7):  # the ordinary lanes: the scalar bond's bits
+    paths = [P[fm.SCALAR * lanes + g] for g in range(lanes)]
+    S, C, V = fm.SCALAR_BOND, fm.CHECK, fm.VECTOR
+    assert paths == [V, S, V, S, S, C, S, V]
+    # lane 5 may fail (beyond the floors) but is intact by its strength (cohesion 1.5 kN): the
+    # strength check on lane_check_values keeps its outputs, which are the scalar bond's
+    assert _check_mode(P, E, 5, KN, constants, rate_table) == MODE_INTACT
+    for g in (0, 2, 5, 7):  # the ordinary lanes: the scalar bond's bits
         force = np.zeros((lanes, 3))
         sh = shear.copy()
         fx, fy, fz, mx, my, mz, pw, broke = _scalar(g, x, v, w, radius, d0, kind, constants,
@@ -133,6 +146,7 @@ def test_broken_lanes_apart_give_the_scalar_contacts_zero_and_the_others_are_fla
     _lanes(P, E, KN, KS, dt)
     flagged = [P[fm.SCALAR * lanes + g] != 0.0 for g in range(lanes)]
     assert flagged == [False, False, True, True, False, False, False, False]
+    assert P[fm.SCALAR * lanes + 2] == P[fm.SCALAR * lanes + 3] == fm.SCALAR_BOND
     for g in (0, 1, 4, 5):  # apart (0, 1, 4) and intact (5): the scalar bond's bits
         force = np.full((lanes, 3), 7.0)  # overwritten by the scalar bond
         sh = shear.copy()

@@ -27,12 +27,17 @@ if LANES != 8:  # move_lanes is written out for eight lanes
 
 # Rows of the block P of LANES values in which :func:`lane_springs` computes one template bond
 # of LANES clusters at once: inputs (rest length, shear spring), outputs (new shear spring, force
-# on j, torques -r_i lever n x F and -r_j lever n x F, and 1.0 where the lane must take the scalar
-# path instead).  The elements' rows are read from the lane item's element block E, where row r
-# (x, v, w, then r) of template element a in lane g lies at (ELEMENT_ROWS a + r) LANES + g: the
-# ten rows of an element side by side.
+# on j, torques -r_i lever n x F and -r_j lever n x F, and the path the lane takes, below).  The
+# elements' rows are read from the lane item's element block E, where row r (x, v, w, then r) of
+# template element a in lane g lies at (ELEMENT_ROWS a + r) LANES + g: the ten rows of an element
+# side by side.
 D0, SHEAR = 0, 1
 NEW_SHEAR, FORCE, TORQUE_I, TORQUE_J, SCALAR, ROWS = 4, 7, 10, 13, 16, 17
+# Values of row SCALAR on return: the lane's outputs stand (VECTOR), the lane takes the scalar
+# bond (SCALAR_BOND), or the lane is ordinary but may fail (CHECK): its outputs stand if the
+# strength check of :func:`.bond_record.strength_mode` on :func:`lane_check_values` finds it
+# intact, else it takes the scalar bond.
+VECTOR, SCALAR_BOND, CHECK = 0.0, 1.0, 2.0
 ELEMENT_ROWS = 10
 FORCE_ROWS = 6  # force and torque rows of an element in the sums FT, laid out alike
 
@@ -93,17 +98,68 @@ def add_element_lanes(FT, o, P, sign, torque, lane_count):
 
 
 @njit(cache=True, inline="always")
+def _lane_pair(E, i0, j0, u):
+    """The pair of lane ``u`` from the element block E (rows above; elements at ``i0``,
+    ``j0``): radii, d^2, d, 1/d, the unit normal n from i to j, the lever d / (r_i + r_j), the
+    velocity of j's contact point relative to i's, its normal part v_n and the two spins, as
+    :func:`.contact_pass.relative_velocity` forms them."""
+    ri = E[i0 + _R9 + u]
+    rj = E[j0 + _R9 + u]
+    rx = E[j0 + u] - E[i0 + u]
+    ry = E[j0 + _R1 + u] - E[i0 + _R1 + u]
+    rz = E[j0 + _R2 + u] - E[i0 + _R2 + u]
+    d2 = rx * rx + ry * ry + rz * rz
+    d = math.sqrt(d2)
+    inv_d = 1.0 / d
+    nx = rx * inv_d
+    ny = ry * inv_d
+    nz = rz * inv_d
+    lever = d / (ri + rj)
+    wix = E[i0 + _R6 + u]
+    wiy = E[i0 + _R7 + u]
+    wiz = E[i0 + _R8 + u]
+    wjx = E[j0 + _R6 + u]
+    wjy = E[j0 + _R7 + u]
+    wjz = E[j0 + _R8 + u]
+    ax = lever * (ri * wix + rj * wjx)
+    ay = lever * (ri * wiy + rj * wjy)
+    az = lever * (ri * wiz + rj * wjz)
+    vx = E[j0 + _R3 + u] - E[i0 + _R3 + u] - (ay * nz - az * ny)
+    vy = E[j0 + _R4 + u] - E[i0 + _R4 + u] - (az * nx - ax * nz)
+    vz = E[j0 + _R5 + u] - E[i0 + _R5 + u] - (ax * ny - ay * nx)
+    vn = vx * nx + vy * ny + vz * nz
+    return ri, rj, d2, d, inv_d, nx, ny, nz, lever, vx, vy, vz, vn, wix, wiy, wiz, wjx, wjy, wjz
+
+
+@njit(cache=True, inline="always")
+def lane_check_values(P, E, oi, oj, g, kn):
+    """(F_n [N], |F_s|^2 [N^2], v_n [m/s]) of lane ``g``, which :func:`lane_springs` flagged
+    ``CHECK``, for its strength check: the same operations on the same rows (the normal force of
+    physics.bonds.bond_springs, the square of the new spring it stored), so the same bits."""
+    pair = _lane_pair(E, np.uint64(oi), np.uint64(oj), np.uint64(g))
+    d = pair[3]
+    vn = pair[12]
+    fn = kn * (d - P[D0 * LANES + g])
+    sx = P[NEW_SHEAR * LANES + g]
+    sy = P[(NEW_SHEAR + 1) * LANES + g]
+    sz = P[(NEW_SHEAR + 2) * LANES + g]
+    return fn, sx * sx + sy * sy + sz * sz, vn
+
+
+@njit(cache=True, inline="always")
 def lane_springs(P, E, oi, oj, kn, ks, f_t, f_c, f_coh, tan_phi, dt, lane_count):
     """The springs of an intact, undamped bond in each of the LANES lanes of the block P (rows
     above), between the elements whose rows start at ``oi`` and ``oj`` in the element block E,
     operation for operation as :func:`.bond_record.bond` computes them on its ordinary path (the
     same law functions of physics/bonds.py and physics/tangent.py, on their series paths), so
-    with the same bits.  A lane that may leave that path (a bond broken or possibly failing, a
-    spring turned too far for the rotations' series forms, coincident elements) is flagged in
-    row ``SCALAR``, and its outputs are then not used; except a broken bond (row ``SCALAR`` 1 on
-    entry) whose elements are apart (d^2 >= (r_i + r_j)^2, the test of
+    with the same bits.  A lane that leaves that path (a bond broken, a spring turned too far for
+    the rotations' series forms, coincident elements, a NaN) is flagged ``SCALAR_BOND`` in row
+    ``SCALAR``, and its outputs are then not used; except a broken bond (row ``SCALAR`` nonzero
+    on entry) whose elements are apart (d^2 >= (r_i + r_j)^2, the test of
     :func:`.contact_pass.element_contact`) with a zero contact spring: its outputs are that
-    function's for it (no force, -r 0 as torques, the spring as stored), unflagged.  The loop
+    function's for it (no force, -r 0 as torques, the spring as stored), ``VECTOR``.  An
+    ordinary lane outside the floors' envelope (:func:`physics.bonds.may_fail`) is flagged
+    ``CHECK``: its outputs stand unless its strength check fails it.  The loop
     over the lanes reads each array at fixed offsets from one base (E at two), so LLVM
     vectorises it; it runs to ``lane_count`` (LANES, known only at run time), because a loop of
     a known eight iterations may not check at run time that E and P do not overlap, and would
@@ -112,31 +168,8 @@ def lane_springs(P, E, oi, oj, kn, ks, f_t, f_c, f_coh, tan_phi, dt, lane_count)
     j0 = np.uint64(oj)
     for g in range(lane_count):
         u = np.uint64(g)
-        ri = E[i0 + _R9 + u]
-        rj = E[j0 + _R9 + u]
-        rx = E[j0 + u] - E[i0 + u]
-        ry = E[j0 + _R1 + u] - E[i0 + _R1 + u]
-        rz = E[j0 + _R2 + u] - E[i0 + _R2 + u]
-        d2 = rx * rx + ry * ry + rz * rz
-        d = math.sqrt(d2)
-        inv_d = 1.0 / d
-        nx = rx * inv_d
-        ny = ry * inv_d
-        nz = rz * inv_d
-        lever = d / (ri + rj)
-        wix = E[i0 + _R6 + u]
-        wiy = E[i0 + _R7 + u]
-        wiz = E[i0 + _R8 + u]
-        wjx = E[j0 + _R6 + u]
-        wjy = E[j0 + _R7 + u]
-        wjz = E[j0 + _R8 + u]
-        ax = lever * (ri * wix + rj * wjx)
-        ay = lever * (ri * wiy + rj * wjy)
-        az = lever * (ri * wiz + rj * wjz)
-        vx = E[j0 + _R3 + u] - E[i0 + _R3 + u] - (ay * nz - az * ny)
-        vy = E[j0 + _R4 + u] - E[i0 + _R4 + u] - (az * nx - ax * nz)
-        vz = E[j0 + _R5 + u] - E[i0 + _R5 + u] - (ax * ny - ay * nx)
-        vn = vx * nx + vy * ny + vz * nz
+        (ri, rj, d2, d, inv_d, nx, ny, nz, lever, vx, vy, vz, vn, wix, wiy, wiz, wjx, wjy,
+         wjz) = _lane_pair(E, i0, j0, u)
         tx = vx - vn * nx
         ty = vy - vn * ny
         tz = vz - vn * nz
@@ -167,15 +200,17 @@ def lane_springs(P, E, oi, oj, kn, ks, f_t, f_c, f_coh, tan_phi, dt, lane_count)
         # a fragmented bed's broken bonds); the lane gives those values, with the same bits
         apart = (broken & (d2 >= (ri + rj) * (ri + rj))
                  & (s0x == 0.0) & (s0y == 0.0) & (s0z == 0.0))
-        scalar = ((broken | may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi)
-                   | (not q < 1e-5) | (not t2 < 1e-4)
-                   | ((s2 == 0.0) & (proj != 0.0)) | (not inv_d < math.inf)) & (not apart))
+        off_path = (broken | (not q < 1e-5) | (not t2 < 1e-4)
+                    | ((s2 == 0.0) & (proj != 0.0)) | (not inv_d < math.inf)
+                    | (fn != fn) | (fs2 != fs2))
+        check = may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi)
         fx, fy, fz = bond_force(fn, nx, ny, nz, sx, sy, sz)
         mx, my, mz = lever_moment(lever, nx, ny, nz, fx, fy, fz)
         if apart:
             sx, sy, sz = s0x, s0y, s0z
             fx = fy = fz = mx = my = mz = 0.0
-        P[SCALAR * LANES + g] = 1.0 if scalar else 0.0
+        path = SCALAR_BOND if off_path else (CHECK if check else VECTOR)
+        P[SCALAR * LANES + g] = VECTOR if apart else path
         P[NEW_SHEAR * LANES + g] = sx
         P[(NEW_SHEAR + 1) * LANES + g] = sy
         P[(NEW_SHEAR + 2) * LANES + g] = sz

@@ -14,10 +14,12 @@ from numba import njit, prange
 
 from .noalias import NoAliasCompiler
 
-from .bond_lanes import (D0, ELEMENT_ROWS, FORCE, FORCE_ROWS, NEW_SHEAR, PREFETCH_BONDS,
-                         PREFETCH_ELEMENTS, ROWS, SCALAR, SHEAR, TORQUE_I, TORQUE_J, U3,
-                         add_element_lanes, lane_springs, move_lanes)
-from .bond_record import bond
+from ..physics.bonds import MODE_INTACT
+from .bond_lanes import (CHECK, D0, ELEMENT_ROWS, FORCE, FORCE_ROWS, NEW_SHEAR, PREFETCH_BONDS,
+                         PREFETCH_ELEMENTS, ROWS, SCALAR, SCALAR_BOND, SHEAR, TORQUE_I,
+                         TORQUE_J, U3, VECTOR, add_element_lanes, lane_check_values,
+                         lane_springs, move_lanes)
+from .bond_record import bond, strength_mode
 from .clusters import LANES
 from .contact_pass import apply_pair, listed_pair
 from .prefetch import prefetch_read, prefetch_write
@@ -116,8 +118,9 @@ def pair_share(elements, contact, pairs, dt, p0, p1):
 def lane_item(elements, bonds, layout, contact, time, dt, u0, m, E, FT, P):
     """The lane item of the ``m`` units from ``u0`` (copies of one template, 2 <= m <= LANES):
     their elements' forces and torques set to the sum of their bonds, template bond k of all
-    copies at once (:func:`.bond_lanes.lane_springs`), each lane that is broken or may fail by
-    the scalar :func:`.bond_record.bond`.  ``E`` (ELEMENT_ROWS n LANES), ``FT`` (FORCE_ROWS n
+    copies at once (:func:`.bond_lanes.lane_springs`), each lane that is broken (its elements
+    in contact) or fails the strength check of :func:`.bond_record.strength_mode` by the scalar
+    :func:`.bond_record.bond`.  ``E`` (ELEMENT_ROWS n LANES), ``FT`` (FORCE_ROWS n
     LANES, zeros) and ``P`` (ROWS LANES) are the item's element block, force sums and bond
     rows, n its clusters' elements each.  Returns the number of bonds broken now."""
     # (unpacked whole: the prange bug of engine/state.py is of parallel loops only)
@@ -198,9 +201,15 @@ def lane_item(elements, bonds, layout, contact, time, dt, u0, m, E, FT, P):
         else:
             for g in range(LANES):  # (LANES, not m: a loop of known count, unrolled)
                 b = np.uint64(row + g)
+                path = P[SCALAR * LANES + g] if g < m else VECTOR  # (a spare lane: none)
+                if path == CHECK and g < m:  # ordinary but may fail: the strength check
+                    fn, fs2, vn = lane_check_values(P, E, ia * ELEMENT_ROWS * LANES,
+                                                    ib * ELEMENT_ROWS * LANES, g, kn)
+                    path = VECTOR if strength_mode(c, fn, fs2, vn, d0[b], constants,
+                                                   rate_table) == MODE_INTACT else SCALAR_BOND
                 if g >= m:  # a spare lane of a partial item: nothing to write
                     pass
-                elif P[SCALAR * LANES + g] != 0.0:
+                elif path != VECTOR:
                     i = np.uint64(bi[b])
                     j = np.uint64(bj[b])
                     fx, fy, fz, mx, my, mz, pw, broke = bond(

@@ -26,6 +26,28 @@ from .state import (BOND_CN, BOND_COHESION, BOND_COHESION_FLOOR, BOND_COMPRESSIV
 
 
 @njit(cache=True, inline="always")
+def strength_mode(c, fn, fs2, vn, d0, constants, rate_table):
+    """The failure mode (physics/bonds.py ``MODE_*``) of a bond of kind ``c`` with normal force
+    ``fn`` [N, tension > 0], squared shear force ``fs2`` [N^2], normal relative speed ``vn``
+    [m/s] and rest length ``d0`` [m]: its strengths with the strain-rate factors of Jiang 2014
+    eq. 8 at the rate |vn| / d0 [1/s] (where its law is rate dependent), then Mohr-Coulomb
+    (docs/physics.md section 3)."""
+    row = int(constants[c, BOND_LAW])
+    phi_t = 1.0
+    phi_c = 1.0
+    if rate_table[row, RATE_DEPENDENT] != 0.0:
+        phi_t, phi_c = rate_factors(
+            abs(vn) / d0, rate_table[row, RATE_UNIT], rate_table[row, RATE_TENSION_C0],
+            rate_table[row, RATE_TENSION_C1], rate_table[row, RATE_TENSION_C2],
+            rate_table[row, RATE_TENSION_X_MIN], rate_table[row, RATE_COMPRESSION_C0],
+            rate_table[row, RATE_COMPRESSION_C1], rate_table[row, RATE_COMPRESSION_C2],
+            rate_table[row, RATE_COMPRESSION_X_MIN])
+    f_t, f_c, f_coh = bond_strengths(phi_t, phi_c, constants[c, BOND_TENSILE],
+                                     constants[c, BOND_COMPRESSIVE], constants[c, BOND_COHESION])
+    return failure_mode(fn, math.sqrt(fs2), f_t, f_c, f_coh, constants[c, BOND_TAN_PHI])
+
+
+@njit(cache=True, inline="always")
 def bond(b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants, rate_table, shear,
          intact, break_mode, break_fn, break_fs, force, break_energy, e_star, g_star, alpha, mu,
          kt_model, kt_const, dt):
@@ -68,24 +90,10 @@ def bond(b, i, j, x, v, w, vp, wp, radius, mass, material, d0, kind, constants, 
         # strength with the strain-rate factors of Jiang 2014 eq. 8, rate = |d(d)/dt| / d0.
         # No factor falls below its floor, so a bond inside the floor envelope cannot break
         # and the logarithm is skipped: an exact shortcut.
-        tan_phi = constants[c, BOND_TAN_PHI]
         mode = MODE_INTACT
         if may_fail(fn, fs2, constants[c, BOND_TENSILE_FLOOR], constants[c, BOND_COMPRESSIVE_FLOOR],
-                    constants[c, BOND_COHESION_FLOOR], tan_phi):
-            row = int(constants[c, BOND_LAW])
-            phi_t = 1.0
-            phi_c = 1.0
-            if rate_table[row, RATE_DEPENDENT] != 0.0:
-                phi_t, phi_c = rate_factors(
-                    abs(vn) / d0[b], rate_table[row, RATE_UNIT], rate_table[row, RATE_TENSION_C0],
-                    rate_table[row, RATE_TENSION_C1], rate_table[row, RATE_TENSION_C2],
-                    rate_table[row, RATE_TENSION_X_MIN], rate_table[row, RATE_COMPRESSION_C0],
-                    rate_table[row, RATE_COMPRESSION_C1], rate_table[row, RATE_COMPRESSION_C2],
-                    rate_table[row, RATE_COMPRESSION_X_MIN])
-            f_t, f_c, f_coh = bond_strengths(phi_t, phi_c, constants[c, BOND_TENSILE],
-                                             constants[c, BOND_COMPRESSIVE],
-                                             constants[c, BOND_COHESION])
-            mode = failure_mode(fn, math.sqrt(fs2), f_t, f_c, f_coh, tan_phi)
+                    constants[c, BOND_COHESION_FLOOR], constants[c, BOND_TAN_PHI]):
+            mode = strength_mode(c, fn, fs2, vn, d0[b], constants, rate_table)
         if mode == MODE_INTACT:
             shear[b, 0] = sx
             shear[b, 1] = sy
