@@ -116,3 +116,23 @@ def test_a_target_weibull_modulus_sets_the_disorder(tmp_path):
     lo, hi = got["crush.weibull_modulus"]["interval"]
     assert lo <= m <= hi and got["crush.weibull_modulus"]["met"]
     assert got["crush.strength"]["achieved"] == pytest.approx(values.mean(), rel=0.05)
+
+
+def test_an_evaluation_on_dask_gives_the_samples_of_this_process():
+    """The strength samples of a calibration run on two local Dask workers (one cluster for every
+    evaluation) and give each sample the same number, to the bit, as in this process."""
+    from granfrag.lab.run import SampleRunner
+
+    raw = _raw(disorder="bond", disorder_modulus=2.0)
+    probe = Targets(crush={"strength": 1.0, "samples": 6, "speed": 0.02})
+    here = _Evaluator(raw, probe, []).samples("crush")
+    with SampleRunner(workers=2) as runner:
+        ev = _Evaluator(raw, probe, [], runner)
+        there = ev.samples("crush")
+        client = runner._client
+        again = ev.samples("crush", _raw(disorder="bond", disorder_modulus=4.0))
+        assert runner._client is client  # the same cluster for the next evaluation
+        assert len(client.nthreads()) == 2
+    assert runner._client is None  # closed with the runner
+    assert np.array_equal(here, there) and len(set(here)) == 6
+    assert not np.array_equal(again, there)  # another disorder, other strengths

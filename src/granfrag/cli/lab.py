@@ -76,7 +76,13 @@ def calibrate(file: Path = typer.Argument(..., metavar="FILE", help="scenario TO
                                                   help="targets TOML file (docs/cli.md)"),
               output: Path = typer.Option(..., "-o", "--output", metavar="CALIBRATED",
                                           help="the calibrated scenario file to write (and "
-                                               "calibration.md beside it)")) -> None:
+                                               "calibration.md beside it)"),
+              workers: Optional[int] = typer.Option(None, "--workers", min=0,
+                                                    help="local Dask worker processes for the "
+                                                         "samples (0: in this process)"),
+              scheduler: Optional[str] = typer.Option(None, "--scheduler",
+                                                      help="address of a running Dask "
+                                                           "scheduler")) -> None:
     """Find the element modulus, shear ratio, bond strengths (and strength disorder) that give
     the targets' grain crushing strength, specimen E, nu, UCS and tensile strength
     (docs/physics.md section 9); targets that cannot be met together exit with status 2."""
@@ -90,7 +96,7 @@ def calibrate(file: Path = typer.Argument(..., metavar="FILE", help="scenario TO
     try:
         targets = load_targets(targets_file)
         console.print(f"{file}: calibrating to {targets_file}", markup=False)
-        cal = run_calibration(scn, targets)
+        cal = run_calibration(scn, targets, workers, scheduler)
     except TargetsError as exc:
         err.print(str(exc), markup=False)
         raise typer.Exit(EXIT_SCENARIO)

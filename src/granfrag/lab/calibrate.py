@@ -39,7 +39,8 @@ import numpy as np
 from ..scenario import parse_scenario, records
 from .statistics import fit_weibull, summary
 from .targets import Targets, TargetsError
-from .tests import SAMPLERS, elastic_constants
+from .run import SampleRunner
+from .tests import elastic_constants
 
 #: The step of the strengths' finite differences, in log strength.
 JAC_STEP = 0.03
@@ -71,8 +72,14 @@ class Calibration:
 
 
 class _Evaluator:
-    def __init__(self, raw: dict, targets: Targets, log):
+    """The measurements of the scenario tables ``raw`` (or of changed tables): the elastic ones
+    in this process, the strength samples on ``runner`` (:class:`~granfrag.lab.run.SampleRunner`;
+    None: in this process); ``source``, the scenario file its relative paths start from."""
+
+    def __init__(self, raw: dict, targets: Targets, log, runner=None, source=None):
         self.raw, self.targets, self.log = copy.deepcopy(raw), targets, log
+        self.runner = runner if runner is not None else SampleRunner(workers=0)
+        self.source = None if source is None else str(source)
         self.count = 0
 
     def scenario(self, raw=None):
@@ -98,13 +105,14 @@ class _Evaluator:
     def samples(self, test: str, raw=None) -> np.ndarray:
         """The headline strength [Pa] of each sample of ``test``."""
         t = getattr(self.targets, test)
-        scn = self.scenario(raw)
-        kw = {} if test == "crush" else {"across": t.across}
+        raw = raw or self.raw
+        self.scenario(raw)  # refused here, before any sample, if the tables are not valid
         key = {"crush": "strength_Pa", "compression": "ucs_Pa",
                "tension": "tensile_strength_Pa"}[test]
         self.count += 1
-        return np.array([SAMPLERS[test](scn, k, t.speed, t.platen_friction, **kw)[key]
-                         for k in range(t.samples)])
+        tasks = [(raw, self.source, test, k, float(t.speed), t.platen_friction,
+                  getattr(t, "across", 0)) for k in range(t.samples)]
+        return np.array([row[key] for row in self.runner.map(tasks)])
 
 
 def _with(raw: dict, **keys) -> dict:
@@ -292,17 +300,23 @@ def _achieved(ev: _Evaluator) -> tuple[dict, bool]:
     return out, met
 
 
-def calibrate(scn, targets: Targets) -> Calibration:
+def calibrate(scn, targets: Targets, workers: int | None = None,
+              scheduler: str | None = None) -> Calibration:
     """Calibrate the bond parameters of ``scn`` to ``targets`` (module doc); raises
-    :class:`~granfrag.lab.targets.TargetsError` for targets this material cannot reach."""
+    :class:`~granfrag.lab.targets.TargetsError` for targets this material cannot reach.  The
+    samples of each strength evaluation run on Dask as ``granfrag lab``'s do (``workers`` local
+    1-thread processes, None: one per core; 0: in this process; or the workers of the
+    ``scheduler`` at an address), one cluster for the whole calibration; the same numbers
+    wherever they run."""
     log: list[str] = []
-    ev = _Evaluator(scn.raw, targets, log)
-    _elastic_step(ev)
-    _strength_step(ev)
-    if targets.crush is not None and targets.crush.weibull_modulus is not None:
-        _weibull_step(ev)
-        _strength_step(ev)  # disorder moves the mean strength: set the strengths again
-    achieved, met = _achieved(ev)
+    with SampleRunner(workers, scheduler) as runner:
+        ev = _Evaluator(scn.raw, targets, log, runner, scn.source)
+        _elastic_step(ev)
+        _strength_step(ev)
+        if targets.crush is not None and targets.crush.weibull_modulus is not None:
+            _weibull_step(ev)
+            _strength_step(ev)  # disorder moves the mean strength: set the strengths again
+        achieved, met = _achieved(ev)
     b, m = ev.raw["bond"], ev.raw["material"]
     params = {"material.young_modulus": m["young_modulus"],
               "bond.stiffness": b.get("stiffness", "elastic"),

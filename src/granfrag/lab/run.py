@@ -73,33 +73,69 @@ def _sample(raw: dict, source, test: str, sample: int, speed: float, friction: f
     return out
 
 
-def _map(tasks: list[tuple], settings: LabSettings, progress=None) -> list[dict]:
-    if settings.workers == 0 and settings.scheduler is None:
-        out = []
-        for k, task in enumerate(tasks):
-            out.append(_sample(*task))
-            if progress is not None:
-                progress(k + 1, len(tasks))
-        return out
-    from ..studies.cluster import local_client, plan_local, remote_client
+class SampleRunner:
+    """Where lab samples run: in this process (``workers=0``), on a local Dask cluster of
+    ``workers`` 1-thread processes (None: one per core, up to one per sample of the first map;
+    :func:`~granfrag.studies.cluster.plan_local`) or on the workers of the Dask ``scheduler`` at
+    an address.  A context manager: the cluster is started on the first :meth:`map` and kept
+    for the next ones (a calibration maps many evaluations), and closed on exit.  Each sample is
+    ``_sample(*task)``: the same numbers wherever it runs."""
 
-    if settings.scheduler:
-        client, _ = remote_client(settings.scheduler, 1)
-    else:
-        client = local_client(plan_local(len(tasks), settings.workers, 1))
-    try:
+    def __init__(self, workers: int | None = None, scheduler: str | None = None):
+        self.workers, self.scheduler = workers, scheduler
+        self._client = None
+
+    def __enter__(self) -> "SampleRunner":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def in_process(self) -> bool:
+        return self.workers == 0 and self.scheduler is None
+
+    def _connect(self, runs: int):
+        if self._client is None:
+            from ..studies.cluster import local_client, plan_local, remote_client
+
+            if self.scheduler:
+                self._client, _ = remote_client(self.scheduler, 1)
+            else:
+                self._client = local_client(plan_local(runs, self.workers, 1))
+        return self._client
+
+    def map(self, tasks: list[tuple], progress=None) -> list[dict]:
+        """``_sample(*task)`` of every task, in order; ``progress(done, total)`` as they end."""
+        if self.in_process:
+            out = []
+            for k, task in enumerate(tasks):
+                out.append(_sample(*task))
+                if progress is not None:
+                    progress(k + 1, len(tasks))
+            return out
         from distributed import as_completed
 
+        client = self._connect(len(tasks))
         futures = [client.submit(_sample, *t, 1, pure=False) for t in tasks]
         for k, _ in enumerate(as_completed(futures)):
             if progress is not None:
                 progress(k + 1, len(tasks))
         return [f.result() for f in futures]
-    finally:
-        cluster = getattr(client, "cluster", None)
-        client.close()
-        if cluster is not None and settings.scheduler is None:
+
+    def close(self) -> None:
+        if self._client is None:
+            return
+        cluster = getattr(self._client, "cluster", None)
+        self._client.close()
+        if cluster is not None and self.scheduler is None:
             cluster.close()
+        self._client = None
+
+
+def _map(tasks: list[tuple], settings: LabSettings, progress=None) -> list[dict]:
+    with SampleRunner(settings.workers, settings.scheduler) as runner:
+        return runner.map(tasks, progress)
 
 
 def _statistics(test: str, rows: list[dict]) -> dict:
