@@ -106,10 +106,10 @@ def cached_kernels(package: str) -> list:
 
 def state_digest(sim) -> str:
     """SHA-256 (16 hex digits) of the state that a step changes: the elements' positions,
-    velocities, spins, forces and torques, every bond's springs, force and failure records, in C
-    order whatever the arrays' layout."""
+    velocities, spins, forces, torques and dissipated energies, every bond's springs, force and
+    failure records, in C order whatever the arrays' layout."""
     el, b = sim.elements, sim.bonds
-    arrays = (el.x, el.v, el.w, el.f, el.t, b.shear, b.force, b.intact, b.break_time,
+    arrays = (el.x, el.v, el.w, el.f, el.t, el.dissipated, b.shear, b.force, b.intact, b.break_time,
               b.break_mode, b.break_fn, b.break_fs, b.break_energy)
     digest = hashlib.sha256()
     for a in arrays:

@@ -36,15 +36,20 @@ def test_lanes_give_the_bits_of_the_scalar_bond_pass():
     assert (broken & (gap >= 0.0) & ~bonds.shear.any(axis=1)).sum() > 10
     assert (broken & (gap < 0.0)).sum() > 10
     for name in ("x", "v", "w", "f", "t", "dissipated"):
-        np.testing.assert_array_equal(getattr(lanes.elements, name),
-                                      getattr(scalar.elements, name), err_msg=name)
+        _same_bits(getattr(lanes.elements, name), getattr(scalar.elements, name), name)
     n = lanes.elements.count  # the same bond in both: sort each by (i, j)
     a = np.argsort(lanes.bonds.i * n + lanes.bonds.j)
     b = np.argsort(scalar.bonds.i * n + scalar.bonds.j)
     for name in ("i", "j", "rest_length", "shear", "force", "intact", "break_time", "break_mode",
                  "break_fn", "break_fs", "break_energy"):
-        np.testing.assert_array_equal(getattr(lanes.bonds, name)[a],
-                                      getattr(scalar.bonds, name)[b], err_msg=name)
+        _same_bits(getattr(lanes.bonds, name)[a], getattr(scalar.bonds, name)[b], name)
+
+
+def _same_bits(a, b, name):
+    """Equal to the bit (0.0 and -0.0 differ, and a NaN equals the same NaN)."""
+    a, b = np.ascontiguousarray(a), np.ascontiguousarray(b)
+    assert a.dtype == b.dtype and a.shape == b.shape, name
+    np.testing.assert_array_equal(a.view(np.uint8), b.view(np.uint8), err_msg=name)
 
 
 def test_a_bed_in_lanes_resumes_from_its_checkpoint_bit_for_bit(tmp_path):

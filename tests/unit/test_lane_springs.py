@@ -4,8 +4,8 @@ Eight bonds between two elements 2 r apart (stretched by 1e-6), each with its ow
 spring and spins, go through ``lane_springs`` at once and, one by one, through ``bond_record.bond`` (the
 scalar path).  A lane on the ordinary path must give the scalar bond's force, torques and new
 spring to the bit; a lane that leaves it (the spring turned far from the new tangent plane, a
-fast spin, a broken bond, a spring whose square underflows, a force beyond the strength floor)
-must be flagged for the scalar path instead, and one that may fail (beyond the strength floors)
+fast spin, a broken bond, a spring whose square underflows) must be flagged for the scalar path
+instead, and one that may fail (beyond the strength floors)
 for the strength check, which keeps its outputs when it holds."""
 import math
 
@@ -62,7 +62,7 @@ def test_ordinary_lanes_match_the_scalar_bond_and_the_others_are_flagged():
     w[4] = (5e4, 0.0, 0.0)  # lane 2: ordinary, twisted by theta = 2.5e-3 (the series)
     w[6] = (5e5, 0.0, 0.0)  # lane 3: theta = 2.5e-2, theta^2 = 6e-4: flagged
     shear[4] = (1e-170, 1e-170, 0.0)  # its square underflows to 0, not its n part: flagged
-    shear[5] = (0.0, 50.0, 0.0)  # beyond the cohesion floor (15 N): flagged
+    shear[5] = (0.0, 50.0, 0.0)  # beyond the cohesion floor (15 N): flagged for the check
     intact = np.ones(lanes, dtype=np.int8)
     intact[6] = 0  # broken: flagged; lane 7: ordinary
     radius = np.full(2 * lanes, R)
@@ -162,3 +162,51 @@ def test_broken_lanes_apart_give_the_scalar_contacts_zero_and_the_others_are_fla
             assert [fx, fy, fz] == [0.0, 0.0, 0.0]
     assert _bits(P[fm.NEW_SHEAR * lanes + 1:(fm.NEW_SHEAR + 2) * lanes + 1:lanes]) == _bits(
         [-0.0, -0.0])
+
+
+def test_a_rate_dependent_strength_check_keeps_the_bonds_that_hold_and_fails_the_others():
+    """Bonds stretched past the static tensile strength F_t0 = 1 N (the floor) to 1.02 N: the
+    one opening at 1e-3 m/s (a strain rate of 0.5 1/s, phi_t = 1 + 0.1 log10(0.5 / 1e-6) =
+    1.57) holds, the one at rest fails in tension, as the scalar bond decides; one at 0.5 N stays
+    on the vector path."""
+    lanes = fm.LANES
+    dt = 1e-7
+    fn_of = [1.02, 1.02, 0.5, 1.02, 1.02, 0.5, 0.5, 1.02]
+    opening = [1e-3, 0.0, 0.0, 1e-3, 0.0, 1e-3, 0.0, 1e-3]
+    x = np.zeros((2 * lanes, 3))
+    v = np.zeros_like(x)
+    for g in range(lanes):
+        x[2 * g + 1, 0] = 2 * R + fn_of[g] / KN
+        v[2 * g + 1, 0] = opening[g]
+    w = np.zeros_like(x)
+    shear = np.zeros((lanes, 3))
+    intact = np.ones(lanes, dtype=np.int8)
+    radius = np.full(2 * lanes, R)
+    d0 = np.full(lanes, 2 * R)
+    kind = np.zeros(lanes, dtype=np.int64)
+    constants = np.zeros((1, 12))
+    constants[0, :2] = KN, KS
+    constants[0, 4:8] = 1.0, 3.0, 1.5, 0.5  # static strengths [N], tan(phi_b)
+    constants[0, 9:12] = 1.0, 3.0, 1.5  # the floors: the factors never fall below 1
+    rate_table = np.array([[1.0, 1e-6, 1.0, 0.1, 0.0, 1.0, 0.1, 0.0, 0.0, 0.0]])
+    P = np.zeros(fm.ROWS * lanes)
+    E = np.zeros(2 * fm.ELEMENT_ROWS * lanes)
+    for g in range(lanes):
+        P[fm.D0 * lanes + g] = d0[g]
+        for a, k in enumerate((2 * g, 2 * g + 1)):
+            for r, value in enumerate([*x[k], *v[k], *w[k], R]):
+                E[(a * fm.ELEMENT_ROWS + r) * lanes + g] = value
+    fm.lane_springs(P, E, 0, fm.ELEMENT_ROWS * lanes, KN, KS, 1.0, 3.0, 1.5, 0.5, dt, lanes)
+    paths = [P[fm.SCALAR * lanes + g] for g in range(lanes)]
+    assert paths == [fm.VECTOR if f < 1.0 else fm.CHECK for f in fn_of]
+    for g in range(lanes):
+        sh, force, alive = shear.copy(), np.zeros((lanes, 3)), intact.copy()
+        fx, fy, fz, mx, my, mz, pw, broke = _scalar(g, x, v, w, radius, d0, kind, constants,
+                                                    rate_table, sh, alive, force, dt)
+        holds = fn_of[g] < 1.0 or opening[g] > 0.0
+        assert broke == (0 if holds else 1), g
+        if paths[g] == fm.CHECK:
+            assert (_check_mode(P, E, g, KN, constants, rate_table) == MODE_INTACT) == holds, g
+        if holds:  # the lane's outputs are the scalar bond's bits
+            lane = [P[(row + r) * lanes + g] for row in (fm.FORCE, fm.NEW_SHEAR) for r in range(3)]
+            assert _bits(lane) == _bits([fx, fy, fz, *sh[g]]), g

@@ -6,7 +6,8 @@ copies the elements' rows into a block, lane by lane, computes bond k of all cop
 (:func:`lane_springs`, one copy per lane of the CPU's vector registers, the springs of
 physics/bonds.py operation for operation as the scalar :func:`.bond_record.bond` computes them, so
 with the same bits, and a broken bond whose elements are apart as the contact law's zero), hands
-every other lane that is broken or may fail to that scalar bond, and writes the sums back.  Each
+every other broken lane, every lane off the series path and every one that fails its strength
+check to that scalar bond, and writes the sums back.  Each
 element still sums its bonds in its cluster's (i, j) order, so the lanes
 change no bit of the forces or the motion (docs/speed.md, "The lanes").
 """

@@ -118,8 +118,9 @@ def pair_share(elements, contact, pairs, dt, p0, p1):
 def lane_item(elements, bonds, layout, contact, time, dt, u0, m, E, FT, P):
     """The lane item of the ``m`` units from ``u0`` (copies of one template, 2 <= m <= LANES):
     their elements' forces and torques set to the sum of their bonds, template bond k of all
-    copies at once (:func:`.bond_lanes.lane_springs`), each lane that is broken (its elements
-    in contact) or fails the strength check of :func:`.bond_record.strength_mode` by the scalar
+    copies at once (:func:`.bond_lanes.lane_springs`), each lane it flags ``SCALAR_BOND`` (a
+    broken bond in contact or with a contact spring, a spring off the series path, a NaN) or
+    ``CHECK`` that fails the strength check of :func:`.bond_record.strength_mode` by the scalar
     :func:`.bond_record.bond`.  ``E`` (ELEMENT_ROWS n LANES), ``FT`` (FORCE_ROWS n
     LANES, zeros) and ``P`` (ROWS LANES) are the item's element block, force sums and bond
     rows, n its clusters' elements each.  Returns the number of bonds broken now."""

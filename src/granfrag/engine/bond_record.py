@@ -4,8 +4,9 @@ contact of a broken one (docs/physics.md sections 2-4).
 A bonded pair lives on its bond record for good: while intact it carries the springs, once broken
 the same record is an ordinary Hertz-Mindlin contact whose tangential spring starts from zero
 (Yade's fragile cohesive law works the same way).  The laws are physics/bonds.py's; the vector
-lanes (:mod:`.bond_lanes`) compute the same springs eight bonds at a time and hand every bond that
-is broken or may fail to :func:`bond`.
+lanes (:mod:`.bond_lanes`) compute the same springs eight bonds at a time (and a broken bond apart
+as no force) and hand the others to :func:`bond`: a broken bond in contact, or with a contact
+spring to reset, a bond off the springs' series path, and one that fails :func:`strength_mode`.
 """
 from __future__ import annotations
 

@@ -83,7 +83,7 @@ class _Evaluator:
         self.count = 0
 
     def scenario(self, raw=None):
-        return parse_scenario(raw or self.raw, check_geometry=False)
+        return parse_scenario(raw or self.raw, self.source, check_geometry=False)
 
     # --- elasticity ------------------------------------------------------------------------
     def elastic(self, raw=None) -> tuple[float, float]:
@@ -305,11 +305,13 @@ def calibrate(scn, targets: Targets, workers: int | None = None,
     """Calibrate the bond parameters of ``scn`` to ``targets`` (module doc); raises
     :class:`~granfrag.lab.targets.TargetsError` for targets this material cannot reach.  The
     samples of each strength evaluation run on Dask as ``granfrag lab``'s do (``workers`` local
-    1-thread processes, None: one per core; 0: in this process; or the workers of the
-    ``scheduler`` at an address), one cluster for the whole calibration; the same numbers
-    wherever they run."""
+    1-thread processes, None: one per core, up to the most samples a target asks for, and in
+    this process when that is 1; 0: in this process; or the workers of the ``scheduler`` at an
+    address), one cluster for the whole calibration; the same numbers wherever they run."""
     log: list[str] = []
-    with SampleRunner(workers, scheduler) as runner:
+    runs = max((t.samples for t in (targets.crush, targets.compression, targets.tension)
+                if t is not None), default=1)
+    with SampleRunner(workers, scheduler, runs) as runner:
         ev = _Evaluator(scn.raw, targets, log, runner, scn.source)
         _elastic_step(ev)
         _strength_step(ev)

@@ -75,14 +75,16 @@ def _sample(raw: dict, source, test: str, sample: int, speed: float, friction: f
 
 class SampleRunner:
     """Where lab samples run: in this process (``workers=0``), on a local Dask cluster of
-    ``workers`` 1-thread processes (None: one per core, up to one per sample of the first map;
-    :func:`~granfrag.studies.cluster.plan_local`) or on the workers of the Dask ``scheduler`` at
+    ``workers`` 1-thread processes (None: one per core, up to one per sample of a map, ``runs``
+    where given, else the first map's count; :func:`~granfrag.studies.cluster.plan_local`; with
+    ``runs=1`` in this process, on all its threads) or on the workers of the Dask ``scheduler`` at
     an address.  A context manager: the cluster is started on the first :meth:`map` and kept
     for the next ones (a calibration maps many evaluations), and closed on exit.  Each sample is
     ``_sample(*task)``: the same numbers wherever it runs."""
 
-    def __init__(self, workers: int | None = None, scheduler: str | None = None):
-        self.workers, self.scheduler = workers, scheduler
+    def __init__(self, workers: int | None = None, scheduler: str | None = None,
+                 runs: int | None = None):
+        self.workers, self.scheduler, self.runs = workers, scheduler or None, runs
         self._client = None
 
     def __enter__(self) -> "SampleRunner":
@@ -93,16 +95,19 @@ class SampleRunner:
 
     @property
     def in_process(self) -> bool:
-        return self.workers == 0 and self.scheduler is None
+        """No Dask: ``workers=0``, or one sample a map (``runs=1``) with nothing asked for."""
+        if self.scheduler is not None:
+            return False
+        return self.workers == 0 or (self.workers is None and self.runs == 1)
 
     def _connect(self, runs: int):
         if self._client is None:
             from ..studies.cluster import local_client, plan_local, remote_client
 
-            if self.scheduler:
+            if self.scheduler is not None:
                 self._client, _ = remote_client(self.scheduler, 1)
             else:
-                self._client = local_client(plan_local(runs, self.workers, 1))
+                self._client = local_client(plan_local(self.runs or runs, self.workers, 1))
         return self._client
 
     def map(self, tasks: list[tuple], progress=None) -> list[dict]:
@@ -126,11 +131,13 @@ class SampleRunner:
     def close(self) -> None:
         if self._client is None:
             return
-        cluster = getattr(self._client, "cluster", None)
-        self._client.close()
-        if cluster is not None and self.scheduler is None:
-            cluster.close()
-        self._client = None
+        client, self._client = self._client, None
+        cluster = getattr(client, "cluster", None)
+        try:
+            client.close()
+        finally:
+            if cluster is not None and self.scheduler is None:
+                cluster.close()
 
 
 def _map(tasks: list[tuple], settings: LabSettings, progress=None) -> list[dict]:

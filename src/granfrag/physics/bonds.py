@@ -226,8 +226,9 @@ def failure_mode(fn, fs, f_t, f_c, f_coh, tan_phi):
 def may_fail(fn, fs2, f_t, f_c, f_coh, tan_phi):
     """False when a bond with normal force fn [N] and squared shear force fs2 [N^2] is surely
     inside the envelope of :func:`failure_mode` with these strengths [N] (the same test without
-    a square root, a hair inside, 1e-12, so that sqrt(fs2) >= limit is never missed; True for a
-    NaN force too).  Written without branches, so that a loop over vector lanes stays packed."""
+    a square root, a hair inside, 1e-12, so that sqrt(fs2) >= limit is never missed; False for a
+    NaN force: the lanes test for one themselves).  Written without branches, so that a loop
+    over vector lanes stays packed."""
     limit = shear_limit(fn, f_coh, tan_phi)
     return (fn >= f_t) | (-fn >= f_c) | (fs2 >= limit * limit * (1.0 - 1e-12))
 
