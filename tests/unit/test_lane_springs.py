@@ -27,6 +27,39 @@ def _lanes(P, E, kn, ks, dt):
                      fm.LANES)
 
 
+def _pairs():
+    """Radii of the lanes' elements, rest lengths (2 r) and kinds (0) of their bonds."""
+    lanes = fm.LANES
+    return np.full(2 * lanes, R), np.full(lanes, 2 * R), np.zeros(lanes, dtype=np.int64)
+
+
+def _law(strengths=(1e3, 3e3, 1.5e3, 0.5), floors=(10.0, 30.0, 15.0)):
+    """(constants, rate_table) of one bond kind: k_n, k_s, the static tensile, compressive and
+    cohesive strengths [N] and tan(phi_b), the strengths' floors [N]; rate independent."""
+    constants = np.zeros((1, 12))
+    constants[0, :2] = KN, KS
+    constants[0, 4:8] = strengths
+    constants[0, 9:12] = floors
+    return constants, np.zeros((1, 10))
+
+
+def _blocks(x, v, w, d0, shear, intact):
+    """The bond rows P (rest length, spring, 1.0 where broken) and the element block E of the
+    lanes' bonds g from element 2g (template element 0, i) to 2g + 1 (template element 1, j)."""
+    lanes = fm.LANES
+    P = np.zeros(fm.ROWS * lanes)
+    E = np.zeros(2 * fm.ELEMENT_ROWS * lanes)
+    for g in range(lanes):
+        P[fm.D0 * lanes + g] = d0[g]
+        for r in range(3):
+            P[(fm.SHEAR + r) * lanes + g] = shear[g, r]
+        P[fm.SCALAR * lanes + g] = 0.0 if intact[g] else 1.0
+        for a, k in enumerate((2 * g, 2 * g + 1)):
+            for r, value in enumerate([*x[k], *v[k], *w[k], R]):
+                E[(a * fm.ELEMENT_ROWS + r) * lanes + g] = value
+    return P, E
+
+
 @njit
 def _check_mode(P, E, g, kn, constants, rate_table):
     """The strength check of lane g as the lane item makes it (engine/bond_pass.py)."""
@@ -65,25 +98,9 @@ def test_ordinary_lanes_match_the_scalar_bond_and_the_others_are_flagged():
     shear[5] = (0.0, 50.0, 0.0)  # beyond the cohesion floor (15 N): flagged for the check
     intact = np.ones(lanes, dtype=np.int8)
     intact[6] = 0  # broken: flagged; lane 7: ordinary
-    radius = np.full(2 * lanes, R)
-    d0 = np.full(lanes, 2 * R)
-    kind = np.zeros(lanes, dtype=np.int64)
-    constants = np.zeros((1, 12))
-    constants[0, :2] = KN, KS
-    constants[0, 4:8] = 1e3, 3e3, 1.5e3, 0.5
-    constants[0, 9:12] = 10.0, 30.0, 15.0
-    rate_table = np.zeros((1, 10))
-    P = np.zeros(fm.ROWS * lanes)
-    E = np.zeros(2 * fm.ELEMENT_ROWS * lanes)  # template elements 0 (i) and 1 (j)
-    for g in range(lanes):
-        P[fm.D0 * lanes + g] = d0[g]
-        for r in range(3):
-            P[(fm.SHEAR + r) * lanes + g] = shear[g, r]
-        P[fm.SCALAR * lanes + g] = 0.0 if intact[g] else 1.0
-        for a, k in enumerate((2 * g, 2 * g + 1)):
-            rows = [*x[k], *v[k], *w[k], R]
-            for r, value in enumerate(rows):
-                E[(a * fm.ELEMENT_ROWS + r) * lanes + g] = value
+    radius, d0, kind = _pairs()
+    constants, rate_table = _law()
+    P, E = _blocks(x, v, w, d0, shear, intact)
     _lanes(P, E, KN, KS, dt)
     paths = [P[fm.SCALAR * lanes + g] for g in range(lanes)]
     S, C, V = fm.SCALAR_BOND, fm.CHECK, fm.VECTOR
@@ -125,24 +142,9 @@ def test_broken_lanes_apart_give_the_scalar_contacts_zero_and_the_others_are_fla
     shear[3] = (0.0, 1e-9, 0.0)  # lane 3: apart with a spring the contact must reset: flagged
     intact = np.zeros(lanes, dtype=np.int8)
     intact[5:] = 1  # lanes 5-7 intact and ordinary
-    radius = np.full(2 * lanes, R)
-    d0 = np.full(lanes, 2 * R)
-    kind = np.zeros(lanes, dtype=np.int64)
-    constants = np.zeros((1, 12))
-    constants[0, :2] = KN, KS
-    constants[0, 4:8] = 1e3, 3e3, 1.5e3, 0.5
-    constants[0, 9:12] = 10.0, 30.0, 15.0
-    rate_table = np.zeros((1, 10))
-    P = np.zeros(fm.ROWS * lanes)
-    E = np.zeros(2 * fm.ELEMENT_ROWS * lanes)
-    for g in range(lanes):
-        P[fm.D0 * lanes + g] = d0[g]
-        for r in range(3):
-            P[(fm.SHEAR + r) * lanes + g] = shear[g, r]
-        P[fm.SCALAR * lanes + g] = 0.0 if intact[g] else 1.0
-        for a, k in enumerate((2 * g, 2 * g + 1)):
-            for r, value in enumerate([*x[k], *v[k], *w[k], R]):
-                E[(a * fm.ELEMENT_ROWS + r) * lanes + g] = value
+    radius, d0, kind = _pairs()
+    constants, rate_table = _law()
+    P, E = _blocks(x, v, w, d0, shear, intact)
     _lanes(P, E, KN, KS, dt)
     flagged = [P[fm.SCALAR * lanes + g] != 0.0 for g in range(lanes)]
     assert flagged == [False, False, True, True, False, False, False, False]
@@ -181,21 +183,11 @@ def test_a_rate_dependent_strength_check_keeps_the_bonds_that_hold_and_fails_the
     w = np.zeros_like(x)
     shear = np.zeros((lanes, 3))
     intact = np.ones(lanes, dtype=np.int8)
-    radius = np.full(2 * lanes, R)
-    d0 = np.full(lanes, 2 * R)
-    kind = np.zeros(lanes, dtype=np.int64)
-    constants = np.zeros((1, 12))
-    constants[0, :2] = KN, KS
-    constants[0, 4:8] = 1.0, 3.0, 1.5, 0.5  # static strengths [N], tan(phi_b)
-    constants[0, 9:12] = 1.0, 3.0, 1.5  # the floors: the factors never fall below 1
-    rate_table = np.array([[1.0, 1e-6, 1.0, 0.1, 0.0, 1.0, 0.1, 0.0, 0.0, 0.0]])
-    P = np.zeros(fm.ROWS * lanes)
-    E = np.zeros(2 * fm.ELEMENT_ROWS * lanes)
-    for g in range(lanes):
-        P[fm.D0 * lanes + g] = d0[g]
-        for a, k in enumerate((2 * g, 2 * g + 1)):
-            for r, value in enumerate([*x[k], *v[k], *w[k], R]):
-                E[(a * fm.ELEMENT_ROWS + r) * lanes + g] = value
+    radius, d0, kind = _pairs()
+    # static strengths 1, 3, 1.5 N and tan(phi_b), and as floors: the factors never fall below 1
+    constants, rate_table = _law((1.0, 3.0, 1.5, 0.5), (1.0, 3.0, 1.5))
+    rate_table[0] = (1.0, 1e-6, 1.0, 0.1, 0.0, 1.0, 0.1, 0.0, 0.0, 0.0)
+    P, E = _blocks(x, v, w, d0, shear, intact)
     fm.lane_springs(P, E, 0, fm.ELEMENT_ROWS * lanes, KN, KS, 1.0, 3.0, 1.5, 0.5, dt, lanes)
     paths = [P[fm.SCALAR * lanes + g] for g in range(lanes)]
     assert paths == [fm.VECTOR if f < 1.0 else fm.CHECK for f in fn_of]
