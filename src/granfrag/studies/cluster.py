@@ -89,7 +89,11 @@ def local_client(plan: Plan):
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         cluster = LocalCluster(n_workers=plan.workers, threads_per_worker=1, processes=True,
                                dashboard_address=dashboard)
-    return Client(cluster)
+    try:
+        return Client(cluster)
+    except BaseException:  # no client: no one else would close the workers
+        cluster.close()
+        raise
 
 
 def remote_client(address: str, threads: int | None):
