@@ -109,8 +109,8 @@ def state_digest(sim) -> str:
     velocities, spins, forces, torques and dissipated energies, every bond's springs, force and
     failure records, in C order whatever the arrays' layout."""
     el, b = sim.elements, sim.bonds
-    arrays = (el.x, el.v, el.w, el.f, el.t, el.dissipated, b.shear, b.force, b.intact, b.break_time,
-              b.break_mode, b.break_fn, b.break_fs, b.break_energy)
+    arrays = (el.x, el.v, el.w, el.f, el.t, el.dissipated, b.shear, b.force, b.intact,
+              b.break_time, b.break_mode, b.break_fn, b.break_fs, b.break_energy)
     digest = hashlib.sha256()
     for a in arrays:
         digest.update(a.tobytes(order="C"))

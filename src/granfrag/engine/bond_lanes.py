@@ -7,9 +7,9 @@ copies the elements' rows into a block, lane by lane, computes bond k of all cop
 physics/bonds.py operation for operation as the scalar :func:`.bond_record.bond` computes them, so
 with the same bits, and a broken bond whose elements are apart as the contact law's zero), hands
 every other broken lane, every lane off the series path and every one that fails its strength
-check to that scalar bond, and writes the sums back.  Each
-element still sums its bonds in its cluster's (i, j) order, so the lanes
-change no bit of the forces or the motion (docs/speed.md, "The lanes").
+check to that scalar bond, and writes the sums back.  Each element still sums its bonds in its
+cluster's (i, j) order, so the lanes change no bit of the forces or the motion (docs/speed.md,
+"The lanes").
 """
 from __future__ import annotations
 
@@ -160,11 +160,11 @@ def lane_springs(P, E, oi, oj, kn, ks, f_t, f_c, f_coh, tan_phi, dt, lane_count)
     :func:`.contact_pass.element_contact`) with a zero contact spring: its outputs are that
     function's for it (no force, -r 0 as torques, the spring as stored), ``VECTOR``.  An
     ordinary lane outside the floors' envelope (:func:`physics.bonds.may_fail`) is flagged
-    ``CHECK``: its outputs stand unless its strength check fails it.  The loop
-    over the lanes reads each array at fixed offsets from one base (E at two), so LLVM
-    vectorises it; it runs to ``lane_count`` (LANES, known only at run time), because a loop of
-    a known eight iterations may not check at run time that E and P do not overlap, and would
-    stay scalar (docs/speed.md, "The lanes")."""
+    ``CHECK``: its outputs stand unless its strength check fails it.  The loop over the lanes
+    reads each array at fixed offsets from one base (E at two), so LLVM vectorises it; it runs
+    to ``lane_count`` (LANES, known only at run time), because a loop of a known eight
+    iterations may not check at run time that E and P do not overlap, and would stay scalar
+    (docs/speed.md, "The lanes")."""
     i0 = np.uint64(oi)
     j0 = np.uint64(oj)
     for g in range(lane_count):

@@ -203,7 +203,7 @@ def lane_item(elements, bonds, layout, contact, time, dt, u0, m, E, FT, P):
             for g in range(LANES):  # (LANES, not m: a loop of known count, unrolled)
                 b = np.uint64(row + g)
                 path = P[SCALAR * LANES + g] if g < m else VECTOR  # (a spare lane: none)
-                if path == CHECK and g < m:  # ordinary but may fail: the strength check
+                if path == CHECK:  # ordinary but may fail: the strength check
                     fn, fs2, vn = lane_check_values(P, E, ia * ELEMENT_ROWS * LANES,
                                                     ib * ELEMENT_ROWS * LANES, g, kn)
                     path = VECTOR if strength_mode(c, fn, fs2, vn, d0[b], constants,
