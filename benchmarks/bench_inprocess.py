@@ -137,7 +137,8 @@ def main(argv=None) -> None:
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--chunk", type=int, default=20, help="steps a measurement")
     ap.add_argument("--reps", type=int, default=24, help="measurements a code and thread count")
-    ap.add_argument("--warmup", type=int, default=None, help="default 30 (paper), 3000 (crush)")
+    ap.add_argument("--warmup", type=int, default=None,
+                    help="default 30 (paper, --state), 3000 (crush)")
     ap.add_argument("--state", type=Path, default=None, metavar="FILE",
                     help="step this checkpoint (Simulation.save) instead of building --bed, "
                          "e.g. the paper's bed fragmented by its run")
@@ -167,7 +168,7 @@ def main(argv=None) -> None:
         if args.state is not None:
             sims = {name: importlib.import_module(f"{name}.engine.simulation").Simulation.load(
                 args.state) for name in order}
-            warmup = args.warmup or 0
+            warmup = args.warmup if args.warmup is not None else 30  # (compiles, as above)
         else:
             sims = {name: build_bed(grains, crush=args.bed == "crush", package=name)
                     for name in order}
