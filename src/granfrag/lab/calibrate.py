@@ -15,10 +15,11 @@ used first (docs/physics.md section 9):
    fails at loads proportional to a common factor on its three strengths, so that factor is
    first set from the first strength target; the Hertz contacts at the platens and the rate
    dependence make it only nearly so (3 to 4 % off on a 13-element grain), and where the first
-   step leaves a target more than a tenth of its tolerance off, scipy.optimize.least_squares
-   sets the common factor and, with two or three strength targets, the ratios f_c / f_t (1 to
-   100) and f_coh / f_t (0.1 to 10), on the logarithms of the measured over the target
-   strengths; targets the bounds keep out are reported as not met.
+   step leaves a target more than a tenth of its tolerance off, the factor is set again: with
+   one strength target by the secant method on log(measured / target) against the factor's
+   logarithm (:func:`secant_factor`), with two or three by scipy.optimize.least_squares on the
+   same logarithms, which also sets the ratios f_c / f_t (1 to 100) and f_coh / f_t (0.1 to
+   10); targets the bounds keep out are reported as not met.
 4. A target Weibull modulus of sigma_c sets ``bond.disorder = "bond"`` and its modulus m_b: the
    grain's modulus is scanned up the grid m_b = 0.5 to 500 (it need not rise monotonically:
    disorder also smooths the scatter of the orientations) until the first interval that crosses
@@ -44,6 +45,10 @@ from .tests import elastic_constants
 
 #: The step of the strengths' finite differences, in log strength.
 JAC_STEP = 0.03
+#: The most evaluations :func:`secant_factor` makes, and the range its slope is kept in (the
+#: slope of log strength against log factor is 1 for a linear brittle lattice).
+SECANT_EVALUATIONS = 6
+SECANT_SLOPES = (0.5, 2.0)
 #: The strain of the elastic measurement, and the wave transits across the specimen it takes at
 #: least: at fewer the loading's dynamic part shows (Lac du Bonnet granite at 0.4 m/s: 6 transits,
 #: E 25 % high and no longer proportional to the elements' modulus; at 0.1 m/s and below, 1 %).
@@ -172,6 +177,30 @@ def _elastic_step(ev: _Evaluator) -> None:
                           f"(measured {e:.4g} Pa at the one before)")
 
 
+def secant_factor(residual, r0: float, tol: float) -> tuple[float, float, int]:
+    """The root of ``residual(x)`` = log(measured / target strength) in x = log(common factor),
+    from x = 0 where it is ``r0``, by the secant method: the first step takes the slope 1 of a
+    linear brittle lattice, later ones the secant of the last two points, kept within
+    :data:`SECANT_SLOPES` (the residual is a mean of failures, with small steps where the order
+    of the breaks changes).  Stops once ``|residual| <= tol`` or after
+    :data:`SECANT_EVALUATIONS`; returns (x, its residual, evaluations) of the best point."""
+    x_prev, r_prev = 0.0, float(r0)
+    best_x, best_r = x_prev, r_prev
+    x, slope, n = -r_prev, 1.0, 0
+    while n < SECANT_EVALUATIONS:
+        r = float(residual(x))
+        n += 1
+        if abs(r) < abs(best_r):
+            best_x, best_r = x, r
+        if abs(r) <= tol:
+            break
+        if x != x_prev:
+            slope = min(max((r - r_prev) / (x - x_prev), SECANT_SLOPES[0]), SECANT_SLOPES[1])
+        x_prev, r_prev = x, r
+        x = x - r / slope
+    return best_x, best_r, n
+
+
 def _strength_step(ev: _Evaluator) -> None:
     goals = ev.targets.strengths()
     if not goals:
@@ -199,7 +228,12 @@ def _strength_step(ev: _Evaluator) -> None:
     x0 = np.concatenate([[0.0], ratios0[: free - 1]])
     tol = min(getattr(ev.targets, t).tolerance for t in tests)
     r0 = residuals(x0)
-    if np.max(np.abs(r0)) > 0.1 * tol:
+    if free == 1 and abs(r0[0]) > 0.1 * tol:
+        x, r, n = secant_factor(lambda x: residuals(np.array([x]))[0], r0[0], 0.1 * tol)
+        ev.log.append(f"secant on the common factor from {first}: log(measured / target) "
+                      f"{r0[0]:.4f} -> {r:.4f} in {n} evaluations")
+        x0 = np.array([x])
+    elif np.max(np.abs(r0)) > 0.1 * tol:
         cache = {}
 
         def cached(x):

@@ -1,0 +1,77 @@
+"""The calibration's common strength factor with one strength target (lab/calibrate.py
+``secant_factor``): the root of log(measured / target) in log(factor) on known functions."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from granfrag.lab.calibrate import SECANT_EVALUATIONS, secant_factor
+
+
+class _Counted:
+    """A residual that counts its calls."""
+
+    def __init__(self, f):
+        self.f, self.calls = f, 0
+
+    def __call__(self, x):
+        self.calls += 1
+        return self.f(x)
+
+
+def test_a_linear_lattice_is_met_in_one_evaluation():
+    """Strength proportional to the factor (slope 1): the first step, -r0, is the root."""
+    r = _Counted(lambda x: x + 0.04)
+    x, res, n = secant_factor(r, 0.04, 1e-3)
+    assert x == pytest.approx(-0.04, abs=1e-15) and abs(res) <= 1e-15
+    assert n == 1 == r.calls
+
+
+@pytest.mark.parametrize("slope", [0.6, 0.8, 1.3, 1.9])
+def test_a_slope_other_than_one_converges_as_the_secant_does(slope):
+    """log strength = slope log factor + c: the first step misses by (1 - slope) r0, the
+    second (the exact secant of a straight line) lands on the root, -c / slope."""
+    c = -0.05
+    r = _Counted(lambda x: slope * x + c)
+    x, res, n = secant_factor(r, c, 1e-4)
+    assert x == pytest.approx(-c / slope, abs=1e-12) and abs(res) <= 1e-4
+    assert n == 2 == r.calls
+
+
+def test_a_curved_response_converges_within_the_tolerance():
+    """A smooth response, log strength = 0.9 x + 0.05 x^2 - 0.03: within 1e-5 in a few steps."""
+    f = _Counted(lambda x: 0.9 * x + 0.05 * x * x - 0.03)
+    x, res, n = secant_factor(f, -0.03, 1e-5)
+    assert abs(res) <= 1e-5 and abs(f.f(x) - res) == 0.0
+    assert n <= 4
+
+
+def test_steps_in_the_response_end_at_the_best_point_within_the_budget():
+    """A response with steps of 0.01 (the order of the breaks changing) never reaches 1e-4:
+    the search stops after SECANT_EVALUATIONS and returns the point of the least |residual|
+    it evaluated, with that residual."""
+    seen = {}
+
+    def stepped(x):
+        seen[x] = 0.01 * math.floor((x + 0.0237) / 0.01 + 0.5) + 0.003
+        return seen[x]
+
+    x, res, n = secant_factor(stepped, 0.0237, 1e-4)
+    assert n == SECANT_EVALUATIONS == len(seen)
+    assert res == seen[x] == min(seen.values(), key=abs)
+    assert abs(res) < 0.0237
+
+
+def test_the_slope_is_kept_in_its_range():
+    """A flat stretch (slope 0 between the first two points) would send the third point far
+    away: the slope is held at 0.5, so the step is at most twice the residual."""
+    points = []
+
+    def flat_then_linear(x):
+        points.append(x)
+        return 0.02 if x > -0.03 else x + 0.05
+
+    secant_factor(flat_then_linear, 0.02, 1e-6)
+    assert points[0] == pytest.approx(-0.02)
+    assert points[1] == pytest.approx(-0.02 - 0.02 / 0.5)
