@@ -6,12 +6,13 @@ kernel that calls kernels of another file (``advance`` calls ``bond_pass.py``, w
 runs the old physics without a word.  granfrag therefore caches its kernels in a folder named after
 a fingerprint of all its own sources, ``~/.cache/granfrag/kernels-<fingerprint>`` (or under an
 absolute ``$XDG_CACHE_HOME``, :func:`granfrag.cache_files.cache_root`): any edit gives a new
-folder and a clean compile.  A ``NUMBA_CACHE_DIR`` set by the user is respected as it is, with
-numba's hazard: after an update it must be emptied, or an old caller may run (and, where the
-state's layout changed, as with the column-major bond records of issue 33, read it out of
-bounds).  The
-folders of other versions are removed once unused for 30 days or beyond the :data:`KEEP_FOLDERS`
-most recently used (:mod:`granfrag.cache_files`).
+folder and a clean compile.  A ``NUMBA_CACHE_DIR`` set by the user keeps the kernels where the
+user wants them, in the folder of the same name inside it (``$NUMBA_CACHE_DIR/kernels-<fingerprint>``;
+a process that inherits granfrag's own folder, a worker of this one, keeps it as it is): before,
+it was taken as it was, and after an update an old caller could run without a word (and, where
+the state's layout changed, as with the column-major bond records of issue 33, read the state out
+of bounds).  The folders of other versions beside the one in use are removed once unused for 30
+days or beyond the :data:`KEEP_FOLDERS` most recently used (:mod:`granfrag.cache_files`).
 
 :func:`configure` must run before the first ``@njit(cache=True)`` of the package is decorated;
 ``granfrag/__init__.py`` calls it first.
@@ -44,16 +45,28 @@ def source_fingerprint(package: Path = PACKAGE, parts=KERNEL_PACKAGES) -> str:
     return digest.hexdigest()[:16]
 
 
+def folder_name() -> str:
+    """The name of the kernel folder of this exact version of the sources."""
+    return f"kernels-{source_fingerprint()}"
+
+
 def cache_dir() -> Path:
-    """The folder for this exact version of the sources."""
-    return cache_root() / f"kernels-{source_fingerprint()}"
+    """The folder for this exact version of the sources, under the user cache."""
+    return cache_root() / folder_name()
+
+
+def kernel_dir(numba_cache_dir: str | None = None) -> Path:
+    """Where this version's kernels go: :func:`cache_dir`, or with a ``NUMBA_CACHE_DIR`` the
+    folder of this version inside it (that folder itself when it is one already)."""
+    if not numba_cache_dir:
+        return cache_dir()
+    base = Path(numba_cache_dir)
+    return base if base.name == folder_name() else base / folder_name()
 
 
 def configure() -> None:
-    """Point numba's cache at :func:`cache_dir` unless ``NUMBA_CACHE_DIR`` is already set."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return
-    folder = cache_dir()
+    """Point numba's cache at :func:`kernel_dir` (of the user's ``NUMBA_CACHE_DIR``, if set)."""
+    folder = kernel_dir(os.environ.get("NUMBA_CACHE_DIR"))
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:

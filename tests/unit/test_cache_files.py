@@ -105,12 +105,33 @@ def test_importing_granfrag_keeps_the_most_recently_used_kernel_folders(tmp_path
         [own] + [f"kernels-{k:016x}" for k in range(keep - 1)])
 
 
-def test_a_numba_cache_dir_of_the_user_is_left_alone(tmp_path):
-    """With NUMBA_CACHE_DIR set, granfrag uses it as it is and prunes nothing."""
+def _numba_folder(cache_home, numba_cache_dir) -> str:
+    """numba's cache folder after importing granfrag in a fresh interpreter."""
+    env = dict(os.environ, XDG_CACHE_HOME=str(cache_home), NUMBA_CACHE_DIR=str(numba_cache_dir))
+    out = subprocess.run([sys.executable, "-c", "import granfrag, numba; "
+                          "print(numba.config.CACHE_DIR)"],
+                         env=env, capture_output=True, text=True, check=True)
+    return out.stdout.strip()
+
+
+def test_a_numba_cache_dir_of_the_user_holds_a_folder_for_this_version(tmp_path):
+    """With NUMBA_CACHE_DIR set, the kernels go to this version's folder inside it (so that an
+    update never runs an old kernel), the user cache's folders are left alone, a process that
+    inherits the folder (a worker) keeps it, and of granfrag's folders inside it the stale ones
+    go as they do in the user cache; the user's other files there stay."""
     base, now = tmp_path / "granfrag", time.time()
     _kernel_folders(base, [1.5, 2, 3, 4, 5, 6, 7, 8, 9, 10, 40, 41], now)
-    _import_granfrag(tmp_path, numba_cache_dir=tmp_path / "numba")
+    user = tmp_path / "numba"
+    _kernel_folders(user, [2, MAX_AGE_DAYS + 1], now)
+    (user / "their_module-12.py312.nbi").write_text("")
+    own = user / kernel_cache.folder_name()
+    assert _numba_folder(tmp_path, user) == str(own)
     assert len(list(base.iterdir())) == 12
+    assert sorted(p.name for p in user.iterdir()) == sorted(
+        [own.name, "kernels-0000000000000000", "their_module-12.py312.nbi"])
+    assert _numba_folder(tmp_path, own) == str(own)  # inherited: not nested
+    assert kernel_cache.kernel_dir(str(own)) == own == kernel_cache.kernel_dir(str(user))
+    assert kernel_cache.kernel_dir(None) == kernel_cache.cache_dir()
 
 
 def test_cache_root_takes_an_absolute_xdg_cache_home_only(tmp_path, monkeypatch):

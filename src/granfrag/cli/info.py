@@ -18,7 +18,8 @@ def info() -> None:
     for k, v in versions().items():
         out.print(f"{k}: {v}", highlight=False)
     folder = numba.config.CACHE_DIR or os.environ.get("NUMBA_CACHE_DIR") or "numba's default"
-    note = "" if str(folder) == str(cache_dir()) else f" (NUMBA_CACHE_DIR; granfrag's own: {cache_dir()})"
+    note = ("" if str(folder) == str(cache_dir())
+            else f" (this version's folder in NUMBA_CACHE_DIR; without it: {cache_dir()})")
     out.print(f"kernel cache: {folder}{note}", highlight=False)
     configured = numba.config.THREADING_LAYER
     t = threads.describe()
