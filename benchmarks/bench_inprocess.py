@@ -20,7 +20,8 @@ differ in more than speed.
 
 Each package compiles into its own kernel folder (granfrag/kernel_cache.py: a folder named after
 its sources).  The two share one process and so one ``NUMBA_CACHE_DIR``, which numba reads when a
-kernel is decorated, and granfrag's ``configure`` respects one already set: imported one after
+kernel is decorated, and granfrag's ``configure`` (before 2026-12-25; since, it takes the
+folder of its own version beside an inherited one) respected one already set: imported one after
 the other as they were until 2026-12-24, the second package used the first one's folder, where
 numba, which checks only a kernel's own source file, loaded this checkout's stale callers
 (``advance``, with whatever bond pass this checkout had when it was cached) whenever only a

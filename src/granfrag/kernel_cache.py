@@ -1,18 +1,20 @@
 """Where numba keeps granfrag's compiled kernels between runs.
 
 numba's on-disk cache (``cache=True``) checks only the source file of the function it caches.  A
-kernel that calls kernels of another file (``advance`` calls ``bond_pass.py``, which calls the laws of
-``physics/``) keeps its stale machine code when only the other file changes, and then
-runs the old physics without a word.  granfrag therefore caches its kernels in a folder named after
+kernel that calls kernels of another file (``advance`` calls ``bond_pass.py``, which calls the laws
+of ``physics/``) keeps its stale machine code when only the other file changes, and then runs the
+old physics without a word.  granfrag therefore caches its kernels in a folder named after
 a fingerprint of all its own sources, ``~/.cache/granfrag/kernels-<fingerprint>`` (or under an
 absolute ``$XDG_CACHE_HOME``, :func:`granfrag.cache_files.cache_root`): any edit gives a new
 folder and a clean compile.  A ``NUMBA_CACHE_DIR`` set by the user keeps the kernels where the
-user wants them, in the folder of the same name inside it (``$NUMBA_CACHE_DIR/kernels-<fingerprint>``;
-a process that inherits granfrag's own folder, a worker of this one, keeps it as it is): before,
-it was taken as it was, and after an update an old caller could run without a word (and, where
-the state's layout changed, as with the column-major bond records of issue 33, read the state out
-of bounds).  The folders of other versions beside the one in use are removed once unused for 30
-days or beyond the :data:`KEEP_FOLDERS` most recently used (:mod:`granfrag.cache_files`).
+user wants them, in this version's folder inside it (``$NUMBA_CACHE_DIR/kernels-<fingerprint>``;
+a process that inherits a granfrag folder, a worker of this one or a process of another version
+it starts, takes this version's folder beside it): before, it was taken as it was, and after an
+update an old caller could run without a word (and, where the state's layout changed, as with the
+column-major bond records of issue 33, read the state out of bounds).  Like granfrag's own
+folder, it then holds the cache of every numba function of the process and of the processes it
+starts.  The folders of other versions beside the one in use are removed once unused for 30 days
+or beyond the :data:`KEEP_FOLDERS` most recently used (:mod:`granfrag.cache_files`).
 
 :func:`configure` must run before the first ``@njit(cache=True)`` of the package is decorated;
 ``granfrag/__init__.py`` calls it first.
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 from pathlib import Path
 
 from .cache_files import cache_root, mark_used, prune
@@ -32,6 +35,8 @@ KERNEL_PACKAGES = ("engine", "physics", "analysis")
 #: Kernel folders kept, the most recently used (each an installed version of the sources, 4-8 MB;
 #: :mod:`granfrag.cache_files`): older ones are removed when the package is imported.
 KEEP_FOLDERS = 8
+#: The name of a kernel folder: "kernels-" and a fingerprint of 16 hex digits.
+FOLDER_NAME = re.compile(r"kernels-[0-9a-f]{16}")
 
 
 def source_fingerprint(package: Path = PACKAGE, parts=KERNEL_PACKAGES) -> str:
@@ -56,12 +61,16 @@ def cache_dir() -> Path:
 
 
 def kernel_dir(numba_cache_dir: str | None = None) -> Path:
-    """Where this version's kernels go: :func:`cache_dir`, or with a ``NUMBA_CACHE_DIR`` the
-    folder of this version inside it (that folder itself when it is one already)."""
+    """Where this version's kernels go: :func:`cache_dir`, or with a ``NUMBA_CACHE_DIR`` (made
+    absolute, so that the processes it is handed to find the same folder) this version's folder
+    inside it, or beside it when it is a kernel folder already (inherited from a granfrag
+    process, of this version or another)."""
     if not numba_cache_dir:
         return cache_dir()
-    base = Path(numba_cache_dir)
-    return base if base.name == folder_name() else base / folder_name()
+    base = Path(numba_cache_dir).expanduser().absolute()
+    if FOLDER_NAME.fullmatch(base.name):
+        base = base.parent
+    return base / folder_name()
 
 
 def configure() -> None:
@@ -70,9 +79,10 @@ def configure() -> None:
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:
-        return  # unwritable home: numba falls back to its own locations
+        return  # unwritable home or NUMBA_CACHE_DIR: numba falls back to its own locations
     mark_used(folder)
-    prune(folder.parent.glob("kernels-*"), folder, keep=KEEP_FOLDERS)
+    prune((p for p in folder.parent.glob("kernels-*") if FOLDER_NAME.fullmatch(p.name)), folder,
+          keep=KEEP_FOLDERS)
     os.environ["NUMBA_CACHE_DIR"] = str(folder)  # numba re-reads its config from the environment
     import numba
 

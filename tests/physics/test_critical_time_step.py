@@ -34,7 +34,7 @@ LAWS = {
 
 
 def _grain(law, elements_across=5):
-    """A free grain of radius elements_across R (57 elements at 5), no gravity, soft contacts."""
+    """A free grain of radius elements_across R (57 elements at 5), no gravity, no walls."""
     b = gf.SystemBuilder(gravity=(0.0, 0.0, 0.0))
     mat = b.add_material(gf.Material(1e9, 0.2, 2600.0))
     add_grains(b, [[0.0, 0.0, 0.0]], elements_across * R, R, mat, law, seed=1)
@@ -94,10 +94,12 @@ def _largest_speed_after(sim, dt, steps=20_000, chunk=2_000) -> float:
     try:
         for _ in range(steps // chunk):
             sim.step(chunk)
+            if not np.isfinite(sim.elements.v).all():
+                return math.inf
             worst = max(worst, float(np.abs(sim.elements.v).max()))
     except SimulationError:  # elements passed through each other
         return math.inf
-    return worst / start if np.isfinite(worst) else math.inf
+    return worst / start
 
 
 @pytest.mark.parametrize("name", ["ratio a=0.1", "ratio a=2"])

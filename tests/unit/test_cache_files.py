@@ -124,14 +124,24 @@ def test_a_numba_cache_dir_of_the_user_holds_a_folder_for_this_version(tmp_path)
     user = tmp_path / "numba"
     _kernel_folders(user, [2, MAX_AGE_DAYS + 1], now)
     (user / "their_module-12.py312.nbi").write_text("")
+    _entry(user, "kernels-theirs", 90, now, is_dir=True)  # not a granfrag folder: not pruned
     own = user / kernel_cache.folder_name()
     assert _numba_folder(tmp_path, user) == str(own)
     assert len(list(base.iterdir())) == 12
     assert sorted(p.name for p in user.iterdir()) == sorted(
-        [own.name, "kernels-0000000000000000", "their_module-12.py312.nbi"])
+        [own.name, "kernels-0000000000000000", "kernels-theirs", "their_module-12.py312.nbi"])
     assert _numba_folder(tmp_path, own) == str(own)  # inherited: not nested
-    assert kernel_cache.kernel_dir(str(own)) == own == kernel_cache.kernel_dir(str(user))
+    other = user / "kernels-0000000000000000"  # inherited from another version: beside it
+    assert kernel_cache.kernel_dir(str(own)) == own == kernel_cache.kernel_dir(str(other))
+    assert kernel_cache.kernel_dir(str(user) + os.sep) == own
     assert kernel_cache.kernel_dir(None) == kernel_cache.cache_dir()
+
+
+def test_a_relative_numba_cache_dir_is_made_absolute(tmp_path, monkeypatch):
+    """A relative NUMBA_CACHE_DIR is taken from the working directory once, so that the
+    processes it is handed to, started elsewhere, find the same folder."""
+    monkeypatch.chdir(tmp_path)
+    assert kernel_cache.kernel_dir("cache") == tmp_path / "cache" / kernel_cache.folder_name()
 
 
 def test_cache_root_takes_an_absolute_xdg_cache_home_only(tmp_path, monkeypatch):

@@ -63,15 +63,69 @@ def test_steps_in_the_response_end_at_the_best_point_within_the_budget():
     assert abs(res) < 0.0237
 
 
-def test_the_slope_is_kept_in_its_range():
-    """A flat stretch (slope 0 between the first two points) would send the third point far
-    away: the slope is held at 0.5, so the step is at most twice the residual."""
+def test_a_shallow_secant_is_held_at_one_half():
+    """A nearly flat stretch (secant 0.1 between the first two points) would send the third
+    point far away: the slope is held at 0.5, so the step is at most twice the residual."""
+    values = iter([0.018, 0.0])
     points = []
 
-    def flat_then_linear(x):
+    def shallow(x):
         points.append(x)
-        return 0.02 if x > -0.03 else x + 0.05
+        return next(values)
 
-    secant_factor(flat_then_linear, 0.02, 1e-6)
-    assert points[0] == pytest.approx(-0.02)
-    assert points[1] == pytest.approx(-0.02 - 0.02 / 0.5)
+    secant_factor(shallow, 0.02, 1e-6)
+    assert points == pytest.approx([-0.02, -0.02 - 0.018 / 0.5], abs=1e-15)
+
+
+def test_a_steep_secant_is_held_at_two():
+    """log strength = 3 x - 0.03: the first step (slope 1) lands at x = 0.03, r = 0.06; the
+    secant 3 is held at 2, so the next point is 0.03 - 0.06 / 2 = 0."""
+    points = []
+
+    def steep(x):
+        points.append(x)
+        return 3.0 * x - 0.03
+
+    secant_factor(steep, -0.03, 1e-6)
+    assert points[:2] == pytest.approx([0.03, 0.0], abs=1e-15)
+
+
+def test_a_falling_secant_takes_the_slope_one():
+    """A residual that rises as the factor falls (the order of the breaks changing) gives a
+    negative secant: the step falls back to the slope 1, towards the root, not away from it."""
+    values = iter([0.05, 0.01, 0.0])
+    points = []
+
+    def falling_then_root(x):
+        points.append(x)
+        return next(values)
+
+    x, res, n = secant_factor(falling_then_root, 0.02, 1e-6)
+    # the second secant, (0.01 - 0.05) / (-0.07 + 0.02) = 0.8, is positive again
+    assert points == pytest.approx([-0.02, -0.07, -0.07 - 0.01 / 0.8], abs=1e-15)
+    assert (x, res, n) == (pytest.approx(-0.0825), 0.0, 3)
+
+
+@pytest.mark.parametrize("bad", [math.nan, -math.inf])
+def test_a_residual_that_is_not_finite_ends_the_search_at_the_best_point(bad):
+    """A mean strength of NaN (a sample that never failed) or zero ends the search: the best
+    point so far is returned, and no point is tried beyond it."""
+    values = iter([0.01, bad])
+    points = []
+
+    def then_bad(x):
+        points.append(x)
+        return next(values)
+
+    x, res, n = secant_factor(then_bad, 0.03, 1e-6)
+    assert n == 2 == len(points) and all(math.isfinite(p) for p in points)
+    assert (x, res) == (pytest.approx(-0.03), 0.01)
+
+
+def test_a_start_within_the_tolerance_or_not_finite_evaluates_nothing():
+    """|r0| <= tol, or r0 not finite: (0, r0, 0) without a call."""
+    r = _Counted(lambda x: x)
+    assert secant_factor(r, 0.0, 1e-3) == (0.0, 0.0, 0)
+    assert secant_factor(r, 5e-4, 1e-3) == (0.0, 5e-4, 0)
+    x, res, n = secant_factor(r, math.nan, 1e-3)
+    assert (x, n) == (0.0, 0) and math.isnan(res) and r.calls == 0

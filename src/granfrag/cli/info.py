@@ -12,14 +12,18 @@ def info() -> None:
 
     from .. import threads
     from ..io.reporters import versions
-    from ..kernel_cache import cache_dir
+    from ..kernel_cache import cache_dir, kernel_dir
 
     out = _console()
     for k, v in versions().items():
         out.print(f"{k}: {v}", highlight=False)
     folder = numba.config.CACHE_DIR or os.environ.get("NUMBA_CACHE_DIR") or "numba's default"
-    note = ("" if str(folder) == str(cache_dir())
-            else f" (this version's folder in NUMBA_CACHE_DIR; without it: {cache_dir()})")
+    if str(folder) == str(cache_dir()):
+        note = ""
+    elif str(folder) == str(kernel_dir(os.environ.get("NUMBA_CACHE_DIR"))):
+        note = f" (this version's folder in NUMBA_CACHE_DIR; without it: {cache_dir()})"
+    else:
+        note = f" (granfrag's own, {cache_dir()}, could not be made)"
     out.print(f"kernel cache: {folder}{note}", highlight=False)
     configured = numba.config.THREADING_LAYER
     t = threads.describe()

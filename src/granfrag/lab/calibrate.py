@@ -182,20 +182,27 @@ def secant_factor(residual, r0: float, tol: float) -> tuple[float, float, int]:
     from x = 0 where it is ``r0``, by the secant method: the first step takes the slope 1 of a
     linear brittle lattice, later ones the secant of the last two points, kept within
     :data:`SECANT_SLOPES` (the residual is a mean of failures, with small steps where the order
-    of the breaks changes).  Stops once ``|residual| <= tol`` or after
-    :data:`SECANT_EVALUATIONS`; returns (x, its residual, evaluations) of the best point."""
+    of the breaks changes); a secant that is not positive (strength falling as the factor rises,
+    which no brittle lattice does over a step) falls back to the slope 1.  Stops once
+    ``|residual| <= tol``, at a residual that is not finite (a sample that never failed) or after
+    :data:`SECANT_EVALUATIONS`; returns the best point x, its residual and the evaluations made
+    (none when ``|r0| <= tol`` or ``r0`` is not finite: x = 0 then)."""
     x_prev, r_prev = 0.0, float(r0)
-    best_x, best_r = x_prev, r_prev
-    x, slope, n = -r_prev, 1.0, 0
+    best_x, best_r, n = x_prev, r_prev, 0
+    if not math.isfinite(r_prev) or abs(r_prev) <= tol:
+        return best_x, best_r, n
+    x, slope = -r_prev, 1.0
     while n < SECANT_EVALUATIONS:
         r = float(residual(x))
         n += 1
+        if not math.isfinite(r):
+            break
         if abs(r) < abs(best_r):
             best_x, best_r = x, r
-        if abs(r) <= tol:
+        if abs(r) <= tol or x == x_prev:
             break
-        if x != x_prev:
-            slope = min(max((r - r_prev) / (x - x_prev), SECANT_SLOPES[0]), SECANT_SLOPES[1])
+        secant = (r - r_prev) / (x - x_prev)
+        slope = min(max(secant, SECANT_SLOPES[0]), SECANT_SLOPES[1]) if secant > 0 else 1.0
         x_prev, r_prev = x, r
         x = x - r / slope
     return best_x, best_r, n
@@ -228,7 +235,7 @@ def _strength_step(ev: _Evaluator) -> None:
     x0 = np.concatenate([[0.0], ratios0[: free - 1]])
     tol = min(getattr(ev.targets, t).tolerance for t in tests)
     r0 = residuals(x0)
-    if free == 1 and abs(r0[0]) > 0.1 * tol:
+    if free == 1 and abs(r0[0]) > 0.1 * tol:  # (a NaN r0: no step, reported as not met)
         x, r, n = secant_factor(lambda x: residuals(np.array([x]))[0], r0[0], 0.1 * tol)
         ev.log.append(f"secant on the common factor from {first}: log(measured / target) "
                       f"{r0[0]:.4f} -> {r:.4f} in {n} evaluations")
