@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 from granfrag import kernel_cache
 from granfrag.cache_files import GRACE_DAYS, MAX_AGE_DAYS, cache_root, mark_used, prune
@@ -62,14 +63,14 @@ def test_mark_used_sets_the_last_use_to_now(tmp_path):
 
 
 def _import_granfrag(cache_home, numba_cache_dir=None) -> str:
-    """Import granfrag in a fresh interpreter with ``XDG_CACHE_HOME = cache_home``; returns the
-    name of its kernel folder."""
+    """Import granfrag in a fresh interpreter with ``XDG_CACHE_HOME = cache_home`` (and
+    ``NUMBA_CACHE_DIR``, if given); returns numba's cache folder there."""
     env = dict(os.environ, XDG_CACHE_HOME=str(cache_home))
     env.pop("NUMBA_CACHE_DIR", None)
     if numba_cache_dir is not None:
         env["NUMBA_CACHE_DIR"] = str(numba_cache_dir)
-    out = subprocess.run([sys.executable, "-c", "from granfrag import kernel_cache; "
-                          "print(kernel_cache.cache_dir().name)"],
+    out = subprocess.run([sys.executable, "-c", "import granfrag, numba; "
+                          "print(numba.config.CACHE_DIR)"],
                          env=env, capture_output=True, text=True, check=True)
     return out.stdout.strip()
 
@@ -88,7 +89,7 @@ def test_importing_granfrag_removes_kernel_folders_unused_for_30_days(tmp_path):
     own = base / kernel_cache.cache_dir().name  # the same sources: the same folder
     own.mkdir()
     os.utime(own, (now - 100 * DAY, now - 100 * DAY))
-    assert _import_granfrag(tmp_path) == own.name
+    assert _import_granfrag(tmp_path) == str(own)
     assert sorted(p.name for p in base.iterdir()) == sorted(
         [own.name] + [f"kernels-{k:016x}" for k in range(3)])
     assert abs(own.stat().st_mtime - time.time()) < 60
@@ -99,19 +100,10 @@ def test_importing_granfrag_keeps_the_most_recently_used_kernel_folders(tmp_path
     the rest the KEEP_FOLDERS - 1 most recently used stay beside the process's own."""
     base, now = tmp_path / "granfrag", time.time()
     _kernel_folders(base, [1.5, 2, 3, 4, 5, 6, 7, 8, 9, 10, 40, 41], now)
-    own = _import_granfrag(tmp_path)
+    own = Path(_import_granfrag(tmp_path)).name
     keep = kernel_cache.KEEP_FOLDERS
     assert sorted(p.name for p in base.iterdir()) == sorted(
         [own] + [f"kernels-{k:016x}" for k in range(keep - 1)])
-
-
-def _numba_folder(cache_home, numba_cache_dir) -> str:
-    """numba's cache folder after importing granfrag in a fresh interpreter."""
-    env = dict(os.environ, XDG_CACHE_HOME=str(cache_home), NUMBA_CACHE_DIR=str(numba_cache_dir))
-    out = subprocess.run([sys.executable, "-c", "import granfrag, numba; "
-                          "print(numba.config.CACHE_DIR)"],
-                         env=env, capture_output=True, text=True, check=True)
-    return out.stdout.strip()
 
 
 def test_a_numba_cache_dir_of_the_user_holds_a_folder_for_this_version(tmp_path):
@@ -126,11 +118,11 @@ def test_a_numba_cache_dir_of_the_user_holds_a_folder_for_this_version(tmp_path)
     (user / "their_module-12.py312.nbi").write_text("")
     _entry(user, "kernels-theirs", 90, now, is_dir=True)  # not a granfrag folder: not pruned
     own = user / kernel_cache.folder_name()
-    assert _numba_folder(tmp_path, user) == str(own)
+    assert _import_granfrag(tmp_path, user) == str(own)
     assert len(list(base.iterdir())) == 12
     assert sorted(p.name for p in user.iterdir()) == sorted(
         [own.name, "kernels-0000000000000000", "kernels-theirs", "their_module-12.py312.nbi"])
-    assert _numba_folder(tmp_path, own) == str(own)  # inherited: not nested
+    assert _import_granfrag(tmp_path, own) == str(own)  # inherited: not nested
     other = user / "kernels-0000000000000000"  # inherited from another version: beside it
     assert kernel_cache.kernel_dir(str(own)) == own == kernel_cache.kernel_dir(str(other))
     assert kernel_cache.kernel_dir(str(user) + os.sep) == own

@@ -10,14 +10,18 @@ from granfrag.lab.calibrate import SECANT_EVALUATIONS, secant_factor
 
 
 class _Counted:
-    """A residual that counts its calls."""
+    """A residual that records the points it is called at: ``f(x)``, or the next of ``values``."""
 
-    def __init__(self, f):
-        self.f, self.calls = f, 0
+    def __init__(self, f=None, values=()):
+        self.f, self.values, self.points = f, iter(values), []
+
+    @property
+    def calls(self) -> int:
+        return len(self.points)
 
     def __call__(self, x):
-        self.calls += 1
-        return self.f(x)
+        self.points.append(x)
+        return self.f(x) if self.f is not None else next(self.values)
 
 
 def test_a_linear_lattice_is_met_in_one_evaluation():
@@ -66,43 +70,26 @@ def test_steps_in_the_response_end_at_the_best_point_within_the_budget():
 def test_a_shallow_secant_is_held_at_one_half():
     """A nearly flat stretch (secant 0.1 between the first two points) would send the third
     point far away: the slope is held at 0.5, so the step is at most twice the residual."""
-    values = iter([0.018, 0.0])
-    points = []
-
-    def shallow(x):
-        points.append(x)
-        return next(values)
-
+    shallow = _Counted(values=[0.018, 0.0])
     secant_factor(shallow, 0.02, 1e-6)
-    assert points == pytest.approx([-0.02, -0.02 - 0.018 / 0.5], abs=1e-15)
+    assert shallow.points == pytest.approx([-0.02, -0.02 - 0.018 / 0.5], abs=1e-15)
 
 
 def test_a_steep_secant_is_held_at_two():
     """log strength = 3 x - 0.03: the first step (slope 1) lands at x = 0.03, r = 0.06; the
     secant 3 is held at 2, so the next point is 0.03 - 0.06 / 2 = 0."""
-    points = []
-
-    def steep(x):
-        points.append(x)
-        return 3.0 * x - 0.03
-
+    steep = _Counted(lambda x: 3.0 * x - 0.03)
     secant_factor(steep, -0.03, 1e-6)
-    assert points[:2] == pytest.approx([0.03, 0.0], abs=1e-15)
+    assert steep.points[:2] == pytest.approx([0.03, 0.0], abs=1e-15)
 
 
 def test_a_falling_secant_takes_the_slope_one():
     """A residual that rises as the factor falls (the order of the breaks changing) gives a
     negative secant: the step falls back to the slope 1, towards the root, not away from it."""
-    values = iter([0.05, 0.01, 0.0])
-    points = []
-
-    def falling_then_root(x):
-        points.append(x)
-        return next(values)
-
+    falling_then_root = _Counted(values=[0.05, 0.01, 0.0])
     x, res, n = secant_factor(falling_then_root, 0.02, 1e-6)
     # the second secant, (0.01 - 0.05) / (-0.07 + 0.02) = 0.8, is positive again
-    assert points == pytest.approx([-0.02, -0.07, -0.07 - 0.01 / 0.8], abs=1e-15)
+    assert falling_then_root.points == pytest.approx([-0.02, -0.07, -0.07 - 0.01 / 0.8], abs=1e-15)
     assert (x, res, n) == (pytest.approx(-0.0825), 0.0, 3)
 
 
@@ -110,15 +97,9 @@ def test_a_falling_secant_takes_the_slope_one():
 def test_a_residual_that_is_not_finite_ends_the_search_at_the_best_point(bad):
     """A mean strength of NaN (a sample that never failed) or zero ends the search: the best
     point so far is returned, and no point is tried beyond it."""
-    values = iter([0.01, bad])
-    points = []
-
-    def then_bad(x):
-        points.append(x)
-        return next(values)
-
+    then_bad = _Counted(values=[0.01, bad])
     x, res, n = secant_factor(then_bad, 0.03, 1e-6)
-    assert n == 2 == len(points) and all(math.isfinite(p) for p in points)
+    assert n == 2 == then_bad.calls and all(math.isfinite(p) for p in then_bad.points)
     assert (x, res) == (pytest.approx(-0.03), 0.01)
 
 
