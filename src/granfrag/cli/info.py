@@ -18,12 +18,13 @@ def info() -> None:
     for k, v in versions().items():
         out.print(f"{k}: {v}", highlight=False)
     folder = numba.config.CACHE_DIR or os.environ.get("NUMBA_CACHE_DIR") or "numba's default"
-    if str(folder) == str(cache_dir()):
+    own = cache_dir()  # (each call hashes the kernel sources)
+    if str(folder) == str(own):
         note = ""
     elif str(folder) == str(kernel_dir(os.environ.get("NUMBA_CACHE_DIR"))):
-        note = f" (this version's folder in NUMBA_CACHE_DIR; without it: {cache_dir()})"
+        note = f" (this version's folder in NUMBA_CACHE_DIR; without it: {own})"
     else:
-        note = f" (granfrag's own, {cache_dir()}, could not be made)"
+        note = f" (granfrag's own, {own}, could not be made)"
     out.print(f"kernel cache: {folder}{note}", highlight=False)
     configured = numba.config.THREADING_LAYER
     t = threads.describe()
