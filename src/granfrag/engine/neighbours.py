@@ -188,11 +188,11 @@ def _forward_rows(x, radius, skin, dims, start, members, cell, bond_start, bond_
     each candidate pair is tested once, not from both sides (half the distance tests of a full
     27-cell stencil), and no j > i test is needed.  The elements are taken in index order, which
     reads each one's bonded partners in the order they lie in memory (in cell order they were
-    read at random), while the elements of a cluster, consecutive, read nearby cells.  The
-    candidates within reach, about a third, are first collected without a branch, then their
-    bonds checked (with the index order, 1.3 times faster at a million elements and 1.2 on the
-    paper's bed; benchmarks/HISTORY.md, 2026-12-20).  Tasks of ``_CHUNK`` elements run in
-    parallel, each thread with its own collection buffer."""
+    read at random), while the elements of a cluster, consecutive, read nearby cells.  Tasks of
+    ``_CHUNK`` elements run in parallel, each a call of :func:`_forward_chunk` with its own
+    collection buffer: a kernel of its own, so that numba's parfor passes, which take longest
+    over a large loop body, see only the call (4.4 of the builder's 14 CPU s of compiling went
+    into this kernel with the body inlined; docs/speed.md, "Compile time")."""
     n = x.shape[0]
     xs = np.empty((n, 4))
     position = np.empty(n, dtype=np.int64)
@@ -205,41 +205,54 @@ def _forward_rows(x, radius, skin, dims, start, members, cell, bond_start, bond_
         position[k] = q
     counts = np.zeros(n, dtype=np.int64)
     rows = np.empty((n, capacity), dtype=np.int64)
+    for chunk in prange((n + _CHUNK - 1) // _CHUNK):
+        near = np.empty(_NEAR, dtype=np.int64)  # sorted positions within reach of element i
+        _forward_chunk(xs, position, cell, start, members, dims, skin, bond_start, bond_other,
+                       capacity, counts, rows, near, chunk * _CHUNK, min((chunk + 1) * _CHUNK, n))
+    return counts, rows
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def _forward_chunk(xs, position, cell, start, members, dims, skin, bond_start, bond_other,
+                   capacity, counts, rows, near, i0, i1):
+    """:func:`_forward_rows` for the elements i0 <= i < i1 (``xs``, ``position``: the positions
+    and radii in cell order and each element's place in it): each element's count in
+    ``counts[i]`` and its partners in ``rows[i]``.  The candidates within reach, about a third,
+    are first collected in ``near`` without a branch, then their bonds checked (with the index
+    order, 1.3 times faster at a million elements and 1.2 on the paper's bed;
+    benchmarks/HISTORY.md, 2026-12-20)."""
     nx = dims[0]
     ny = dims[1]
     nz = dims[2]
-    for chunk in prange((n + _CHUNK - 1) // _CHUNK):
-        near = np.empty(_NEAR, dtype=np.int64)  # sorted positions within reach of element i
-        for i in range(chunk * _CHUNK, min((chunk + 1) * _CHUNK, n)):
-            p = position[i]
-            c = cell[i]
-            cx = c % nx
-            cy = (c // nx) % ny
-            cz = c // (nx * ny)
-            x0 = xs[p, 0]
-            y0 = xs[p, 1]
-            z0 = xs[p, 2]
-            reach = xs[p, 3] + skin
-            found = 0
+    for i in range(i0, i1):
+        p = position[i]
+        c = cell[i]
+        cx = c % nx
+        cy = (c // nx) % ny
+        cz = c // (nx * ny)
+        x0 = xs[p, 0]
+        y0 = xs[p, 1]
+        z0 = xs[p, 2]
+        reach = xs[p, 3] + skin
+        found = 0
+        for run in range(5):
+            q0, q1 = _run(run, p, cx, cy, cz, nx, ny, nz, start)
+            for q in range(q0, q1):
+                near[min(found, _NEAR - 1)] = q
+                found += _within(xs, q, x0, y0, z0, reach)
+        m = 0
+        if found < _NEAR:
+            for e in range(found):
+                m = _add_unbonded(rows, i, members[near[e]], m, capacity, bond_start,
+                                  bond_other)
+        else:  # more within reach than ``near`` holds (a huge skin): test them again
             for run in range(5):
                 q0, q1 = _run(run, p, cx, cy, cz, nx, ny, nz, start)
                 for q in range(q0, q1):
-                    near[min(found, _NEAR - 1)] = q
-                    found += _within(xs, q, x0, y0, z0, reach)
-            m = 0
-            if found < _NEAR:
-                for e in range(found):
-                    m = _add_unbonded(rows, i, members[near[e]], m, capacity, bond_start,
-                                      bond_other)
-            else:  # more within reach than ``near`` holds (a huge skin): test them again
-                for run in range(5):
-                    q0, q1 = _run(run, p, cx, cy, cz, nx, ny, nz, start)
-                    for q in range(q0, q1):
-                        if _within(xs, q, x0, y0, z0, reach):
-                            m = _add_unbonded(rows, i, members[q], m, capacity, bond_start,
-                                              bond_other)
-            counts[i] = m
-    return counts, rows
+                    if _within(xs, q, x0, y0, z0, reach):
+                        m = _add_unbonded(rows, i, members[q], m, capacity, bond_start,
+                                          bond_other)
+        counts[i] = m
 
 
 @njit(cache=True)

@@ -96,7 +96,7 @@ def grain_momenta(x, v, w, mass, inertia, first, count, centre, velocity, moment
         momentum[q, 2] = lz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _angular_velocity(rot, jinv, lx, ly, lz):
     """omega = Q J0^-1 Q^T L [rad/s] for the rotation ``rot`` (3, 3) and J0^-1 ``jinv``."""
     bx = rot[0, 0] * lx + rot[1, 0] * ly + rot[2, 0] * lz
@@ -110,7 +110,7 @@ def _angular_velocity(rot, jinv, lx, ly, lz):
             rot[2, 0] * cx + rot[2, 1] * cy + rot[2, 2] * cz)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _damped(f, gamma, u):
     """Cundall's local damping of one component: f - gamma |f| sign(u)."""
     return f - gamma * abs(f) * np.sign(u)
@@ -126,99 +126,112 @@ def rigid_update(x, v, w, vp, wp, f, t, first, count, offsets, centre, velocity,
     max_k |x_k - reference_x_k|^2 [m^2], for the neighbour list."""
     d2max = 0.0
     for q in prange(first.shape[0]):
-        X0 = centre[q, 0]
-        X1 = centre[q, 1]
-        X2 = centre[q, 2]
-        fx = fy = fz = tx = ty = tz = 0.0
-        for k in range(first[q], first[q] + count[q]):
-            dx = x[k, 0] - X0
-            dy = x[k, 1] - X1
-            dz = x[k, 2] - X2
-            fx += f[k, 0]
-            fy += f[k, 1]
-            fz += f[k, 2]
-            tx += dy * f[k, 2] - dz * f[k, 1] + t[k, 0]
-            ty += dz * f[k, 0] - dx * f[k, 2] + t[k, 1]
-            tz += dx * f[k, 1] - dy * f[k, 0] + t[k, 2]
-        rot = rotation[q]
-        jinv = inverse_inertia[q]
-        if damping > 0.0:
-            ox, oy, oz = _angular_velocity(rot, jinv, momentum[q, 0], momentum[q, 1],
-                                           momentum[q, 2])
-            fx = _damped(fx, damping, velocity[q, 0])
-            fy = _damped(fy, damping, velocity[q, 1])
-            fz = _damped(fz, damping, velocity[q, 2])
-            tx = _damped(tx, damping, ox)
-            ty = _damped(ty, damping, oy)
-            tz = _damped(tz, damping, oz)
-        a = dt / total[q]
-        vx = velocity[q, 0] + a * fx
-        vy = velocity[q, 1] + a * fy
-        vz = velocity[q, 2] + a * fz
-        lx = momentum[q, 0] + dt * tx
-        ly = momentum[q, 1] + dt * ty
-        lz = momentum[q, 2] + dt * tz
-        X0 += dt * vx
-        X1 += dt * vy
-        X2 += dt * vz
-        ox, oy, oz = _angular_velocity(rot, jinv, lx, ly, lz)
-        angle = math.sqrt(ox * ox + oy * oy + oz * oz) * dt
-        if angle > 0.0:  # Q <- exp(angle [e]x) Q, Rodrigues' formula
-            scale = dt / angle
-            ex = ox * scale
-            ey = oy * scale
-            ez = oz * scale
-            s = math.sin(angle)
-            c1 = 1.0 - math.cos(angle)
-            t00 = 1.0 - c1 * (ey * ey + ez * ez)
-            t01 = c1 * ex * ey - s * ez
-            t02 = c1 * ex * ez + s * ey
-            t10 = c1 * ey * ex + s * ez
-            t11 = 1.0 - c1 * (ex * ex + ez * ez)
-            t12 = c1 * ey * ez - s * ex
-            t20 = c1 * ez * ex - s * ey
-            t21 = c1 * ez * ey + s * ex
-            t22 = 1.0 - c1 * (ex * ex + ey * ey)
-            for c in range(3):
-                r0 = rot[0, c]
-                r1 = rot[1, c]
-                r2 = rot[2, c]
-                rot[0, c] = t00 * r0 + t01 * r1 + t02 * r2
-                rot[1, c] = t10 * r0 + t11 * r1 + t12 * r2
-                rot[2, c] = t20 * r0 + t21 * r1 + t22 * r2
-            ox, oy, oz = _angular_velocity(rot, jinv, lx, ly, lz)
-        centre[q, 0] = X0
-        centre[q, 1] = X1
-        centre[q, 2] = X2
-        velocity[q, 0] = vx
-        velocity[q, 1] = vy
-        velocity[q, 2] = vz
-        momentum[q, 0] = lx
-        momentum[q, 1] = ly
-        momentum[q, 2] = lz
-        worst = 0.0
-        for k in range(first[q], first[q] + count[q]):
-            cx = offsets[k, 0]
-            cy = offsets[k, 1]
-            cz = offsets[k, 2]
-            dx = rot[0, 0] * cx + rot[0, 1] * cy + rot[0, 2] * cz
-            dy = rot[1, 0] * cx + rot[1, 1] * cy + rot[1, 2] * cz
-            dz = rot[2, 0] * cx + rot[2, 1] * cy + rot[2, 2] * cz
-            x[k, 0] = X0 + dx
-            x[k, 1] = X1 + dy
-            x[k, 2] = X2 + dz
-            ux = vx + oy * dz - oz * dy
-            uy = vy + oz * dx - ox * dz
-            uz = vz + ox * dy - oy * dx
-            v[k, 0] = vp[k, 0] = ux
-            v[k, 1] = vp[k, 1] = uy
-            v[k, 2] = vp[k, 2] = uz
-            w[k, 0] = wp[k, 0] = ox
-            w[k, 1] = wp[k, 1] = oy
-            w[k, 2] = wp[k, 2] = oz
-            ex = x[k, 0] - reference_x[k, 0]
-            ey = x[k, 1] - reference_x[k, 1]
-            ez = x[k, 2] - reference_x[k, 2]
-            worst = max(worst, ex * ex + ey * ey + ez * ez)
-        d2max = max(d2max, worst)
+        # (q as int64: with the bare loop index numba compiled this call twice, for two index
+        # types; tests/integration/test_warmup_coverage.py)
+        d2max = max(d2max, _rigid_grain(np.int64(q), x, v, w, vp, wp, f, t, first, count, offsets,
+                                        centre, velocity, momentum, rotation, inverse_inertia,
+                                        total, dt, damping, reference_x))
     return d2max
+
+
+@njit(cache=True, error_model="numpy")
+def _rigid_grain(q, x, v, w, vp, wp, f, t, first, count, offsets, centre, velocity, momentum,
+                 rotation, inverse_inertia, total, dt, damping, reference_x):
+    """:func:`rigid_update` for grain q; returns its elements' max_k |x_k - reference_x_k|^2
+    [m^2].  A kernel of its own, called from the parallel loop: numba's parfor passes, which take
+    longest over a large loop body, see only the call (docs/speed.md, "Compile time")."""
+    X0 = centre[q, 0]
+    X1 = centre[q, 1]
+    X2 = centre[q, 2]
+    fx = fy = fz = tx = ty = tz = 0.0
+    for k in range(first[q], first[q] + count[q]):
+        dx = x[k, 0] - X0
+        dy = x[k, 1] - X1
+        dz = x[k, 2] - X2
+        fx += f[k, 0]
+        fy += f[k, 1]
+        fz += f[k, 2]
+        tx += dy * f[k, 2] - dz * f[k, 1] + t[k, 0]
+        ty += dz * f[k, 0] - dx * f[k, 2] + t[k, 1]
+        tz += dx * f[k, 1] - dy * f[k, 0] + t[k, 2]
+    rot = rotation[q]
+    jinv = inverse_inertia[q]
+    if damping > 0.0:
+        ox, oy, oz = _angular_velocity(rot, jinv, momentum[q, 0], momentum[q, 1],
+                                       momentum[q, 2])
+        fx = _damped(fx, damping, velocity[q, 0])
+        fy = _damped(fy, damping, velocity[q, 1])
+        fz = _damped(fz, damping, velocity[q, 2])
+        tx = _damped(tx, damping, ox)
+        ty = _damped(ty, damping, oy)
+        tz = _damped(tz, damping, oz)
+    a = dt / total[q]
+    vx = velocity[q, 0] + a * fx
+    vy = velocity[q, 1] + a * fy
+    vz = velocity[q, 2] + a * fz
+    lx = momentum[q, 0] + dt * tx
+    ly = momentum[q, 1] + dt * ty
+    lz = momentum[q, 2] + dt * tz
+    X0 += dt * vx
+    X1 += dt * vy
+    X2 += dt * vz
+    ox, oy, oz = _angular_velocity(rot, jinv, lx, ly, lz)
+    angle = math.sqrt(ox * ox + oy * oy + oz * oz) * dt
+    if angle > 0.0:  # Q <- exp(angle [e]x) Q, Rodrigues' formula
+        scale = dt / angle
+        ex = ox * scale
+        ey = oy * scale
+        ez = oz * scale
+        s = math.sin(angle)
+        c1 = 1.0 - math.cos(angle)
+        t00 = 1.0 - c1 * (ey * ey + ez * ez)
+        t01 = c1 * ex * ey - s * ez
+        t02 = c1 * ex * ez + s * ey
+        t10 = c1 * ey * ex + s * ez
+        t11 = 1.0 - c1 * (ex * ex + ez * ez)
+        t12 = c1 * ey * ez - s * ex
+        t20 = c1 * ez * ex - s * ey
+        t21 = c1 * ez * ey + s * ex
+        t22 = 1.0 - c1 * (ex * ex + ey * ey)
+        for c in range(3):
+            r0 = rot[0, c]
+            r1 = rot[1, c]
+            r2 = rot[2, c]
+            rot[0, c] = t00 * r0 + t01 * r1 + t02 * r2
+            rot[1, c] = t10 * r0 + t11 * r1 + t12 * r2
+            rot[2, c] = t20 * r0 + t21 * r1 + t22 * r2
+        ox, oy, oz = _angular_velocity(rot, jinv, lx, ly, lz)
+    centre[q, 0] = X0
+    centre[q, 1] = X1
+    centre[q, 2] = X2
+    velocity[q, 0] = vx
+    velocity[q, 1] = vy
+    velocity[q, 2] = vz
+    momentum[q, 0] = lx
+    momentum[q, 1] = ly
+    momentum[q, 2] = lz
+    worst = 0.0
+    for k in range(first[q], first[q] + count[q]):
+        cx = offsets[k, 0]
+        cy = offsets[k, 1]
+        cz = offsets[k, 2]
+        dx = rot[0, 0] * cx + rot[0, 1] * cy + rot[0, 2] * cz
+        dy = rot[1, 0] * cx + rot[1, 1] * cy + rot[1, 2] * cz
+        dz = rot[2, 0] * cx + rot[2, 1] * cy + rot[2, 2] * cz
+        x[k, 0] = X0 + dx
+        x[k, 1] = X1 + dy
+        x[k, 2] = X2 + dz
+        ux = vx + oy * dz - oz * dy
+        uy = vy + oz * dx - ox * dz
+        uz = vz + ox * dy - oy * dx
+        v[k, 0] = vp[k, 0] = ux
+        v[k, 1] = vp[k, 1] = uy
+        v[k, 2] = vp[k, 2] = uz
+        w[k, 0] = wp[k, 0] = ox
+        w[k, 1] = wp[k, 1] = oy
+        w[k, 2] = wp[k, 2] = oz
+        ex = x[k, 0] - reference_x[k, 0]
+        ey = x[k, 1] - reference_x[k, 1]
+        ez = x[k, 2] - reference_x[k, 2]
+        worst = max(worst, ex * ex + ey * ey + ez * ez)
+    return worst
