@@ -23,6 +23,7 @@ from .bond_record import bond, strength_mode
 from .clusters import LANES
 from .contact_pass import apply_pair, listed_pair
 from .prefetch import prefetch_read, prefetch_write
+from .work_queue import WORKERS, take
 from .state import (BOND_COHESION_FLOOR, BOND_COMPRESSIVE_FLOOR, BOND_KN, BOND_KS, BOND_TAN_PHI,
                     BOND_TENSILE_FLOOR, PAIRS_POWER)
 
@@ -40,8 +41,10 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
     fewer.  A pair writes its own rows only and reads no array the bonds write, so the result is
     the same bits as the two kernels one after the other.
 
-    Runs in parallel over bonded clusters; each cluster's thread owns its elements' rows, and
-    sums its bonds in the cluster's (i, j) order (a lane item too, whose bonds are stored
+    Runs in parallel over bonded clusters, each phase's work items taken by the threads one by
+    one as they come free (:mod:`.work_queue`: split evenly in advance, as numba's parallel loop
+    does, they left a thread waiting for its partner); each cluster's thread owns its elements'
+    rows, and sums its bonds in the cluster's (i, j) order (a lane item too, whose bonds are stored
     interleaved).  A cluster too large for one thread comes as slabs and the
     bonds between them, in up to three phases of work units; in phase 0, runs of LANES copies
     of one template (or the 2 to LANES - 1 at the end of such a run) are one work item,
@@ -69,35 +72,40 @@ def bond_forces(elements, bonds, layout, contact, pairs, time, dt):
      lane_count) = layout
     if lane_count != LANES:
         raise ValueError("bond_forces: lane_count must be clusters.LANES")
-    broken = 0
     n_pairs = pairs[0].shape[0]
     n_items = item_start.shape[0] - 1
     n_first = max(n_items, 1)
+    broken = np.zeros(WORKERS, dtype=np.int64)  # each worker's count
     for phase in range(phase_start.shape[0] - 1):
         lo = 0 if phase == 0 else phase_start[phase]
         hi = n_items if phase == 0 else phase_start[phase + 1]
-        for item in prange(lo, hi):
-            u0 = item
-            u1 = item + 1
-            if phase == 0:  # this item's units and its share of the contact pairs
-                q = item_order[item]
-                u0 = item_start[q]
-                u1 = item_start[q + 1]
-                pair_share(elements, contact, pairs, dt, n_pairs * item // n_first,
-                           n_pairs * (item + 1) // n_first)
-            if u1 - u0 > 1 and phase == 0:
-                # the lane item's element block and its force sums (rows of bond_lanes), each
-                # element's eight lanes side by side, allocated here: the kernels it calls
-                # run without numba's reference counting (see lane_item)
-                n_el = element_start[u0 + 1] - element_start[u0]
-                E = np.empty(ELEMENT_ROWS * n_el * LANES)
-                FT = np.zeros(FORCE_ROWS * n_el * LANES)
-                P = np.empty(ROWS * LANES)
-                broken += lane_item(elements, bonds, layout, contact, time, dt, u0, u1 - u0, E,
-                                    FT, P)
-            else:
-                broken += scalar_units(elements, bonds, layout, contact, time, dt, u0, u1)
-    return broken
+        taken = np.zeros(1, dtype=np.int64)
+        for worker in prange(WORKERS):  # the items shared at run time (engine/work_queue.py)
+            item = lo + take(taken)
+            while item < hi:
+                u0 = item
+                u1 = item + 1
+                if phase == 0:  # this item's units and its share of the contact pairs
+                    q = item_order[item]
+                    u0 = item_start[q]
+                    u1 = item_start[q + 1]
+                    pair_share(elements, contact, pairs, dt, n_pairs * item // n_first,
+                               n_pairs * (item + 1) // n_first)
+                if u1 - u0 > 1 and phase == 0:
+                    # the lane item's element block and its force sums (rows of bond_lanes),
+                    # each element's eight lanes side by side, allocated here: the kernels it
+                    # calls run without numba's reference counting (see lane_item)
+                    n_el = element_start[u0 + 1] - element_start[u0]
+                    E = np.empty(ELEMENT_ROWS * n_el * LANES)
+                    FT = np.zeros(FORCE_ROWS * n_el * LANES)
+                    P = np.empty(ROWS * LANES)
+                    broken[worker] += lane_item(elements, bonds, layout, contact, time, dt, u0,
+                                                u1 - u0, E, FT, P)
+                else:
+                    broken[worker] += scalar_units(elements, bonds, layout, contact, time, dt,
+                                                   u0, u1)
+                item = lo + take(taken)
+    return broken.sum()
 
 
 @njit(cache=True, _nrt=False, error_model="numpy", pipeline_class=NoAliasCompiler)

@@ -15,12 +15,11 @@ from .noalias import NoAliasCompiler
 from .contact_pass import store_row
 from .state import ELEMENTS_DISSIPATED, WALLS_TOUCHING
 from .wall_pass import add_wall, wall_contact
+from .work_queue import WORKERS, take
 
-#: Chunks of elements in the gather's parallel loop, each one call of :func:`gather_range`:
-#: numba gives each of T threads 32/T of them in a row, so with 1, 2, 4, 8, 16 or 32 threads
-#: exactly the elements it gave each in a loop over them (with 3, 32 % 3 = 2 extra chunks:
-#: a thread's share off by at most 1/32 of the elements), and 32 calls a step cost nothing.
-#: (A count from ``numba.get_num_threads`` would keep the kernel out of the cache.)
+#: Chunks of elements in the gather's parallel loop, each one call of :func:`gather_range`,
+#: taken by the threads one by one as they come free (:mod:`.work_queue`): 32 calls a step
+#: cost nothing, and a thread is never left waiting for more than one chunk's work.
 CHUNKS = 32
 
 
@@ -96,8 +95,10 @@ def gather(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h
     here, outside the loop, the 1-D arrays this kernel writes taken by index (numba 0.68.1 drops
     writes, in a prange loop, to a 1-D array unpacked from a tuple: see engine/state.py).
 
-    The parallel loop runs over :data:`CHUNKS` chunks of elements, each a call of
-    :func:`gather_range`, a kernel of its own (not inlined), which holds the element's
+    The parallel loop shares :data:`CHUNKS` chunks of elements among the threads at run time
+    (:mod:`.work_queue`; with the bond pass's items shared alike, 2 threads step the paper's
+    bed at rest 1.23 times faster than with numba's even split in advance), each chunk a call
+    of :func:`gather_range`, a kernel of its own (not inlined), which holds the element's
     operations: it is compiled and cached on its own, and numba's parfor passes, which take
     longest over a large loop body, see only the call (docs/speed.md, "Compile time").  It is
     compiled as numba compiles a loop body, with ``error_model="numpy"`` and without numba's
@@ -105,12 +106,16 @@ def gather(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h
     bond_pass.bond_forces)."""
     n = elements[0].shape[0]
     chunks = min(n, CHUNKS)
-    d2max = 0.0
-    for c in prange(chunks):
-        d2max = max(d2max, gather_range(elements, pairs, walls, moved, gravity, local_damping,
-                                        contact, dt, h, drift, reference_x, n * c // chunks,
-                                        n * (c + 1) // chunks))
-    return d2max
+    taken = np.zeros(1, dtype=np.int64)
+    worst = np.zeros(WORKERS)
+    for worker in prange(WORKERS):  # the chunks shared at run time (engine/work_queue.py)
+        c = take(taken)
+        while c < chunks:
+            worst[worker] = max(worst[worker], gather_range(
+                elements, pairs, walls, moved, gravity, local_damping, contact, dt, h, drift,
+                reference_x, n * c // chunks, n * (c + 1) // chunks))
+            c = take(taken)
+    return worst.max()
 
 
 @njit(cache=True, _nrt=False, error_model="numpy", pipeline_class=NoAliasCompiler)
