@@ -189,8 +189,9 @@ class Clusters:
         checkpoint written before lanes existed) makes every unit its own item.
     item_order : int64
         The order in which the bond pass's parallel loop takes the items: the lane items spread
-        evenly among the others, since the loop gives each thread an equal count of consecutive
-        items and a lane item is the work of LANES units.
+        evenly among the others (made for an even split of consecutive items among the threads;
+        since the threads take the items as they come free, engine/work_queue.py, it changes
+        only the order).
     """
 
     label: np.ndarray

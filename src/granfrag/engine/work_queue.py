@@ -1,16 +1,25 @@
 """Work handed out at run time: a parallel loop's threads take its work items one by one.
 
-numba's parallel loops (``prange``, OpenMP underneath) split their iterations evenly and in
-order among the threads before the loop starts: a thread whose share turns out slower (its items
-cost more, or its core is busy with another job on a shared machine) keeps its partner waiting at
-the loop's end.  A :func:`take` counter lets the threads share the items instead: the loop runs
-over :data:`WORKERS` workers, each taking the next untaken item until none is left, so a thread
-that finishes early takes more.  (With T threads the first worker of each thread takes items for
-as long as any remain, and the others find none; any T up to :data:`WORKERS` works, and the
-kernel does not depend on T, so it stays in the cache.)
+numba's parallel loops (``prange``) split their iterations evenly and in order among the threads
+before the loop starts, so a thread whose share ends later (it started late, its items cost
+more, its core was lent elsewhere) keeps its partner waiting at the loop's end.  With
+granfrag's passive OpenMP wait the second thread seems to start late (docs/speed.md, "Work
+shared at run time").  A :func:`take` counter lets the threads share the items instead: the
+loop runs over :data:`WORKERS` workers, each taking the next untaken item until none is left,
+so a thread that is free takes more.  With T threads the first worker of each thread takes items
+for as long as any remain, and the others find none.  The kernel does not depend on T, so it
+stays in the cache; beyond :data:`WORKERS` threads the extra ones sit such a loop out.
 
 Which thread computes an item changes no bit: every item writes its own rows only, and what the
 items add up to (a count of broken bonds, a largest displacement) does not depend on the order.
+
+numba sees only direct stores (``a[i] = ...``) as a parallel loop's writes; what a loop writes
+through a call (``take``, or a kernel it calls) it does not see.  Its fusion pass
+(``maximize_fusion``) moves a statement that follows the loop above it where the two share no
+write it sees.  So a kernel must not read, right after such a loop, an array the loop writes only
+through calls: a ``counter[0]`` read there gives the zero it was made with
+(tests/unit/test_work_queue.py reads the counter through :func:`take`).  Give each loop a fresh
+counter, or reset it with a direct store.
 """
 from __future__ import annotations
 
@@ -18,7 +27,7 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-#: Workers of a shared parallel loop: more than any thread count numba is given here.
+#: Workers of a shared parallel loop: more than the thread counts granfrag runs on.
 WORKERS = 64
 
 
@@ -27,11 +36,10 @@ def take(typingctx, counter):
     """The next item of the loop that ``counter`` (a one-element int64 array, zero before the
     loop) counts: counter[0] += 1 atomically, returning its value before the addition.  Relaxed
     ("monotonic") order suffices: the items are independent, and the loop's end is a barrier.
-    Read the counter through this function only: after a parallel loop that only took from it,
-    a plain ``counter[0]`` in the kernel that made it reads the zero it was made with
-    (tests/unit/test_work_queue.py)."""
+    Read the counter through this function only (module docstring).
+    """
     if not (isinstance(counter, types.Array) and counter.ndim == 1
-            and counter.dtype == types.int64):
+            and counter.dtype == types.int64 and counter.mutable):
         return None
 
     def codegen(context, builder, signature, args):
