@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from .noalias import NoAliasCompiler
+
 
 #: Partners per element stored in the first pass of a build (each pair is found once, from the
 #: element that comes first in cell order: equal spheres have at most ~10 such partners within
@@ -212,7 +214,7 @@ def _forward_rows(x, radius, skin, dims, start, members, cell, bond_start, bond_
     return counts, rows
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, _nrt=False, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _forward_chunk(xs, position, cell, start, members, dims, skin, bond_start, bond_other,
                    capacity, counts, rows, near, i0, i1):
     """:func:`_forward_rows` for the elements i0 <= i < i1 (``xs``, ``position``: the positions

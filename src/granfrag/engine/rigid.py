@@ -34,6 +34,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .noalias import NoAliasCompiler
+
 
 def rigid_bodies(x: np.ndarray, mass: np.ndarray, inertia: np.ndarray, first: np.ndarray,
                  count: np.ndarray):
@@ -134,12 +136,15 @@ def rigid_update(x, v, w, vp, wp, f, t, first, count, offsets, centre, velocity,
     return d2max
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, _nrt=False, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _rigid_grain(q, x, v, w, vp, wp, f, t, first, count, offsets, centre, velocity, momentum,
                  rotation, inverse_inertia, total, dt, damping, reference_x):
     """:func:`rigid_update` for grain q; returns its elements' max_k |x_k - reference_x_k|^2
     [m^2].  A kernel of its own, called from the parallel loop: numba's parfor passes, which take
-    longest over a large loop body, see only the call (docs/speed.md, "Compile time")."""
+    longest over a large loop body, see only the call (docs/speed.md, "Compile time").  Compiled
+    as numba compiles a loop body it finds free of aliases (``noalias``: the callers pass
+    distinct arrays; without it the rigid step ran 1.1-1.4 times slower), without numba's
+    runtime (it allocates nothing)."""
     X0 = centre[q, 0]
     X1 = centre[q, 1]
     X2 = centre[q, 2]
