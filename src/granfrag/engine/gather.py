@@ -97,7 +97,7 @@ def gather(elements, pairs, walls, moved, gravity, local_damping, contact, dt, h
 
     The parallel loop shares :data:`CHUNKS` chunks of elements among the threads at run time
     (:mod:`.work_queue`; with the bond pass's items shared alike, 2 threads step the paper's
-    bed at rest 1.05-1.23 times faster than with numba's even split in advance), each chunk a call
+    bed at rest up to 1.23 times faster than with numba's even split in advance), each chunk a call
     of :func:`gather_range`, a kernel of its own (not inlined), which holds the element's
     operations: it is compiled and cached on its own, and numba's parfor passes, which take
     longest over a large loop body, see only the call (docs/speed.md, "Compile time").  It is

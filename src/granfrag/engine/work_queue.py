@@ -2,9 +2,8 @@
 
 numba's parallel loops (``prange``) split their iterations evenly and in order among the threads
 before the loop starts, so a thread whose share ends later (it started late, its items cost
-more, its core was lent elsewhere) keeps its partner waiting at the loop's end.  With
-granfrag's passive OpenMP wait the second thread seems to start late (docs/speed.md, "Work
-shared at run time").  A :func:`take` counter lets the threads share the items instead: the
+more, its core was lent elsewhere) keeps its partner waiting at the loop's end (docs/speed.md,
+"Work shared at run time").  A :func:`take` counter lets the threads share the items instead: the
 loop runs over :data:`WORKERS` workers, each taking the next untaken item until none is left,
 so a thread that is free takes more.  With T threads the first worker of each thread takes items
 for as long as any remain, and the others find none.  The kernel does not depend on T, so it
