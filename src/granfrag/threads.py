@@ -113,6 +113,20 @@ def configure() -> None:
     _choice.update(layer=layer, source=source)
 
 
+def wait_advice(environ=None) -> str | None:
+    """A warning for ``granfrag info`` when ``OMP_WAIT_POLICY=active`` is set without
+    ``GOMP_SPINCOUNT`` (``environ``: the process environment by default), else None: a worker
+    that spins without end made the step's shared loops (engine/work_queue.py) 0.64-0.70 times
+    as fast on the paper's bed on 2 threads, where a 300,000-spin count beside it gave 1.25
+    times the even split (docs/speed.md, "Work shared at run time")."""
+    env = os.environ if environ is None else environ
+    if env.get("OMP_WAIT_POLICY", "").strip().lower() == "active" and "GOMP_SPINCOUNT" not in env:
+        return ("OMP_WAIT_POLICY=active without GOMP_SPINCOUNT: workers that spin without end ran "
+                "the step 0.64-0.70 times as fast on 2 threads; set GOMP_SPINCOUNT=300000 too "
+                "(docs/speed.md, \"Work shared at run time\")")
+    return None
+
+
 def describe() -> dict:
     """The layer chosen, where the choice came from, the one in use (None before the first
     parallel kernel ran), the thread count and the OpenMP wait policy and spin count: for

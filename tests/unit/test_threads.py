@@ -178,3 +178,17 @@ def test_governed_run_gives_the_bits_of_a_fixed_thread_count():
     np.testing.assert_array_equal(a.elements.x, b.elements.x)
     np.testing.assert_array_equal(a.elements.v, b.elements.v)
     assert a.step_count == b.step_count == 1000
+
+
+@pytest.mark.parametrize("environ, warned", [
+    ({"OMP_WAIT_POLICY": "active"}, True),
+    ({"OMP_WAIT_POLICY": "ACTIVE "}, True),
+    ({"OMP_WAIT_POLICY": "active", "GOMP_SPINCOUNT": "300000"}, False),
+    ({"OMP_WAIT_POLICY": "passive", "GOMP_SPINCOUNT": "300000"}, False),
+    ({}, False),
+])
+def test_info_warns_of_an_active_wait_without_a_spin_count(environ, warned):
+    advice = threads.wait_advice(environ)
+    assert (advice is not None) == warned
+    if warned:
+        assert "GOMP_SPINCOUNT=300000" in advice and "0.64-0.70" in advice

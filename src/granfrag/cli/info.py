@@ -33,6 +33,9 @@ def info() -> None:
               f"{t['chosen_by']}, override with {threads.ENV}=omp|tbb|workqueue; "
               f"OMP_WAIT_POLICY={t['omp_wait_policy']}, GOMP_SPINCOUNT={t['gomp_spincount']}",
               highlight=False)
+    advice = threads.wait_advice()
+    if advice:
+        out.print(f"note: {advice}", highlight=False)
 
 
 def threading_layer() -> str:
