@@ -16,6 +16,10 @@ folder, it then holds the cache of every numba function of the process and of th
 starts.  The folders of other versions beside the one in use are removed once unused for 30 days
 or beyond the :data:`KEEP_FOLDERS` most recently used (:mod:`granfrag.cache_files`).
 
+The step's shared loops run over a number of workers frozen into their machine code
+(:func:`shared_workers`, engine/work_queue.py): a process with more threads than
+:data:`MIN_WORKERS` compiles its own kernels, in a folder named after the sources and that count.
+
 :func:`configure` must run before the first ``@njit(cache=True)`` of the package is decorated;
 ``granfrag/__init__.py`` calls it first.
 """
@@ -37,6 +41,18 @@ KERNEL_PACKAGES = ("engine", "physics", "analysis")
 KEEP_FOLDERS = 8
 #: The name of a kernel folder: "kernels-" and a fingerprint of 16 hex digits.
 FOLDER_NAME = re.compile(r"kernels-[0-9a-f]{16}")
+#: The fewest workers of the step's shared parallel loops (engine/work_queue.py): more than the
+#: thread counts granfrag usually runs on.
+MIN_WORKERS = 64
+
+
+def shared_workers() -> int:
+    """The workers of the step's shared parallel loops (engine/work_queue.py): :data:`MIN_WORKERS`,
+    or the size of numba's thread pool (``NUMBA_NUM_THREADS``, fixed for the process) where it is
+    larger, so that each thread has a worker to take items with however many it is given."""
+    from numba import config
+
+    return max(MIN_WORKERS, int(config.NUMBA_NUM_THREADS))
 
 
 def source_fingerprint(package: Path = PACKAGE, parts=KERNEL_PACKAGES) -> str:
@@ -51,8 +67,13 @@ def source_fingerprint(package: Path = PACKAGE, parts=KERNEL_PACKAGES) -> str:
 
 
 def folder_name() -> str:
-    """The name of the kernel folder of this exact version of the sources."""
-    return f"kernels-{source_fingerprint()}"
+    """The name of the kernel folder of this exact version of the sources (and, beyond
+    :data:`MIN_WORKERS` threads, of the worker count frozen into the kernels)."""
+    fingerprint = source_fingerprint()
+    workers = shared_workers()
+    if workers != MIN_WORKERS:
+        fingerprint = hashlib.sha1(f"{fingerprint} workers {workers}".encode()).hexdigest()[:16]
+    return f"kernels-{fingerprint}"
 
 
 def cache_dir() -> Path:
@@ -60,17 +81,19 @@ def cache_dir() -> Path:
     return cache_root() / folder_name()
 
 
-def kernel_dir(numba_cache_dir: str | None = None) -> Path:
+def kernel_dir(numba_cache_dir: str | None = None, name: str | None = None) -> Path:
     """Where this version's kernels go: :func:`cache_dir`, or with a ``NUMBA_CACHE_DIR`` (made
     absolute, so that the processes it is handed to find the same folder) this version's folder
     inside it, or beside it when it is a kernel folder already (inherited from a granfrag
-    process, of this version or another)."""
+    process, of this version or another).  ``name``: :func:`folder_name`, if the caller has it
+    (it hashes the sources)."""
+    name = folder_name() if name is None else name
     if not numba_cache_dir:
-        return cache_dir()
+        return cache_root() / name
     base = Path(numba_cache_dir).expanduser().absolute()
     if FOLDER_NAME.fullmatch(base.name):
         base = base.parent
-    return base / folder_name()
+    return base / name
 
 
 def configure() -> None:

@@ -129,11 +129,11 @@ def wait_advice(environ=None) -> str | None:
 
 def describe() -> dict:
     """The layer chosen, where the choice came from, the one in use (None before the first
-    parallel kernel ran), the thread count and the OpenMP wait policy and spin count: for
-    ``granfrag info`` and run.json."""
+    parallel kernel ran), the thread count, the OpenMP wait policy and spin count, and
+    :func:`wait_advice` (None where there is none): for ``granfrag info`` and run.json."""
     import numba
 
     return {"threading_layer": _choice.get("layer"), "chosen_by": _choice.get("source"),
             "in_use": _launched(), "threads": numba.get_num_threads(),
             "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
-            "gomp_spincount": os.environ.get("GOMP_SPINCOUNT")}
+            "gomp_spincount": os.environ.get("GOMP_SPINCOUNT"), "wait_advice": wait_advice()}

@@ -78,10 +78,10 @@ def test_granfrag_and_python_m_granfrag_run(installed):
         assert res.stdout.strip() == f"granfrag {__version__}"
     info = _run(env_dir, work, "granfrag", "info")
     assert info.returncode == 0, info.stderr
-    from granfrag.kernel_cache import source_fingerprint
+    from granfrag.kernel_cache import folder_name
 
     # the installed sources are the checkout's: the same kernel fingerprint
-    assert f"kernels-{source_fingerprint()}" in info.stdout, info.stdout
+    assert folder_name() in info.stdout, info.stdout
 
 
 def test_every_example_is_read_with_the_files_it_names(installed):

@@ -62,16 +62,20 @@ def test_override_by_environment():
 
 @pytest.mark.skipif(not threads.available("omp"), reason="no OpenMP layer")
 @pytest.mark.parametrize("user, expected", [
-    ({}, {"omp_wait_policy": "passive", "gomp_spincount": "300000"}),
+    ({}, {"omp_wait_policy": "passive", "gomp_spincount": "300000", "wait_advice": None}),
     ({"OMP_WAIT_POLICY": "active"}, {"omp_wait_policy": "active", "gomp_spincount": None}),
-    ({"GOMP_SPINCOUNT": "0"}, {"omp_wait_policy": None, "gomp_spincount": "0"})])
+    ({"GOMP_SPINCOUNT": "0"}, {"omp_wait_policy": None, "gomp_spincount": "0",
+                               "wait_advice": None})])
 def test_openmp_defaults_only_where_the_user_set_neither(user, expected):
     """Passive waiting after a 300,000-spin wait is granfrag's default; a user's own OpenMP wait
-    setting (either variable) is kept as it is, without the other added to it."""
+    setting (either variable) is kept as it is, without the other added to it.  What run.json
+    records (threads.describe) carries the advice for an active wait without a spin count."""
     res = _probe(GRANFRAG_THREADING_LAYER="omp", **user)
     assert res.returncode == 0, res.stderr
     _, described = json.loads(res.stdout.strip().splitlines()[-1])
     assert {k: described[k] for k in expected} == expected
+    if user == {"OMP_WAIT_POLICY": "active"}:
+        assert "GOMP_SPINCOUNT=300000" in described["wait_advice"]
 
 
 def test_unknown_layer_is_a_clear_error():

@@ -12,16 +12,18 @@ def info() -> None:
 
     from .. import threads
     from ..io.reporters import versions
-    from ..kernel_cache import cache_dir, kernel_dir
+    from ..cache_files import cache_root
+    from ..kernel_cache import folder_name, kernel_dir
 
     out = _console()
     for k, v in versions().items():
         out.print(f"{k}: {v}", highlight=False)
     folder = numba.config.CACHE_DIR or os.environ.get("NUMBA_CACHE_DIR") or "numba's default"
-    own = cache_dir()  # (each call hashes the kernel sources)
+    name = folder_name()  # (hashes the kernel sources: once)
+    own = cache_root() / name
     if str(folder) == str(own):
         note = ""
-    elif str(folder) == str(kernel_dir(os.environ.get("NUMBA_CACHE_DIR"))):
+    elif str(folder) == str(kernel_dir(os.environ.get("NUMBA_CACHE_DIR"), name=name)):
         note = f" (this version's folder in NUMBA_CACHE_DIR; without it: {own})"
     else:
         note = f" (granfrag's own, {own}, could not be made)"

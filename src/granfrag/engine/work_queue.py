@@ -7,7 +7,9 @@ more, its core was lent elsewhere) keeps its partner waiting at the loop's end (
 loop runs over :data:`WORKERS` workers, each taking the next untaken item until none is left,
 so a thread that is free takes more.  With T threads the first worker of each thread takes items
 for as long as any remain, and the others find none.  The kernel does not depend on T, so it
-stays in the cache; beyond :data:`WORKERS` threads the extra ones sit such a loop out.
+stays in the cache.  :data:`WORKERS` is 64, or numba's thread pool where that is larger
+(:func:`granfrag.kernel_cache.shared_workers`; such a process compiles into a kernel folder of its
+own), so that each thread has a worker: with a fixed 64, the threads beyond it sat such a loop out.
 
 Which thread computes an item changes no bit: every item writes its own rows only, and what the
 items add up to (a count of broken bonds, a largest displacement) does not depend on the order.
@@ -26,8 +28,11 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-#: Workers of a shared parallel loop: more than the thread counts granfrag runs on.
-WORKERS = 64
+from ..kernel_cache import shared_workers
+
+#: Workers of a shared parallel loop: at least one for each thread numba may run it on
+#: (module docstring), frozen into the kernels' machine code when they compile.
+WORKERS = shared_workers()
 
 
 @intrinsic
