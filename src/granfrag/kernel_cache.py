@@ -17,14 +17,16 @@ starts.  The folders of other versions beside the one in use are removed once un
 or beyond the :data:`KEEP_FOLDERS` most recently used (:mod:`granfrag.cache_files`).
 
 The step's shared loops run over a number of workers frozen into their machine code
-(:func:`shared_workers`, engine/work_queue.py): a process with more threads than
-:data:`MIN_WORKERS` compiles its own kernels, in a folder named after the sources and that count.
+(:func:`shared_workers`, engine/work_queue.py), which numba's cache does not check: the folder is
+named after the sources and that count, so a process with more threads than :data:`MIN_WORKERS`
+compiles its own kernels.
 
 :func:`configure` must run before the first ``@njit(cache=True)`` of the package is decorated;
 ``granfrag/__init__.py`` calls it first.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -34,9 +36,11 @@ from .cache_files import cache_root, mark_used, prune
 
 PACKAGE = Path(__file__).resolve().parent
 #: Sub-packages that hold compiled kernels, or constants frozen into them (editing the CLI, the
-#: output code or geometry/, which only calls kernels and is imported by none, keeps the cache).
+#: output code or geometry/, which only calls kernels and is imported by none, keeps the cache;
+#: the one constant of this module frozen into them, the worker count, is in the folder's name).
 KERNEL_PACKAGES = ("engine", "physics", "analysis")
-#: Kernel folders kept, the most recently used (each an installed version of the sources, 4-8 MB;
+#: Kernel folders kept, the most recently used (each an installed version of the sources, or
+#: one of a worker count of its own, 4-8 MB;
 #: :mod:`granfrag.cache_files`): older ones are removed when the package is imported.
 KEEP_FOLDERS = 8
 #: The name of a kernel folder: "kernels-" and a fingerprint of 16 hex digits.
@@ -46,13 +50,15 @@ FOLDER_NAME = re.compile(r"kernels-[0-9a-f]{16}")
 MIN_WORKERS = 64
 
 
+@functools.cache
 def shared_workers() -> int:
     """The workers of the step's shared parallel loops (engine/work_queue.py): :data:`MIN_WORKERS`,
-    or the size of numba's thread pool (``NUMBA_NUM_THREADS``, fixed for the process) where it is
-    larger, so that each thread has a worker to take items with however many it is given."""
-    from numba import config
+    or the size of numba's thread pool (``NUMBA_NUM_THREADS`` when numba was imported, fixed for
+    the process) where it is larger, so that each thread has a worker to take items with however
+    many it is given.  Read once a process, so that the kernels and their folder agree."""
+    from numba.np.ufunc.parallel import NUM_THREADS
 
-    return max(MIN_WORKERS, int(config.NUMBA_NUM_THREADS))
+    return max(MIN_WORKERS, int(NUM_THREADS))
 
 
 def source_fingerprint(package: Path = PACKAGE, parts=KERNEL_PACKAGES) -> str:
@@ -67,13 +73,10 @@ def source_fingerprint(package: Path = PACKAGE, parts=KERNEL_PACKAGES) -> str:
 
 
 def folder_name() -> str:
-    """The name of the kernel folder of this exact version of the sources (and, beyond
-    :data:`MIN_WORKERS` threads, of the worker count frozen into the kernels)."""
-    fingerprint = source_fingerprint()
-    workers = shared_workers()
-    if workers != MIN_WORKERS:
-        fingerprint = hashlib.sha1(f"{fingerprint} workers {workers}".encode()).hexdigest()[:16]
-    return f"kernels-{fingerprint}"
+    """The name of the kernel folder of this exact version of the sources and of the worker
+    count frozen into the kernels (:func:`shared_workers`)."""
+    key = f"{source_fingerprint()} workers {shared_workers()}"
+    return f"kernels-{hashlib.sha1(key.encode()).hexdigest()[:16]}"
 
 
 def cache_dir() -> Path:

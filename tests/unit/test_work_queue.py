@@ -63,32 +63,33 @@ def test_every_item_is_taken_exactly_once_whatever_the_thread_count(threads):
 
 
 def test_a_process_of_more_threads_than_64_gets_a_worker_a_thread(tmp_path):
-    """72 threads (numba launches them on any machine): the loop runs over 72 workers, each of
-    which takes one item past the last, every item once, and the kernels of that worker count go
-    into a kernel folder of their own."""
+    """More than 64 threads (numba launches them on any machine): the loop runs over one worker
+    a thread, each of which takes one item past the last, every item once, and the kernels of
+    that worker count go into a kernel folder of their own."""
+    threads = max(72, numba.config.NUMBA_NUM_THREADS + 8)
     script = (
-        "import json, numpy as np\n"
+        "import json, numba, numpy as np\n"
         "from granfrag import kernel_cache\n"
         "from granfrag.engine.work_queue import WORKERS\n"
         "from test_work_queue import _share\n"
         "times, worker_of, counter, _ = _share(200, np.full(200, 20))\n"
         "print(json.dumps({'workers': WORKERS, 'counter': int(counter),\n"
         "                  'times': sorted(set(times.tolist())), 'top': int(worker_of.max()),\n"
-        "                  'folder': kernel_cache.folder_name()}))\n")
-    env = dict(os.environ, NUMBA_NUM_THREADS="72", OMP_WAIT_POLICY="passive", GOMP_SPINCOUNT="0",
-               NUMBA_CACHE_DIR=str(tmp_path),
+        "                  'folder': kernel_cache.folder_name(),\n"
+        "                  'cache_dir': numba.config.CACHE_DIR}))\n")
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), OMP_WAIT_POLICY="passive",
+               GOMP_SPINCOUNT="0", NUMBA_CACHE_DIR=str(tmp_path),
                PYTHONPATH=os.pathsep.join([os.path.dirname(__file__),
                                            os.environ.get("PYTHONPATH", "")]))
     out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                          text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    assert got["workers"] == 72
-    assert got["counter"] == 200 + 72
+    assert got["workers"] == threads
+    assert got["counter"] == 200 + threads
     assert got["times"] == [1]
-    assert 0 <= got["top"] < 72
+    assert 0 <= got["top"] < threads
     from granfrag import kernel_cache
     assert kernel_cache.FOLDER_NAME.fullmatch(got["folder"])
     assert got["folder"] != kernel_cache.folder_name()
-    if numba.config.NUMBA_NUM_THREADS <= kernel_cache.MIN_WORKERS:  # up to 64: the sources' own
-        assert kernel_cache.folder_name() == f"kernels-{kernel_cache.source_fingerprint()}"
+    assert got["cache_dir"] == str(tmp_path / got["folder"])

@@ -11,8 +11,8 @@ def info() -> None:
     import numba
 
     from .. import threads
-    from ..io.reporters import versions
     from ..cache_files import cache_root
+    from ..io.reporters import versions
     from ..kernel_cache import folder_name, kernel_dir
 
     out = _console()
