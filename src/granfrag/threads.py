@@ -114,15 +114,17 @@ def configure() -> None:
 
 
 def wait_advice(environ=None) -> str | None:
-    """A warning for ``granfrag info`` when ``OMP_WAIT_POLICY=active`` is set without
-    ``GOMP_SPINCOUNT`` (``environ``: the process environment by default), else None: a worker
-    that spins without end made the step's shared loops (engine/work_queue.py) 0.64-0.70 times
-    as fast on the paper's bed on 2 threads, where a 300,000-spin count beside it gave 1.25
+    """A note for ``granfrag info`` and run.json when ``OMP_WAIT_POLICY=active`` is set without
+    ``GOMP_SPINCOUNT`` (``environ``: the process environment by default), else None.  Workers
+    that spin without end ran the step's shared loops (engine/work_queue.py) 0.64-0.70 times as
+    fast on the paper's bed on 2 threads with an older code in the same process, and as fast as
+    the default wait with the code alone in its process; a 300,000-spin count beside it ran 1.25
     times the even split (docs/speed.md, "Work shared at run time")."""
     env = os.environ if environ is None else environ
     if env.get("OMP_WAIT_POLICY", "").strip().lower() == "active" and "GOMP_SPINCOUNT" not in env:
-        return ("OMP_WAIT_POLICY=active without GOMP_SPINCOUNT: workers that spin without end ran "
-                "the step 0.64-0.70 times as fast on 2 threads; set GOMP_SPINCOUNT=300000 too "
+        return ("OMP_WAIT_POLICY=active without GOMP_SPINCOUNT: workers that spin without end "
+                "once ran the step 0.64-0.70 times as fast on 2 threads (as fast as granfrag's "
+                "default in other runs); GOMP_SPINCOUNT=300000 beside it is the measured choice "
                 "(docs/speed.md, \"Work shared at run time\")")
     return None
 
