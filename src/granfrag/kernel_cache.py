@@ -81,7 +81,7 @@ def folder_name() -> str:
 
 def cache_dir() -> Path:
     """The folder for this exact version of the sources, under the user cache."""
-    return cache_root() / folder_name()
+    return kernel_dir()
 
 
 def kernel_dir(numba_cache_dir: str | None = None, name: str | None = None) -> Path:

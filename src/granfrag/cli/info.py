@@ -11,7 +11,6 @@ def info() -> None:
     import numba
 
     from .. import threads
-    from ..cache_files import cache_root
     from ..io.reporters import versions
     from ..kernel_cache import folder_name, kernel_dir
 
@@ -20,7 +19,7 @@ def info() -> None:
         out.print(f"{k}: {v}", highlight=False)
     folder = numba.config.CACHE_DIR or os.environ.get("NUMBA_CACHE_DIR") or "numba's default"
     name = folder_name()  # (hashes the kernel sources: once)
-    own = cache_root() / name
+    own = kernel_dir(None, name=name)  # granfrag's own folder, without NUMBA_CACHE_DIR
     if str(folder) == str(own):
         note = ""
     elif str(folder) == str(kernel_dir(os.environ.get("NUMBA_CACHE_DIR"), name=name)):
@@ -35,9 +34,8 @@ def info() -> None:
               f"{t['chosen_by']}, override with {threads.ENV}=omp|tbb|workqueue; "
               f"OMP_WAIT_POLICY={t['omp_wait_policy']}, GOMP_SPINCOUNT={t['gomp_spincount']}",
               highlight=False)
-    advice = threads.wait_advice()
-    if advice:
-        out.print(f"note: {advice}", highlight=False)
+    if t["wait_advice"]:
+        out.print(f"note: {t['wait_advice']}", highlight=False)
 
 
 def threading_layer() -> str:
