@@ -85,6 +85,7 @@ def test_the_calibrated_file_says_what_was_asked_and_reached(known):
     ("[compression]\nstrength = 1e6\n[tension]\nstrength = 2e6\n", "weaker in compression"),
     ("[crush]\nstrenght = 1e6\n", "crush.strenght"),
     ("[crush]\nstrength = -1.0\n", "crush.strength = -1.0"),
+    ("[crush]\nstrength = 1e6\ntime_step = 0\n", "crush.time_step = 0"),
 ])
 def test_targets_that_cannot_be_met_are_refused(tmp_path, targets, words):
     (tmp_path / "s.toml").write_text(dumps(_raw()))

@@ -138,10 +138,28 @@ def test_bad_options_are_refused_before_any_work(tmp_path):
     scn = _scenario(tmp_path, "plain")
     for args, words in ((["shear"], "must be one of crush"), (["crush", "--samples", "0"], "samples"),
                         (["crush", "--speed", "-1"], "speeds"),
-                        (["crush", "--speed", "0.05", "--speed", "0.05"], "each speed once")):
+                        (["crush", "--speed", "0.05", "--speed", "0.05"], "each speed once"),
+                        (["crush", "--time-step", "0"], "time_step = 0.0: must be in (0, 1]"),
+                        (["crush", "--time-step", "2"], "fraction of the largest stable")):
         res = _run(scn, *args, "-o", tmp_path / "x", "--workers", 0)
         assert res.exit_code == 2 and words in res.output, res.output
         assert not (tmp_path / "x").exists()
+
+
+def test_a_smaller_time_step_is_used_and_reported(tmp_path, crush):
+    """``--time-step 0.5`` loads the same samples at half the step of the default run: each row's
+    dt is half, lab.json and lab.md say so, and the samples take more steps."""
+    out, _ = crush
+    scn = _scenario(tmp_path, "plain", rate_dependent="false")
+    res = _run(scn, "crush", "--samples", 2, "--speed", 0.02, "--time-step", 0.5, "--workers", 0,
+               "-o", tmp_path / "half", "-q")
+    assert res.exit_code == 0, res.output
+    full, half = _columns(out / "lab.csv"), _columns(tmp_path / "half" / "lab.csv")
+    assert np.allclose(half["dt_s"], 0.5 * full["dt_s"][:2], rtol=1e-12)
+    assert np.all(half["steps"] > full["steps"][:2])
+    assert json.loads((tmp_path / "half" / "lab.json").read_text())["settings"]["time_step"] == 0.5
+    assert "at 0.5 of the largest stable time step" in (tmp_path / "half" / "lab.md").read_text()
+    assert "at the largest stable time step" in (out / "lab.md").read_text()
 
 
 def test_samples_on_dask_equal_samples_in_process(tmp_path, crush):

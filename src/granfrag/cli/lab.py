@@ -31,6 +31,9 @@ def lab(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML fil
                                                    "samples in this process)"),
         scheduler: Optional[str] = typer.Option(None, "--scheduler",
                                                 help="address of a running Dask scheduler"),
+        time_step: float = typer.Option(1.0, "--time-step", metavar="FRACTION",
+                                        help="time step as a fraction of the largest stable one "
+                                             "(below 1 checks convergence in the step)"),
         quiet: bool = typer.Option(False, "-q", "--quiet", help="no progress")) -> None:
     """Test the scenario's own grain material: crush single grains between platens, or compress a
     bonded cylinder, or split a bonded disc (Brazilian test); statistics over the samples, the
@@ -41,7 +44,7 @@ def lab(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOML fil
     console, err = _console(), _console(stderr=True)
     try:
         settings = LabSettings(test, samples, tuple(speed), platen_friction, across,
-                               workers, scheduler)
+                               workers, scheduler, time_step=time_step)
     except ValueError as exc:
         err.print(f"granfrag lab: {exc}", markup=False)
         raise typer.Exit(EXIT_SCENARIO)

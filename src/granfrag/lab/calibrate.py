@@ -116,7 +116,7 @@ class _Evaluator:
                "tension": "tensile_strength_Pa"}[test]
         self.count += 1
         tasks = [(raw, self.source, test, k, float(t.speed), t.platen_friction,
-                  getattr(t, "across", 0)) for k in range(t.samples)]
+                  getattr(t, "across", 0), t.time_step) for k in range(t.samples)]
         return np.array([row[key] for row in self.runner.map(tasks)])
 
 
@@ -328,7 +328,7 @@ def _achieved(ev: _Evaluator) -> tuple[dict, bool]:
         ok = abs(s["mean"] / goal - 1.0) <= getattr(t, test).tolerance
         out[f"{test}.strength"] = {"target": goal, "achieved": s["mean"],
                                    "interval": list(s["interval"]), "samples": len(values),
-                                   "met": ok}
+                                   "time_step": getattr(t, test).time_step, "met": ok}
         met &= ok
     if t.crush is not None and t.crush.weibull_modulus is not None:  # with or without a strength
         values = measured["crush"] if "crush" in measured else ev.samples("crush")

@@ -105,6 +105,12 @@ def _cell(stat: dict, scale: float) -> str:
             f"({lo * scale:.4g} to {hi * scale:.4g})")
 
 
+def _step_text(time_step: float) -> str:
+    if time_step == 1.0:
+        return ", at the largest stable time step"
+    return f", at {time_step:g} of the largest stable time step"
+
+
 def markdown(result: dict, title: str = "") -> str:
     """lab.md: the settings, a table of every measure per speed (mean ± sd, 95 % interval of the
     mean), the Weibull fit and the quasi-static verdict."""
@@ -113,7 +119,8 @@ def markdown(result: dict, title: str = "") -> str:
     lines = [f"# granfrag lab {test}" + (f": {title}" if title else ""), "",
              f"{s['samples']} samples at each of {', '.join(speeds)} m/s, platen friction "
              f"{s['platen_friction']:g}" + ("" if test == "crush" else
-                                           f", specimens {s['across']} elements across") + ".", "",
+                                           f", specimens {s['across']} elements across")
+             + _step_text(s.get("time_step", 1.0)) + ".", "",
              "| measure | unit | " + " | ".join(f"{v} m/s: mean ± sd (95 % CI)" for v in speeds)
              + " |", "|---|---|" + "---|" * len(speeds)]
     for key, (label, unit, scale) in LABELS.items():
@@ -179,6 +186,8 @@ def calibrated_toml(cal, scenario_file, targets_file) -> str:
             notes.append(f"95 % {a['interval'][0]:.4g} to {a['interval'][1]:.4g}")
         if a.get("samples"):
             notes.append(f"{a['samples']} samples")
+        if a.get("time_step", 1.0) != 1.0:
+            notes.append(f"at {a['time_step']:g} of the largest stable time step")
         extra = f" ({', '.join(notes)})" if notes else ""
         head.append(f"#   {name}: asked {a['target']:.6g}, achieved {a['achieved']:.6g}{extra}"
                     + ("" if a["met"] else "  NOT MET"))

@@ -37,6 +37,7 @@ class LabSettings:
     scheduler: str | None = None
     first_sample: int = 0
     extra: dict = field(default_factory=dict)
+    time_step: float = 1.0
 
     def __post_init__(self):
         if self.test not in TESTS:
@@ -51,15 +52,18 @@ class LabSettings:
                              "compares different speeds)")
         if not 0 <= self.platen_friction <= 10:
             raise ValueError(f"platen_friction = {self.platen_friction}: must be in [0, 10]")
+        if not 0 < self.time_step <= 1:
+            raise ValueError(f"time_step = {self.time_step}: must be in (0, 1], a fraction of "
+                             "the largest stable time step")
         if self.across < 4:
             raise ValueError(f"across = {self.across}: a specimen needs at least 4 elements "
                              "across")
 
 
 def _sample(raw: dict, source, test: str, sample: int, speed: float, friction: float,
-            across: int, threads: int | None = None) -> dict:
+            across: int, time_step: float = 1.0, threads: int | None = None) -> dict:
     """One sample (the Dask task, on ``threads`` numba threads): the scenario rebuilt from its
-    tables in the worker."""
+    tables in the worker, loaded at ``time_step`` times the largest stable step."""
     from ..scenario import parse_scenario
 
     if threads is not None:
@@ -68,7 +72,7 @@ def _sample(raw: dict, source, test: str, sample: int, speed: float, friction: f
         numba.set_num_threads(threads)
     scn = parse_scenario(raw, source, check_geometry=False)
     kw = {} if test == "crush" else {"across": across}
-    out = SAMPLERS[test](scn, sample, speed, friction, **kw)
+    out = SAMPLERS[test](scn, sample, speed, friction, time_step=time_step, **kw)
     out.update({"sample": sample, "speed_m_s": speed})
     return out
 
@@ -122,7 +126,7 @@ class SampleRunner:
         from distributed import as_completed
 
         client = self._connect(len(tasks))
-        futures = [client.submit(_sample, *t, 1, pure=False) for t in tasks]
+        futures = [client.submit(_sample, *t, threads=1, pure=False) for t in tasks]
         for k, _ in enumerate(as_completed(futures)):
             if progress is not None:
                 progress(k + 1, len(tasks))
@@ -175,7 +179,7 @@ def run_lab(scn, settings: LabSettings, progress=None) -> dict:
     clock = time.perf_counter()
     source = str(scn.source) if scn.source else None
     tasks = [(scn.raw, source, settings.test, settings.first_sample + k, float(v),
-              settings.platen_friction, settings.across)
+              settings.platen_friction, settings.across, settings.time_step)
              for v in settings.speeds for k in range(settings.samples)]
     rows = _map(tasks, settings, progress)
     main = MAIN[settings.test]
@@ -196,7 +200,8 @@ def run_lab(scn, settings: LabSettings, progress=None) -> dict:
             "settings": {"samples": settings.samples,
                          "speeds_m_s": [float(v) for v in settings.speeds],
                          "platen_friction": settings.platen_friction, "across": settings.across,
-                         "first_sample": settings.first_sample},
+                         "first_sample": settings.first_sample,
+                         "time_step": settings.time_step},
             "scenario": scn.raw, "scenario_file": source,
             "rows": rows, "by_speed": by_speed, "quasi_static": quasi,
             "wall_time_s": time.perf_counter() - clock}

@@ -37,6 +37,7 @@ class _Test(BaseModel):
     samples: int = Field(16, ge=1, le=10000)
     speed: float = Field(0.05, gt=0, lt=1e3, description="platen speed [m/s]")
     platen_friction: float = Field(0.3, ge=0, le=10)
+    time_step: float = Field(1.0, gt=0, le=1, description="fraction of the largest stable step")
 
 
 class CrushTargets(_Test):

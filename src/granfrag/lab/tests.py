@@ -100,12 +100,13 @@ def _broken_apart(sim) -> bool:
 
 
 def crush_sample(scn, sample: int, speed: float, platen_friction: float = 0.0,
-                 max_strain: float = 0.2) -> dict:
-    """Crush sample ``sample`` of the scenario's grain at ``speed`` [m/s] (module doc)."""
+                 max_strain: float = 0.2, time_step: float = 1.0) -> dict:
+    """Crush sample ``sample`` of the scenario's grain at ``speed`` [m/s] (module doc), at
+    ``time_step`` times the largest stable step (:func:`~granfrag.protocols.platens.press`)."""
     piece = grain_piece(scn, sample, speed, platen_friction)
     d = piece.diameter
     rec = press(piece.sim, piece.plate, piece.floor, speed, max_strain * d, d * 2e-4,
-                split=_broken_apart, damping=LAB_DAMPING)
+                split=_broken_apart, damping=LAB_DAMPING, time_step=time_step)
     f_c = rec.failure_force if rec.failed else float(np.max(rec.force))
     frag = analyse_fragments(piece.sim)
     pieces = crush_fragments(frag, piece.sim.elements.radius, scn.grains.lattice)
@@ -118,6 +119,7 @@ def crush_sample(scn, sample: int, speed: float, platen_friction: float = 0.0,
             "largest_fraction": float(frag.largest_fraction[0]),
             "broken_bonds": int(rec.broken[-1]), "bonds": int(piece.sim.bonds.count),
             "elements": int(piece.sim.elements.count), "steps": rec.steps,
+            "dt_s": time_step * piece.sim.limits.stable_limit,
             "wall_time_s": rec.wall_time, "curve": _curve(rec), **pieces}
 
 
@@ -172,14 +174,16 @@ def elastic_constants(scn, speed: float, platen_friction: float = 0.0, across: i
 
 
 def compression_sample(scn, sample: int, speed: float, platen_friction: float = 0.0,
-                       max_strain: float = 0.05, across: int = 12) -> dict:
-    """Uniaxial compression of sample ``sample`` of a bonded cylinder at ``speed`` [m/s]."""
+                       max_strain: float = 0.05, across: int = 12,
+                       time_step: float = 1.0) -> dict:
+    """Uniaxial compression of sample ``sample`` of a bonded cylinder at ``speed`` [m/s], at
+    ``time_step`` times the largest stable step."""
     piece = cylinder_piece(scn, sample, speed, platen_friction, across)
     r = scn.grains.element_radius
     h, d = piece.height, piece.diameter
     gauges = _Gauges(piece.sim, h, 0.5 * d, r)
     rec = press(piece.sim, piece.plate, piece.floor, speed, max_strain * h, h * 2e-6, gauges,
-                damping=LAB_DAMPING)
+                damping=LAB_DAMPING, time_step=time_step)
     stress = rec.force / (math.pi * d * d / 4.0)
     axial, lateral = rec.measured[:, 0], rec.measured[:, 1]
     end = rec.peak if rec.failed else int(np.argmax(stress))
@@ -193,24 +197,27 @@ def compression_sample(scn, sample: int, speed: float, platen_friction: float = 
             "axial_strain_at_peak": float(axial[end]), "diameter_m": d, "height_m": h,
             "broken_bonds": int(rec.broken[-1]), "bonds": int(piece.sim.bonds.count),
             "elements": int(piece.sim.elements.count), "steps": rec.steps,
+            "dt_s": time_step * piece.sim.limits.stable_limit,
             "wall_time_s": rec.wall_time,
             "curve": {"strain": axial[:: max(1, len(axial) // CURVE_POINTS)].tolist(),
                       "stress_Pa": stress[:: max(1, len(axial) // CURVE_POINTS)].tolist()}}
 
 
 def tension_sample(scn, sample: int, speed: float, platen_friction: float = 0.0,
-                   max_strain: float = 0.05, across: int = 12) -> dict:
-    """The Brazilian test of sample ``sample`` of a bonded disc at ``speed`` [m/s]."""
+                   max_strain: float = 0.05, across: int = 12, time_step: float = 1.0) -> dict:
+    """The Brazilian test of sample ``sample`` of a bonded disc at ``speed`` [m/s], at
+    ``time_step`` times the largest stable step."""
     piece = disc_piece(scn, sample, speed, platen_friction, across)
     d, t = piece.diameter, piece.thickness
     rec = press(piece.sim, piece.plate, piece.floor, speed, max_strain * d, d * 2e-5,
-                damping=LAB_DAMPING)
+                damping=LAB_DAMPING, time_step=time_step)
     f_c = rec.failure_force if rec.failed else float(np.max(rec.force))
     return {"failed": rec.failed, "failure_force_N": f_c,
             "tensile_strength_Pa": 2.0 * f_c / (math.pi * d * t), "diameter_m": d,
             "thickness_m": t, "broken_bonds": int(rec.broken[-1]),
             "bonds": int(piece.sim.bonds.count), "elements": int(piece.sim.elements.count),
-            "steps": rec.steps, "wall_time_s": rec.wall_time, "curve": _curve(rec)}
+            "steps": rec.steps, "dt_s": time_step * piece.sim.limits.stable_limit,
+            "wall_time_s": rec.wall_time, "curve": _curve(rec)}
 
 
 SAMPLERS = {"crush": crush_sample, "compression": compression_sample, "tension": tension_sample}

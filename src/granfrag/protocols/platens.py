@@ -98,17 +98,23 @@ class _Samples:
 def press(sim, plate: int, floor: int, speed: float, max_travel: float, resolution: float,
           measure: Optional[Callable[[object], tuple]] = None,
           split: Optional[Callable[[object], bool]] = None, damping: float = 0.0,
-          progress: Optional[Callable[[object, float, float], None]] = None) -> PressRecord:
+          progress: Optional[Callable[[object, float, float], None]] = None,
+          time_step: float = 1.0) -> PressRecord:
     """Press the specimen of ``sim`` between the floor (wall ``floor``) and the plate (wall
     ``plate``, a plane already moving down at ``speed`` [m/s]) until it has failed (module doc) or
     the plate has travelled ``max_travel`` [m]; a sample every ``resolution`` [m] of travel.
     ``measure(sim)`` adds a row of numbers to each sample; ``split(sim)``, if given, must hold for
     a load drop to count as failure (module doc); ``damping`` is the local (non-viscous) damping
     coefficient of the loading (Cundall 1987; 0.7 in Potyondy & Cundall's quasi-static tests); ``progress(sim, done, total)`` gets simulated
-    seconds and the time to travel ``max_travel``."""
+    seconds and the time to travel ``max_travel``.  The test steps at ``time_step`` times the
+    largest stable time step (default 1; a smaller fraction checks a result's convergence in
+    the step, docs/physics.md section 9)."""
+    if not 0.0 < time_step <= 1.0:
+        raise ValueError(f"time_step = {time_step!r}: must be in (0, 1], a fraction of the "
+                         "largest stable time step")
     first_step = sim.step_count
     clock = wallclock.perf_counter()
-    with engine_overrides(sim, dt=sim.limits.stable_limit, local_damping=damping):
+    with engine_overrides(sim, dt=time_step * sim.limits.stable_limit, local_damping=damping):
         every = max(1, int(round(resolution / speed / sim.dt)))
         samples = _Samples(sim, plate, floor, measure, split)
         span = max_travel / speed
