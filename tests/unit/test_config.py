@@ -9,7 +9,8 @@ import pytest
 from typer.testing import CliRunner
 
 from granfrag.cli import app
-from granfrag.scenario import ScenarioError, derived_quantities, load_scenario, load_table
+from granfrag.scenario import (ScenarioError, derived_quantities, load_scenario, load_table,
+                               parse_scenario)
 from scenarios import TINY_BED
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -95,6 +96,19 @@ def test_paper_warns():
     assert d.overlap_ratio["tension"] > 1.5
     assert any("strain of 0.408" in w for w in d.warnings)
     assert any("nu_eff = 0.22" in w for w in d.warnings)
+
+
+def test_validate_says_a_rate_law_makes_results_move_with_the_time_step():
+    """eq. 8 at the instantaneous rate: the broken bonds of the paper's run move with dt
+    (docs/physics.md section 3), which validate's rate-factor row says; a rate-independent law
+    has factors 1 and no such note."""
+    scn = load_scenario(ROOT / "examples" / "paper_2014.toml")
+    row = dict(derived_quantities(scn).lines())["rate factors phi_t, phi_c, sqrt(phi_t phi_c)"]
+    assert "results move with dt" in row and "section 3" in row
+    raw = dict(scn.raw, bond=dict(scn.raw["bond"], rate_dependent=False))
+    plain = derived_quantities(parse_scenario(raw, scn.source, check_geometry=False))
+    row = dict(plain.lines())["rate factors phi_t, phi_c, sqrt(phi_t phi_c)"]
+    assert "move with dt" not in row and row.startswith("1/s: 1, 1, 1")
 
 
 BAD = [

@@ -53,6 +53,7 @@ class Derived:
     rate_factors: dict[float, tuple[float, float, float]] = field(default_factory=dict)
     disorder: str = ""
     warnings: list[str] = field(default_factory=list)
+    rate_dependent: bool = False
 
     def lines(self) -> list[tuple[str, str]]:
         """(label, formatted value) pairs for printing."""
@@ -74,7 +75,8 @@ class Derived:
              ", ".join(f"{k} {v:.3g}" for k, v in f.items()) + " (shear against k_s)"),
             ("rate factors phi_t, phi_c, sqrt(phi_t phi_c)",
              "; ".join(f"{rate:g}/s: {pt:.3g}, {pc:.3g}, {ps:.3g}"
-                       for rate, (pt, pc, ps) in self.rate_factors.items())),
+                       for rate, (pt, pc, ps) in self.rate_factors.items())
+             + (RATE_STEP_NOTE if self.rate_dependent else "")),
             ("Hertz overlap at bond strength / r",
              ", ".join(f"{k} {v:.3g}" for k, v in o.items())),
             ("peak piston drive", f"{self.load_peak:.4g} {self.load_unit}"),
@@ -104,6 +106,9 @@ BASIS_TEXT = {"force": "strength_basis = force: F0 = f",
 
 #: Bond strain rates [1/s] at which ``validate`` shows the rate factors of eq. 8.
 SHOWN_RATES = (1.0, 10.0, 100.0)
+#: What ``validate`` adds to the rate factors of a rate-dependent law (measured 2026-12-25).
+RATE_STEP_NOTE = (" (at each bond's instantaneous rate, so results move with dt: the paper's "
+                  "broken bonds by about 4 % a halving; docs/physics.md section 3)")
 
 
 def rate_factors(law, rate: float) -> tuple[float, float, float]:
@@ -164,7 +169,8 @@ def derived_quantities(scn: Scenario) -> Derived:
                 int(math.ceil(scn.run.duration / dt - 1e-9)), strain, overlap,
                 float(np.max(np.abs(values))), "m/s" if scn.piston.drive == "velocity" else "N",
                 scn.bond.strength_basis, strengths,
-                {rate: rate_factors(law, rate) for rate in SHOWN_RATES}, disorder_text(scn))
+                {rate: rate_factors(law, rate) for rate in SHOWN_RATES}, disorder_text(scn),
+                rate_dependent=bool(law.rate_dependent))
     for k, v in strain.items():
         if v > MAX_FAILURE_STRAIN:
             d.warnings.append(
