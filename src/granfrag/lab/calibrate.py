@@ -102,7 +102,7 @@ class _Evaluator:
         scn = self.scenario(raw)
         c = self.targets.compression
         e, nu, _ = elastic_constants(scn, elastic_speed(scn, c.speed), c.platen_friction,
-                                     c.across, ELASTIC_STRAIN)
+                                     c.across, ELASTIC_STRAIN, c.time_step)
         self.count += 1
         return e, nu
 
@@ -336,7 +336,8 @@ def _achieved(ev: _Evaluator) -> tuple[dict, bool]:
         ok = w.modulus_interval[0] <= t.crush.weibull_modulus <= w.modulus_interval[1]
         out["crush.weibull_modulus"] = {"target": t.crush.weibull_modulus, "achieved": w.modulus,
                                         "interval": list(w.modulus_interval),
-                                        "samples": len(values), "met": ok}
+                                        "samples": len(values),
+                                        "time_step": t.crush.time_step, "met": ok}
         met &= ok
     return out, met
 

@@ -158,14 +158,15 @@ def _linear_part(stress, axial, lateral, peak: float) -> tuple[float, float]:
 
 
 def elastic_constants(scn, speed: float, platen_friction: float = 0.0, across: int = 12,
-                      strain: float = 5e-4) -> tuple[float, float, int]:
+                      strain: float = 5e-4, time_step: float = 1.0) -> tuple[float, float, int]:
     """(E [Pa], nu, bonds broken) of the compression specimen of ``scn`` pressed to ``strain`` at
-    ``speed`` [m/s]: the slopes of stress and lateral strain against the gauge's axial strain, by
-    least squares over the second half of the loading (its start is a transient)."""
+    ``speed`` [m/s] and ``time_step`` times the largest stable step: the slopes of stress and
+    lateral strain against the gauge's axial strain, by least squares over the second half of the
+    loading (its start is a transient)."""
     piece = cylinder_piece(scn, 0, speed, platen_friction, across)
     gauges = _Gauges(piece.sim, piece.height, 0.5 * piece.diameter, scn.grains.element_radius)
     rec = press(piece.sim, piece.plate, piece.floor, speed, strain * piece.height,
-                piece.height * 2e-6, gauges, damping=LAB_DAMPING)
+                piece.height * 2e-6, gauges, damping=LAB_DAMPING, time_step=time_step)
     stress = rec.force / (math.pi * piece.diameter ** 2 / 4.0)
     late = slice(len(stress) // 2, None)
     axial, lateral = rec.measured[late, 0], rec.measured[late, 1]
