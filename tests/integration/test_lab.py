@@ -146,15 +146,22 @@ def test_bad_options_are_refused_before_any_work(tmp_path):
         assert not (tmp_path / "x").exists()
 
 
+def _plain_crush(tmp_path, name: str, *options) -> dict:
+    """lab.csv's columns of a crush of the rate-independent grains with ``options``, into
+    ``tmp_path / name``."""
+    scn = _scenario(tmp_path, "plain", rate_dependent="false")
+    res = _run(scn, "crush", *options, "-o", tmp_path / name, "-q")
+    assert res.exit_code == 0, res.output
+    return _columns(tmp_path / name / "lab.csv")
+
+
 def test_a_smaller_time_step_is_used_and_reported(tmp_path, crush):
     """``--time-step 0.5`` loads the same samples at half the step of the default run: each row's
     dt is half, lab.json and lab.md say so, and the samples take more steps."""
     out, _ = crush
-    scn = _scenario(tmp_path, "plain", rate_dependent="false")
-    res = _run(scn, "crush", "--samples", 2, "--speed", 0.02, "--time-step", 0.5, "--workers", 0,
-               "-o", tmp_path / "half", "-q")
-    assert res.exit_code == 0, res.output
-    full, half = _columns(out / "lab.csv"), _columns(tmp_path / "half" / "lab.csv")
+    full = _columns(out / "lab.csv")
+    half = _plain_crush(tmp_path, "half", "--samples", 2, "--speed", 0.02, "--time-step", 0.5,
+                        "--workers", 0)
     assert np.allclose(half["dt_s"], 0.5 * full["dt_s"][:2], rtol=1e-12)
     assert np.all(half["steps"] > full["steps"][:2])
     assert json.loads((tmp_path / "half" / "lab.json").read_text())["settings"]["time_step"] == 0.5
@@ -166,10 +173,8 @@ def test_samples_on_dask_equal_samples_in_process(tmp_path, crush):
     """Two local Dask workers (the studies' cluster) give every sample the same numbers, to the
     CSV's last digit, as the same samples run one after another in this process."""
     out, _ = crush
-    scn = _scenario(tmp_path, "plain", rate_dependent="false")
-    res = _run(scn, "crush", "--samples", 8, "--speed", 0.02, "--speed", 0.04, "--workers", 2,
-               "-o", tmp_path / "dask", "-q")
-    assert res.exit_code == 0, res.output
-    here, there = _columns(out / "lab.csv"), _columns(tmp_path / "dask" / "lab.csv")
+    here = _columns(out / "lab.csv")
+    there = _plain_crush(tmp_path, "dask", "--samples", 8, "--speed", 0.02, "--speed", 0.04,
+                         "--workers", 2)
     for key in ("sample", "speed_m_s", "crushing_force_N", "strength_Pa", "broken_bonds"):
         assert np.array_equal(here[key], there[key]), key
