@@ -13,9 +13,11 @@ cut, on the paper's material (examples/paper_2014.toml):
   the rate law off.  The broken bonds at 1.5, 2 and 3 ms.
 
 Each impact run writes its outputs under ``time_step/<name>``; the summary goes to
-``time_step/summary.json`` and is printed.  About 10 minutes on 2 cores.
+``time_step/summary.json`` and is printed, and ``time_step/broken_bonds.png`` draws the broken
+bonds of every impact run against time (``--plot-only`` draws it from runs already made).  About
+15 minutes on 2 cores.
 
-    python examples/time_step_dependence.py [--skip-impact] [-o time_step]
+    python examples/time_step_dependence.py [--skip-impact | --plot-only] [-o time_step]
 """
 from __future__ import annotations
 
@@ -97,15 +99,48 @@ def impact(raw: dict, output: Path) -> dict:
     return out
 
 
+def plot(output: Path) -> Path:
+    """Broken bonds against time of every impact run under ``output``, to broken_bonds.png."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.2), layout="constrained")
+    for name, rate, dt in IMPACT:
+        if not (output / name / "timeseries.csv").exists():
+            continue
+        with open(output / name / "timeseries.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        t = np.array([float(r["time_s"]) for r in rows]) * 1e3
+        n = np.array([float(r["broken_bonds"]) for r in rows])
+        style = "-" if rate else "--"
+        ax.plot(t, n, style, label=f"dt = {dt:.3g} s, rate law {'on' if rate else 'off'}")
+    ax.set_xlabel("time [ms]")
+    ax.set_ylabel("broken bonds")
+    ax.set_title("The paper's impact against the time step (eq. 8 at the instantaneous rate)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    path = output / "broken_bonds.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--skip-impact", action="store_true", help="the laboratory only (3 minutes)")
+    p.add_argument("--skip-impact", action="store_true", help="the laboratory only (5 minutes)")
+    p.add_argument("--plot-only", action="store_true", help="draw the impact runs already made")
     p.add_argument("-o", "--output", type=Path, default=Path("time_step"))
     a = p.parse_args()
+    if a.plot_only:
+        print(plot(a.output))
+        return
     raw = copy.deepcopy(gf.load_scenario(HERE / "paper_2014.toml").raw)
     summary = {"lab": lab(raw)}
     if not a.skip_impact:
         summary["impact"] = impact(raw, a.output)
+        plot(a.output)
     a.output.mkdir(parents=True, exist_ok=True)
     (a.output / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(json.dumps(summary, indent=1))
