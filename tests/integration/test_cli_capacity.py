@@ -129,7 +129,9 @@ def test_files_agree_and_the_crush_stops_where_asked(commands, stop):
                                           "--seat-speed = 0.0"),
                                          # the default seating speed, 0.1 m/s, is not faster
                                          (["--seat-load", "5", "--speed", "0.1"],
-                                          "faster than every --speed")])
+                                          "faster than every --speed"),
+                                         (["--time-step", "0"], "--time-step = 0.0"),
+                                         (["--time-step", "1.5"], "--time-step = 1.5")])
 def test_a_bad_seating_is_refused_before_any_work(tmp_path, args, named):
     """The seating options (docs/cli.md) are checked before the scenario is read or a bed built:
     exit status 2 and one line naming the option, its value and the rule; nothing written."""
@@ -171,6 +173,34 @@ def test_one_seating_for_both_speeds(commands):
     for curve, speed in ((first, SPEEDS[0]), (second, SPEEDS[1])):
         travel, time = curve[n - 1:, 1], curve[n - 1:, 4]
         np.testing.assert_allclose(np.diff(travel) / np.diff(time), speed, rtol=1e-6)
+
+
+def test_a_smaller_time_step_is_used_and_recorded(commands):
+    """``--time-step 0.5`` with the seating of ``--seat-load 20``: the seating and both crushes
+    step at half the stable step: capacity.json's ``time_step``, and each curve's time from its
+    first to its last sample over its steps (seating included) half the default run's."""
+    runs, _ = commands
+    folder = runs["seated"][0]
+    half = folder.parent / "half"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("XDG_CACHE_HOME", str(folder.parent / "cache"))
+        res = CliRunner().invoke(app, ["capacity", str(folder.parent / "grain.toml"),
+                                       "--seat-load", "20", "--time-step", "0.5", "-o", str(half),
+                                       "-q"])
+    assert res.exit_code == 0, res.output
+    full = json.loads((folder / "capacity.json").read_text())["curves"]
+    curves = json.loads((half / "capacity.json").read_text())["curves"]
+    assert [c["time_step"] for c in full] == [1.0, 1.0]
+    assert [c["time_step"] for c in curves] == [0.5, 0.5]
+    def step_sizes(out, summary):
+        header, rows = read_csv(out / "capacity.csv")
+        table = np.array(rows, dtype=float)
+        time = [table[table[:, 0] == c["speed_m_s"], header.index("time_s")] for c in summary]
+        return np.array([(t[-1] - t[0]) / c["steps"] for t, c in zip(time, summary)])
+
+    np.testing.assert_allclose(step_sizes(half, curves), 0.5 * step_sizes(folder, full),
+                               rtol=1e-6)
+    assert all(b["seat"]["steps"] > a["seat"]["steps"] for a, b in zip(full, curves))
 
 
 @pytest.mark.parametrize("stop_at", ["seating", "second crush"])

@@ -133,7 +133,8 @@ def test_a_crush_from_a_seating_that_does_not_fit_is_refused(grain):
     """A crush from a seated plate that would end otherwise than the seating was told, asks for
     a seating of its own, runs at a speed not below the seating's (or not > 0), on another bed,
     or on a simulation that is not where the seating ended, is refused before a step, naming
-    the key; so is a seating of no load or for no test speed."""
+    the key, as is one at another time step; so is a seating of no load, for no test speed or
+    at a time step that is no fraction of the stable one."""
     from granfrag.protocols.crush import crush_at_speed
     from granfrag.scenario.build import build_simulation
 
@@ -146,7 +147,8 @@ def test_a_crush_from_a_seating_that_does_not_fit_is_refused(grain):
                        ({"max_travel": 0.5 * bed.top}, "max_travel"),
                        ({"samples_per_mm": 100.0}, "samples_per_mm"),
                        ({"seat_load": 20.0}, "seat_load"),
-                       ({"seat_speed": SEAT_SPEED}, "seat_speed")):
+                       ({"seat_speed": SEAT_SPEED}, "seat_speed"),
+                       ({"time_step": 0.5}, "seated at 1.0; a crush from it must step alike")):
         with pytest.raises(ValueError, match=key):
             crush(scn, bed, SPEED, seated=seated, **{**ends, **wrong})
     for speed, rule in ((SEAT_SPEED, "slower than the seating"), (0.0, r"in \(0, "),
@@ -167,6 +169,9 @@ def test_a_crush_from_a_seating_that_does_not_fit_is_refused(grain):
         seat(scn, bed, 0.0, SEAT_SPEED, [SPEED])
     with pytest.raises(ValueError, match="speeds"):
         seat(scn, bed, 20.0, SEAT_SPEED, [])
+    for fraction in (0.0, 1.5):
+        with pytest.raises(ValueError, match=rf"time_step = {fraction}: must be in \(0, 1\]"):
+            seat(scn, bed, 20.0, SEAT_SPEED, [SPEED], time_step=fraction)
 
 
 def test_the_files_mark_the_seating(grain, tmp_path):

@@ -51,6 +51,10 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
              seat_speed: float = typer.Option(0.1, "--seat-speed", metavar="M/S",
                                               help="plate speed of the seating phase, "
                                                    "faster than every --speed"),
+             time_step: float = typer.Option(1.0, "--time-step", metavar="FRACTION",
+                                             help="time step as a fraction of the largest "
+                                                  "stable one (below 1 checks the loads' "
+                                                  "convergence in the step)"),
              output: Optional[Path] = typer.Option(None, "-o", "--output", metavar="DIR",
                                                    help="folder for capacity.csv, .json, .png "
                                                         "(default: <file stem>_capacity)"),
@@ -63,7 +67,7 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     from ..io.capacity import write_capacity
     from ..io.progress import ProgressDisplay, SimulationProgress
     from ..io.signals import interrupt_on_sigint
-    from ..protocols.crush import MAX_SPEED, seating_problem
+    from ..protocols.crush import MAX_SPEED, seating_problem, time_step_problem
     from ..scenario.capacity import LEVELS, crush, seat, speed_dependence
 
     console, err = _console(), _console(stderr=True)
@@ -74,7 +78,8 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     if not 0 < until < 1:
         err.print(f"--until = {until}: must be a fraction in (0, 1)", highlight=False)
         raise typer.Exit(EXIT_SCENARIO)
-    problem = seating_problem(seat_load, seat_speed, speed, speed_name="every --speed")
+    problem = (seating_problem(seat_load, seat_speed, speed, speed_name="every --speed")
+               or time_step_problem(time_step))
     if problem is not None:
         key, value, rule = problem
         err.print(f"--{key.replace('_', '-')} = {value}: {rule}", highlight=False)
@@ -100,14 +105,16 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
                 name = f"seating the plate at {seat_speed:g} m/s to {seat_load:g} N"
                 with progress.phase(name, total=1.0, bound=True) as phase:
                     seated = seat(scn, bed, seat_load, seat_speed, speed, until_broken=until,
-                                  progress=SimulationProgress(phase, extra=broken))
+                                  progress=SimulationProgress(phase, extra=broken),
+                                  time_step=time_step)
             for v in speed:
                 doing = f"the crush at {v:g} m/s"
                 with progress.phase(f"crushing at {v:g} m/s", total=1.0, bound=True) as phase:
                     start = 0 if seated is None else seated.simulation.step_count
                     curves.append(crush(scn, bed, v, until_broken=until, seated=seated,
                                         progress=SimulationProgress(phase, extra=broken,
-                                                                    start_step=start)))
+                                                                    start_step=start),
+                                        time_step=time_step))
                 # each crush on disk as soon as it ends (the files replaced atomically)
                 write_capacity(out, file, curves, speed_dependence(curves), scn.title)
     except KeyboardInterrupt:

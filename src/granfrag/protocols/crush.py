@@ -125,6 +125,7 @@ class Seating:
     start_z: float
     end_step: int
     end_time: float
+    time_step: float = 1.0
 
     def problem_with(self, sim, plate: int, start_z: float) -> Optional[str]:
         """Why ``sim`` (its plate wall ``plate`` from ``start_z`` [m]) is not at the end of this
@@ -137,6 +138,15 @@ class Seating:
                     f"the seating ended (step {self.end_step}, t = {self.end_time!r} s): crush a "
                     "copy of the seated one (granfrag.engine.checkpoint.copy_simulation)")
         return None
+
+
+def time_step_problem(time_step: float) -> Optional[tuple[str, object, str]]:
+    """(key, value, rule) when ``time_step`` is not a fraction in (0, 1] of the largest stable
+    time step, or None."""
+    if not 0.0 < time_step <= 1.0:
+        return ("time_step", time_step, "must be in (0, 1], a fraction of the largest stable "
+                "time step")
+    return None
 
 
 def _speed_problem(speed: float) -> Optional[tuple[str, object, str]]:
@@ -201,22 +211,24 @@ def _crush_on(sim, samples: _Samples, v: float, max_travel: float, until_broken:
 
 def seat_plate(sim, plate: int, start_z: float, seat_load: float, seat_speed: float, speeds,
                until_broken: float, max_travel: float, samples_per_mm: float = 200.0,
-               progress: Optional[Callable[[object, float, float], None]] = None) -> Seating:
+               progress: Optional[Callable[[object, float, float], None]] = None,
+               time_step: float = 1.0) -> Seating:
     """The seating phase of :func:`crush_at_speed` alone, for crushes at the test ``speeds``
     [m/s] to come: the plate of ``sim`` (wall ``plate``, starting at ``start_z`` [m]) driven at
     ``seat_speed`` [m/s] until the reaction averaged over :data:`SEAT_WINDOW` reaches
     ``seat_load`` [N] (> 0), a bond breaks, ``until_broken`` of the bonds are broken or it has
     travelled ``max_travel`` [m].  The seating does not depend on the test speed, so one seating
-    serves every speed (:class:`Seating`).  ``progress(sim, done, total)``: the mean reaction
-    of the last window and ``seat_load``, at every sample."""
+    serves every speed (:class:`Seating`), at the same ``time_step`` (a fraction of the largest
+    stable step).  ``progress(sim, done, total)``: the mean reaction of the last window and
+    ``seat_load``, at every sample."""
     problem = next(filter(None, map(_speed_problem, speeds)), None) or seating_problem(
-        seat_load, seat_speed, speeds)
+        seat_load, seat_speed, speeds) or time_step_problem(time_step)
     if problem is None and seat_load == 0.0:
         problem = ("seat_load", seat_load, "must be > 0 N for a seating phase")
     _refuse(problem)
     first_step = sim.step_count
     window = max(1, int(round(SEAT_WINDOW * 1e3 * samples_per_mm)))
-    with engine_overrides(sim, dt=sim.limits.stable_limit):
+    with engine_overrides(sim, dt=time_step * sim.limits.stable_limit):
         samples = _Samples(sim, plate, start_z)
         clock = wallclock.perf_counter()
         shown = None if progress is None else (lambda s, done, _: progress(
@@ -227,14 +239,15 @@ def seat_plate(sim, plate: int, start_z: float, seat_load: float, seat_speed: fl
     return Seating(tuple(samples.travel), tuple(samples.reaction), tuple(samples.broken),
                    tuple(samples.time), sim.step_count - first_step, wall_time,
                    float(seat_load), float(seat_speed), float(until_broken), float(max_travel),
-                   float(samples_per_mm), int(plate), float(start_z), sim.step_count, sim.time)
+                   float(samples_per_mm), int(plate), float(start_z), sim.step_count, sim.time,
+                   float(time_step))
 
 
 def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: float,
                    max_travel: float, samples_per_mm: float = 200.0,
                    progress: Optional[Callable[[object, float, float], None]] = None,
                    seat_load: float = 0.0, seat_speed: Optional[float] = None,
-                   seated: Optional[Seating] = None) -> CrushRecord:
+                   seated: Optional[Seating] = None, time_step: float = 1.0) -> CrushRecord:
     """Crush the bed of ``sim`` with its plate (wall ``plate``, starting at height ``start_z`` [m])
     moving down at ``speed`` [m/s] until ``until_broken`` of its bonds are broken or the plate has
     travelled ``max_travel`` [m], sampled ``samples_per_mm`` times per mm of travel (module
@@ -246,8 +259,10 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
     for a seating speed faster than ``speed``): the crush goes on from its end, and its record
     starts with the seating's samples, steps and wall time, as if it had seated itself.
     ``progress(sim, done, total)``: the travel so far and ``max_travel`` as the seconds they take at
-    ``speed``, at every sample.  Every bad argument is refused before a step."""
-    _refuse(_speed_problem(speed))
+    ``speed``, at every sample.  It steps at ``time_step`` times the largest stable step (1 by
+    default; a smaller fraction measures how far the loads move with the step).  Every bad
+    argument is refused before a step."""
+    _refuse(_speed_problem(speed) or time_step_problem(time_step))
     if seated is not None:
         for key, value in (("seat_load", seat_load), ("seat_speed", seat_speed)):
             if value not in (0.0, None):
@@ -261,15 +276,18 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
             if value != getattr(seated, key):
                 raise ValueError(f"{key} = {value!r}: the plate was seated for "
                                  f"{getattr(seated, key)!r}; a crush from it must end alike")
+        if seated.time_step != time_step:
+            raise ValueError(f"time_step = {time_step!r}: the plate was seated at "
+                             f"{seated.time_step!r}; a crush from it must step alike")
         if not seated.seat_speed > speed:
             raise ValueError(f"speed = {speed!r}: must be slower than the seating's "
                              f"{seated.seat_speed:g} m/s")
     elif seat_load != 0.0:  # (seat_plate refuses a load that is not a finite one > 0)
         seated = seat_plate(sim, plate, start_z, seat_load, seat_speed, [speed], until_broken,
-                            max_travel, samples_per_mm)
+                            max_travel, samples_per_mm, time_step=time_step)
     seat_steps = seated.steps if seated is not None else 0
     first_step = sim.step_count - seat_steps
-    with engine_overrides(sim, dt=sim.limits.stable_limit):
+    with engine_overrides(sim, dt=time_step * sim.limits.stable_limit):
         samples = _Samples(sim, plate, start_z, seated)
         clock = wallclock.perf_counter()
         span = max_travel / speed
@@ -288,4 +306,4 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
 
 
 __all__ = ["CrushRecord", "MAX_SPEED", "Seating", "crush_at_speed", "seat_plate",
-           "seating_problem"]
+           "seating_problem", "time_step_problem"]

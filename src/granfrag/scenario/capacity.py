@@ -51,6 +51,7 @@ class CapacityCurve:
     seat_speed: float = 0.0
     seat_steps: int = 0
     seat_samples: int = 0
+    time_step: float = 1.0
 
     # which samples seated, and the travel there: derived from seat_samples as the record's are
     seating = CrushRecord.seating
@@ -58,7 +59,7 @@ class CapacityCurve:
 
     def summary(self) -> dict:
         return {"speed_m_s": self.speed, "bonds": self.bonds, "steps": self.steps,
-                "wall_time_s": self.wall_time,
+                "wall_time_s": self.wall_time, "time_step": self.time_step,
                 "seat": {"load_N": self.seat_load, "speed_m_s": self.seat_speed,
                          "travel_m": self.seat_travel, "steps": self.seat_steps},
                 "load_N": dict(self.loads), "travel_m": dict(self.travels),
@@ -106,18 +107,21 @@ def _max_travel(max_travel: float | None, start: float) -> float:
 def seat(scn: Scenario, bed: Bed, seat_load: float, seat_speed: float, speeds,
          until_broken: float = 0.10, max_travel: float | None = None,
          samples_per_mm: float = 200.0,
-         progress: Optional[Callable[[object, float, float], None]] = None) -> SeatedBed:
+         progress: Optional[Callable[[object, float, float], None]] = None,
+         time_step: float = 1.0) -> SeatedBed:
     """The seating phase of the crushes of the prepared ``bed`` of ``scn`` at ``speeds`` [m/s],
     done once (:func:`granfrag.protocols.crush.seat_plate`): the plate driven at ``seat_speed``
     [m/s] until the bed's reaction reaches ``seat_load`` [N].  The seating does not depend on the
     test speed; each :func:`crush` with ``seated`` goes on from a copy of its end, to the same
     bits as a crush that seats on its own, without crossing the seating again (on the paper's
     bed 11,556 steps a speed).  ``progress(sim, done, total)``: the reaction so far (its
-    mean over the seating window) and ``seat_load``."""
+    mean over the seating window) and ``seat_load``.  ``time_step``: a fraction of the largest
+    stable step, the crushes' own."""
     setup = build_simulation(velocity_driven(scn, seat_speed), bed=bed)
     z0 = setup.piston_start
     seating = seat_plate(setup.simulation, setup.piston_wall, z0, seat_load, seat_speed, speeds,
-                         until_broken, _max_travel(max_travel, z0), samples_per_mm, progress)
+                         until_broken, _max_travel(max_travel, z0), samples_per_mm, progress,
+                         time_step)
     return SeatedBed(bed, setup.simulation, setup.piston_wall, z0, seating)
 
 
@@ -125,11 +129,12 @@ def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
           max_travel: float | None = None, samples_per_mm: float = 200.0,
           progress: Optional[Callable[[object, float, float], None]] = None,
           seat_load: float = 0.0, seat_speed: float | None = None,
-          seated: SeatedBed | None = None) -> CapacityCurve:
+          seated: SeatedBed | None = None, time_step: float = 1.0) -> CapacityCurve:
     """Crush the prepared ``bed`` of ``scn`` at ``speed`` [m/s] until ``until_broken`` of its bonds
     are broken or the piston has travelled ``max_travel`` [m] (default: a fifth of the bed's
     height), with the quasi-static crush protocol (:func:`granfrag.protocols.crush.crush_at_speed`,
-    at the largest stable time step, not at ``[run] dt``); ``progress(sim, done, total)`` is
+    at the largest stable time step or ``time_step`` times it, not at ``[run] dt``; docs/physics.md
+    section 5); ``progress(sim, done, total)`` is
     called at every sample with the travel so far and ``max_travel`` as seconds at ``speed``.
     ``seat_load`` [N] > 0: a seating phase at ``seat_speed`` [m/s] first (the protocol's docstring).
     ``seated`` (from :func:`seat` on this bed, for the same ``until_broken``, ``max_travel`` and
@@ -145,7 +150,8 @@ def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
         sim, plate, z0 = copy_simulation(seated.simulation), seated.piston_wall, seated.piston_start
         seating = seated.seating
     record = crush_at_speed(sim, plate, z0, speed, until_broken, _max_travel(max_travel, z0),
-                            samples_per_mm, progress, seat_load, seat_speed, seating)
+                            samples_per_mm, progress, seat_load, seat_speed, seating,
+                            time_step)
     if seating is not None:
         seat_load, seat_speed = seating.seat_load, seating.seat_speed
     seated_now = record.seat_steps > 0
@@ -153,7 +159,8 @@ def crush(scn: Scenario, bed: Bed, speed: float, until_broken: float = 0.10,
                           record.time, sim.bonds.count, record.wall_time, record.steps,
                           seat_load=float(seat_load) if seated_now else 0.0,
                           seat_speed=float(seat_speed) if seated_now else 0.0,
-                          seat_steps=record.seat_steps, seat_samples=record.seat_samples)
+                          seat_steps=record.seat_steps, seat_samples=record.seat_samples,
+                          time_step=float(time_step))
     _levels(curve)
     return curve
 
