@@ -192,6 +192,7 @@ def test_a_smaller_time_step_is_used_and_recorded(commands):
     curves = json.loads((half / "capacity.json").read_text())["curves"]
     assert [c["time_step"] for c in full] == [1.0, 1.0]
     assert [c["time_step"] for c in curves] == [0.5, 0.5]
+
     def step_sizes(out, summary):
         header, rows = read_csv(out / "capacity.csv")
         table = np.array(rows, dtype=float)

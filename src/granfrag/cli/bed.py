@@ -67,7 +67,8 @@ def capacity(file: Path = typer.Argument(..., metavar="FILE", help="scenario TOM
     from ..io.capacity import write_capacity
     from ..io.progress import ProgressDisplay, SimulationProgress
     from ..io.signals import interrupt_on_sigint
-    from ..protocols.crush import MAX_SPEED, seating_problem, time_step_problem
+    from ..protocols.crush import MAX_SPEED, seating_problem
+    from ..protocols.loop import time_step_problem
     from ..scenario.capacity import LEVELS, crush, seat, speed_dependence
 
     console, err = _console(), _console(stderr=True)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..protocols.loop import time_step_problem
 from .statistics import fit_weibull, speeds_agree, summary
 from .tests import MAIN, SAMPLERS, TESTS
 
@@ -52,9 +53,10 @@ class LabSettings:
                              "compares different speeds)")
         if not 0 <= self.platen_friction <= 10:
             raise ValueError(f"platen_friction = {self.platen_friction}: must be in [0, 10]")
-        if not 0 < self.time_step <= 1:
-            raise ValueError(f"time_step = {self.time_step}: must be in (0, 1], a fraction of "
-                             "the largest stable time step")
+        problem = time_step_problem(self.time_step)
+        if problem is not None:
+            key, value, rule = problem
+            raise ValueError(f"{key} = {value}: {rule}")
         if self.across < 4:
             raise ValueError(f"across = {self.across}: a specimen needs at least 4 elements "
                              "across")

@@ -119,7 +119,7 @@ def crush_sample(scn, sample: int, speed: float, platen_friction: float = 0.0,
             "largest_fraction": float(frag.largest_fraction[0]),
             "broken_bonds": int(rec.broken[-1]), "bonds": int(piece.sim.bonds.count),
             "elements": int(piece.sim.elements.count), "steps": rec.steps,
-            "dt_s": time_step * piece.sim.limits.stable_limit,
+            "dt_s": rec.dt,
             "wall_time_s": rec.wall_time, "curve": _curve(rec), **pieces}
 
 
@@ -198,7 +198,7 @@ def compression_sample(scn, sample: int, speed: float, platen_friction: float = 
             "axial_strain_at_peak": float(axial[end]), "diameter_m": d, "height_m": h,
             "broken_bonds": int(rec.broken[-1]), "bonds": int(piece.sim.bonds.count),
             "elements": int(piece.sim.elements.count), "steps": rec.steps,
-            "dt_s": time_step * piece.sim.limits.stable_limit,
+            "dt_s": rec.dt,
             "wall_time_s": rec.wall_time,
             "curve": {"strain": axial[:: max(1, len(axial) // CURVE_POINTS)].tolist(),
                       "stress_Pa": stress[:: max(1, len(axial) // CURVE_POINTS)].tolist()}}
@@ -217,7 +217,7 @@ def tension_sample(scn, sample: int, speed: float, platen_friction: float = 0.0,
             "tensile_strength_Pa": 2.0 * f_c / (math.pi * d * t), "diameter_m": d,
             "thickness_m": t, "broken_bonds": int(rec.broken[-1]),
             "bonds": int(piece.sim.bonds.count), "elements": int(piece.sim.elements.count),
-            "steps": rec.steps, "dt_s": time_step * piece.sim.limits.stable_limit,
+            "steps": rec.steps, "dt_s": rec.dt,
             "wall_time_s": rec.wall_time, "curve": _curve(rec)}
 
 

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..engine.loop import step_until
 from ..engine.overrides import engine_overrides
+from .loop import stable_step, time_step_problem
 from ..engine.state import PISTON_VELOCITY
 
 #: Travel [m] over which the reaction is averaged for the end of a seating phase.
@@ -140,15 +141,6 @@ class Seating:
         return None
 
 
-def time_step_problem(time_step: float) -> Optional[tuple[str, object, str]]:
-    """(key, value, rule) when ``time_step`` is not a fraction in (0, 1] of the largest stable
-    time step, or None."""
-    if not 0.0 < time_step <= 1.0:
-        return ("time_step", time_step, "must be in (0, 1], a fraction of the largest stable "
-                "time step")
-    return None
-
-
 def _speed_problem(speed: float) -> Optional[tuple[str, object, str]]:
     """(key, value, rule) when ``speed`` [m/s] is not a plate speed in (0, MAX_SPEED), or None."""
     if not 0.0 < speed < MAX_SPEED:
@@ -228,7 +220,7 @@ def seat_plate(sim, plate: int, start_z: float, seat_load: float, seat_speed: fl
     _refuse(problem)
     first_step = sim.step_count
     window = max(1, int(round(SEAT_WINDOW * 1e3 * samples_per_mm)))
-    with engine_overrides(sim, dt=time_step * sim.limits.stable_limit):
+    with engine_overrides(sim, dt=stable_step(sim, time_step)):
         samples = _Samples(sim, plate, start_z)
         clock = wallclock.perf_counter()
         shown = None if progress is None else (lambda s, done, _: progress(
@@ -287,7 +279,7 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
                             max_travel, samples_per_mm, time_step=time_step)
     seat_steps = seated.steps if seated is not None else 0
     first_step = sim.step_count - seat_steps
-    with engine_overrides(sim, dt=time_step * sim.limits.stable_limit):
+    with engine_overrides(sim, dt=stable_step(sim, time_step)):
         samples = _Samples(sim, plate, start_z, seated)
         clock = wallclock.perf_counter()
         span = max_travel / speed
@@ -306,4 +298,4 @@ def crush_at_speed(sim, plate: int, start_z: float, speed: float, until_broken: 
 
 
 __all__ = ["CrushRecord", "MAX_SPEED", "Seating", "crush_at_speed", "seat_plate",
-           "seating_problem", "time_step_problem"]
+           "seating_problem"]

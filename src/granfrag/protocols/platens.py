@@ -26,6 +26,7 @@ import numpy as np
 
 from ..engine.loop import step_until
 from ..engine.overrides import engine_overrides
+from .loop import stable_step
 
 #: A load drop is a force below (1 - DROP) times the peak so far (module doc).
 DROP = 0.5
@@ -39,7 +40,8 @@ class PressRecord:
     [N] (each the push of the specimen, compressive positive), the broken bonds, time [s], and what
     ``measure(sim)`` returned at each sample (a row of numbers, e.g. strains from gauges on the
     specimen; no columns without ``measure``); ``peak`` is the sample of the
-    failure force (-1 when the specimen did not fail within ``max_travel``)."""
+    failure force (-1 when the specimen did not fail within ``max_travel``); ``dt`` the time step
+    it was loaded at [s]."""
 
     travel: np.ndarray
     force: np.ndarray
@@ -50,6 +52,7 @@ class PressRecord:
     peak: int
     steps: int
     wall_time: float
+    dt: float
 
     @property
     def failed(self) -> bool:
@@ -109,12 +112,10 @@ def press(sim, plate: int, floor: int, speed: float, max_travel: float, resoluti
     seconds and the time to travel ``max_travel``.  The test steps at ``time_step`` times the
     largest stable time step (default 1; a smaller fraction checks a result's convergence in
     the step, docs/physics.md section 9)."""
-    if not 0.0 < time_step <= 1.0:
-        raise ValueError(f"time_step = {time_step!r}: must be in (0, 1], a fraction of the "
-                         "largest stable time step")
+    dt = stable_step(sim, time_step)
     first_step = sim.step_count
     clock = wallclock.perf_counter()
-    with engine_overrides(sim, dt=time_step * sim.limits.stable_limit, local_damping=damping):
+    with engine_overrides(sim, dt=dt, local_damping=damping):
         every = max(1, int(round(resolution / speed / sim.dt)))
         samples = _Samples(sim, plate, floor, measure, split)
         span = max_travel / speed
@@ -126,7 +127,7 @@ def press(sim, plate: int, floor: int, speed: float, max_travel: float, resoluti
     measured = measured.reshape(len(samples.rows), -1)
     return PressRecord(cols[0], cols[1], cols[2], cols[3].astype(np.int64), cols[4], measured,
                        samples.failed_at, sim.step_count - first_step,
-                       wallclock.perf_counter() - clock)
+                       wallclock.perf_counter() - clock, dt)
 
 
 __all__ = ["DROP", "AFTER", "PressRecord", "press"]
